@@ -1,0 +1,47 @@
+# hrc: the two set-up commands are `make book` and `make test`; both install what they need.
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+JOBS   ?= 2
+export MPLBACKEND := Agg
+export PYTHONHASHSEED := 0
+
+.PHONY: test book lab study bench clean install chromium
+
+install: $(STAMP)
+
+# A stamp file makes the install idempotent: it is redone only when the pins or the package change.
+$(STAMP): requirements.txt pyproject.toml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -r requirements.txt
+	$(BIN)/python -m pip install --quiet --no-deps --no-build-isolation -e .
+	touch $(STAMP)
+
+# Headless Chromium for the browser tests (Debian package), installed only when missing.
+chromium:
+	@command -v chromium >/dev/null 2>&1 || { \
+	  echo "installing Debian's chromium for the browser tests"; \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; }
+
+test: $(STAMP) chromium
+	$(BIN)/python -m pytest -q -p no:cacheprovider tests --nbmake chapters -n $(JOBS) --dist loadfile
+
+book: $(STAMP)
+	$(BIN)/python -m sphinx -b html -q hrc_book _build/html
+	$(BIN)/python -m hrc.booktools check _build/html
+	@echo "book: _build/html/index.html"
+
+lab: $(STAMP)
+	$(BIN)/jupyter lab --notebook-dir=chapters --ip=127.0.0.1
+
+study: $(STAMP)
+	$(BIN)/python -m hrc study --out out/study
+
+bench: $(STAMP)
+	$(BIN)/python -m pytest -q -p no:cacheprovider tests/benchmarks --benchmark-only -m "not slow or slow" -s
+
+clean:
+	rm -rf _build out .pytest_cache .hypothesis .benchmarks hrc_book/_static/mathjax
+	find . -name __pycache__ -prune -exec rm -rf {} +

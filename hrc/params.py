@@ -1,0 +1,290 @@
+"""Every number of the model, in one place (Table I and Sections III–V of the paper).
+
+Each field's metadata says where its value comes from: ``paper (eq. N)`` when the paper
+gives it, ``chosen: <why>`` when the paper leaves it open. Units are SI; the path velocity
+``v`` is normalised to [0, 1] (``v = 1`` is ``ControlParams.v_phys`` metres per second).
+
+All dataclasses are frozen and validate themselves: a bad value raises ``ValueError``
+naming the field and the rule it breaks. ``Params()`` bundles the defaults;
+``dataclasses.replace`` makes variants.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any, Iterator
+
+
+def _f(default: Any, source: str, symbol: str | None = None, unit: str = "") -> Any:
+    """A dataclass field with its provenance (``source``), paper symbol and unit."""
+    return field(default=default, metadata={"source": source, "symbol": symbol, "unit": unit})
+
+
+def _check(ok: bool, name: str, rule: str, value: Any) -> None:
+    if not ok:
+        raise ValueError(f"{name} = {value!r} is invalid: {rule}")
+
+
+def _finite(obj: Any) -> None:
+    """Every numeric field must be a finite number (no NaN, no inf)."""
+    for f in dataclasses.fields(obj):
+        val = getattr(obj, f.name)
+        vals = val if isinstance(val, tuple) else (val,)
+        for v in vals:
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                continue
+            _check(math.isfinite(v), f"{type(obj).__name__}.{f.name}", "must be finite", val)
+
+
+def _positive(obj: Any, *names: str) -> None:
+    for n in names:
+        v = getattr(obj, n)
+        _check(v > 0, f"{type(obj).__name__}.{n}", "must be > 0", v)
+
+
+def _nonneg(obj: Any, *names: str) -> None:
+    for n in names:
+        v = getattr(obj, n)
+        _check(v >= 0, f"{type(obj).__name__}.{n}", "must be >= 0", v)
+
+
+def _unit_interval(obj: Any, *names: str) -> None:
+    for n in names:
+        v = getattr(obj, n)
+        _check(0.0 <= v <= 1.0, f"{type(obj).__name__}.{n}", "must lie in [0, 1]", v)
+
+
+def _sum_to_one(obj: Any, a: str, b: str) -> None:
+    va, vb = getattr(obj, a), getattr(obj, b)
+    _check(abs(va + vb - 1.0) <= 1e-9, f"{type(obj).__name__}.{a} + {b}",
+           "must equal 1 (the paper's convex weighting)", va + vb)
+
+
+@dataclass(frozen=True)
+class TaskParams:
+    """The assembly task of Section V-D."""
+
+    N_p: int = _f(3, "paper (Section V-D): three center consoles per condition", "N_p")
+    h: int = _f(1, "paper (Section V-D): the human fetches the face plate", "h")
+    r: int = _f(2, "paper (Section V-D): the robot fetches the I-drive and the switch row", "r")
+    t_pick: float = _f(0.8, "chosen: Baxter's gripper closes and lifts in under a second", None, "s")
+    t_place: float = _f(0.8, "chosen: same as a pick", None, "s")
+
+    def __post_init__(self) -> None:
+        _finite(self)
+        for n in ("N_p", "h", "r"):
+            v = getattr(self, n)
+            _check(isinstance(v, int) and v >= 1, f"TaskParams.{n}", "must be an integer >= 1", v)
+        _nonneg(self, "t_pick", "t_place")
+
+
+@dataclass(frozen=True)
+class ControlParams:
+    """Joint velocity control, Section III-B, and the loop's rates (DESIGN.md)."""
+
+    dt_physics: float = _f(0.002, "chosen: 500 Hz physics, stable for Baxter's velocity servo", None, "s")
+    Ts_clik: float = _f(0.01, "chosen: 100 Hz, the rate of Baxter's joint velocity interface", "Ts_clik", "s")
+    Ts_mpc: float = _f(0.1, "chosen: 10 Hz, ten CLIK ticks per MPC solve; the T_s of eq. (13)", "Ts", "s")
+    rho1: float = _f(0.5, "paper (Section III-B): accuracy and speed weighted equally", "rho_1")
+    rho2: float = _f(0.5, "paper (Section III-B)", "rho_2")
+    K: float = _f(0.01, "paper (Section V, eq. 11): K = 0.01 I", "K", "1/s")
+    damping: float = _f(0.05, "chosen: bounds |qdot| by |xdot|/(2 lambda) near singularities", "lambda")
+    v_phys: float = _f(0.3, "chosen: the end-effector speed behind v = 1, a brisk but safe Baxter move", "v_phys", "m/s")
+    kv_servo: float = _f(50.0, "chosen: gain of MuJoCo's velocity actuators (tracks a step in < 50 ms)", None, "N m s/rad")
+
+    def __post_init__(self) -> None:
+        _finite(self)
+        _positive(self, "dt_physics", "Ts_clik", "Ts_mpc", "K", "damping", "v_phys", "kv_servo")
+        _unit_interval(self, "rho1", "rho2")
+        _sum_to_one(self, "rho1", "rho2")
+        ratio = self.Ts_clik / self.dt_physics
+        _check(abs(ratio - round(ratio)) < 1e-9, "ControlParams.Ts_clik",
+               "must be a whole number of physics steps", self.Ts_clik)
+        ratio = self.Ts_mpc / self.Ts_clik
+        _check(abs(ratio - round(ratio)) < 1e-9, "ControlParams.Ts_mpc",
+               "must be a whole number of CLIK ticks", self.Ts_mpc)
+
+
+@dataclass(frozen=True)
+class MPCParams:
+    """The pHRI MPC of eq. (15) and the trust-constrained MPC of eq. (23)."""
+
+    N: int = _f(15, "chosen: 1.5 s of look-ahead at 10 Hz, about one reach of the hand", "N")
+    Q: float = _f(1.0, "paper (Section IV-A): Q and R weighted equally", "Q")
+    R: float = _f(1.0, "paper (Section IV-A)", "R")
+    W: float = _f(1.0, "chosen: trust weighted like progress and speed", "W")
+    v_bar_R: float = _f(1.0, "paper (Section IV-A): normalised maximal path velocity", "v_bar_R")
+    T_min: float = _f(0.55, "chosen: below the trust of a lagging but moving robot", "T_min")
+    T_bar: float = _f(1.0, "chosen: trust is normalised to [0, 1]", "T_bar")
+    slack_penalty: float = _f(100.0, "chosen: exact-penalty weight on the trust slack, above any multiplier seen", None)
+    scp_iters: int = _f(2, "chosen: the linearisation of v_ref(S_R) settles in two passes", None)
+    solver: str = _f("CLARABEL", "chosen: interior point, robust on this small conic problem", None)
+
+    def __post_init__(self) -> None:
+        _finite(self)
+        _check(isinstance(self.N, int) and self.N >= 1, "MPCParams.N", "horizon must be an integer >= 1", self.N)
+        _positive(self, "v_bar_R", "slack_penalty")
+        _nonneg(self, "Q", "R", "W")
+        _check(self.Q + self.R > 0, "MPCParams.Q + R", "at least one weight must be > 0", self.Q + self.R)
+        _check(0.0 <= self.T_min < self.T_bar, "MPCParams.T_min", "must satisfy 0 <= T_min < T_bar", self.T_min)
+        _check(isinstance(self.scp_iters, int) and self.scp_iters >= 1, "MPCParams.scp_iters",
+               "must be an integer >= 1", self.scp_iters)
+        _check(self.solver in ("CLARABEL", "OSQP", "ECOS", "SCS"), "MPCParams.solver",
+               "must be one of CLARABEL, OSQP, ECOS, SCS", self.solver)
+
+
+@dataclass(frozen=True)
+class TrustParams:
+    """Performance models (21)–(22) and trust dynamics (20)."""
+
+    w1: float = _f(0.5, "chosen: lagging behind the robot and speed weighted equally", "w_1")
+    w2: float = _f(0.5, "chosen", "w_2")
+    w3: float = _f(0.5, "chosen: desynchronisation and speed weighted equally", "w_3")
+    w4: float = _f(0.5, "chosen", "w_4")
+    P_H_bar: float = _f(1.0, "paper (eq. 21)", "P_H_bar")
+    P_R_bar: float = _f(1.0, "paper (eq. 22)", "P_R_bar")
+    v_H_bar: float = _f(1.0, "chosen: a brisk reach peaks near 1 m/s", "v_H_bar", "m/s")
+    a: float = _f(0.8, "chosen: population mean; identified per participant (Section IV-C)", "a")
+    b: float = _f(0.1, "chosen: population mean; identified per participant", "b")
+    c: float = _f(0.1, "chosen: population mean; identified per participant", "c")
+    T0: float = _f(0.8, "chosen: initial trust after the training block", "T(0)")
+
+    def __post_init__(self) -> None:
+        _finite(self)
+        _unit_interval(self, "w1", "w2", "w3", "w4")
+        _sum_to_one(self, "w1", "w2")
+        _sum_to_one(self, "w3", "w4")
+        _positive(self, "P_H_bar", "P_R_bar", "v_H_bar")
+        _nonneg(self, "a", "b", "c")
+        _check(self.a < 1.0, "TrustParams.a", "must be < 1 so trust dynamics are stable", self.a)
+        _unit_interval(self, "T0")
+
+
+@dataclass(frozen=True)
+class RLSParams:
+    """Human hand velocity estimation, eqs. (16)–(19)."""
+
+    i: int = _f(2, "chosen: two past velocities (paper: i >= 1)", "i")
+    j: int = _f(1, "chosen: present and one past position (paper: j >= 1)", "j")
+    F0: float = _f(1e3, "chosen: large initial covariance, so RLS starts as batch least squares", "F(0)")
+    forgetting: float = _f(1.0, "chosen: 1 = the paper's plain RLS (eq. 18)", None)
+    eps: float = _f(1e-6, "chosen: termination tolerance on |theta(k) - theta(k-1)|", "epsilon")
+
+    def __post_init__(self) -> None:
+        _finite(self)
+        for n in ("i", "j"):
+            v = getattr(self, n)
+            _check(isinstance(v, int) and v >= 1, f"RLSParams.{n}", "must be an integer >= 1 (eq. 17)", v)
+        _positive(self, "F0", "eps")
+        _check(0.0 < self.forgetting <= 1.0, "RLSParams.forgetting", "must lie in (0, 1]", self.forgetting)
+
+
+@dataclass(frozen=True)
+class EmotionParams:
+    """Safety and efficiency indices of Section IV-D."""
+
+    L_S: float = _f(0.15, "chosen: 15 cm between gripper and hand, a hand's width plus tracking error", "L_S", "m")
+    L_E: float = _f(0.5, "paper (Section IV-D)", "L_E")
+
+    def __post_init__(self) -> None:
+        _finite(self)
+        _positive(self, "L_S", "L_E")
+
+
+@dataclass(frozen=True)
+class PathSelectionParams:
+    """Trust lookup table of Section III-A: T_avg below the threshold selects the safe path."""
+
+    T_safe: float = _f(0.7, "chosen: between T_min and the trust of a well-synchronised trial", "T_avg threshold")
+    avg_window: int = _f(50, "chosen: T_avg is the mean of the last 5 s of MPC ticks", None)
+
+    def __post_init__(self) -> None:
+        _finite(self)
+        _unit_interval(self, "T_safe")
+        _check(isinstance(self.avg_window, int) and self.avg_window >= 1, "PathSelectionParams.avg_window",
+               "must be an integer >= 1", self.avg_window)
+
+
+@dataclass(frozen=True)
+class MocapParams:
+    """Motion capture (Section V-C: PhaseSpace)."""
+
+    rate: float = _f(100.0, "chosen: 100 Hz, within PhaseSpace's range", None, "Hz")
+    noise: float = _f(0.002, "chosen: 2 mm, an active-marker system's typical jitter", None, "m")
+    dropout: float = _f(0.01, "chosen: 1 % of frames lost to occlusion", None)
+
+    def __post_init__(self) -> None:
+        _finite(self)
+        _positive(self, "rate")
+        _nonneg(self, "noise")
+        _check(0.0 <= self.dropout < 1.0, "MocapParams.dropout", "must lie in [0, 1)", self.dropout)
+
+
+@dataclass(frozen=True)
+class CellParams:
+    """Layout of the hybrid cell (Fig. 1b, Fig. 3), in Baxter's ``base`` frame (x ahead, y left, z up)."""
+
+    table_top_z: float = _f(-0.20, "chosen: a work bench at Baxter's waist, below the arm mounts", None, "m")
+    shared_ws: tuple = _f((0.85, 0.20, -0.10), "chosen: across the table from Baxter, reachable by the left arm", None, "m")
+    robot_bin: tuple = _f((0.55, 0.80, -0.10), "chosen: on Baxter's left, out of the worker's reach", None, "m")
+    human_bin: tuple = _f((1.10, 0.70, -0.15), "chosen: on the worker's side of the table", None, "m")
+    human_ws: tuple = _f((0.98, 0.22, -0.15), "chosen: where the worker puts the face plate, beside the robot's place point", None, "m")
+
+    def __post_init__(self) -> None:
+        _finite(self)
+        for n in ("shared_ws", "robot_bin", "human_bin", "human_ws"):
+            v = getattr(self, n)
+            _check(isinstance(v, tuple) and len(v) == 3, f"CellParams.{n}", "must be a 3-tuple (x, y, z)", v)
+            _check(v[2] > self.table_top_z, f"CellParams.{n}", "must lie above the table top", v)
+
+
+@dataclass(frozen=True)
+class Params:
+    """All parameter groups together; pass one object through the loop."""
+
+    task: TaskParams = field(default_factory=TaskParams)
+    control: ControlParams = field(default_factory=ControlParams)
+    mpc: MPCParams = field(default_factory=MPCParams)
+    trust: TrustParams = field(default_factory=TrustParams)
+    rls: RLSParams = field(default_factory=RLSParams)
+    emotion: EmotionParams = field(default_factory=EmotionParams)
+    paths: PathSelectionParams = field(default_factory=PathSelectionParams)
+    mocap: MocapParams = field(default_factory=MocapParams)
+    cell: CellParams = field(default_factory=CellParams)
+
+    def __post_init__(self) -> None:
+        kinds = {"task": TaskParams, "control": ControlParams, "mpc": MPCParams, "trust": TrustParams,
+                 "rls": RLSParams, "emotion": EmotionParams, "paths": PathSelectionParams,
+                 "mocap": MocapParams, "cell": CellParams}
+        for name, kind in kinds.items():
+            val = getattr(self, name)
+            _check(isinstance(val, kind), f"Params.{name}", f"must be a {kind.__name__}", val)
+
+    def rows(self) -> Iterator[dict]:
+        """One row per parameter: group, name, symbol, value, unit, source (for the book's table)."""
+        for group in dataclasses.fields(self):
+            obj = getattr(self, group.name)
+            for f in dataclasses.fields(obj):
+                yield {"group": group.name, "name": f.name, "symbol": f.metadata.get("symbol") or "",
+                       "value": getattr(obj, f.name), "unit": f.metadata.get("unit", ""),
+                       "source": f.metadata.get("source", "")}
+
+    def table(self):
+        """The parameter table as a pandas DataFrame."""
+        import pandas as pd
+
+        return pd.DataFrame(list(self.rows()))
+
+    def to_dict(self) -> dict:
+        """Flat ``{symbol or group.name: value}`` mapping, for ``params.json`` of a trial."""
+        out = {}
+        for row in self.rows():
+            key = row["symbol"] or f"{row['group']}.{row['name']}"
+            if key in out:
+                key = f"{row['group']}.{row['name']}"
+            out[key] = row["value"]
+        return out
+
+
+DEFAULT = Params()
