@@ -113,6 +113,7 @@ class MPCParams:
     N: int = _f(15, "chosen: 1.5 s of look-ahead at 10 Hz, about one reach of the hand", "N")
     Q: float = _f(1.0, "paper (Section IV-A): Q and R weighted equally", "Q")
     R: float = _f(1.0, "paper (Section IV-A)", "R")
+    S_scale: float = _f(0.05, "chosen: the progress gap is weighed in units of 0.05 (a fifth of one path at r = 2), so equal Q and R have equal effect (Section IV-A)", "S_scale")
     W: float = _f(1.0, "chosen: trust weighted like progress and speed", "W")
     v_bar_R: float = _f(1.0, "paper (Section IV-A): normalised maximal path velocity", "v_bar_R")
     T_min: float = _f(0.55, "chosen: below the trust of a lagging but moving robot", "T_min")
@@ -124,7 +125,7 @@ class MPCParams:
     def __post_init__(self) -> None:
         _finite(self)
         _check(isinstance(self.N, int) and self.N >= 1, "MPCParams.N", "horizon must be an integer >= 1", self.N)
-        _positive(self, "v_bar_R", "slack_penalty")
+        _positive(self, "v_bar_R", "slack_penalty", "S_scale")
         _nonneg(self, "Q", "R", "W")
         _check(self.Q + self.R > 0, "MPCParams.Q + R", "at least one weight must be > 0", self.Q + self.R)
         _check(0.0 <= self.T_min < self.T_bar, "MPCParams.T_min", "must satisfy 0 <= T_min < T_bar", self.T_min)
@@ -139,9 +140,9 @@ class TrustParams:
     """Performance models (21)–(22) and trust dynamics (20)."""
 
     w1: float = _f(0.5, "chosen: lagging behind the robot and speed weighted equally", "w_1")
-    w2: float = _f(0.5, "chosen", "w_2")
+    w2: float = _f(0.5, "chosen: see w1", "w_2")
     w3: float = _f(0.5, "chosen: desynchronisation and speed weighted equally", "w_3")
-    w4: float = _f(0.5, "chosen", "w_4")
+    w4: float = _f(0.5, "chosen: see w3", "w_4")
     P_H_bar: float = _f(1.0, "paper (eq. 21)", "P_H_bar")
     P_R_bar: float = _f(1.0, "paper (eq. 22)", "P_R_bar")
     v_H_bar: float = _f(1.0, "chosen: a brisk reach peaks near 1 m/s", "v_H_bar", "m/s")
@@ -194,16 +195,40 @@ class EmotionParams:
 
 @dataclass(frozen=True)
 class PathSelectionParams:
-    """Trust lookup table of Section III-A: T_avg below the threshold selects the safe path."""
+    """Trust lookup table of Section III-A: T_avg below the threshold selects the safe path.
+
+    ``table`` rows are ``(T_low, kind)`` sorted by ``T_low``: a row applies from its ``T_low``
+    up to the next row's; T_avg under the first ``T_low`` takes the first (most cautious) row.
+    ``kind`` names paths ``fwd_<kind>`` / ``bwd_<kind>`` of ``hrc.paths.library``. ``None`` is
+    the paper's two-row table: ``((0.0, "safe"), (T_safe, "efficient"))``.
+    """
 
     T_safe: float = _f(0.7, "chosen: between T_min and the trust of a well-synchronised trial", "T_avg threshold")
     avg_window: int = _f(50, "chosen: T_avg is the mean of the last 5 s of MPC ticks", None)
+    table: tuple | None = _f(None, "chosen: None = two rows split at T_safe (the paper gives no table)", None)
+
+    @property
+    def rows(self) -> tuple:
+        """The lookup table as ``((T_low, kind), ...)``, thresholds strictly increasing."""
+        return ((0.0, "safe"), (self.T_safe, "efficient")) if self.table is None else self.table
 
     def __post_init__(self) -> None:
         _finite(self)
         _unit_interval(self, "T_safe")
         _check(isinstance(self.avg_window, int) and self.avg_window >= 1, "PathSelectionParams.avg_window",
                "must be an integer >= 1", self.avg_window)
+        if self.table is not None:
+            t = self.table
+            _check(isinstance(t, tuple) and len(t) >= 1, "PathSelectionParams.table",
+                   "must be a non-empty tuple of (T_low, kind) rows", t)
+            for row in t:
+                _check(isinstance(row, tuple) and len(row) == 2 and isinstance(row[0], (int, float))
+                       and not isinstance(row[0], bool) and math.isfinite(row[0])
+                       and isinstance(row[1], str) and row[1].isidentifier(),
+                       "PathSelectionParams.table", "rows must be (finite T_low, identifier kind)", row)
+            lows = [row[0] for row in t]
+            _check(all(x < y for x, y in zip(lows, lows[1:])), "PathSelectionParams.table",
+                   "thresholds T_low must be strictly increasing", lows)
 
 
 @dataclass(frozen=True)
