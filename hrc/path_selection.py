@@ -1,0 +1,56 @@
+"""Trust-based path selection (Section III-A, Section IV-C, Algorithm 2).
+
+A lookup table maps ranges of the average trust ``T_avg`` to a path kind: low trust (poor human
+or robot performance, more chance of a collision) selects the conservative ``safe`` path, high
+trust the shorter ``efficient`` one. The table is ``params.paths.rows``: ``(T_low, kind)`` rows
+sorted by ``T_low``; a row holds from its ``T_low`` (inclusive) to the next row's (exclusive).
+
+The choice is made **only at the ends of a path** (Algorithm 2, lines 5, 11 and 15): after the
+pick at the robot bin (``choose_path_bwd``) and after the place in the shared workspace
+(``choose_path_fwd``). ``hrc.trial`` calls these functions there and nowhere else, so the robot
+never switches paths mid-travel.
+"""
+from __future__ import annotations
+
+import math
+
+from .params import DEFAULT, Params
+
+
+def path_kind(T_avg: float, params: Params = DEFAULT) -> str:
+    """The table's path kind for ``T_avg`` (e.g. ``"safe"`` or ``"efficient"``)."""
+    try:
+        t = float(T_avg)
+    except (TypeError, ValueError):
+        raise ValueError(f"T_avg = {T_avg!r} is invalid: must be a number") from None
+    if not math.isfinite(t):
+        raise ValueError(f"T_avg = {T_avg!r} is invalid: must be finite (not NaN or inf)")
+    rows = params.paths.rows
+    kind = rows[0][1]
+    for low, k in rows:
+        if t >= low:
+            kind = k
+        else:
+            break
+    return kind
+
+
+def choose_path_fwd(T_avg: float, params: Params = DEFAULT) -> str:
+    """Key of ``hrc.paths.library`` for the travel shared workspace -> robot bin: ``"fwd_<kind>"``."""
+    return f"fwd_{path_kind(T_avg, params)}"
+
+
+def choose_path_bwd(T_avg: float, params: Params = DEFAULT) -> str:
+    """Key of ``hrc.paths.library`` for the travel robot bin -> shared workspace: ``"bwd_<kind>"``."""
+    return f"bwd_{path_kind(T_avg, params)}"
+
+
+def table_frame(params: Params = DEFAULT):
+    """The lookup table as a DataFrame (T_avg from, T_avg to, forward path, backward path)."""
+    import pandas as pd
+
+    rows = params.paths.rows
+    highs = [r[0] for r in rows[1:]] + [math.inf]
+    return pd.DataFrame([{"T_avg from": lo if i else -math.inf, "T_avg below": hi,
+                          "forward": f"fwd_{k}", "backward": f"bwd_{k}"}
+                         for i, ((lo, k), hi) in enumerate(zip(rows, highs))])

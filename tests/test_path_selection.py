@@ -1,0 +1,65 @@
+"""Trust-based path selection (Section III-A, Algorithm 2): thresholds of the lookup table."""
+import dataclasses
+import math
+
+import pytest
+
+from hrc.params import DEFAULT, Params, PathSelectionParams
+from hrc.path_selection import choose_path_bwd, choose_path_fwd, path_kind, table_frame
+
+
+def _with_table(table):
+    return dataclasses.replace(DEFAULT, paths=PathSelectionParams(table=table))
+
+
+def test_default_table_switches_at_T_safe():
+    T_safe = DEFAULT.paths.T_safe
+    assert T_safe == 0.7
+    assert choose_path_fwd(0.6999) == "fwd_safe"
+    assert choose_path_fwd(0.7) == "fwd_efficient"        # the threshold itself belongs to the upper row
+    assert choose_path_bwd(0.6999) == "bwd_safe"
+    assert choose_path_bwd(0.95) == "bwd_efficient"
+    assert choose_path_fwd(0.0) == "fwd_safe"
+    assert choose_path_fwd(-0.3) == "fwd_safe"            # below the table: most cautious row
+    assert choose_path_bwd(1.4) == "bwd_efficient"
+
+
+def test_threshold_follows_params():
+    p = dataclasses.replace(DEFAULT, paths=PathSelectionParams(T_safe=0.4))
+    assert choose_path_fwd(0.45, p) == "fwd_efficient"
+    assert choose_path_fwd(0.45) == "fwd_safe"
+
+
+def test_three_row_table():
+    p = _with_table(((0.0, "safe"), (0.5, "medium"), (0.8, "efficient")))
+    got = [path_kind(t, p) for t in (-1.0, 0.0, 0.49, 0.5, 0.79, 0.8, 1.0)]
+    assert got == ["safe", "safe", "safe", "medium", "medium", "efficient", "efficient"]
+    assert choose_path_bwd(0.6, p) == "bwd_medium"
+    df = table_frame(p)
+    assert list(df["forward"]) == ["fwd_safe", "fwd_medium", "fwd_efficient"]
+    assert list(df["T_avg below"])[:2] == [0.5, 0.8] and math.isinf(df["T_avg below"].iloc[-1])
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf"), None, "high"])
+def test_bad_T_avg_raises(bad):
+    with pytest.raises(ValueError, match="T_avg"):
+        choose_path_fwd(bad)
+
+
+@pytest.mark.parametrize("table", [
+    (),
+    ((0.5, "safe"), (0.5, "efficient")),             # not strictly increasing
+    ((0.8, "efficient"), (0.2, "safe")),             # unsorted
+    ((0.0, "safe"), (float("nan"), "efficient")),
+    ((0.0, "no spaces"),),
+])
+def test_bad_table_raises(table):
+    with pytest.raises(ValueError, match="PathSelectionParams.table"):
+        PathSelectionParams(table=table)
+
+
+def test_keys_exist_in_path_library():
+    paths = pytest.importorskip("hrc.paths")
+    lib = paths.library(DEFAULT)
+    for t in (0.2, 0.9):
+        assert choose_path_fwd(t) in lib and choose_path_bwd(t) in lib

@@ -1,0 +1,132 @@
+"""Trust model: eqs. (20)-(22) against hand-computed values, v_ref(S) properties."""
+import dataclasses
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from hrc import trust
+from hrc.params import DEFAULT, TrustParams
+from hrc.trust import (TrustState, human_performance, robot_performance, trust_step, v_ref,
+                       v_ref_slope)
+
+TP = DEFAULT.trust  # w1 = w2 = w3 = w4 = 0.5, P_bar = 1, v_H_bar = 1 m/s
+
+
+# ---------------------------------------------------------------- eq. (21)
+def test_human_performance_by_hand():
+    # robot leads by 0.2: 1 - 0.5*0.2 - 0.5*|0.5 - 0.3| = 0.8
+    assert human_performance(0.6, 0.4, 0.5, 0.3, TP) == pytest.approx(0.8, abs=1e-12)
+    # human leads: the lag term is switched off by H: 1 - 0.5*0.2 = 0.9
+    assert human_performance(0.4, 0.6, 0.5, 0.3, TP) == pytest.approx(0.9, abs=1e-12)
+    # other weights and v_H_bar = 2 m/s: 1 - 0.3*0.5 - 0.7*|1.0/2 - 0.4| = 0.78
+    tp = TrustParams(w1=0.3, w2=0.7, v_H_bar=2.0)
+    assert human_performance(0.7, 0.2, 1.0, 0.4, tp) == pytest.approx(0.78, abs=1e-12)
+
+
+def test_heaviside_switch_at_equal_progress():
+    S_H, vh, vr = 0.5, 0.2, 0.2                       # speed term 0
+    at = human_performance(S_H, S_H, vh, vr, TP)
+    assert at == 1.0                                  # H(0) = 0 and the gap is 0 anyway
+    eps = 1e-4
+    right = human_performance(S_H + eps, S_H, vh, vr, TP)   # robot just ahead: slope -w1
+    left = human_performance(S_H - eps, S_H, vh, vr, TP)    # robot just behind: slope 0
+    assert (right - at) / eps == pytest.approx(-TP.w1, abs=1e-9)
+    assert left == at
+    # vectorised across the switch
+    got = human_performance(np.array([0.3, 0.5, 0.7]), 0.5, vh, vr, TP)
+    np.testing.assert_allclose(got, [1.0, 1.0, 0.9], atol=1e-12)
+
+
+# ---------------------------------------------------------------- eq. (22)
+def test_robot_performance_by_hand():
+    # |S_R - S_H| counts both ways: 1 - 0.5*0.2 - 0.5*|0.5 - 0.3| = 0.8
+    assert robot_performance(0.6, 0.4, 0.5, 0.3, TP) == pytest.approx(0.8, abs=1e-12)
+    assert robot_performance(0.4, 0.6, 0.5, 0.3, TP) == pytest.approx(0.8, abs=1e-12)
+    # v_bar_R = 2: 1 - 0.5*0 - 0.5*|1.0/2 - 0.9| = 0.8
+    assert robot_performance(1.0, 1.0, 1.0, 0.9, TP, v_bar_R=2.0) == pytest.approx(0.8, abs=1e-12)
+    tp = TrustParams(w3=0.8, w4=0.2)
+    # 1 - 0.8*0.25 - 0.2*|0 - 0.5| = 0.7
+    assert robot_performance(0.25, 0.5, 0.0, 0.5, tp) == pytest.approx(0.7, abs=1e-12)
+
+
+@pytest.mark.parametrize("fn", [human_performance, robot_performance])
+def test_performance_rejects_nan(fn):
+    with pytest.raises(ValueError, match="must be finite"):
+        fn(np.nan, 0.2, 0.3, 0.4, TP)
+
+
+# ---------------------------------------------------------------- eq. (20)
+def test_trust_step_by_hand():
+    # 0.8*0.8 + 0.1*0.5 + 0.1*1.0 = 0.79
+    assert trust_step(0.8, 0.5, 1.0, 0.8, 0.1, 0.1) == pytest.approx(0.79, abs=1e-12)
+    np.testing.assert_allclose(trust_step(np.array([0.0, 1.0]), 1.0, 0.0, 0.5, 0.2, 0.3), [0.2, 0.7])
+    with pytest.raises(ValueError, match="T_prev"):
+        trust_step(np.nan, 0.5, 0.5, 0.8, 0.1, 0.1)
+    with pytest.raises(ValueError, match="a = "):
+        trust_step(0.5, 0.5, 0.5, float("nan"), 0.1, 0.1)
+
+
+def test_trust_recursion_matches_closed_form():
+    # constant performances p_R, p_H: T(k) = a^k T0 + (1 - a^k)/(1 - a) (b p_R + c p_H)
+    a, b, c, T0, pR, pH = 0.7, 0.2, 0.05, 0.3, 0.9, 0.6
+    T = T0
+    for k in range(1, 40):
+        T = trust_step(T, pR, pH, a, b, c)
+        assert T == pytest.approx(a**k * T0 + (1 - a**k) / (1 - a) * (b * pR + c * pH), abs=1e-12)
+
+
+def test_trust_state_indexing_and_average():
+    p = dataclasses.replace(DEFAULT, paths=dataclasses.replace(DEFAULT.paths, avg_window=3))
+    st_ = TrustState(p)
+    a, b, c, T0 = TP.a, TP.b, TP.c, TP.T0
+    # T(1) uses P(0) = P_bar = 1, whatever the tick-0 inputs: 0.8*0.8 + 0.1 + 0.1 = 0.84
+    assert st_.update(0.6, 0.4, 0.5, 0.3) == pytest.approx(0.84, abs=1e-12)
+    PR1 = 1 - 0.5 * 0.2 - 0.5 * abs(0.5 - v_ref(0.6))
+    PH1 = 1 - 0.5 * 0.2 - 0.5 * abs(0.3 - v_ref(0.4))
+    assert (st_.P_R, st_.P_H) == pytest.approx((PR1, PH1), abs=1e-12)
+    T2 = a * 0.84 + b * PR1 + c * PH1
+    assert st_.update(0.6, 0.6, 0.0, 0.0) == pytest.approx(T2, abs=1e-12)
+    assert st_.T_avg == pytest.approx((T0 + 0.84 + T2) / 3, abs=1e-12)
+    st_.update(0.6, 0.6, 0.0, 0.0)
+    assert st_.T_avg == pytest.approx((0.84 + T2 + st_.T) / 3, abs=1e-12)   # window of 3
+    with pytest.raises(ValueError, match="a < 1"):
+        TrustState(DEFAULT, a=1.0)
+
+
+# ---------------------------------------------------------------- v_ref(S)
+def test_v_ref_in_unit_interval_and_periodic():
+    S = np.linspace(0, 3, 3001)
+    v = v_ref(S)
+    assert v.shape == S.shape and v.min() >= 0.0 and v.max() <= 1.0
+    np.testing.assert_allclose(v_ref(S + 1.0), v, atol=1e-12)
+    np.testing.assert_allclose(v_ref(S + 7.0), v, atol=1e-9)
+    assert isinstance(v_ref(0.3), float)
+    with pytest.raises(ValueError, match="S must be finite"):
+        v_ref([0.1, np.nan])
+
+
+def test_v_ref_smooth_slope_matches_finite_difference():
+    S = np.linspace(0, 1, 101)
+    h = 1e-6
+    fd = (v_ref(S + h) - v_ref(S - h)) / (2 * h)
+    np.testing.assert_allclose(v_ref_slope(S), fd, atol=1e-6)
+    # smooth: the slope itself is continuous (second differences small on a fine grid)
+    g = np.linspace(0, 1, 20001)
+    assert np.max(np.abs(np.diff(v_ref_slope(g)))) < 0.05
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.floats(min_value=0.0, max_value=50.0))
+def test_v_ref_property_range(S):
+    v = v_ref(S)
+    assert 0.0 <= v <= 1.0
+    assert v == pytest.approx(v_ref(S % 1.0), abs=1e-9)
+
+
+def test_v_ref_asset_out_of_range_is_rejected(tmp_path):
+    f = tmp_path / "bad.json"
+    f.write_text('{"period": 1.0, "a0": 0.9, "cos": [0.3], "sin": [0.0]}')
+    with pytest.raises(ValueError, match="leave \\[0, 1\\]"):
+        trust.load_v_ref(str(f))
