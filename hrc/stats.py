@@ -1,0 +1,339 @@
+"""Statistics of the user study (Section VI-B): one-way repeated-measures ANOVA per measure.
+
+For each measure the paper runs a one-way RM-ANOVA over the four conditions, tests sphericity
+with Mauchly's test, applies the Greenhouse–Geisser correction when sphericity is violated,
+reports partial eta squared and Bonferroni-adjusted paired t-tests. This module does the same
+with pingouin, cross-checks the uncorrected F with statsmodels ``AnovaRM`` and carries a plain
+numpy version of every statistic (sums of squares, GG epsilon, Mauchly's W) for the tests.
+
+Input is a tidy table: one row per participant x condition with columns ``participant``,
+``condition`` (``"C1"``..``"C4"``) and one column per measure. Everything is validated up
+front: a bad table raises ``ValueError`` naming the rule, never a traceback from pingouin.
+"""
+from __future__ import annotations
+
+import itertools
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from scipy import stats as _sps
+
+CONDITIONS = ("C1", "C2", "C3", "C4")
+"""C1 manual, C2 pHRI, C3 pHRI + trust, C4 pHRI + trust + emotion (Section V-A)."""
+
+MEASURES = {
+    "workload": "workload_tlx",
+    "trust": "trust_jian",
+    "usability": "usability_ibm",
+    "velocity": "v_avg",
+    "assembly_time": "assembly_time_s",
+}
+"""The five dependent variables of Section V-B: name -> column of the study table."""
+
+ALPHA = 0.05
+ASSETS = Path(__file__).resolve().parent.parent / "assets"
+SUBJECT, WITHIN = "participant", "condition"
+
+
+# --------------------------------------------------------------------------- validation
+def wide(df: pd.DataFrame, dv: str) -> pd.DataFrame:
+    """Validate a tidy table for measure ``dv`` and return it wide (participants x conditions).
+
+    Rules: a DataFrame with columns ``participant``, ``condition`` and ``dv``; conditions among
+    C1..C4 (at least 2 of them); ``dv`` numeric and finite; at least 2 participants; every
+    participant has every condition exactly once (balanced).
+    """
+    if not isinstance(df, pd.DataFrame):
+        raise ValueError(f"df must be a pandas DataFrame, got {type(df).__name__}")
+    missing = [c for c in (SUBJECT, WITHIN, dv) if c not in df.columns]
+    if missing:
+        raise ValueError(f"df is missing column(s) {missing}; need '{SUBJECT}', '{WITHIN}' and the measure '{dv}'")
+    unknown = sorted(set(map(str, df[WITHIN].unique())) - set(CONDITIONS))
+    if unknown:
+        raise ValueError(f"condition has unknown value(s) {unknown}: must be one of {list(CONDITIONS)}")
+    try:
+        vals = pd.to_numeric(df[dv], errors="raise").astype(float)
+    except (ValueError, TypeError) as exc:
+        raise ValueError(f"measure '{dv}' must be numeric: {exc}") from None
+    bad = ~np.isfinite(vals.to_numpy())
+    if bad.any():
+        who = df.loc[bad, [SUBJECT, WITHIN]].astype(str).agg("/".join, axis=1).tolist()
+        raise ValueError(f"measure '{dv}' has NaN or infinite values (participant/condition: {who[:5]}"
+                         f"{' ...' if len(who) > 5 else ''}); drop or impute them first")
+    d = df[[SUBJECT, WITHIN]].copy()
+    d["_v"] = vals.to_numpy()
+    dup = d.duplicated([SUBJECT, WITHIN])
+    if dup.any():
+        who = d.loc[dup, [SUBJECT, WITHIN]].astype(str).agg("/".join, axis=1).tolist()
+        raise ValueError(f"unbalanced table: participant/condition pair(s) {who[:5]} appear more than once")
+    n = d[SUBJECT].nunique()
+    if n < 2:
+        raise ValueError(f"need at least 2 participants for a repeated-measures ANOVA, got {n}")
+    levels = [c for c in CONDITIONS if c in set(d[WITHIN])]
+    if len(levels) < 2:
+        raise ValueError(f"need at least 2 conditions, got {levels}")
+    w = d.pivot(index=SUBJECT, columns=WITHIN, values="_v").reindex(columns=levels)
+    if w.isna().any().any():
+        gaps = [f"{w.index[int(p)]}/{levels[int(c)]}" for p, c in zip(*np.where(w.isna().to_numpy()))]
+        raise ValueError(f"unbalanced table: every participant needs every condition {levels}; "
+                         f"missing participant/condition {gaps[:5]}{' ...' if len(gaps) > 5 else ''}")
+    return w
+
+
+# --------------------------------------------------------------------------- numpy reference
+def rm_anova_numpy(Y: np.ndarray) -> dict:
+    """One-way RM-ANOVA from sums of squares; ``Y`` is participants x conditions.
+
+    SS_total = SS_condition + SS_subject + SS_error; F = (SS_cond / (k-1)) / (SS_err / ((n-1)(k-1)));
+    partial eta squared = SS_cond / (SS_cond + SS_err).
+    """
+    Y = np.asarray(Y, float)
+    n, k = Y.shape
+    g = Y.mean()
+    ss_cond = n * ((Y.mean(axis=0) - g) ** 2).sum()
+    ss_subj = k * ((Y.mean(axis=1) - g) ** 2).sum()
+    ss_tot = ((Y - g) ** 2).sum()
+    ss_err = ss_tot - ss_cond - ss_subj
+    df1, df2 = k - 1, (n - 1) * (k - 1)
+    F = (ss_cond / df1) / (ss_err / df2)
+    return {"SS_condition": ss_cond, "SS_subject": ss_subj, "SS_error": ss_err, "df1": df1, "df2": df2,
+            "F": F, "p_unc": float(_sps.f.sf(F, df1, df2)), "eta2p": ss_cond / (ss_cond + ss_err)}
+
+
+def gg_epsilon_numpy(Y: np.ndarray) -> float:
+    """Greenhouse–Geisser epsilon from the double-centred covariance matrix S_c = C S C:
+    eps = tr(S_c)^2 / ((k-1) tr(S_c^2)), between 1/(k-1) and 1."""
+    Y = np.asarray(Y, float)
+    k = Y.shape[1]
+    S = np.cov(Y, rowvar=False)
+    C = np.eye(k) - np.full((k, k), 1.0 / k)
+    Sc = C @ S @ C
+    return float(np.trace(Sc) ** 2 / ((k - 1) * np.trace(Sc @ Sc)))
+
+
+def mauchly_numpy(Y: np.ndarray) -> dict:
+    """Mauchly's sphericity test with orthonormal contrasts M: W = det(M'SM) / (tr(M'SM)/p)^p,
+    chi2 = -(n-1) (1 - (2p^2+p+2)/(6p(n-1))) ln W with p = k-1 and p(p+1)/2 - 1 degrees of freedom."""
+    Y = np.asarray(Y, float)
+    n, k = Y.shape
+    p = k - 1
+    Q, _ = np.linalg.qr(np.eye(k) - np.full((k, k), 1.0 / k))
+    M = Q[:, :p]                          # orthonormal basis of the contrasts (columns sum to 0)
+    T = M.T @ np.cov(Y, rowvar=False) @ M
+    W = float(np.linalg.det(T) / (np.trace(T) / p) ** p)
+    f = 1 - (2 * p * p + p + 2) / (6 * p * (n - 1))
+    chi2 = float(-(n - 1) * f * math.log(W)) if W > 0 else math.inf
+    dof = p * (p + 1) // 2 - 1
+    p1 = float(_sps.chi2.sf(chi2, dof))
+    # second-order (Anderson) correction as in R's mauchly.test and pingouin (R puts k in the 3k term)
+    w2 = (p + 2) * (p - 1) * (p - 2) * (2 * p**3 + 6 * p**2 + 3 * k + 2) / (288 * ((n - 1) * p * f) ** 2)
+    p2 = p1 + w2 * (float(_sps.chi2.sf(chi2, dof + 4)) - p1)
+    return {"W": W, "chi2": chi2, "dof": dof, "p": p1, "p_second_order": p2}
+
+
+# --------------------------------------------------------------------------- the pipeline
+def rm_anova(df: pd.DataFrame, dv: str, alpha: float = ALPHA) -> dict:
+    """One-way RM-ANOVA of measure ``dv`` over condition (pingouin), Section VI-B.
+
+    Returns F, df1, df2, p_unc, eta2p (partial), Mauchly's W, chi2, its df and p (pingouin's, with
+    R's second-order term; ``mauchly_p_first_order`` is the plain chi2 tail SPSS prints), the GG epsilon,
+    the GG-corrected df and p, ``sphericity_violated`` (Mauchly p < alpha), ``correction`` (the
+    one that applies: ``"greenhouse-geisser"`` when violated, else ``"none"``), ``p`` (the p that
+    applies) and ``significant`` (p < alpha).
+    """
+    import pingouin as pg
+
+    w = wide(df, dv)
+    n, k = w.shape
+    long = w.reset_index().melt(id_vars=SUBJECT, var_name=WITHIN, value_name=dv)
+    aov = pg.rm_anova(data=long, dv=dv, within=WITHIN, subject=SUBJECT, correction=True,
+                      detailed=False, effsize="np2").iloc[0]
+    F, df1, df2 = float(aov["F"]), float(aov["ddof1"]), float(aov["ddof2"])
+    eps = float(pg.epsilon(long, dv=dv, within=WITHIN, subject=SUBJECT, correction="gg"))
+    testable = k > 2 and n > k - 1       # Mauchly needs a non-singular contrast covariance
+    if testable:
+        sph = pg.sphericity(long, dv=dv, within=WITHIN, subject=SUBJECT)
+        W, chi2, dof, p_sph = float(sph.W), float(sph.chi2), int(sph.dof), float(sph.pval)
+        violated = bool(p_sph < alpha)
+    else:                                # k = 2: sphericity holds trivially; n <= k-1: untestable
+        W, chi2, dof, p_sph, violated = None, None, None, None, False
+    p_unc = float(aov["p_unc"])
+    p_gg = float(_sps.f.sf(F, df1 * eps, df2 * eps))
+    p = p_gg if violated else p_unc
+    return {"measure": dv, "n": n, "k": k, "F": F, "df1": df1, "df2": df2, "p_unc": p_unc,
+            "eta2p": float(aov["np2"]), "mauchly_W": W, "mauchly_chi2": chi2, "mauchly_df": dof,
+            "mauchly_p": p_sph, "mauchly_p_first_order": None if chi2 is None else float(_sps.chi2.sf(chi2, dof)),
+            "sphericity_violated": violated, "gg_epsilon": eps,
+            "df1_gg": df1 * eps, "df2_gg": df2 * eps, "p_gg": p_gg,
+            "correction": "greenhouse-geisser" if violated else "none", "p": p,
+            "df1_applied": df1 * eps if violated else df1, "df2_applied": df2 * eps if violated else df2,
+            "significant": bool(p < alpha)}
+
+
+def eta2p_from_F(F: float, df1: float, df2: float) -> float:
+    """Partial eta squared from a reported F: eta2p = F df1 / (F df1 + df2) (any df, corrected or not)."""
+    return F * df1 / (F * df1 + df2)
+
+
+def posthoc(df: pd.DataFrame, dv: str, alpha: float = ALPHA) -> pd.DataFrame:
+    """Bonferroni-adjusted paired t-tests between every pair of conditions (pingouin ``pairwise_tests``).
+
+    Columns A, B, mean_A, mean_B, T, dof, p_unc, p_bonf, significant (p_bonf < alpha).
+    """
+    import pingouin as pg
+
+    w = wide(df, dv)
+    long = w.reset_index().melt(id_vars=SUBJECT, var_name=WITHIN, value_name=dv)
+    pt = pg.pairwise_tests(data=long, dv=dv, within=WITHIN, subject=SUBJECT, padjust="bonf")
+    means = w.mean()
+    out = pd.DataFrame({"A": pt["A"].astype(str), "B": pt["B"].astype(str)})
+    out["mean_A"] = out["A"].map(means).astype(float)
+    out["mean_B"] = out["B"].map(means).astype(float)
+    out["T"] = pt["T"].astype(float).to_numpy()
+    out["dof"] = pt["dof"].astype(float).to_numpy()
+    out["p_unc"] = pt["p_unc"].astype(float).to_numpy()
+    out["p_bonf"] = pt["p_corr"].astype(float).to_numpy()
+    out["significant"] = out["p_bonf"] < alpha
+    return out.reset_index(drop=True)
+
+
+def condition_summary(df: pd.DataFrame, dv: str) -> pd.DataFrame:
+    """Per condition: n, mean, SD, SE = SD / sqrt(n), and the t-based 95 % CI of the mean (Fig. 12)."""
+    w = wide(df, dv)
+    n = w.shape[0]
+    m, sd = w.mean(), w.std(ddof=1)
+    se = sd / math.sqrt(n)
+    t = _sps.t.ppf(0.975, n - 1)
+    return pd.DataFrame({"n": n, "mean": m, "sd": sd, "se": se, "ci95_low": m - t * se,
+                         "ci95_high": m + t * se}).rename_axis("condition")
+
+
+def anova_rm_statsmodels(df: pd.DataFrame, dv: str) -> dict:
+    """Cross-check: statsmodels ``AnovaRM`` (uncorrected F, df and p)."""
+    from statsmodels.stats.anova import AnovaRM
+
+    w = wide(df, dv)
+    long = w.reset_index().melt(id_vars=SUBJECT, var_name=WITHIN, value_name=dv)
+    t = AnovaRM(long, depvar=dv, subject=SUBJECT, within=[WITHIN]).fit().anova_table.iloc[0]
+    return {"F": float(t["F Value"]), "df1": float(t["Num DF"]), "df2": float(t["Den DF"]),
+            "p_unc": float(t["Pr > F"])}
+
+
+def anova_table(study_df: pd.DataFrame, measures: dict | None = None, alpha: float = ALPHA) -> pd.DataFrame:
+    """``rm_anova`` for every measure, one row each (written as ``anova.csv``)."""
+    measures = MEASURES if measures is None else measures
+    rows = []
+    for name, col in measures.items():
+        r = rm_anova(study_df, col, alpha=alpha)
+        rows.append({"name": name, **r})
+    return pd.DataFrame(rows).set_index("name")
+
+
+# --------------------------------------------------------------------------- against the paper
+def load_paper(path: str | Path | None = None) -> dict:
+    """The paper's Section VI-B numbers (``assets/paper_results.json``)."""
+    path = ASSETS / "paper_results.json" if path is None else Path(path)
+    with open(path) as fh:
+        return json.load(fh)
+
+
+def _pair(a: str, b: str) -> tuple:
+    return tuple(sorted((a, b)))
+
+
+def reproduction_table(study_df: pd.DataFrame, paper: dict | None = None, alpha: float = ALPHA) -> pd.DataFrame:
+    """Paper beside package for every number of Section VI-B, with a verdict per test.
+
+    Columns: measure, quantity, paper, package, test (True for a decision: omnibus significance,
+    sphericity, each Bonferroni pair, and for v_avg the 'mean within paper mean +- 2 spread' check),
+    agree (same decision; None for plain numbers). The paper's 'SD' is set beside the package's SE
+    (see the notes in the JSON); the paper's Mauchly df is the printed 2, the package's is 5.
+    """
+    paper = load_paper() if paper is None else paper
+    rows: list[dict] = []
+
+    def add(measure, quantity, pv, kv, test=False, agree=None):
+        rows.append({"measure": measure, "quantity": quantity, "paper": pv, "package": kv,
+                     "test": test, "agree": agree})
+
+    for name, spec in paper["measures"].items():
+        col = spec["column"]
+        if col not in study_df.columns:
+            raise ValueError(f"study_df has no column '{col}' for measure '{name}'")
+        a = rm_anova(study_df, col, alpha=alpha)
+        s = condition_summary(study_df, col)
+        ph = posthoc(study_df, col, alpha=alpha)
+        for c in s.index:
+            pm, psd = spec["mean"].get(c), spec["spread_printed_as_SD"].get(c)
+            add(name, f"mean {c}", pm, float(s.loc[c, "mean"]))
+            add(name, f"spread {c} (paper 'SD' vs package SE)", psd, float(s.loc[c, "se"]))
+            if name == "velocity" and pm is not None and psd is not None:
+                ok = abs(float(s.loc[c, "mean"]) - pm) <= 2 * psd
+                add(name, f"mean {c} within paper mean +- 2 spread", f"[{pm - 2 * psd:.3f}, {pm + 2 * psd:.3f}]",
+                    float(s.loc[c, "mean"]), True, bool(ok))
+        add(name, "F", spec["F"], a["F"])
+        add(name, "df1 (applied)", spec["df1"], a["df1_applied"])
+        add(name, "df2 (applied)", spec["df2"], a["df2_applied"])
+        add(name, "p (applied)", spec["p"], a["p"])
+        add(name, "eta2p", spec["eta2p"], a["eta2p"])
+        add(name, "Mauchly chi2", spec["mauchly_chi2"], a["mauchly_chi2"])
+        add(name, "Mauchly df (paper prints 2; 4 levels give 5)", spec["mauchly_df_printed"], a["mauchly_df"])
+        add(name, "Mauchly p", spec["mauchly_p"], a["mauchly_p"])
+        add(name, "GG epsilon", spec["gg_epsilon"], a["gg_epsilon"])
+        add(name, "omnibus significant", spec["significant"], a["significant"], True,
+            bool(spec["significant"]) == a["significant"])
+        add(name, "sphericity violated", spec["sphericity_violated"], a["sphericity_violated"], True,
+            bool(spec["sphericity_violated"]) == a["sphericity_violated"])
+        sig_paper = {_pair(*p) for p in spec["bonferroni_pairs"]}
+        for _, r in ph.iterrows():
+            pr = _pair(r["A"], r["B"])
+            ps = pr in sig_paper
+            add(name, f"Bonferroni {pr[0]}-{pr[1]} significant", ps, bool(r["significant"]), True,
+                ps == bool(r["significant"]))
+    return pd.DataFrame(rows)
+
+
+def verdicts(table: pd.DataFrame) -> pd.DataFrame:
+    """Per measure: number of tests, how many agree with the paper, and the ones that do not."""
+    t = table[table["test"]]
+    out = []
+    for m, g in t.groupby("measure", sort=False):
+        out.append({"measure": m, "tests": len(g), "agree": int(g["agree"].sum()),
+                    "disagree": "; ".join(g.loc[~g["agree"].astype(bool), "quantity"]) or "-"})
+    return pd.DataFrame(out).set_index("measure")
+
+
+def _fmt(v: Any) -> str:
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "-"
+    if isinstance(v, (bool, np.bool_)):
+        return "yes" if v else "no"
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    if isinstance(v, (float, np.floating)):
+        v = float(v)
+        return f"{v:.3g}" if abs(v) < 1e-3 and v != 0 else f"{v:.3f}"
+    return str(v)
+
+
+def to_markdown(table: pd.DataFrame) -> str:
+    """A reproduction (or any) table as GitHub markdown; verdicts shown as 'same' / 'DIFFERENT'."""
+    t = table.copy()
+    if "agree" in t.columns:
+        t["agree"] = [("" if not te else ("same" if a else "DIFFERENT"))
+                      for te, a in zip(t.get("test", [True] * len(t)), t["agree"])]
+        t = t.rename(columns={"agree": "verdict"}).drop(columns=[c for c in ("test",) if c in t.columns])
+    cols = list(t.columns)
+    lines = ["| " + " | ".join(cols) + " |", "|" + "|".join(["---"] * len(cols)) + "|"]
+    for _, r in t.iterrows():
+        lines.append("| " + " | ".join(_fmt(r[c]) for c in cols) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def all_pairs(conditions=CONDITIONS) -> list[tuple]:
+    """The k(k-1)/2 unordered condition pairs, in pingouin's order."""
+    return list(itertools.combinations(conditions, 2))
