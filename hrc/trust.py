@@ -195,3 +195,142 @@ class TrustState:
 
     def snapshot(self) -> dict:
         return {"T": self.T, "P_R": self.P_R, "P_H": self.P_H, "T_avg": self.T_avg}
+
+
+# --------------------------------------------------------------------------- identification
+REPORT_SCALE = (0, 100)
+"""Default per-product trust report: an integer on a 0–100 slider, mapped to [0, 1] by x/100.
+A 1–7 Likert answer ``(1, 7)`` maps by (x - 1)/6 and is much coarser (see chapter 06)."""
+
+
+def report_to_unit(report, scale: tuple = REPORT_SCALE):
+    """Map a report on the integer scale ``(lo, hi)`` to [0, 1]: ``(x - lo) / (hi - lo)``."""
+    lo, hi = scale
+    if not hi > lo:
+        raise ValueError(f"scale = {scale!r} is invalid: need hi > lo")
+    return _out((_arr(report, "report") - lo) / (hi - lo))
+
+
+def unit_to_report(T, scale: tuple = REPORT_SCALE):
+    """Round a trust in [0, 1] to the nearest integer of ``scale`` (clipped to its ends)."""
+    lo, hi = scale
+    return _out(np.clip(np.rint(lo + _arr(T, "T") * (hi - lo)), lo, hi))
+
+
+def _abc(participant) -> tuple[float, float, float]:
+    if all(hasattr(participant, k) for k in "abc"):
+        return float(participant.a), float(participant.b), float(participant.c)
+    a, b, c = (float(x) for x in participant)
+    return a, b, c
+
+
+def simulate_reports(participant, n_trials: int, rng: np.random.Generator, P_R_mean=None, P_H_mean=None,
+                     T0: float | None = None, noise: float = 0.03, scale: tuple = REPORT_SCALE,
+                     params: Params = DEFAULT):
+    """A training block of ``n_trials`` products and the trust reported after each (Section IV-C).
+
+    ``participant`` is an object with true ``a, b, c`` (``hrc.human.Participant``) or a tuple.
+    Per-product mean performances are given, or drawn ``P_R ~ U(0.3, 1)``, ``P_H ~ U(0.4, 1)``
+    (during training the robot's speed and path are varied, so performances vary and a, b, c are
+    identifiable). The latent trust follows eq. (20) per product with an equation error
+    ``N(0, noise^2)`` (trust drifts between reports), starting at ``T0`` (``params.trust.T0``);
+    the report is the latent trust rounded onto the integer ``scale``. Returns a DataFrame with
+    columns trial, P_R, P_H, T_true, report, T_report (the report mapped to [0, 1]).
+    """
+    import pandas as pd
+
+    if not isinstance(rng, np.random.Generator):
+        raise ValueError("rng must be a numpy.random.Generator")
+    if not (isinstance(n_trials, (int, np.integer)) and n_trials >= 2):
+        raise ValueError(f"n_trials = {n_trials!r} is invalid: must be an integer >= 2")
+    if not (math.isfinite(noise) and noise >= 0):
+        raise ValueError(f"noise = {noise!r} is invalid: must be finite and >= 0")
+    a, b, c = _abc(participant)
+    PR = rng.uniform(0.3, 1.0, n_trials) if P_R_mean is None else _arr(P_R_mean, "P_R_mean")
+    PH = rng.uniform(0.4, 1.0, n_trials) if P_H_mean is None else _arr(P_H_mean, "P_H_mean")
+    if PR.shape != (n_trials,) or PH.shape != (n_trials,):
+        raise ValueError(f"P_R_mean and P_H_mean must have shape ({n_trials},)")
+    w = rng.normal(0.0, noise, n_trials)
+    T = np.empty(n_trials)
+    T[0] = (params.trust.T0 if T0 is None else float(T0)) + w[0]
+    for j in range(1, n_trials):
+        T[j] = trust_step(T[j - 1], PR[j - 1], PH[j - 1], a, b, c) + w[j]
+    rep = unit_to_report(T, scale)
+    return pd.DataFrame({"trial": np.arange(1, n_trials + 1), "P_R": PR, "P_H": PH, "T_true": T,
+                         "report": rep, "T_report": report_to_unit(rep, scale)})
+
+
+@dataclass(frozen=True)
+class TrustFit:
+    """Identified coefficients of eq. (20) for one participant."""
+
+    a: float
+    b: float
+    c: float
+    method: str
+    n_trials: int
+    resid_std: float
+
+    @property
+    def abc(self) -> tuple[float, float, float]:
+        return (self.a, self.b, self.c)
+
+
+def _design(reports, P_R_mean, P_H_mean):
+    T, PR, PH = _arr(reports, "reports"), _arr(P_R_mean, "P_R_mean"), _arr(P_H_mean, "P_H_mean")
+    if T.ndim != 1 or T.shape != PR.shape or T.shape != PH.shape:
+        raise ValueError("reports, P_R_mean and P_H_mean must be 1-D and of the same length")
+    if T.size < 4:
+        raise ValueError(f"reports has {T.size} values: need >= 4 (3 unknowns, one lag)")
+    return T, PR, PH, np.column_stack([T[:-1], PR[:-1], PH[:-1]]), T[1:]
+
+
+def identify(reports, P_R_mean, P_H_mean, method: str = "ols") -> TrustFit:
+    """Fit a, b, c of eq. (20) to per-product reports (in [0, 1]) and mean performances.
+
+    The regression is ``T_j = a T_{j-1} + b P_R,j-1 + c P_H,j-1 + e_j``, no intercept, j >= 2:
+    - ``"ols"``: ordinary least squares (``numpy.linalg.lstsq``);
+    - ``"arx"``: statsmodels ``AutoReg(T, lags=1, trend="n", exog=lagged P)``, an ARX model
+      fitted by conditional maximum likelihood, i.e. OLS given the first report: it agrees with
+      ``"ols"`` to rounding. (SARIMAX would instead fit a regression with AR *errors* by exact
+      likelihood, a different model, so it is not used.)
+    - ``"constrained"``: box-constrained least squares (``scipy.optimize.lsq_linear``) with
+      a, b, c >= 0 and a <= 1 - 1e-6, the physically meaningful region (stable, monotone trust).
+    """
+    T, PR, PH, X, y = _design(reports, P_R_mean, P_H_mean)
+    if method == "ols":
+        theta = np.linalg.lstsq(X, y, rcond=None)[0]
+    elif method == "arx":
+        from statsmodels.tsa.ar_model import AutoReg
+
+        exog = np.column_stack([np.r_[PR[0], PR[:-1]], np.r_[PH[0], PH[:-1]]])  # row 0 is dropped
+        res = AutoReg(T, lags=1, trend="n", exog=exog).fit()
+        theta = np.asarray(res.params)  # order: lag 1, exog 1, exog 2
+    elif method == "constrained":
+        from scipy.optimize import lsq_linear
+
+        lo, hi = np.zeros(3), np.array([1 - 1e-6, np.inf, np.inf])
+        theta = np.clip(lsq_linear(X, y, bounds=(lo, hi), tol=1e-12).x, lo, hi)
+    else:
+        raise ValueError(f"method = {method!r} is invalid: must be 'ols', 'arx' or 'constrained'")
+    resid = y - X @ theta
+    return TrustFit(float(theta[0]), float(theta[1]), float(theta[2]), method, int(T.size),
+                    float(np.sqrt(resid @ resid / max(y.size - 3, 1))))
+
+
+def identification_error(participant, n_trials_list, n_rep: int, rng: np.random.Generator,
+                         method: str = "ols", **kw):
+    """Mean and spread of |estimate - truth| of a, b, c over ``n_rep`` synthetic training blocks."""
+    import pandas as pd
+
+    truth = np.array(_abc(participant))
+    rows = []
+    for n in n_trials_list:
+        err = []
+        for _ in range(n_rep):
+            d = simulate_reports(participant, int(n), rng, **kw)
+            err.append(np.abs(np.array(identify(d.T_report, d.P_R, d.P_H, method).abc) - truth))
+        err = np.array(err)
+        rows.append({"n_trials": int(n), "err_a": err[:, 0].mean(), "err_b": err[:, 1].mean(),
+                     "err_c": err[:, 2].mean(), "err_max_median": float(np.median(err.max(axis=1)))})
+    return pd.DataFrame(rows)

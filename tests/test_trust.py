@@ -130,3 +130,70 @@ def test_v_ref_asset_out_of_range_is_rejected(tmp_path):
     f.write_text('{"period": 1.0, "a0": 0.9, "cos": [0.3], "sin": [0.0]}')
     with pytest.raises(ValueError, match="leave \\[0, 1\\]"):
         trust.load_v_ref(str(f))
+
+
+# ---------------------------------------------------------------- identification of a, b, c
+from hrc.trust import identify, report_to_unit, simulate_reports, unit_to_report  # noqa: E402
+
+
+def test_report_scales():
+    assert report_to_unit(4, (1, 7)) == pytest.approx(0.5)
+    assert report_to_unit(73) == pytest.approx(0.73)
+    np.testing.assert_array_equal(unit_to_report(np.array([0.734, -0.2, 1.3])), [73, 0, 100])
+    assert unit_to_report(0.5, (1, 7)) == 4.0
+
+
+@pytest.mark.parametrize("abc", [(0.8, 0.1, 0.1), (0.6, 0.3, 0.05), (0.9, 0.02, 0.08)])
+def test_identification_recovers_true_coefficients(abc):
+    rng = np.random.default_rng(11)
+    d = simulate_reports(abc, 3000, rng)
+    fits = {m: identify(d.T_report, d.P_R, d.P_H, m) for m in ("ols", "arx", "constrained")}
+    for m, f in fits.items():
+        np.testing.assert_allclose(f.abc, abc, atol=0.02, err_msg=m)
+    # statsmodels' ARX (AutoReg, conditional likelihood) is the same least-squares problem
+    np.testing.assert_allclose(fits["arx"].abc, fits["ols"].abc, atol=1e-6)
+
+
+def test_ols_matches_normal_equations_and_statsmodels_ols():
+    sm = pytest.importorskip("statsmodels.api")
+    rng = np.random.default_rng(3)
+    d = simulate_reports((0.7, 0.2, 0.1), 40, rng)
+    T, PR, PH = d.T_report.to_numpy(), d.P_R.to_numpy(), d.P_H.to_numpy()
+    X = np.column_stack([T[:-1], PR[:-1], PH[:-1]])
+    theta_ne = np.linalg.solve(X.T @ X, X.T @ T[1:])               # normal equations by hand
+    theta_sm = sm.OLS(T[1:], X).fit().params                        # statsmodels OLS, no constant
+    for m in ("ols", "arx"):
+        np.testing.assert_allclose(identify(T, PR, PH, m).abc, theta_ne, atol=1e-9)
+    np.testing.assert_allclose(theta_sm, theta_ne, atol=1e-9)
+
+
+def test_constrained_fit_respects_bounds():
+    # a sequence generated with a negative c: OLS finds it, the constrained fit clips it to 0
+    rng = np.random.default_rng(5)
+    PR, PH = rng.uniform(0.3, 1, 300), rng.uniform(0.3, 1, 300)
+    T = np.empty(300)
+    T[0] = 0.5
+    for j in range(1, 300):
+        T[j] = 0.7 * T[j - 1] + 0.4 * PR[j - 1] - 0.1 * PH[j - 1]
+    assert identify(T, PR, PH, "ols").c == pytest.approx(-0.1, abs=1e-9)
+    f = identify(T, PR, PH, "constrained")
+    assert f.c == 0.0 and f.a >= 0 and f.b >= 0 and f.a < 1
+    # with c pinned at 0 the optimum is plain least squares on the two remaining regressors
+    X2 = np.column_stack([T[:-1], PR[:-1]])
+    np.testing.assert_allclose([f.a, f.b], np.linalg.lstsq(X2, T[1:], rcond=None)[0], atol=1e-6)
+
+
+def test_identification_error_shrinks_with_trials():
+    from hrc.trust import identification_error
+    df = identification_error((0.8, 0.1, 0.1), [10, 200], 30, np.random.default_rng(2))
+    e10, e200 = df.err_max_median
+    assert e200 < e10 / 2
+
+
+def test_identify_rejects_bad_input():
+    with pytest.raises(ValueError, match="method"):
+        identify([0.5] * 5, [0.5] * 5, [0.5] * 5, "sarimax")
+    with pytest.raises(ValueError, match="need >= 4"):
+        identify([0.5] * 3, [0.5] * 3, [0.5] * 3)
+    with pytest.raises(ValueError, match="same length"):
+        identify([0.5] * 5, [0.5] * 4, [0.5] * 5)
