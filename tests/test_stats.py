@@ -147,14 +147,19 @@ def test_paper_json_notes_hold():
         if m["gg_epsilon"] is not None:
             assert m["df1"] == pytest.approx(3 * m["gg_epsilon"], abs=2e-3)
             assert m["df2"] == pytest.approx(57 * m["gg_epsilon"], abs=0.1)
-    # Mauchly p-values fit 5 df, not the printed 2
+    # Mauchly p-values fit 5 df, not the printed 2 (with the second-order term of R's mauchly.test, n = 20)
+    n, k, d = 20, 4, 3
+    f = 1 - (2 * d * d + d + 2) / (6 * d * (n - 1))
+    w2 = (d + 2) * (d - 1) * (d - 2) * (2 * d**3 + 6 * d**2 + 3 * k + 2) / (288 * ((n - 1) * d * f) ** 2)
     for name, m in paper["measures"].items():
-        p5, p2 = sps.chi2.sf(m["mauchly_chi2"], 5), sps.chi2.sf(m["mauchly_chi2"], 2)
+        x = m["mauchly_chi2"]
+        p5 = sps.chi2.sf(x, 5) + w2 * (sps.chi2.sf(x, 9) - sps.chi2.sf(x, 5))
+        p2 = sps.chi2.sf(x, 2)
         printed = m["mauchly_p"]
         if printed.startswith("<"):
             assert p5 < float(printed[1:])
         else:
-            assert p5 == pytest.approx(float(printed), abs=6e-4), name
+            assert p5 == pytest.approx(float(printed), abs=5e-4), name
             assert p2 != pytest.approx(float(printed), rel=0.3)     # 2 df does not fit
         assert (p5 < 0.05) == m["sphericity_violated"], name
     # 'SD' must be an SE: F >= MS_cond (k-1) / sum s_j^2 would be violated by the printed F
