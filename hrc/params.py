@@ -265,6 +265,28 @@ class CellParams:
 
 
 @dataclass(frozen=True)
+class PathPlanParams:
+    """Geometry of the candidate paths (Section III-A, Fig. 4), in Baxter's ``base`` frame."""
+
+    hover: float = _f(0.06, "chosen: paths start/end 6 cm above the pick/place points; the trial does the vertical move", None, "m")
+    lift: float = _f(0.04, "chosen: the efficient path arcs 4 cm up mid-way to clear the parts", None, "m")
+    max_detour: float = _f(0.30, "chosen: the safe via point lies at most 30 cm sideways of the straight line", None, "m")
+    max_rise: float = _f(0.15, "chosen: and at most 15 cm above the path ends", None, "m")
+    safe_length_ratio: float = _f(1.6, "chosen: a detour may cost up to 60 % more length", None)
+    n_pilot: int = _f(2000, "chosen: hand samples of the pilot study behind the density of Fig. 4", None)
+    pilot_seed: int = _f(2018, "chosen: fixed seed, so the path library is the same in every run", None)
+    end_tol: float = _f(0.002, "chosen: the path end counts as reached within 2 mm of arc length", None, "m")
+
+    def __post_init__(self) -> None:
+        _finite(self)
+        _positive(self, "hover", "max_detour", "end_tol")
+        _nonneg(self, "lift", "max_rise")
+        _check(self.safe_length_ratio >= 1.0, "PathPlanParams.safe_length_ratio", "must be >= 1", self.safe_length_ratio)
+        _check(isinstance(self.n_pilot, int) and self.n_pilot >= 10, "PathPlanParams.n_pilot",
+               "must be an integer >= 10", self.n_pilot)
+
+
+@dataclass(frozen=True)
 class Params:
     """All parameter groups together; pass one object through the loop."""
 
@@ -277,11 +299,13 @@ class Params:
     paths: PathSelectionParams = field(default_factory=PathSelectionParams)
     mocap: MocapParams = field(default_factory=MocapParams)
     cell: CellParams = field(default_factory=CellParams)
+    planning: PathPlanParams = field(default_factory=PathPlanParams)
 
     def __post_init__(self) -> None:
         kinds = {"task": TaskParams, "control": ControlParams, "mpc": MPCParams, "trust": TrustParams,
                  "rls": RLSParams, "emotion": EmotionParams, "paths": PathSelectionParams,
-                 "mocap": MocapParams, "cell": CellParams}
+                 "mocap": MocapParams, "cell": CellParams,
+                 "planning": PathPlanParams}
         for name, kind in kinds.items():
             val = getattr(self, name)
             _check(isinstance(val, kind), f"Params.{name}", f"must be a {kind.__name__}", val)
