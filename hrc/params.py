@@ -238,12 +238,81 @@ class MocapParams:
     rate: float = _f(100.0, "chosen: 100 Hz, within PhaseSpace's range", None, "Hz")
     noise: float = _f(0.002, "chosen: 2 mm, an active-marker system's typical jitter", None, "m")
     dropout: float = _f(0.01, "chosen: 1 % of frames lost to occlusion", None)
+    dropout_burst: float = _f(3.0, "chosen: occlusions last a few frames, mean 3 (30 ms)", None, "frames")
 
     def __post_init__(self) -> None:
         _finite(self)
         _positive(self, "rate")
         _nonneg(self, "noise")
         _check(0.0 <= self.dropout < 1.0, "MocapParams.dropout", "must lie in [0, 1)", self.dropout)
+        _check(self.dropout_burst >= 1.0, "MocapParams.dropout_burst", "must be >= 1 frame", self.dropout_burst)
+        _check(self.dropout / (1.0 - self.dropout) <= self.dropout_burst, "MocapParams.dropout",
+               "must satisfy dropout / (1 - dropout) <= dropout_burst (a reachable on/off chain)", self.dropout)
+
+
+@dataclass(frozen=True)
+class HumanParams:
+    """Synthetic workers (Sections IV-A, V-D, VI-C): population of traits and hand-motion timing.
+
+    Every value is chosen (the paper reports no hand kinematics); means ``*_mean``, spreads ``*_sd``.
+    """
+
+    peak_speed_mean: float = _f(0.9, "chosen: unhurried 0.5 m table-top reaches peak near 1 m/s", None, "m/s")
+    peak_speed_sd: float = _f(0.15, "chosen: between-worker spread of brisk vs slow reachers", None, "m/s")
+    peak_speed_min: float = _f(0.4, "chosen: slowest plausible deliberate reach", None, "m/s")
+    speed_cv_mean: float = _f(0.10, "chosen: reach-to-reach speed variability of about 10 %", None)
+    speed_cv_sd: float = _f(0.03, "chosen", None)
+    assembly_time_mean: float = _f(12.0, "chosen: two parts screwed onto a face plate by hand, about 12 s", None, "s")
+    assembly_time_sd: float = _f(3.0, "chosen: between-worker spread of screwdriver skill", None, "s")
+    assembly_time_min: float = _f(5.0, "chosen: a fast expert", None, "s")
+    assembly_cv: float = _f(0.10, "chosen: product-to-product jitter of the assembly time", None)
+    reach_dev_mean: float = _f(0.04, "chosen: via point a few cm off the straight line (curved reaches)", None, "m")
+    reach_dev_sd: float = _f(0.015, "chosen", None, "m")
+    reach_lift: float = _f(0.05, "chosen: the hand arcs ~5 cm up over the bin's rim mid-reach", None, "m")
+    grasp_time: float = _f(0.5, "chosen: grab a face plate from a bin in half a second", None, "s")
+    place_time: float = _f(0.4, "chosen: put the face plate down", None, "s")
+    assembly_motion: float = _f(0.015, "chosen: the hand moves ~1.5 cm while screwing", None, "m")
+    attention_alpha: float = _f(8.0, "chosen: Beta(8, 2) attention, mean 0.8", None)
+    attention_beta: float = _f(2.0, "chosen", None)
+    intrusion_rate_mean: float = _f(0.03, "chosen: about one reach toward the robot per trial of idle time", None, "1/s")
+    intrusion_rate_sd: float = _f(0.015, "chosen", None, "1/s")
+    intrusion_reach: float = _f(0.7, "chosen: an intrusion covers 70 % of the way to the gripper", None)
+    intrusion_max: float = _f(0.35, "chosen: an intrusion leaves the working spot by at most 35 cm", None, "m")
+    reaction_time: float = _f(0.3, "chosen: visual reaction to the worried face of a fully attentive worker", None, "s")
+    withdraw_dist: float = _f(0.25, "chosen: the hand pulls 25 cm away from the gripper, beyond L_S", None, "m")
+    withdraw_speed: float = _f(0.8, "chosen: a quick but not startled withdrawal", None, "m/s")
+    withdraw_hold: float = _f(0.8, "chosen: the worker waits before reaching back in", None, "s")
+    p_competitive: float = _f(0.35, "chosen: Section VI-C's competitive wheel users", None)
+    p_distracted: float = _f(0.30, "chosen: Section VI-C's distracted wheel users; the rest are careful", None)
+    wheel_step: float = _f(0.1, "chosen: one click of Baxter's wrist wheel", None)
+    wheel_check_period: float = _f(2.5, "chosen: a careful worker glances at the screen every few seconds", None, "s")
+    wheel_tol: float = _f(0.1, "chosen: a progress gap the worker notices on the screen", None)
+    wheel_v_min: float = _f(0.3, "chosen: nobody dials the robot to a crawl", None)
+    wheel_high: float = _f(0.9, "chosen: a competitive worker sets v to 0.9 or 1.0 (Section VI-C)", None)
+    wheel_start_mean: float = _f(0.7, "chosen: first setting of the non-competitive workers", None)
+    wheel_start_sd: float = _f(0.1, "chosen", None)
+    distracted_check_period: float = _f(60.0, "chosen: a distracted worker looks at the wheel about once a trial", None, "s")
+    trust_a_sd: float = _f(0.05, "chosen: spread of a around TrustParams.a", None)
+    trust_bc_sd: float = _f(0.03, "chosen: spread of b and c around TrustParams.b, .c", None)
+    trust_noise_mean: float = _f(0.05, "chosen: noise of a per-product trust report on [0, 1]", None)
+
+    def __post_init__(self) -> None:
+        _finite(self)
+        _positive(self, "peak_speed_mean", "peak_speed_min", "assembly_time_mean", "assembly_time_min",
+                  "attention_alpha", "attention_beta", "reaction_time", "withdraw_dist", "withdraw_speed",
+                  "wheel_step", "wheel_check_period", "intrusion_max")
+        _nonneg(self, "peak_speed_sd", "speed_cv_mean", "speed_cv_sd", "assembly_time_sd", "assembly_cv",
+                "reach_dev_mean", "reach_dev_sd", "grasp_time", "place_time", "assembly_motion",
+                "intrusion_rate_mean", "intrusion_rate_sd", "withdraw_hold", "wheel_tol", "trust_a_sd",
+                "trust_bc_sd", "trust_noise_mean")
+        _unit_interval(self, "intrusion_reach", "p_competitive", "p_distracted", "wheel_v_min", "wheel_high",
+                       "wheel_start_mean")
+        _nonneg(self, "reach_lift", "wheel_start_sd")
+        _positive(self, "distracted_check_period")
+        _check(self.p_competitive + self.p_distracted <= 1.0, "HumanParams.p_competitive + p_distracted",
+               "must be <= 1 (the rest are careful)", self.p_competitive + self.p_distracted)
+        _check(self.speed_cv_mean < 0.5, "HumanParams.speed_cv_mean", "must be < 0.5", self.speed_cv_mean)
+        _check(self.wheel_step <= 1.0, "HumanParams.wheel_step", "must be <= 1 (v is normalised)", self.wheel_step)
 
 
 @dataclass(frozen=True)
@@ -299,12 +368,13 @@ class Params:
     paths: PathSelectionParams = field(default_factory=PathSelectionParams)
     mocap: MocapParams = field(default_factory=MocapParams)
     cell: CellParams = field(default_factory=CellParams)
+    human: HumanParams = field(default_factory=HumanParams)
     planning: PathPlanParams = field(default_factory=PathPlanParams)
 
     def __post_init__(self) -> None:
         kinds = {"task": TaskParams, "control": ControlParams, "mpc": MPCParams, "trust": TrustParams,
                  "rls": RLSParams, "emotion": EmotionParams, "paths": PathSelectionParams,
-                 "mocap": MocapParams, "cell": CellParams,
+                 "mocap": MocapParams, "cell": CellParams, "human": HumanParams,
                  "planning": PathPlanParams}
         for name, kind in kinds.items():
             val = getattr(self, name)

@@ -310,7 +310,16 @@ def identify(reports, P_R_mean, P_H_mean, method: str = "ols") -> TrustFit:
         from scipy.optimize import lsq_linear
 
         lo, hi = np.zeros(3), np.array([1 - 1e-6, np.inf, np.inf])
-        theta = np.clip(lsq_linear(X, y, bounds=(lo, hi), tol=1e-12).x, lo, hi)
+        theta = raw = np.clip(lsq_linear(X, y, bounds=(lo, hi), tol=1e-12).x, lo, hi)
+        # polish: pin the active bounds exactly and solve least squares for the free coefficients
+        at_lo, at_hi = theta <= lo + 1e-9, theta >= hi - 1e-9
+        theta = np.where(at_lo, lo, np.where(at_hi, hi, theta))
+        free = ~(at_lo | at_hi)
+        if free.any():
+            r = y - X[:, ~free] @ theta[~free]
+            theta[free] = np.linalg.lstsq(X[:, free], r, rcond=None)[0]
+        if np.any(theta < lo) or np.any(theta > hi):
+            theta = raw
     else:
         raise ValueError(f"method = {method!r} is invalid: must be 'ols', 'arx' or 'constrained'")
     resid = y - X @ theta
