@@ -1,0 +1,113 @@
+"""Robot and human path progress, eqs. (12)–(14) and Fig. 6 of the paper.
+
+Progress is counted in products: it grows by one each time a product's parts are all at the
+shared workspace. The robot brings ``r`` parts per product (one round trip of two paths each),
+the human ``h`` (one reach out to the human bin and one back each).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def _check_count(name: str, value, minimum: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+        raise ValueError(f"{name} = {value!r} is invalid: must be an integer >= {minimum}")
+
+
+def _check_finite(name: str, value: float, positive: bool = False) -> float:
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"{name} = {value!r} is invalid: must be finite")
+    if positive and value <= 0:
+        raise ValueError(f"{name} = {value!r} is invalid: must be > 0")
+    return value
+
+
+def robot_progress(s: float, length: float, c_r: int, r: int) -> float:
+    """S_R of eq. (12): ``s / (2 r l_i) + c_r / (2 r)``.
+
+    ``s`` is the arc length travelled on the current path of length ``length`` (l_i), ``c_r`` the
+    number of paths already completed (workspace → bin or bin → workspace), ``r`` the robot's parts
+    per product. ``s`` must lie in [0, length].
+    """
+    length = _check_finite("length", length, positive=True)
+    s = _check_finite("s", s)
+    if not -1e-9 * length <= s <= length * (1 + 1e-9):
+        raise ValueError(f"s = {s!r} is invalid: must lie in [0, length = {length}]")
+    _check_count("c_r", c_r, 0)
+    _check_count("r", r, 1)
+    return min(max(s, 0.0), length) / (2 * r * length) + c_r / (2 * r)
+
+
+def robot_progress_step(S_R: float, v: float, Ts: float, length: float, r: int, v_phys: float) -> float:
+    """One step of eq. (13): ``S_R(k+1) = S_R(k) + v T_s / (2 r l_i |p'(s)|)``.
+
+    Our paths are parametrised by arc length, so |p'(s)| = 1 and the normalised velocity ``v``
+    (in [0, 1]) moves the gripper at ``v * v_phys`` m/s: ds = v v_phys T_s. ``v_phys`` is
+    ``params.control.v_phys``; it carries the metres that the paper folds into v̄_R = 1.
+    """
+    S_R = _check_finite("S_R", S_R)
+    v = _check_finite("v", v)
+    if v < 0:
+        raise ValueError(f"v = {v!r} is invalid: must be >= 0 (eq. 13: S_R never decreases)")
+    Ts = _check_finite("Ts", Ts, positive=True)
+    length = _check_finite("length", length, positive=True)
+    v_phys = _check_finite("v_phys", v_phys, positive=True)
+    _check_count("r", r, 1)
+    return S_R + v * v_phys * Ts / (2 * r * length)
+
+
+def line_fraction(p_h, p_start, p_end) -> float:
+    """Projection of the hand on the reference line p_start → p_end, as a fraction of its length.
+
+    Clipped to [0, 1]: a hand that overshoots the bin, drifts behind its start point or
+    reaches toward the robot would otherwise give negative progress, or progress beyond the
+    next arrival before ``c_h`` is incremented; clipping keeps S_H inside the band
+    [c_h/(2h), (c_h+1)/(2h)] that the counter ``c_h`` assigns to the current line.
+    """
+    p_h = np.asarray(p_h, dtype=float)
+    p0 = np.asarray(p_start, dtype=float)
+    pf = np.asarray(p_end, dtype=float)
+    for name, p in (("p_h", p_h), ("p_start", p0), ("p_end", pf)):
+        if p.shape != (3,) or not np.all(np.isfinite(p)):
+            raise ValueError(f"{name} = {p!r} is invalid: must be a finite 3-vector")
+    i_h = pf - p0
+    l_h2 = float(i_h @ i_h)
+    if l_h2 <= 1e-18:
+        raise ValueError("p_start, p_end are invalid: the reference line must have non-zero length")
+    return min(max(float(i_h @ (p_h - p0)) / l_h2, 0.0), 1.0)
+
+
+def human_progress(p_h, p_start, p_end, c_h: int, h: int) -> float:
+    """S_H of eq. (14): ``î_h·(p_h − p_0) / (2 h l_h) + c_h / (2 h)``.
+
+    ``p_start``, ``p_end`` are p_0 and p_f of the current reference line (shared workspace ↔
+    human bin), ``c_h`` the number of lines already travelled, ``h`` the human's parts per
+    product. The projection ratio î_h·(p_h − p_0)/l_h is clipped to [0, 1] (see
+    :func:`line_fraction`).
+    """
+    _check_count("c_h", c_h, 0)
+    _check_count("h", h, 1)
+    return line_fraction(p_h, p_start, p_end) / (2 * h) + c_h / (2 * h)
+
+
+def fig6_profile(r: int = 2, n_products: int = 1, n: int = 50, length_fwd: float = 1.0,
+                 length_bwd: float = 1.0):
+    """S_R along the robot's paths for ``n_products`` products (Fig. 6), for plotting.
+
+    Returns ``(x, S_R, marks)``: ``x`` is the number of paths travelled (continuous, one unit per
+    path), ``S_R`` from eq. (12), ``marks`` the (x, S_R) pairs at each arrival.
+    """
+    _check_count("r", r, 1)
+    _check_count("n_products", n_products, 1)
+    _check_count("n", n, 2)
+    xs, S, marks = [], [], [(0.0, 0.0)]
+    for c_r in range(2 * r * n_products):
+        length = length_fwd if c_r % 2 == 0 else length_bwd
+        for s in np.linspace(0.0, length, n):
+            xs.append(c_r + s / length)
+            S.append(robot_progress(s, length, c_r, r))
+        marks.append((c_r + 1.0, robot_progress(length, length, c_r, r)))
+    return np.array(xs), np.array(S), marks
