@@ -1,0 +1,272 @@
+"""Tests of hrc.nmpc: the pHRI MPC of eq. (15) and the trust-constrained MPC of eq. (23).
+
+Solutions are checked against independent solves: scipy's bounded least squares (BVLS) of the
+same QP, a brute-force grid for N = 2, a hand-derived unconstrained minimiser, and SLSQP on
+the nonlinear model.
+"""
+from __future__ import annotations
+
+import dataclasses
+
+import cvxpy as cp
+import numpy as np
+import pytest
+from scipy.optimize import lsq_linear
+
+from hrc import nmpc
+from hrc.params import DEFAULT, Params
+
+
+def _params(**mpc) -> Params:
+    return dataclasses.replace(DEFAULT, mpc=dataclasses.replace(DEFAULT.mpc, **mpc))
+
+
+def _vref(S):
+    """A smooth stand-in v_ref for tests that must not depend on the shipped fit."""
+    return 0.6 + 0.3 * np.sin(2 * np.pi * np.asarray(S, dtype=float)) ** 2
+
+
+def _bvls(S0, S_H, g, params):
+    """Eq. (15) as bounded least squares: ||sqrt(qS)(S0 + M v - S_H)||^2 + R ||v - v_bar||^2."""
+    m = params.mpc
+    N = len(g)
+    qS = m.Q / m.S_scale ** 2
+    M = np.tril(np.broadcast_to(np.asarray(g, float), (N, N)))
+    A = np.vstack([np.sqrt(qS) * M, np.sqrt(m.R) * np.eye(N)])
+    b = np.concatenate([np.sqrt(qS) * (np.asarray(S_H) - S0), np.sqrt(m.R) * np.full(N, m.v_bar_R)])
+    return lsq_linear(A, b, bounds=(0.0, m.v_bar_R), method="bvls", tol=1e-14).x
+
+
+def _random_case(rng, params=DEFAULT):
+    N = params.mpc.N
+    S0 = rng.uniform(0, 2)
+    S_H = S0 + rng.uniform(-0.2, 0.2) + rng.uniform(0, 0.03) * np.arange(1, N + 1)
+    g = nmpc.gain_vector(0.8, rng.uniform(0, 0.8), params, pause_left=rng.choice([0.0, 0.3]))
+    return S0, S_H, g
+
+
+# --------------------------------------------------------------------------- eq. (13) gains
+
+def test_gain_matches_eq13_by_hand():
+    # Ts = 0.1 s, v_phys = 0.3 m/s, r = 2, l = 0.8 m: g = 0.03 / 3.2 = 0.009375
+    assert nmpc.progress_gain(0.8) == pytest.approx(0.1 * 0.3 / (2 * 2 * 0.8))
+
+
+def test_gain_vector_pause_layout():
+    # 0.2 s of pause left -> 2 zero steps; 0.1 m to go at 0.03 m/step -> 4 moving steps;
+    # then a 0.8 s pick -> 8 zero steps; then the next path (1.0 m)
+    g = nmpc.gain_vector(0.8, 0.1, DEFAULT, pause_left=0.2, next_length=1.0, N=16)
+    g_now, g_next = 0.03 / 3.2, 0.03 / 4.0
+    expect = np.r_[0, 0, [g_now] * 4, [0] * 8, [g_next] * 2]
+    np.testing.assert_allclose(g, expect)
+
+
+# --------------------------------------------------------------------------- eq. (15)
+
+def test_worked_case_N3_by_hand():
+    """N = 3, unconstrained optimum computed from the normal equations by hand-built matrices."""
+    p = _params(N=3, Q=1.0, R=1.0, S_scale=0.05)
+    g = np.array([0.01, 0.01, 0.01])
+    S0, S_H = 0.0, np.array([0.005, 0.010, 0.015])      # human at half the robot's full pace
+    # cost = 400 sum (S0 + M v - S_H)^2 + sum (v - 1)^2, M = 0.01 * lower-triangular ones
+    M = 0.01 * np.array([[1, 0, 0], [1, 1, 0], [1, 1, 1]])
+    H = 400 * M.T @ M + np.eye(3)
+    rhs = 400 * M.T @ (S_H - S0) + np.ones(3)
+    v_hand = np.linalg.solve(H, rhs)
+    assert np.all((v_hand > 0) & (v_hand < 1))              # interior: bounds inactive
+    res = nmpc.PHRIMPC(p).solve(S0, S_H, g)
+    assert res.status == "optimal" and not res.fallback
+    np.testing.assert_allclose(res.plan, v_hand, atol=1e-8)
+    assert res.v == pytest.approx(v_hand[0], abs=1e-8)
+
+
+def test_brute_force_N2():
+    p = _params(N=2)
+    S0, S_H, g = 0.3, np.array([0.29, 0.30]), np.array([0.02, 0.02])
+    grid = np.linspace(0, 1, 1001)
+    V1, V2 = np.meshgrid(grid, grid, indexing="ij")
+    qS = p.mpc.Q / p.mpc.S_scale ** 2
+    J = qS * ((S0 + 0.02 * V1 - 0.29) ** 2 + (S0 + 0.02 * (V1 + V2) - 0.30) ** 2) + (V1 - 1) ** 2 + (V2 - 1) ** 2
+    i, j = np.unravel_index(np.argmin(J), J.shape)
+    res = nmpc.PHRIMPC(p).solve(S0, S_H, g)
+    np.testing.assert_allclose(res.plan, [grid[i], grid[j]], atol=1.5e-3)
+
+
+@pytest.mark.parametrize("backend", ["cvxpy", "direct"])
+def test_first_input_matches_bvls(backend):
+    rng = np.random.default_rng(3)
+    mpc = nmpc.PHRIMPC(DEFAULT, backend=backend)
+    for _ in range(25):
+        S0, S_H, g = _random_case(rng)
+        res = mpc.solve(S0, S_H, g)
+        assert res.status == "optimal" and not res.fallback
+        np.testing.assert_allclose(res.plan, _bvls(S0, S_H, g, DEFAULT), atol=1e-5)
+
+
+def test_direct_equals_cvxpy():
+    rng = np.random.default_rng(4)
+    a, b = nmpc.PHRIMPC(DEFAULT), nmpc.PHRIMPC(DEFAULT, backend="direct")
+    for _ in range(25):
+        case = _random_case(rng)
+        np.testing.assert_allclose(a.solve(*case).plan, b.solve(*case).plan, atol=1e-5)
+
+
+def test_dcp_dpp_and_compiled_once():
+    mpc = nmpc.PHRIMPC(DEFAULT)
+    assert mpc.problem.is_dcp(dpp=True) and mpc.problem.is_dpp()
+    rng = np.random.default_rng(0)
+    mpc.solve(*_random_case(rng))
+    prog = mpc.problem._cache.param_prog
+    assert prog is not None
+    mpc.solve(*_random_case(rng))
+    assert mpc.problem._cache.param_prog is prog            # reused: no recompilation
+
+
+def test_human_far_ahead_full_speed_and_robot_ahead_slows():
+    mpc = nmpc.PHRIMPC(DEFAULT)
+    N = DEFAULT.mpc.N
+    g = np.full(N, nmpc.progress_gain(0.8))
+    ahead = mpc.solve(0.0, 0.5 + 0.01 * np.arange(1, N + 1), g)
+    np.testing.assert_allclose(ahead.plan, 1.0, atol=1e-9)
+    behind = mpc.solve(0.5, np.full(N, 0.45), g)             # robot leads, human waits
+    assert behind.v < 0.5 * DEFAULT.mpc.v_bar_R
+
+
+def test_Q_vs_R_behaviour():
+    """Q >> R: robot stops when it leads; Q << R: robot ignores the human (Section IV-A)."""
+    N = DEFAULT.mpc.N
+    g = np.full(N, nmpc.progress_gain(0.8))
+    S_H = np.full(N, 0.52)                                   # human pauses just ahead of the robot
+    v = {}
+    for name, (Q, R) in {"Q>>R": (100.0, 1.0), "Q=R": (1.0, 1.0), "Q<<R": (0.01, 1.0)}.items():
+        v[name] = nmpc.PHRIMPC(_params(Q=Q, R=R)).solve(0.5, S_H, g).plan
+    assert v["Q<<R"].min() > 0.9                            # close to v_bar: ignores the human
+    assert v["Q>>R"][0] > 0.9                               # full speed to the human's progress ...
+    assert np.max(v["Q>>R"][4:10]) < 1e-2                   # ... then a stop: stop-and-go
+    assert 0.2 < v["Q=R"].min() and v["Q=R"].max() < 0.9    # equal weights: a smooth slow-down
+    # the plan of the stiff controller reaches S_H and stays there
+    S_end = 0.5 + np.cumsum(g * v["Q>>R"])[-1]
+    assert S_end == pytest.approx(0.52, abs=5e-3)
+
+
+def test_fallback_on_forced_failure():
+    rng = np.random.default_rng(1)
+    mpc = nmpc.PHRIMPC(DEFAULT)
+    mpc.fail_next = True
+    first = mpc.solve(*_random_case(rng))                   # no previous plan: stop
+    assert first.fallback and first.v == 0.0 and np.all(first.plan == 0.0) and "forced" in first.status
+    good = mpc.solve(*_random_case(rng))
+    assert not good.fallback
+    mpc.fail_next = RuntimeError("solver crashed")
+    fb = mpc.solve(*_random_case(rng))
+    assert fb.fallback and "solver crashed" in fb.status
+    np.testing.assert_allclose(fb.plan, np.r_[good.plan[1:], good.plan[-1]])
+    assert np.isfinite(fb.v) and fb.v == pytest.approx(good.plan[1])
+    assert mpc.n_fallbacks == 2
+
+
+def test_fallback_on_non_optimal_status(monkeypatch):
+    mpc = nmpc.PHRIMPC(DEFAULT)
+
+    def fake_solve(**kw):
+        mpc.v.value = np.full(mpc.N, np.nan)
+        return np.nan
+
+    monkeypatch.setattr(mpc.problem, "solve", fake_solve)
+    res = mpc.solve(*_random_case(np.random.default_rng(2)))
+    assert res.fallback and np.isfinite(res.v) and np.all(np.isfinite(res.plan))
+
+
+@pytest.mark.parametrize("bad", [
+    dict(S_H=np.zeros(3)), dict(S_H=np.r_[np.nan, np.zeros(DEFAULT.mpc.N - 1)]),
+    dict(g=-np.ones(DEFAULT.mpc.N)), dict(S_R0=float("nan")), dict(g=np.zeros(DEFAULT.mpc.N + 1)),
+])
+def test_bad_inputs_raise(bad):
+    args = dict(S_R0=0.0, S_H=np.zeros(DEFAULT.mpc.N), g=np.zeros(DEFAULT.mpc.N))
+    args.update(bad)
+    with pytest.raises(ValueError):
+        nmpc.PHRIMPC(DEFAULT).solve(**args)
+
+
+def test_bad_params_and_backend_raise():
+    with pytest.raises(ValueError):
+        _params(N=0)
+    with pytest.raises(ValueError):
+        _params(Q=-1.0)
+    with pytest.raises(ValueError):
+        nmpc.PHRIMPC(DEFAULT, backend="fast")
+
+
+# --------------------------------------------------------------------------- eq. (23)
+
+def _trust_state(**kw):
+    N = DEFAULT.mpc.N
+    st = dict(S_R0=0.30, S_H0=0.32, S_H=0.32 + 0.01 * np.arange(1, N + 1), vh=np.full(N, 0.1),
+              T0=0.8, P_R0=0.9, P_H0=0.9, a=0.8, b=0.1, c=0.1, g=np.full(N, nmpc.progress_gain(0.8)))
+    st.update(kw)
+    return st
+
+
+def test_trust_mpc_dcp_dpp():
+    mpc = nmpc.TrustMPC(DEFAULT, v_ref=_vref)
+    assert mpc.problem.is_dcp() and mpc.problem.is_dpp()
+    # the trust term pos(T_bar - T)^2 alone is convex and DCP
+    T = cp.Variable(3)
+    assert cp.sum(cp.square(cp.pos(1.0 - T))).is_convex()
+
+
+def test_trust_constraint_holds_without_slack():
+    mpc = nmpc.TrustMPC(DEFAULT, v_ref=_vref)
+    res = mpc.solve(**_trust_state())
+    assert res.status == "optimal" and not res.fallback and res.slack == 0.0
+    T = res.predicted["T"]
+    assert np.all(T[1:] >= DEFAULT.mpc.T_min - 1e-7)
+    # the reported trajectory is eq. (20) run by hand with the trust engineer's functions
+    from hrc import trust
+    st = _trust_state()
+    S_R = res.predicted["S_R"]
+    Tk, PR, PH = st["T0"], st["P_R0"], st["P_H0"]
+    S_Hf = np.r_[st["S_H0"], st["S_H"]]
+    for k in range(mpc.N):
+        Tk, PR, PH = (trust.trust_step(Tk, PR, PH, st["a"], st["b"], st["c"]),
+                      trust.robot_performance(S_R[k], S_Hf[k], res.plan[k], _vref(S_R[k])),
+                      trust.human_performance(S_R[k], S_Hf[k], st["vh"][k], _vref(S_Hf[k])))
+        assert T[k + 1] == pytest.approx(Tk, abs=1e-12)
+
+
+def test_slack_positive_when_trust_far_below():
+    mpc = nmpc.TrustMPC(DEFAULT, v_ref=_vref)
+    res = mpc.solve(**_trust_state(T0=0.2, P_R0=0.3, P_H0=0.3))
+    assert res.status == "optimal" and not res.fallback
+    # T(1) = 0.8 * 0.2 + 0.1 * 0.3 + 0.1 * 0.3 = 0.22 is fixed by the past: sigma >= 0.55 - 0.22
+    assert res.slack == pytest.approx(DEFAULT.mpc.T_min - 0.22, abs=1e-6)
+    assert np.isfinite(res.v)
+
+
+def test_trust_fallback_and_bad_inputs():
+    mpc = nmpc.TrustMPC(DEFAULT, v_ref=_vref)
+    mpc.fail_next = True
+    res = mpc.solve(**_trust_state())
+    assert res.fallback and res.v == 0.0
+    with pytest.raises(ValueError):
+        mpc.solve(**_trust_state(a=-0.1))
+    with pytest.raises(ValueError):
+        mpc.solve(**_trust_state(S_H=np.zeros(4)))
+    with pytest.raises(ValueError):
+        mpc.solve(**_trust_state(vh=np.full(DEFAULT.mpc.N, np.nan)))
+
+
+def test_convexified_within_gap_of_nonlinear():
+    p = _params(N=10)
+    df = nmpc.compare_with_nonlinear(n_states=25, seed=5, params=p, v_ref=_vref)
+    assert len(df) == 25 and not df["fallback_cvx"].any()
+    # the SLSQP reference may not beat the convex solution by more than the reported gap,
+    # which is small: the only approximation is the tangent of v_ref along the plan
+    assert df["rel_gap"].max() < 1e-3
+    assert df["viol_cvx"].max() <= df["viol_nlp"].max() + 1e-6
+
+
+def test_trust_mpc_with_shipped_v_ref():
+    mpc = nmpc.TrustMPC(DEFAULT)
+    res = mpc.solve(**_trust_state())
+    assert res.status == "optimal" and res.slack == 0.0 and 0.0 <= res.v <= 1.0
