@@ -1,0 +1,69 @@
+"""Headless Chromium (Debian package ``chromium``) for screenshots of exported pages.
+
+Used by the tests to check that an exported meshcat page really draws the scene, and by anyone
+who wants a PNG of a book page. WebGL runs on SwiftShader (software), so no GPU is needed.
+Every run gets a throw-away profile directory; networking extras are switched off.
+"""
+from __future__ import annotations
+
+import shutil
+import subprocess
+import tempfile
+from pathlib import Path
+
+CHROMIUM = "/usr/bin/chromium"
+
+FLAGS = (
+    "--headless",
+    "--no-sandbox",
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
+    "--ignore-gpu-blocklist",
+    "--hide-scrollbars",
+    "--mute-audio",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--disable-extensions",
+    "--disable-default-apps",
+    "--no-first-run",
+    "--no-default-browser-check",
+)
+"""Flags that give a working WebGL context in a container without a GPU (checked on Chromium 156)."""
+
+
+def available() -> bool:
+    """``True`` if Debian's Chromium is installed at :data:`CHROMIUM`."""
+    return Path(CHROMIUM).is_file()
+
+
+def screenshot(html_path, png_path, width: int = 1024, height: int = 768, budget_ms: int = 8000,
+               timeout: float = 120.0) -> Path:
+    """Open ``html_path`` (a local file) in headless Chromium and save a ``width`` x ``height`` PNG.
+
+    ``budget_ms`` is Chromium's virtual time budget: how long the page may run (load textures,
+    replay commands, render) before the picture is taken. Raises ``FileNotFoundError`` if Chromium
+    is missing and ``RuntimeError`` if it fails or writes no picture.
+    """
+    if not available():
+        raise FileNotFoundError(f"{CHROMIUM} not found: apt-get install chromium (or `make chromium`)")
+    html = Path(html_path).resolve()
+    if not html.is_file():
+        raise FileNotFoundError(f"html_path = {str(html_path)!r} does not exist")
+    for name, v in (("width", width), ("height", height), ("budget_ms", budget_ms)):
+        if not (isinstance(v, int) and v > 0):
+            raise ValueError(f"{name} = {v!r} is invalid: must be a positive integer")
+    png = Path(png_path).resolve()
+    png.parent.mkdir(parents=True, exist_ok=True)
+    if png.exists():
+        png.unlink()
+    profile = tempfile.mkdtemp(prefix="hrc-chromium-")
+    try:
+        cmd = [CHROMIUM, *FLAGS, f"--user-data-dir={profile}", f"--window-size={width},{height}",
+               f"--virtual-time-budget={budget_ms}", f"--screenshot={png}", html.as_uri()]
+        res = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+    finally:
+        shutil.rmtree(profile, ignore_errors=True)
+    if not png.is_file():
+        raise RuntimeError(f"chromium wrote no screenshot (exit {res.returncode}): {res.stderr[-1500:]}")
+    return png

@@ -1,0 +1,156 @@
+"""Robot emotions of Section IV-D: the safety index, the efficiency index and the face they pick.
+
+Two numbers decide the face shown on Baxter's head screen and on the information screen:
+
+* the **safety index** ``I_S = |x - p_h|``, the distance (m) between the gripper point ``x`` and
+  the worker's hand ``p_h``;
+* the **efficiency index** ``I_E = S_R - S_H``, how far the robot's progress is ahead of the
+  human's (both in [0, 1] of one product cycle, eqs. (12)–(14)).
+
+The rule (Section IV-D):
+
+=====================================  ===========  =====================================
+condition                              face         robot
+=====================================  ===========  =====================================
+``I_S <= L_S``                         worried      stops (joint velocity zero) until ``I_S > L_S``
+``I_S > L_S`` and ``I_E > L_E``        bored        moves on
+``I_S > L_S`` and ``I_E <= L_E``       happy        moves on
+hand position unknown (tracking lost)  worried      stops: **fail safe**
+=====================================  ===========  =====================================
+
+Fail safe: when the motion capture loses the hand (``p_h`` is ``None``), the distance to the hand
+cannot be bounded from below, so the robot treats it as possibly close: worried and stopped. The
+paper does not discuss lost tracking; this is our choice and the only safe one. The stop is
+memoryless: it lasts exactly as long as ``I_S <= L_S`` (or unknown) holds, tick by tick.
+
+Thresholds: ``L_S`` is chosen (``hrc.params.EmotionParams.L_S``), ``L_E = 0.5`` is the paper's.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+EXPRESSIONS = ("happy", "worried", "bored")
+"""The three faces of Fig. 7, in the figure's order."""
+
+
+def _is_unknown(v) -> bool:
+    return v is None or (isinstance(v, (float, np.floating)) and not math.isfinite(float(v)))
+
+
+def _point(v, name: str) -> np.ndarray:
+    arr = np.asarray(v, dtype=float)
+    if arr.shape != (3,):
+        raise ValueError(f"{name} has shape {arr.shape}: expected a 3-vector (x, y, z) in metres")
+    return arr
+
+
+def safety_index(x, p_h) -> float:
+    """Safety index ``I_S = |x - p_h|`` (m), Section IV-D.
+
+    ``x`` is the end-effector position and ``p_h`` the hand position, both in Baxter's ``base``
+    frame. ``p_h`` may be ``None`` or contain NaN/inf (motion capture lost the hand): the index is
+    then unknown and returned as ``nan``, which :func:`expression` reads as unsafe.
+    """
+    x = _point(x, "x")
+    if not np.all(np.isfinite(x)):
+        raise ValueError(f"x = {x} is invalid: the robot's own position must be finite")
+    if p_h is None:
+        return math.nan
+    p = _point(p_h, "p_h")
+    if not np.all(np.isfinite(p)):
+        return math.nan
+    return float(np.linalg.norm(x - p))
+
+
+def efficiency_index(S_R: float, S_H: float) -> float:
+    """Efficiency index ``I_E = S_R - S_H`` (Section IV-D): the robot's lead in progress."""
+    for name, v in (("S_R", S_R), ("S_H", S_H)):
+        if v is None or not math.isfinite(float(v)):
+            raise ValueError(f"{name} = {v!r} is invalid: progress must be a finite number")
+    return float(S_R) - float(S_H)
+
+
+def _check_thresholds(L_S: float, L_E: float) -> None:
+    if L_S is None or not math.isfinite(float(L_S)) or float(L_S) <= 0:
+        raise ValueError(f"L_S = {L_S!r} is invalid: the safety threshold must be a finite distance > 0")
+    if L_E is None or not math.isfinite(float(L_E)):
+        raise ValueError(f"L_E = {L_E!r} is invalid: the efficiency threshold must be finite")
+
+
+def is_safe(I_S, L_S: float) -> bool:
+    """``True`` iff the hand is known to be farther than ``L_S``: ``I_S > L_S``.
+
+    Unknown ``I_S`` (``None`` or NaN: tracking lost) is not safe.
+    """
+    _check_thresholds(L_S, 0.0)
+    if _is_unknown(I_S):
+        return False
+    if float(I_S) < 0:
+        raise ValueError(f"I_S = {I_S!r} is invalid: a distance must be >= 0")
+    return float(I_S) > float(L_S)
+
+
+def robot_stops(I_S, L_S: float) -> bool:
+    """The stop rule of Section IV-D: the robot halts whenever it is not safe (``I_S <= L_S`` or unknown)."""
+    return not is_safe(I_S, L_S)
+
+
+def expression(I_S, I_E, L_S: float, L_E: float = 0.5) -> str:
+    """The face of Section IV-D: ``"worried"``, ``"bored"`` or ``"happy"``.
+
+    worried iff ``I_S <= L_S`` or ``I_S`` is unknown (``None``/NaN, fail safe); otherwise bored iff
+    ``I_E > L_E``; otherwise happy. An unknown ``I_E`` (``None``/NaN) while safe gives happy: the
+    robot has no evidence that the worker lags behind.
+    """
+    _check_thresholds(L_S, L_E)
+    if not is_safe(I_S, L_S):
+        return "worried"
+    if _is_unknown(I_E):
+        return "happy"
+    return "bored" if float(I_E) > float(L_E) else "happy"
+
+
+def expressions(I_S, I_E, L_S: float, L_E: float = 0.5) -> np.ndarray:
+    """:func:`expression` applied elementwise to two equal-length sequences (e.g. log columns)."""
+    I_S = np.asarray(I_S, dtype=float).ravel()
+    I_E = np.asarray(I_E, dtype=float).ravel()
+    if I_S.shape != I_E.shape:
+        raise ValueError(f"I_S and I_E have lengths {I_S.size} and {I_E.size}: they must match")
+    return np.array([expression(s, e, L_S, L_E) for s, e in zip(I_S, I_E)], dtype=object)
+
+
+@dataclass
+class EmotionState:
+    """A tiny tick-by-tick tracker: current face, whether the robot is stopped, and switch count.
+
+    ``update(x, p_h, S_R, S_H)`` computes both indices, the face and the stop flag for one tick.
+    """
+
+    L_S: float
+    L_E: float = 0.5
+    face: str = "happy"
+    stopped: bool = False
+    switches: int = 0
+    stops: int = 0
+
+    @classmethod
+    def from_params(cls, params=None) -> "EmotionState":
+        from .params import DEFAULT
+
+        p = (params or DEFAULT).emotion
+        return cls(L_S=p.L_S, L_E=p.L_E)
+
+    def update(self, x, p_h, S_R: float, S_H: float) -> dict:
+        I_S = safety_index(x, p_h)
+        I_E = efficiency_index(S_R, S_H)
+        face = expression(I_S, I_E, self.L_S, self.L_E)
+        if face != self.face:
+            self.switches += 1
+        stopped = face == "worried"
+        if stopped and not self.stopped:
+            self.stops += 1
+        self.face, self.stopped = face, stopped
+        return {"I_S": I_S, "I_E": I_E, "emotion": face, "stop": stopped}
