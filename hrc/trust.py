@@ -114,6 +114,92 @@ def v_ref_slope(S):
     return load_v_ref()(S, deriv=1)
 
 
+def expert_samples(params: Params = DEFAULT, seed: int = 0, n_products: int = 6, dt: float | None = None):
+    """Progress and speed of the two synthetic experts (``hrc.human.experts``) doing the task alone.
+
+    The context delivers the robot's parts on time (the hand never waits). Per 100 Hz tick:
+    ``S_H`` of eq. (14), ``v_along = i_h . dp_h/dt`` on the current reference line (m/s) and the
+    progress increment ``dS`` (the fit's weight). Returns a DataFrame (expert, t, S_H, v_along, dS).
+    """
+    import dataclasses
+
+    import pandas as pd
+
+    from .human import Human, HumanContext, experts
+    from .progress import human_progress
+
+    dt = params.control.Ts_clik if dt is None else float(dt)
+    p = dataclasses.replace(params, task=dataclasses.replace(params.task, N_p=int(n_products)))
+    rows = []
+    for j, (ex, ss) in enumerate(zip(experts(p), np.random.SeedSequence(seed).spawn(2))):
+        hand = Human(ex, p, np.random.default_rng(ss))
+        t, prev = 0.0, hand.position.copy()
+        S_prev = human_progress(prev, *hand.line, hand.c_h, p.task.h)
+        while not hand.done and t < 600.0:
+            p0, pf = hand.line
+            i_h = (pf - p0) / np.linalg.norm(pf - p0)
+            ctx = HumanContext(t, p.task.r * (hand.products_done + 1), None, "happy")
+            ph = hand.step(dt, ctx)
+            t += dt
+            S = human_progress(ph, *hand.line, hand.c_h, p.task.h)
+            rows.append((j, t, S, float(i_h @ (ph - prev)) / dt, S - S_prev))
+            prev, S_prev = ph, S
+    return pd.DataFrame(rows, columns=["expert", "t", "S_H", "v_along", "dS"])
+
+
+def fit_v_ref(S, v, weights=None, n_harmonics: int = 6, margin: float = 0.0) -> Fourier:
+    """Least-squares Fourier series of period 1 through samples ``v(S)`` with ``0 <= v_ref <= 1``.
+
+    ``v`` is normalised speed (``v_along / v_H_bar``); ``weights`` (e.g. the progress increment
+    dS of each sample) make it a fit *in progress*, not in time, so dwells count once. The bounds
+    are imposed on a 1024-point grid of one period (cvxpy, Clarabel); ``margin`` tightens them.
+    """
+    import cvxpy as cp
+
+    S, v = _arr(S, "S").ravel(), _arr(v, "v").ravel()
+    w = np.ones_like(S) if weights is None else np.abs(_arr(weights, "weights")).ravel()
+    if not (S.shape == v.shape == w.shape) or S.size < 2 * n_harmonics + 1:
+        raise ValueError("S, v, weights must have one equal length >= 2 n_harmonics + 1")
+
+    def basis(x):
+        n = np.arange(1, n_harmonics + 1)
+        ph = np.multiply.outer(x, 2 * np.pi * n)
+        return np.column_stack([np.ones_like(x), np.cos(ph), np.sin(ph)])
+
+    A, G = basis(S % 1.0) * np.sqrt(w)[:, None], basis(np.linspace(0, 1, 1024, endpoint=False))
+    theta = cp.Variable(A.shape[1])
+    prob = cp.Problem(cp.Minimize(cp.sum_squares(A @ theta - np.sqrt(w) * v)),
+                      [G @ theta >= margin, G @ theta <= 1 - margin])
+    prob.solve(solver=cp.CLARABEL)
+    if theta.value is None:
+        raise ValueError(f"v_ref fit failed: {prob.status}")
+    th = theta.value
+    return _check_range(Fourier(float(th[0]), tuple(map(float, th[1:n_harmonics + 1])),
+                                tuple(map(float, th[n_harmonics + 1:]))), "fit_v_ref")
+
+
+def refit_v_ref_asset(path: str | Path | None = None, params: Params = DEFAULT, seed: int = 0,
+                      n_products: int = 6, n_harmonics: int = 6) -> dict:
+    """Refit v_ref from the experts and write ``assets/v_ref.json`` (``python -m hrc.trust fit-vref``)."""
+    d = expert_samples(params, seed, n_products)
+    x, y = d.S_H.to_numpy(), d.v_along.to_numpy() / params.trust.v_H_bar
+    f = fit_v_ref(x, y, d.dS.to_numpy(), n_harmonics, margin=1e-3)
+    w = np.abs(d.dS.to_numpy())
+    rmse = float(np.sqrt(np.sum(w * (f(x) - y) ** 2) / np.sum(w)))
+    # floor: spread of the samples around their own mean in 100 progress bins (expert disagreement)
+    b = np.minimum((x % 1.0 * 100).astype(int), 99)
+    sw = np.bincount(b, w, 100)
+    mu = np.bincount(b, w * y, 100) / np.where(sw > 0, sw, 1.0)
+    floor = float(np.sqrt(np.sum(w * (y - mu[b]) ** 2) / np.sum(w)))
+    out = {**f.to_dict(), "source": f"fit_v_ref on hrc.human.experts(), seed {seed}, {n_products} products each",
+           "n_samples": int(len(d)), "n_harmonics": n_harmonics, "rmse_in_progress": rmse,
+           "rmse_floor_binned": floor, "v_H_bar": params.trust.v_H_bar}
+    p = Path(path) if path is not None else V_REF_PATH
+    p.write_text(json.dumps(out, indent=2) + "\n")
+    load_v_ref.cache_clear()
+    return out
+
+
 # --------------------------------------------------------------------------- performances
 def human_performance(S_R, S_H, v_h_along, v_ref_H, trust: TrustParams = DEFAULT.trust):
     """Human performance ``P_H(k+1)`` of eq. (21) from quantities at tick k.
@@ -343,3 +429,13 @@ def identification_error(participant, n_trials_list, n_rep: int, rng: np.random.
         rows.append({"n_trials": int(n), "err_a": err[:, 0].mean(), "err_b": err[:, 1].mean(),
                      "err_c": err[:, 2].mean(), "err_max_median": float(np.median(err.max(axis=1)))})
     return pd.DataFrame(rows)
+
+
+if __name__ == "__main__":
+    import sys
+
+    if sys.argv[1:2] == ["fit-vref"]:
+        info = refit_v_ref_asset()
+        print(f"wrote {V_REF_PATH}: {info['n_samples']} samples, rmse {info['rmse_in_progress']:.4f}")
+    else:
+        print("usage: python -m hrc.trust fit-vref")

@@ -197,3 +197,33 @@ def test_identify_rejects_bad_input():
         identify([0.5] * 3, [0.5] * 3, [0.5] * 3)
     with pytest.raises(ValueError, match="same length"):
         identify([0.5] * 5, [0.5] * 4, [0.5] * 5)
+
+
+# ---------------------------------------------------------------- fitting v_ref
+def test_fit_v_ref_recovers_a_known_series():
+    from hrc.trust import Fourier, fit_v_ref
+    true = Fourier(0.5, (0.0, -0.3, 0.05), (0.02, 0.0, -0.04))
+    S = np.random.default_rng(0).uniform(0, 3, 500)
+    f = fit_v_ref(S, true(S), n_harmonics=3)
+    np.testing.assert_allclose([f.a0, *f.cos, *f.sin], [0.5, 0.0, -0.3, 0.05, 0.02, 0.0, -0.04], atol=1e-6)
+
+
+def test_fit_v_ref_keeps_the_unit_interval():
+    from hrc.trust import fit_v_ref
+    S = np.linspace(0, 1, 400, endpoint=False)
+    v = 1.3 * np.sin(2 * np.pi * S) ** 2          # peaks at 1.3 and touches 0: must be squeezed
+    f = fit_v_ref(S, v, n_harmonics=4, margin=1e-3)
+    g = f(np.linspace(0, 1, 5001))
+    assert g.min() >= 0.0 and g.max() <= 1.0
+    assert g.max() > 0.95                          # but still reaches up to the bound
+
+
+def test_shipped_v_ref_matches_a_refit_from_the_experts(tmp_path):
+    pytest.importorskip("hrc.human")
+    from hrc.trust import load_v_ref, refit_v_ref_asset
+    info = refit_v_ref_asset(tmp_path / "v.json")
+    g = np.linspace(0, 1, 201)
+    # a stale asset (the human model changed) shows up here: rerun `python -m hrc.trust fit-vref`
+    assert np.max(np.abs(load_v_ref(str(tmp_path / "v.json"))(g) - v_ref(g))) < 0.05
+    assert info["rmse_in_progress"] < 0.15
+    assert info["rmse_floor_binned"] <= info["rmse_in_progress"]
