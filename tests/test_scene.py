@@ -1,0 +1,122 @@
+"""meshcat scene: localhost-only server, self-contained export, recording, browser screenshot."""
+import re
+
+import numpy as np
+import pandas as pd
+import psutil
+import pytest
+import umsgpack
+
+from hrc import baxter, browser, scene
+
+
+@pytest.fixture(scope="module")
+def log():
+    return scene.synthetic_log(duration=6.0, rate=10.0)
+
+
+@pytest.fixture(scope="module")
+def trial_html(tmp_path_factory, log):
+    path = tmp_path_factory.mktemp("scene") / "trial.html"
+    size = scene.export_trial_html(log, path)
+    return path, size
+
+
+def test_server_binds_localhost_only():
+    with scene.start_server() as srv:
+        assert srv.zmq_url.startswith("tcp://127.0.0.1:")
+        conns = [c for c in psutil.Process(srv.proc.pid).net_connections(kind="inet") if c.status == psutil.CONN_LISTEN]
+        assert len(conns) >= 2  # ZMQ and HTTP/websocket
+        assert {c.laddr.ip for c in conns} == {"127.0.0.1"}
+        sc = scene.CellScene(zmq_url=srv.zmq_url)  # the whole scene goes through the live server
+        sc.set_arm(baxter.NEUTRAL + 0.1)
+        sc.close()
+
+
+def test_scene_refuses_non_local_server():
+    with pytest.raises(ValueError, match="127.0.0.1"):
+        scene.CellScene(zmq_url="tcp://0.0.0.0:6000")
+
+
+def test_export_has_no_external_url(trial_html):
+    path, size = trial_html
+    html = path.read_text()
+    assert size == len(html.encode())
+    assert size < 5e6, f"exported page is {size / 1e6:.1f} MB"
+    refs = re.findall(r"""(?:src|href)\s*=\s*["']?([^"'\s>]+)""", html, flags=re.I)
+    assert not [r for r in refs if re.match(r"(https?:)?//", r)], refs
+    assert not re.search(r"<script[^>]*\ssrc=", html, flags=re.I)
+    assert not re.search(r"<link[^>]*href=", html, flags=re.I)
+    assert "MeshCat.Viewer" in html
+
+
+def _commands(sc):
+    return {k: umsgpack.unpackb(v) for k, v in sc.window.commands.items()}
+
+
+def test_recording_switches_faces_when_the_log_does(log):
+    sc = scene.record_trial(log, fps=10.0)
+    anim = [v for k, v in _commands(sc).items() if k[0] == "set_animation"][0]
+    clips = {a["path"]: a["clip"] for a in anim["animations"]}
+    em = log["emotion"].to_numpy()
+    t = log["t"].to_numpy()
+    change_t = [t[0]] + [t[i] for i in range(1, len(t)) if em[i] != em[i - 1]]
+    for expr in ("happy", "worried", "bored"):
+        track = [tr for tr in clips[f"/meshcat/hrc/face/{expr}"]["tracks"] if tr["name"] == ".visible"][0]
+        times = [k["time"] / 10.0 for k in track["keys"]]
+        assert np.allclose(times, np.array(change_t) - t[0])
+        vis = [k["value"] for k in track["keys"]]
+        want = [em[np.searchsorted(t, ct)] == expr for ct in change_t]
+        assert vis == want
+    # the gripper's own link is animated; the right arm is not
+    assert "/meshcat/hrc/robot/left_gripper_base_link" in clips
+    assert "/meshcat/hrc/robot/right_lower_elbow" not in clips
+
+
+def test_cluster_decimate_by_hand():
+    V = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], float)
+    F = np.array([[0, 1, 2], [0, 2, 3]])
+    V1, F1 = scene.cluster_decimate(V, F, 0.1)
+    assert len(V1) == 4 and len(F1) == 2
+    V2, F2 = scene.cluster_decimate(V, F, 10.0)  # everything in one cell: nothing left
+    assert len(F2) == 0
+
+
+def test_bad_logs_raise(log):
+    with pytest.raises(ValueError, match="missing columns"):
+        scene.record_trial(log.drop(columns=["q_e1"]))
+    bad = log.copy()
+    bad.loc[0, "emotion"] = "angry"
+    with pytest.raises(ValueError, match="emotion"):
+        scene.record_trial(bad)
+
+
+def _shot(html_path, png):
+    import PIL.Image
+
+    browser.screenshot(html_path, png, width=800, height=600)
+    return np.asarray(PIL.Image.open(png).convert("RGB")).astype(int)
+
+
+@pytest.mark.skipif(not browser.available(), reason="Debian's chromium is not installed at /usr/bin/chromium")
+def test_browser_shows_the_robot(tmp_path):
+    sc = scene.CellScene()
+    sc.save_html(tmp_path / "cell.html")
+    empty = scene.OfflineWindow()
+    # same camera and floor grid, no robot: the background the viewer draws by itself
+    import meshcat
+
+    v = meshcat.Visualizer(window=empty)
+    for k, cmd in sc.window.commands.items():
+        if not k[1].startswith("/meshcat"):
+            empty.commands[k] = cmd
+    (tmp_path / "empty.html").write_text(empty.html())
+    a = _shot(tmp_path / "cell.html", tmp_path / "cell.png")
+    b = _shot(tmp_path / "empty.html", tmp_path / "empty.png")
+    diff = np.abs(a - b).sum(axis=2) > 30
+    # the default camera looks at Baxter's torso, which stands near the middle of the picture
+    H, W = diff.shape
+    centre = diff[int(0.25 * H):int(0.6 * H), int(0.4 * W):int(0.6 * W)]
+    assert centre.mean() > 0.3, f"only {centre.mean():.0%} of the centre differs from the empty scene"
+    assert diff.mean() < 0.6  # and not the whole picture: the background is still there
+    del v
