@@ -39,6 +39,7 @@ from hrc.params import DEFAULT, Params
 __all__ = [
     "MPCResult", "PHRIMPC", "TrustMPC", "progress_gain", "gain_vector", "trust_rollout",
     "trust_cost", "nonlinear_trust_solve", "sample_trust_states", "compare_with_nonlinear",
+    "human_progress_toy", "closed_loop_toy",
 ]
 
 
@@ -642,4 +643,40 @@ def compare_with_nonlinear(n_states: int = 100, seed: int = 0, params: Params = 
         row["gap"] = row["J_cvx"] - row["J_nlp"]
         row["rel_gap"] = row["gap"] / max(abs(row["J_nlp"]), 1e-9)
         rows.append(row)
+    return pd.DataFrame(rows)
+
+
+# --------------------------------------------------------------------------- teaching toy
+
+def human_progress_toy(n_steps: int, rate: float = 0.006, pause: int = 20) -> np.ndarray:
+    """A scripted human progress S_H(k), k = 0..n_steps: reach at ``rate`` per step for half a
+    product (0.5), pause ``pause`` steps (assembly / fetching), and repeat."""
+    S, k, out, moving, left = 0.0, 0, [0.0], True, int(round(0.5 / rate))
+    while len(out) <= n_steps:
+        if moving:
+            S += rate
+        left -= 1
+        if left == 0:
+            moving, left = (False, pause) if moving else (True, int(round(0.5 / rate)))
+        out.append(S)
+    return np.array(out[: n_steps + 1])
+
+
+def closed_loop_toy(params: Params = DEFAULT, n_steps: int = 120, length: float = 0.8, S_H=None):
+    """The pHRI MPC of eq. (15) in a loop against a scripted human (no physics, no pauses of the
+    robot): each tick the forecast extrapolates S_H at its last rate (what the RLS forecast does
+    for a hand at constant velocity), the first input is applied through eq. (13).
+    Returns a DataFrame with columns k, t, S_H, S_R, v."""
+    import pandas as pd
+
+    S_H = human_progress_toy(n_steps) if S_H is None else np.asarray(S_H, dtype=float)
+    mpc = PHRIMPC(params)
+    N, Ts = mpc.N, params.control.Ts_mpc
+    g = np.full(N, progress_gain(length, params))
+    S_R, rows = 0.0, []
+    for k in range(n_steps):
+        rate = S_H[k] - S_H[k - 1] if k else 0.0
+        res = mpc.solve(S_R, S_H[k] + rate * np.arange(1, N + 1), g)
+        rows.append({"k": k, "t": k * Ts, "S_H": S_H[k], "S_R": S_R, "v": res.v})
+        S_R += g[0] * res.v
     return pd.DataFrame(rows)

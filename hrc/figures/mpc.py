@@ -1,1 +1,110 @@
-"""Figures of the mpc chapter(s); plotting code lives here so notebooks show only the idea."""
+"""Figures of the MPC chapters (04: eq. (15), 07: eq. (23)); plotting code lives here so the
+notebooks show only the idea."""
+from __future__ import annotations
+
+import numpy as np
+
+
+def _axes(ax=None, n=1, figsize=(7, 3)):
+    import matplotlib.pyplot as plt
+
+    if ax is not None:
+        return ax.figure, ax
+    fig, axs = plt.subplots(n, 1, figsize=figsize, sharex=True, squeeze=True)
+    return fig, axs
+
+
+def fig6(r: int = 2, n_products: int = 1, ax=None):
+    """Fig. 6: robot progress S_R of eq. (12) along the paths of one product."""
+    from hrc import progress
+
+    x, S, marks = progress.fig6_profile(r=r, n_products=n_products)
+    fig, ax = _axes(ax, figsize=(6, 3))
+    ax.plot(x, S, lw=2)
+    mx, my = zip(*marks)
+    ax.plot(mx, my, "o", color="k")
+    for i in range(1, len(marks)):
+        ax.annotate("bin" if i % 2 else "workspace", marks[i], textcoords="offset points", xytext=(4, -12), fontsize=8)
+    ax.set_xlabel("paths travelled")
+    ax.set_ylabel("$S_R$")
+    ax.set_title(f"Robot progress, eq. (12), r = {r}")
+    ax.grid(alpha=0.3)
+    return fig
+
+
+def closed_loop(runs: dict, figsize=(8, 5)):
+    """S_H and S_R (top) and v (bottom) of :func:`hrc.nmpc.closed_loop_toy` runs, one per label."""
+    import matplotlib.pyplot as plt
+
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=figsize, sharex=True)
+    first = next(iter(runs.values()))
+    a1.plot(first.t, first.S_H, "k--", lw=2, label="$S_H$ (human)")
+    for label, df in runs.items():
+        a1.plot(df.t, df.S_R, label=f"$S_R$, {label}")
+        a2.step(df.t, df.v, where="post", label=label)
+    a1.set_ylabel("progress")
+    a1.legend(fontsize=8, ncol=2)
+    a2.set_ylabel("v (first input)")
+    a2.set_xlabel("t [s]")
+    a2.set_ylim(-0.05, 1.05)
+    for a in (a1, a2):
+        a.grid(alpha=0.3)
+    fig.tight_layout()
+    return fig
+
+
+def plan(res, S_R0: float, S_H, g, ax=None):
+    """One MPC plan: the planned v(k) and the predicted S_R(k) against the forecast S_H(k)."""
+    import matplotlib.pyplot as plt
+
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(9, 3))
+    k = np.arange(len(res.plan))
+    a1.step(k, res.plan, where="post")
+    a1.set_xlabel("k")
+    a1.set_ylabel("v(k)")
+    a1.set_ylim(-0.05, 1.05)
+    S_R = S_R0 + np.cumsum(np.asarray(g) * res.plan)
+    a2.plot(k + 1, S_R, "o-", label="$S_R$ predicted")
+    a2.plot(k + 1, S_H, "k--", label="$S_H$ forecast")
+    a2.set_xlabel("k")
+    a2.legend()
+    for a in (a1, a2):
+        a.grid(alpha=0.3)
+    fig.tight_layout()
+    return fig
+
+
+def comparison(df):
+    """Convexified SCP solve vs the SLSQP reference (:func:`hrc.nmpc.compare_with_nonlinear`):
+    the two costs, and the distribution of the relative gap."""
+    import matplotlib.pyplot as plt
+
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(9, 3.5))
+    a1.loglog(df.J_nlp, df.J_cvx, ".", alpha=0.7)
+    lo, hi = df[["J_nlp", "J_cvx"]].min().min(), df[["J_nlp", "J_cvx"]].max().max()
+    a1.plot([lo, hi], [lo, hi], "k--", lw=1)
+    a1.set_xlabel("cost, SLSQP (nonlinear eq. 23)")
+    a1.set_ylabel("cost, convexified SCP")
+    gap = np.maximum(df.rel_gap.to_numpy(), 1e-16)
+    a2.hist(np.log10(gap), bins=30)
+    a2.set_xlabel("log10 relative gap (J_cvx - J_nlp) / J_nlp")
+    a2.set_ylabel("states")
+    for a in (a1, a2):
+        a.grid(alpha=0.3)
+    fig.tight_layout()
+    return fig
+
+
+def trust_plan(res, T_min: float, ax=None):
+    """Predicted trust T(k) of a trust-MPC plan against T_min (and the slack, if active)."""
+    fig, ax = _axes(ax, figsize=(6, 3))
+    T = res.predicted["T"]
+    ax.plot(np.arange(len(T)), T, "o-", label="T(k) predicted")
+    ax.axhline(T_min, color="r", ls="--", label="$T_{min}$")
+    if res.slack > 0:
+        ax.axhline(T_min - res.slack, color="orange", ls=":", label=f"$T_{{min}} - \\sigma$, σ = {res.slack:.3f}")
+    ax.set_xlabel("k")
+    ax.set_ylabel("trust")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    return fig
