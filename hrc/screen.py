@@ -1,0 +1,183 @@
+"""The information screen of Fig. 9b (Section IV-F): what the robot tells the worker, tick by tick.
+
+It shows the robot's path velocity ``v``, the human and robot progress ``S_H`` and ``S_R``, the
+computed trust ``T``, the robot's face and the current and next parts. Under manual control (C1)
+the robot computes no trust and shows no emotion, so only ``v``, ``S_H`` and ``S_R`` appear.
+
+* :func:`info_screen` draws one tick of a trial log as a static matplotlib figure.
+* :func:`live_screen` returns an ipywidgets version (a slider over the ticks, or ``update(row)``
+  from a running loop) when a person watches the notebook, and falls back to the static figure
+  otherwise (:func:`running_as_notebook`), so nbmake, CI and the book build get plain output.
+"""
+from __future__ import annotations
+
+import io
+import os
+
+import numpy as np
+
+from . import faces
+from .emotion import EXPRESSIONS
+
+CONDITIONS = ("C1", "C2", "C3", "C4")
+QUANTITIES_C1 = ("v", "S_H", "S_R")
+QUANTITIES = ("v", "S_H", "S_R", "T")
+LABELS = {"v": "robot velocity v", "S_H": "human progress S_H", "S_R": "robot progress S_R", "T": "trust T"}
+COLORS = {"v": "#3182bd", "S_H": "#e6550d", "S_R": "#31a354", "T": "#756bb1"}
+_STATIC_ENV = ("HRC_STATIC", "PYTEST_CURRENT_TEST", "CI")
+
+
+def running_as_notebook() -> bool:
+    """``True`` when a person presumably watches: inside an IPython kernel and none of the
+    environment variables ``HRC_STATIC``, ``PYTEST_CURRENT_TEST`` (nbmake) or ``CI`` is set.
+    """
+    if any(os.environ.get(k) for k in _STATIC_ENV):
+        return False
+    try:
+        from IPython import get_ipython
+    except ImportError:
+        return False
+    ip = get_ipython()
+    return ip is not None and type(ip).__name__ == "ZMQInteractiveShell"
+
+
+def _check_condition(condition: str) -> None:
+    if condition not in CONDITIONS:
+        raise ValueError(f"condition = {condition!r} is invalid: must be one of {CONDITIONS}")
+
+
+def quantities(condition: str) -> tuple[str, ...]:
+    """What the screen shows under ``condition`` (Section IV-F)."""
+    _check_condition(condition)
+    return QUANTITIES_C1 if condition == "C1" else QUANTITIES
+
+
+def shows_face(condition: str) -> bool:
+    """Only the emotion condition C4 shows a face."""
+    _check_condition(condition)
+    return condition == "C4"
+
+
+def row_at(log, k: int | None = None, t: float | None = None):
+    """Row ``k`` of ``log`` (default: the last), or the row nearest to time ``t`` (s)."""
+    if len(log) == 0:
+        raise ValueError("log is empty")
+    if t is not None:
+        if "t" not in log.columns:
+            raise ValueError("log has no 't' column to look a time up in")
+        k = int(np.argmin(np.abs(log["t"].to_numpy(float) - float(t))))
+    if k is None:
+        k = len(log) - 1
+    if not -len(log) <= k < len(log):
+        raise ValueError(f"k = {k} is out of range for a log of {len(log)} rows")
+    return log.iloc[k]
+
+
+def _value(row, name: str) -> float:
+    if name not in row.index:
+        raise ValueError(f"the log has no column {name!r}: the screen needs it")
+    return float(row[name])
+
+
+def _hand(row):
+    if all(c in row.index for c in ("hand_x", "hand_y", "hand_z")):
+        p = np.array([row["hand_x"], row["hand_y"], row["hand_z"]], dtype=float)
+        return p if np.all(np.isfinite(p)) else None
+    return None
+
+
+def _parts(row) -> tuple[str, str]:
+    cur = str(row["part_current"]) if "part_current" in row.index else "-"
+    nxt = str(row["part_next"]) if "part_next" in row.index else "-"
+    return cur, nxt
+
+
+def info_screen(log, k: int | None = None, t: float | None = None, condition: str = "C4", fig=None):
+    """The information screen of Fig. 9b for one tick of ``log``, as a matplotlib ``Figure``.
+
+    Needs columns ``v``, ``S_H``, ``S_R`` (and ``T``, ``emotion`` unless ``condition == "C1"``);
+    uses ``hand_x/y/z`` for the eyes and ``part_current``/``part_next`` when present.
+    """
+    import matplotlib.pyplot as plt
+
+    _check_condition(condition)
+    row = row_at(log, k, t)
+    names = quantities(condition)
+    vals = {n: _value(row, n) for n in names}
+    face = shows_face(condition)
+    if fig is None:
+        fig = plt.figure(figsize=(9.0, 3.6) if face else (6.0, 3.0))
+    gs = fig.add_gridspec(1, 2 if face else 1, width_ratios=[1.1, 1.0] if face else [1.0])
+    ax = fig.add_subplot(gs[0, 0])
+    y = np.arange(len(names))[::-1]
+    ax.barh(y, [1.0] * len(names), color="#eeeeee", height=0.6)
+    ax.barh(y, [min(max(vals[n], 0.0), 1.0) for n in names], color=[COLORS[n] for n in names], height=0.6)
+    for yi, n in zip(y, names):
+        ax.text(1.02, yi, f"{vals[n]:.2f}", va="center", fontsize=11)
+    ax.set_yticks(y, [LABELS[n] for n in names])
+    ax.set_xlim(0, 1.15)
+    ax.set_xticks([0, 0.5, 1.0])
+    for s in ("top", "right"):
+        ax.spines[s].set_visible(False)
+    tt = f"t = {float(row['t']):.1f} s" if "t" in row.index else ""
+    cur, nxt = _parts(row)
+    ax.set_title(f"{condition}  {tt}   current part: {cur}   next: {nxt}", fontsize=10, loc="left")
+    if face:
+        emo = str(row["emotion"]) if "emotion" in row.index else "happy"
+        if emo not in EXPRESSIONS:
+            raise ValueError(f"emotion = {emo!r} in the log is invalid: must be one of {EXPRESSIONS}")
+        axf = fig.add_subplot(gs[0, 1])
+        axf.imshow(faces.face_image(emo, faces.pupil_offset(_hand(row))))
+        axf.set_axis_off()
+        axf.set_title(f"robot: {emo}", fontsize=11)
+    fig.tight_layout()
+    return fig
+
+
+class LiveScreen:
+    """ipywidgets version of the screen: call :meth:`update` with a log row (dict or Series)."""
+
+    def __init__(self, condition: str = "C4"):
+        import ipywidgets as w
+
+        _check_condition(condition)
+        self.condition = condition
+        self.bars = {n: w.FloatProgress(min=0.0, max=1.0, description=n, bar_style="info") for n in quantities(condition)}
+        self.labels = {n: w.Label("") for n in self.bars}
+        rows = [w.HBox([self.bars[n], self.labels[n]]) for n in self.bars]
+        self.parts = w.Label("")
+        self.face = w.Image(format="png", width=320) if shows_face(condition) else None
+        left = w.VBox([*rows, self.parts])
+        self.widget = w.HBox([left, self.face]) if self.face is not None else left
+
+    def update(self, row) -> None:
+        import pandas as pd
+
+        row = pd.Series(row) if not isinstance(row, pd.Series) else row
+        for n, bar in self.bars.items():
+            v = _value(row, n)
+            bar.value = min(max(v, 0.0), 1.0)
+            self.labels[n].value = f"{v:.2f}"
+        cur, nxt = _parts(row)
+        self.parts.value = f"current part: {cur}   next: {nxt}"
+        if self.face is not None:
+            emo = str(row.get("emotion", "happy"))
+            img = faces.face_image(emo, faces.pupil_offset(_hand(row))).resize((320, 188))
+            buf = io.BytesIO()
+            img.save(buf, format="PNG")
+            self.face.value = buf.getvalue()
+
+
+def live_screen(log, condition: str = "C4", k: int | None = None):
+    """A slider over the ticks of ``log`` driving a :class:`LiveScreen` when someone watches;
+    otherwise (nbmake, CI, book build) the static :func:`info_screen` of tick ``k``.
+    """
+    if not running_as_notebook():
+        return info_screen(log, k=k, condition=condition)
+    import ipywidgets as w
+
+    scr = LiveScreen(condition)
+    slider = w.IntSlider(min=0, max=len(log) - 1, value=len(log) - 1 if k is None else k, description="tick")
+    slider.observe(lambda ch: scr.update(log.iloc[ch["new"]]), names="value")
+    scr.update(log.iloc[slider.value])
+    return w.VBox([slider, scr.widget])
