@@ -230,7 +230,7 @@ def anova_table(study_df: pd.DataFrame, measures: dict | None = None, alpha: flo
     for name, col in measures.items():
         r = rm_anova(study_df, col, alpha=alpha)
         rows.append({"name": name, **r})
-    return pd.DataFrame(rows).set_index("name")
+    return pd.DataFrame(rows)
 
 
 # --------------------------------------------------------------------------- against the paper
@@ -239,6 +239,9 @@ def load_paper(path: str | Path | None = None) -> dict:
     path = ASSETS / "paper_results.json" if path is None else Path(path)
     with open(path) as fh:
         return json.load(fh)
+
+
+load_paper_results = load_paper
 
 
 def _pair(a: str, b: str) -> tuple:

@@ -1,0 +1,507 @@
+"""The synthetic within-subject study of Section V: design, questionnaires, response model, ``run_study``.
+
+What is simulated and what is modelled:
+- objective measures (v_avg, assembly time, waiting, desynchronisation, stops, computed trust)
+  come from running the closed loop (``hrc.trial.run_trial``) for every participant x condition;
+  they are never drawn from, or calibrated to, the paper's numbers;
+- questionnaire answers come from a response model: item answers driven by what the participant
+  lived through in that trial plus a participant effect and noise, rounded and clipped to each
+  instrument's scale and scored like the instrument. Its coefficients are calibrated to the
+  paper's condition means (``calibrate``) and shipped in ``assets/response_model.json``;
+  ``python -m hrc.study calibrate`` refits them.
+
+Design: each participant does a training block (trust reports -> identified a, b, c of eq. (20),
+used by the C3/C4 controllers), then C1..C4 in the order of a Williams balanced Latin square.
+"""
+from __future__ import annotations
+
+import argparse
+import concurrent.futures as cf
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import pandas as pd
+
+from .params import DEFAULT, Params
+from .stats import ASSETS, CONDITIONS, load_paper
+
+MODEL_PATH = ASSETS / "response_model.json"
+REFIT_COMMAND = "python -m hrc.study calibrate"
+N_TRAINING = 8
+"""Products in the training block (chosen: enough reports to identify 3 coefficients, eq. (20))."""
+
+
+# --------------------------------------------------------------------------- design
+def williams_square(k: int = 4) -> list[list[int]]:
+    """Williams balanced Latin square for an even number ``k`` of conditions.
+
+    Row 0 is 0, 1, k-1, 2, k-2, ...; row i adds i (mod k). Every condition appears once per
+    position and every ordered pair of conditions is adjacent exactly once, so first-order
+    carry-over effects are balanced.
+    """
+    if not (isinstance(k, (int, np.integer)) and k >= 2 and k % 2 == 0):
+        raise ValueError(f"k = {k!r} is invalid: Williams' single square needs an even k >= 2")
+    first, lo, hi = [0], 1, k - 1
+    while len(first) < k:
+        first.append(lo)
+        lo += 1
+        if len(first) < k:
+            first.append(hi)
+            hi -= 1
+    return [[(c + i) % k for c in first] for i in range(k)]
+
+
+def condition_orders(n_participants: int) -> list[tuple[str, ...]]:
+    """Condition order of each participant: row ``i mod 4`` of the Williams square."""
+    sq = williams_square(len(CONDITIONS))
+    return [tuple(CONDITIONS[c] for c in sq[i % len(sq)]) for i in range(n_participants)]
+
+
+# --------------------------------------------------------------------------- questionnaires
+@dataclass(frozen=True)
+class Instrument:
+    """A questionnaire: ``n_items`` answers on ``lo..hi`` in steps of ``step``; ``reverse`` lists
+    the 1-based items scored reversed (lo + hi - x); the score is the mean of the scored items."""
+
+    name: str
+    column: str
+    n_items: int
+    lo: float
+    hi: float
+    step: float
+    reverse: tuple = ()
+    items: tuple = ()
+    note: str = ""
+
+    def score(self, answers) -> np.ndarray:
+        """Score answers of shape (..., n_items); checks range and grid."""
+        a = np.asarray(answers, float)
+        if a.shape[-1] != self.n_items:
+            raise ValueError(f"answers for {self.name} must have {self.n_items} items in the last axis, got {a.shape}")
+        if not np.all(np.isfinite(a)) or a.min() < self.lo or a.max() > self.hi:
+            raise ValueError(f"answers for {self.name} must be finite and lie in [{self.lo}, {self.hi}]")
+        if not np.allclose((a - self.lo) / self.step, np.rint((a - self.lo) / self.step)):
+            raise ValueError(f"answers for {self.name} must lie on the grid {self.lo}, {self.lo + self.step}, ...")
+        a = a.copy()
+        if self.reverse:
+            idx = np.array(self.reverse) - 1
+            a[..., idx] = self.lo + self.hi - a[..., idx]
+        return a.mean(axis=-1)
+
+
+QUESTIONNAIRES = {
+    "workload": Instrument(
+        "NASA-TLX (raw)", "workload_tlx", 6, 0, 100, 5, (),
+        ("mental demand", "physical demand", "temporal demand", "performance", "effort", "frustration"),
+        "Hart & Staveland (1988). Six subscales on 21 marks, 0-100 in steps of 5; 'performance' is anchored "
+        "good (0) to poor (100), so no item is reversed. Raw TLX = unweighted mean of the six (the weighted "
+        "TLX multiplies each by its tally in 15 pairwise comparisons; the paper does not say which it used). "
+        "The paper's '5-100' is the same scale with its lowest mark counted as 5."),
+    "trust": Instrument(
+        "Trust in automation (Jian et al. 2000)", "trust_jian", 12, 1, 7, 1, (1, 2, 3, 4, 5),
+        ("deceptive", "underhanded", "suspicious of intent", "wary", "harmful outcome", "confident",
+         "provides security", "has integrity", "dependable", "reliable", "can trust", "familiar"),
+        "12 items on 1-7; items 1-5 are distrust items and are reverse-scored (8 - x); score = mean of 12."),
+    "usability": Instrument(
+        "IBM CSUQ satisfaction (Lewis 1995)", "usability_ibm", 19, 1, 7, 1, (),
+        tuple(f"item {i}" for i in range(1, 20)),
+        "19 items on 1-7, anchored here 1 = strongly disagree ... 7 = strongly agree (Lewis' original runs "
+        "the other way; the paper's means rise with usability); score = mean of 19."),
+}
+
+
+# --------------------------------------------------------------------------- response model
+FLAGS = ("autonomy", "display", "faces")
+"""What the participant saw: the robot sets its own speed (C2-C4), the performance/trust display
+(C3, C4), the robot's faces (C4)."""
+
+EXPERIENCE = {
+    "workload": {"wheel_changes": 1.0, "rms_sync": 1.0, "wait_human": 0.5, "safety_stops": 0.5},
+    "trust": {"mean_trust": 1.0, "safety_stops": -0.5, "rms_sync": -0.5, "worried_seen": -0.5},
+    "usability": {"wheel_changes": -1.0, "wait_human": -0.5, "wait_robot": -0.5, "rms_sync": -0.5,
+                  "safety_stops": -0.5},
+}
+"""Fixed signs and weights (chosen) of the standardised trial features in each instrument's
+'lived experience' index z: more adjusting, waiting, desynchronisation and stops -> more
+workload, less usability; higher computed trust -> more reported trust."""
+
+ITEM_NOISE = {"workload": 12.0, "trust": 0.8, "usability": 0.7}
+"""Item-level answer noise SD (chosen: about a sixth of each scale's range)."""
+TLX_OFFSETS = (5.0, -15.0, 5.0, 0.0, 5.0, 0.0)
+"""Subscale offsets of NASA-TLX (chosen: bench assembly is light physical work); they sum to 0."""
+SHARE_EXPERIENCE = 0.5
+"""Share of the within-condition spread explained by the experience index (chosen)."""
+
+
+def features(measures: pd.DataFrame) -> pd.DataFrame:
+    """Trial features the response model reads, from a table with the trial measures and ``condition``."""
+    m = measures
+    T = m["assembly_time_s"].astype(float).clip(lower=1e-9)
+    c = m["condition"].astype(str)
+    out = pd.DataFrame({
+        "wheel_changes": m["wheel_changes"].astype(float),
+        "wait_human": m["wait_human_s"].astype(float) / T,
+        "wait_robot": m["wait_robot_s"].astype(float) / T,
+        "rms_sync": m["rms_sync"].astype(float),
+        "safety_stops": m["safety_stops"].astype(float),
+        "worried_seen": np.where(c == "C4", (m["time_worried_s"].astype(float) + m["time_bored_s"].astype(float)) / T, 0.0),
+        "mean_trust": m["mean_trust"].astype(float),
+        "autonomy": (c != "C1").astype(float),
+        "display": c.isin(["C3", "C4"]).astype(float),
+        "faces": (c == "C4").astype(float),
+    }, index=m.index)
+    if not np.isfinite(out.to_numpy()).all():
+        raise ValueError("trial measures give non-finite response-model features (check the trial log)")
+    return out
+
+
+def experience_index(feat: pd.DataFrame, name: str, scaling: dict) -> np.ndarray:
+    """z = sum_f w_f (x_f - mean_f) / sd_f over the instrument's experience features (zero-sd ones drop)."""
+    z = np.zeros(len(feat))
+    for f, w in EXPERIENCE[name].items():
+        mu, sd = scaling.get(f, (0.0, 0.0))
+        if sd > 0:
+            z += w * (feat[f].to_numpy(float) - mu) / sd
+    return z
+
+
+def _design(feat: pd.DataFrame) -> np.ndarray:
+    return np.column_stack([np.ones(len(feat))] + [feat[f].to_numpy(float) for f in FLAGS])
+
+
+def _rm_parts(values: np.ndarray, participant: np.ndarray, condition: np.ndarray) -> tuple[float, float]:
+    """(mean within-condition variance, residual (interaction) variance) of a balanced table."""
+    w = pd.DataFrame({"p": participant, "c": condition, "v": values}).pivot(index="p", columns="c", values="v")
+    Y = w.to_numpy(float)
+    n, k = Y.shape
+    within = float(Y.var(axis=0, ddof=1).mean())
+    R = Y - Y.mean(0) - Y.mean(1, keepdims=True) + Y.mean()
+    return within, float((R ** 2).sum() / ((n - 1) * (k - 1)))
+
+
+def paper_targets(paper: dict, name: str) -> dict:
+    """Targets of one instrument from the paper: condition means, within-condition variance from the
+    printed spread read as SE (SD = SE sqrt(n)), residual variance MS_error = MS_condition / F."""
+    m = paper["measures"][name]
+    n, k = paper["n_participants"], len(CONDITIONS)
+    mu = np.array([m["mean"][c] for c in CONDITIONS], float)
+    se = np.array([m["spread_printed_as_SD"][c] for c in CONDITIONS], float)
+    ms_cond = n * ((mu - mu.mean()) ** 2).sum() / (k - 1)
+    return {"mean": mu, "within_var": float((n * se ** 2).mean()), "ms_error": ms_cond / m["F"],
+            "cond_scale": se / math.sqrt((se ** 2).mean())}
+
+
+def calibrate(study_features: pd.DataFrame, paper: dict | None = None, share: float = SHARE_EXPERIENCE,
+              refine: int = 3, seed: int = 12345) -> dict:
+    """Fit the response model's coefficients to the paper's condition means (least squares).
+
+    ``study_features`` holds ``participant``, ``condition`` and the trial measures (a study table).
+    Per instrument the latent score of participant i in condition c is
+        eta = b0 + b_A autonomy + b_D display + b_F faces + gamma z_ic + u_i + s_c e_ic,
+    z the standardised experience index. gamma is set so z explains ``share`` of the paper's
+    within-condition variance; (b0, b_A, b_D, b_F) solve the condition-mean equations in least
+    squares (4 equations, 4 unknowns: exact); sd(u) and sd(e) match the paper's within-condition
+    and residual variances (moments); s_c follows the paper's per-condition spread. ``refine``
+    passes of simulated answers correct the means for rounding and clipping at the scale ends.
+    """
+    paper = load_paper() if paper is None else paper
+    if not 0 <= share < 1:
+        raise ValueError(f"share = {share!r} is invalid: must lie in [0, 1)")
+    feat = features(study_features)
+    part = study_features["participant"].to_numpy()
+    cond = study_features["condition"].astype(str).to_numpy()
+    scaling = {f: (float(feat[f].mean()), float(feat[f].std(ddof=0))) for f in feat.columns}
+    X = _design(feat)
+    ci = np.array([CONDITIONS.index(c) for c in cond])
+    model = {"command": REFIT_COMMAND, "share_experience": share, "scaling": scaling,
+             "experience_weights": EXPERIENCE, "item_noise": ITEM_NOISE, "tlx_offsets": list(TLX_OFFSETS),
+             "instruments": {}}
+    for name, ins in QUESTIONNAIRES.items():
+        t = paper_targets(paper, name)
+        z = experience_index(feat, name, scaling)
+        zw, zr = _rm_parts(z, part, cond)
+        gamma = math.sqrt(share * t["within_var"] / zw) if zw > 1e-12 else 0.0
+        item_var = (ITEM_NOISE[name] ** 2 + ins.step ** 2 / 12) / ins.n_items
+        sig_e2 = max(t["ms_error"] - gamma ** 2 * zr - item_var, 0.0)
+        sig_u2 = max(t["within_var"] - gamma ** 2 * zw - sig_e2 - item_var, 0.0)
+        Xbar = np.array([X[ci == j].mean(0) for j in range(len(CONDITIONS))])
+        zbar = np.array([z[ci == j].mean() for j in range(len(CONDITIONS))])
+        target = t["mean"].copy()
+        spec = {"gamma": gamma, "sigma_u": math.sqrt(sig_u2), "sigma_e": math.sqrt(sig_e2),
+                "cond_scale": dict(zip(CONDITIONS, map(float, t["cond_scale"])))}
+        for it in range(refine + 1):
+            beta = np.linalg.lstsq(Xbar, target - gamma * zbar, rcond=None)[0]
+            spec["beta"] = dict(zip(("intercept",) + FLAGS, map(float, beta)))
+            if it == refine:
+                break
+            # simulated means (many fresh draws on the same features) vs the paper: shift the targets
+            sims = np.stack([_answer_scores(name, spec, feat, part, cond, np.random.default_rng([seed, it, r]),
+                                            scaling)[0] for r in range(40)])
+            got = np.array([sims[:, ci == j].mean() for j in range(len(CONDITIONS))])
+            target = target + (t["mean"] - got)
+        model["instruments"][name] = spec
+    return model
+
+
+def _answer_scores(name: str, spec: dict, feat: pd.DataFrame, part, cond, rng: np.random.Generator,
+                   scaling: dict) -> tuple[np.ndarray, np.ndarray]:
+    """Item answers and scores of one instrument for every row (participant effects drawn per participant)."""
+    ins = QUESTIONNAIRES[name]
+    b = spec["beta"]
+    X = _design(feat)
+    beta = np.array([b["intercept"]] + [b[f] for f in FLAGS])
+    z = experience_index(feat, name, scaling)
+    uniq, inv = np.unique(np.asarray(part).astype(str), return_inverse=True)
+    u = rng.normal(0.0, spec["sigma_u"], len(uniq))[inv]
+    s = np.array([spec["cond_scale"][c] for c in cond])
+    eta = X @ beta + spec["gamma"] * z + u + s * rng.normal(0.0, spec["sigma_e"], len(feat))
+    offs = np.array(TLX_OFFSETS) if name == "workload" else np.zeros(ins.n_items)
+    raw = eta[:, None] + offs[None, :] + rng.normal(0.0, ITEM_NOISE[name], (len(feat), ins.n_items))
+    if ins.reverse:                       # a distrust item is answered mirrored, then reverse-scored back
+        idx = np.array(ins.reverse) - 1
+        raw[:, idx] = ins.lo + ins.hi - raw[:, idx]
+    ans = np.clip(ins.lo + ins.step * np.rint((raw - ins.lo) / ins.step), ins.lo, ins.hi)
+    return ins.score(ans), ans
+
+
+def load_model(path: str | Path | None = None) -> dict:
+    """The calibrated response model (``assets/response_model.json``)."""
+    path = MODEL_PATH if path is None else Path(path)
+    if not path.exists():
+        raise ValueError(f"no response model at {path}: run `{REFIT_COMMAND}` first")
+    with open(path) as fh:
+        return json.load(fh)
+
+
+def save_model(model: dict, path: str | Path | None = None) -> Path:
+    path = MODEL_PATH if path is None else Path(path)
+    with open(path, "w") as fh:
+        json.dump(model, fh, indent=2)
+        fh.write("\n")
+    return path
+
+
+def answer_questionnaires(study_df: pd.DataFrame, model: dict, seed) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Draw item-level answers for every row of a study table and score them.
+
+    Returns (scores, items): ``scores`` has the columns workload_tlx, trust_jian, usability_ibm
+    aligned with ``study_df``; ``items`` is long (row, instrument, item, answer). Deterministic
+    for ``seed`` (an int or a SeedSequence).
+    """
+    feat = features(study_df)
+    part = study_df["participant"].to_numpy()
+    cond = study_df["condition"].astype(str).to_numpy()
+    ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    streams = ss.spawn(len(QUESTIONNAIRES))
+    scores, items = {}, []
+    for (name, ins), s in zip(QUESTIONNAIRES.items(), streams):
+        sc, ans = _answer_scores(name, model["instruments"][name], feat, part, cond, np.random.default_rng(s),
+                                 model["scaling"])
+        scores[ins.column] = sc
+        items.append(pd.DataFrame({"row": np.repeat(np.arange(len(feat)), ins.n_items), "instrument": name,
+                                   "item": np.tile(np.arange(1, ins.n_items + 1), len(feat)),
+                                   "answer": ans.ravel()}))
+    return pd.DataFrame(scores, index=study_df.index), pd.concat(items, ignore_index=True)
+
+
+# --------------------------------------------------------------------------- running the study
+def _default_trial_fn():
+    from .trial import run_trial
+
+    return run_trial
+
+
+def _run_one(task: tuple) -> dict:
+    """One trial in a worker: returns the measures (the per-tick log stays in the worker)."""
+    trial_fn, participant, condition, seed, params, coeffs = task
+    res = trial_fn(participant, condition, seed=seed, params=params, trust_coeffs=coeffs)
+    return dict(res.measures)
+
+
+def _training(participant, ss: np.random.SeedSequence, params: Params) -> tuple[float, float, float]:
+    """Training block: simulated per-product trust reports from the participant's true eq. (20),
+    then a, b, c identified by bounded least squares (hrc.trust)."""
+    from . import trust
+
+    rep = trust.simulate_reports(participant, N_TRAINING, np.random.default_rng(ss), params=params)
+    return trust.identify(rep["T_report"], rep["P_R"], rep["P_H"], method="constrained").abc
+
+
+def run_study(n_participants: int = 20, seed: int = 0, executor: cf.Executor | None = None, workers: int = 2,
+              params: Params = DEFAULT, progress: bool = True, trial_fn: Callable | None = None,
+              model: dict | None = None, return_items: bool = False):
+    """Run the synthetic study: one row per participant x condition (tidy), sorted.
+
+    Participants come from ``hrc.human.population(n, seed)``; every random stream (training,
+    each trial's seed, the questionnaire answers) is derived up front from
+    ``SeedSequence(seed)``, so the table is identical whatever the executor and worker count.
+    Trials run in ``executor`` (any ``concurrent.futures.Executor``, e.g. a dask.distributed
+    ``Client.get_executor()``); when None, a ``ProcessPoolExecutor(workers)``, or in this
+    process when ``workers == 1``. ``trial_fn`` defaults to ``hrc.trial.run_trial``; ``model`` to
+    the shipped response model. Returns the DataFrame (and the item answers if ``return_items``).
+    """
+    from . import human
+
+    if isinstance(n_participants, bool) or not isinstance(n_participants, (int, np.integer)) or n_participants < 2:
+        raise ValueError(f"n_participants = {n_participants!r} is invalid: must be an integer >= 2 "
+                         "(a repeated-measures ANOVA needs at least two participants)")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed = {seed!r} is invalid: must be an integer >= 0")
+    if not (isinstance(workers, (int, np.integer)) and workers >= 1):
+        raise ValueError(f"workers = {workers!r} is invalid: must be an integer >= 1")
+    if executor is not None and not hasattr(executor, "submit"):
+        raise ValueError("executor must be a concurrent.futures.Executor (an object with .submit)")
+    if not isinstance(params, Params):
+        raise ValueError("params must be an hrc.params.Params")
+    trial_fn = _default_trial_fn() if trial_fn is None else trial_fn
+    model = load_model() if model is None else model
+
+    people = human.population(int(n_participants), int(seed))
+    orders = condition_orders(int(n_participants))
+    root = np.random.SeedSequence(int(seed))
+    ss_people = root.spawn(int(n_participants))
+    ss_answers = np.random.SeedSequence([int(seed), 0xA115])
+    tasks, meta = [], []
+    for i, (p, order, ss) in enumerate(zip(people, orders, ss_people)):
+        s_train, s_trials = ss.spawn(2)
+        coeffs = _training(p, s_train, params)
+        trial_seeds = [int(x) for x in s_trials.generate_state(len(CONDITIONS))]
+        for pos, c in enumerate(order):
+            tasks.append((trial_fn, p, c, trial_seeds[pos], params, coeffs))
+            meta.append({"participant": i, "condition": c, "order": pos + 1, "sequence": "-".join(order),
+                         "trial_seed": trial_seeds[pos], "a_hat": coeffs[0], "b_hat": coeffs[1], "c_hat": coeffs[2],
+                         "wheel_style": getattr(p, "wheel_style", "")})
+
+    from tqdm.auto import tqdm
+
+    results: list = [None] * len(tasks)
+    bar = tqdm(total=len(tasks), desc="trials", disable=not progress)
+    own = None
+    try:
+        if executor is None and workers == 1:
+            for j, t in enumerate(tasks):
+                results[j] = _run_one(t)
+                bar.update()
+        else:
+            if executor is None:
+                own = executor = cf.ProcessPoolExecutor(max_workers=int(workers))
+            futs = {executor.submit(_run_one, t): j for j, t in enumerate(tasks)}
+            for fut in cf.as_completed(futs):
+                results[futs[fut]] = fut.result()
+                bar.update()
+    finally:
+        bar.close()
+        if own is not None:
+            own.shutdown()
+    rows = []
+    for m, r in zip(meta, results):
+        r = {k: v for k, v in r.items() if k != "condition"}
+        rows.append({**m, **r})
+    df = pd.DataFrame(rows).sort_values(["participant", "condition"], kind="stable").reset_index(drop=True)
+    scores, items = answer_questionnaires(df, model, ss_answers)
+    for col in scores.columns:
+        df[col] = scores[col].to_numpy()
+    return (df, items) if return_items else df
+
+
+def rescore(study_df: pd.DataFrame, model: dict, seed: int = 0) -> pd.DataFrame:
+    """The same trials with questionnaire answers redrawn from ``model`` (e.g. a fresh calibration)."""
+    scores, _ = answer_questionnaires(study_df, model, np.random.SeedSequence([int(seed), 0xA115]))
+    out = study_df.copy()
+    for col in scores.columns:
+        out[col] = scores[col].to_numpy()
+    return out
+
+
+# --------------------------------------------------------------------------- power beyond the paper
+def fast_decision(Y: np.ndarray, alpha: float = 0.05) -> bool:
+    """The paper's omnibus decision with the numpy statistics (tested equal to pingouin):
+    Mauchly p < alpha -> Greenhouse-Geisser corrected p, else the uncorrected p; significant?"""
+    from scipy import stats as sps
+
+    from .stats import gg_epsilon_numpy, mauchly_numpy, rm_anova_numpy
+
+    r = rm_anova_numpy(Y)
+    n, k = Y.shape
+    p = r["p_unc"]
+    if k > 2 and n > k - 1 and mauchly_numpy(Y)["p_second_order"] < alpha:
+        eps = gg_epsilon_numpy(Y)
+        p = sps.f.sf(r["F"], r["df1"] * eps, r["df2"] * eps)
+    return bool(p < alpha)
+
+
+def _power_task(task: tuple) -> dict:
+    study_df, model, n, n_rep, seed, measures = task
+    rng = np.random.default_rng(seed)
+    people = study_df["participant"].unique()
+    by_p = {p: g for p, g in study_df.groupby("participant")}
+    hits = dict.fromkeys(measures, 0)
+    for r in range(n_rep):
+        pick = rng.choice(people, size=n, replace=True)
+        boot = pd.concat([by_p[p].assign(participant=j) for j, p in enumerate(pick)], ignore_index=True)
+        boot = rescore(boot, model, seed=int(rng.integers(2**31)))
+        for name, col in measures.items():
+            Y = boot.pivot(index="participant", columns="condition", values=col)[list(CONDITIONS)].to_numpy(float)
+            hits[name] += fast_decision(Y)
+    return {"n": n, "n_rep": n_rep, **{k: v / n_rep for k, v in hits.items()}}
+
+
+def power_curve(study_df: pd.DataFrame, ns=range(8, 41, 4), n_rep: int = 100, seed: int = 0,
+                executor: cf.Executor | None = None, model: dict | None = None, measures: dict | None = None) -> pd.DataFrame:
+    """Chance that each omnibus test reaches significance with n participants, n in ``ns``.
+
+    Each replicate bootstraps n participants (all four trials of each) from the simulated study
+    and redraws their questionnaire answers from the response model (fresh participant effects
+    and noise); the physics is not re-run, so the objective measures are resampled, not re-simulated.
+    """
+    from .stats import MEASURES
+
+    measures = MEASURES if measures is None else measures
+    model = load_model() if model is None else model
+    ns = [int(n) for n in ns]
+    if any(n < 2 for n in ns):
+        raise ValueError("ns must all be >= 2")
+    if not (isinstance(n_rep, (int, np.integer)) and n_rep >= 1):
+        raise ValueError(f"n_rep = {n_rep!r} is invalid: must be an integer >= 1")
+    seeds = np.random.SeedSequence(seed).generate_state(len(ns))
+    tasks = [(study_df, model, n, int(n_rep), int(s), measures) for n, s in zip(ns, seeds)]
+    if executor is None:
+        out = [_power_task(t) for t in tasks]
+    else:
+        out = list(executor.map(_power_task, tasks))
+    return pd.DataFrame(out).sort_values("n").reset_index(drop=True)
+
+
+# --------------------------------------------------------------------------- command line
+def main(argv=None) -> int:
+    """``python -m hrc.study calibrate [--participants N --seed S --workers W]``: run the study's
+    physics, refit the response model to the paper and write assets/response_model.json."""
+    ap = argparse.ArgumentParser(prog="python -m hrc.study")
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    c = sub.add_parser("calibrate", help="refit the response model to the paper's condition means")
+    c.add_argument("--participants", type=int, default=20)
+    c.add_argument("--seed", type=int, default=0)
+    c.add_argument("--workers", type=int, default=2)
+    c.add_argument("--out", type=Path, default=MODEL_PATH)
+    args = ap.parse_args(argv)
+    df = run_study(args.participants, args.seed, workers=args.workers, model=_identity_model(), progress=True)
+    model = calibrate(df, load_paper())
+    model["fitted_on"] = {"n_participants": args.participants, "seed": args.seed}
+    print(f"wrote {save_model(model, args.out)}")
+    return 0
+
+
+def _identity_model() -> dict:
+    """A neutral model used only to run the physics before the first calibration."""
+    inst = {name: {"beta": {"intercept": (q.lo + q.hi) / 2, **dict.fromkeys(FLAGS, 0.0)}, "gamma": 0.0,
+                   "sigma_u": 0.0, "sigma_e": 0.0, "cond_scale": dict.fromkeys(CONDITIONS, 1.0)}
+            for name, q in QUESTIONNAIRES.items()}
+    return {"scaling": {}, "instruments": inst}
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())
