@@ -171,13 +171,14 @@ class RLSParams:
     F0: float = _f(1e3, "chosen: large initial covariance, so RLS starts as batch least squares", "F(0)")
     forgetting: float = _f(1.0, "chosen: 1 = the paper's plain RLS (eq. 18)", None)
     eps: float = _f(1e-6, "chosen: termination tolerance on |theta(k) - theta(k-1)|", "epsilon")
+    v_max: float = _f(2.0, "chosen: forecast speeds capped at twice a brisk reach, so an unstable fit cannot run away", None, "m/s")
 
     def __post_init__(self) -> None:
         _finite(self)
         for n in ("i", "j"):
             v = getattr(self, n)
             _check(isinstance(v, int) and v >= 1, f"RLSParams.{n}", "must be an integer >= 1 (eq. 17)", v)
-        _positive(self, "F0", "eps")
+        _positive(self, "F0", "eps", "v_max")
         _check(0.0 < self.forgetting <= 1.0, "RLSParams.forgetting", "must lie in (0, 1]", self.forgetting)
 
 
