@@ -270,9 +270,12 @@ class TrustState:
         """Mean of the last ``avg_window`` trust values (Algorithm 2's T_avg)."""
         return float(np.mean(self._window))
 
-    def update(self, S_R: float, S_H: float, v: float, v_h_along: float) -> float:
+    def update(self, S_R: float, S_H: float, v: float, v_h_along: float, hold_P_R: bool = False) -> float:
+        """Advance one tick; ``hold_P_R=True`` keeps P_R while the gripper only picks or places
+        (the paper's Fig. 11: P_R does not change at the pick-and-place locations)."""
         T_next = trust_step(self.T, self.P_R, self.P_H, self.a, self.b, self.c)
-        self.P_R = robot_performance(S_R, S_H, v, v_ref(S_R), self.params.trust, self.params.mpc.v_bar_R)
+        if not hold_P_R:
+            self.P_R = robot_performance(S_R, S_H, v, v_ref(S_R), self.params.trust, self.params.mpc.v_bar_R)
         self.P_H = human_performance(S_R, S_H, v_h_along, v_ref(S_H), self.params.trust)
         self.T = float(T_next)
         self.k += 1

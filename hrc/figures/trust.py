@@ -1,1 +1,183 @@
-"""Figures of the trust chapter(s); plotting code lives here so notebooks show only the idea."""
+"""Figures of the trust chapter (06): v_ref from the experts, identification error, Fig. 11.
+
+``fig11(log)`` takes any DataFrame with columns t, S_R, S_H, T, P_R, P_H (a trial log of
+``hrc.trial.run_trial`` or the kinematic :func:`replay_log` below).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+
+from ..params import DEFAULT, Params
+from ..path_selection import choose_path_bwd, choose_path_fwd
+from ..trust import TrustState, load_v_ref
+
+REGION_TEXT = {
+    "A": "robot travels to its bin, the hand fetches the face plate",
+    "B": "robot picks the I-drive (S_R held at 1/(2r))",
+    "C": "robot carries the part back while far behind the hand",
+    "D": "robot places the part (S_R held at 1/r)",
+    "E": "robot leaves for the next part, the gap closes",
+}
+
+
+def _lengths(params: Params) -> dict:
+    try:
+        from ..paths import library
+
+        return {k: float(p.length) for k, p in library(params).items()}
+    except Exception:  # the path library is optional here: nominal lengths of a table-top cell
+        return {"fwd_efficient": 0.5, "fwd_safe": 0.8, "bwd_efficient": 0.5, "bwd_safe": 0.8}
+
+
+def replay_log(participant=None, params: Params = DEFAULT, seed: int = 0, lengths: dict | None = None,
+               k_sync: float = 5.0, t_max: float = 150.0) -> pd.DataFrame:
+    """A kinematic replay of a pHRI + trust trial (no physics): the source of Fig. 11 until a trial log.
+
+    The hand is ``hrc.human.Human`` at 100 Hz; the robot's progress follows eq. (13) on the
+    selected path with a pHRI-like rule ``v = clip(v_bar_R - k_sync (S_R - S_H), 0, 1)`` at the
+    MPC rate, pauses ``t_pick`` / ``t_place`` at the path ends, where the next path is chosen from
+    T_avg (Algorithm 2). Trust runs in :class:`hrc.trust.TrustState` with P_R held while picking or
+    placing. One row per MPC tick: t, S_R, S_H, v, v_h_along, T, P_R, P_H, T_avg, path, robot.
+    """
+    from ..human import Human, HumanContext, mean_participant
+    from ..progress import human_progress
+
+    part = mean_participant(params) if participant is None else participant
+    L = _lengths(params) if lengths is None else lengths
+    dt, Ts = params.control.Ts_clik, params.control.Ts_mpc
+    n_sub = int(round(Ts / dt))
+    r, h, N_p = params.task.r, params.task.h, params.task.N_p
+    v_phys, v_bar = params.control.v_phys, params.mpc.v_bar_R
+    hand = Human(part, params, np.random.default_rng(seed))
+    trust = TrustState(params, a=part.a, b=part.b, c=part.c)
+    c_r, s, placed, pause, robot = 0, 0.0, 0, 0.0, "move"
+    path = choose_path_fwd(trust.T_avg, params)
+    v, k, t = 1.0, 0, 0.0
+    p_prev = hand.position.copy()
+    rows = []
+    while t < t_max and not (hand.done and robot == "done"):
+        if k % n_sub == 0:   # MPC tick: trust update from the tick's quantities, then the new v
+            p0, pf = hand.line
+            i_h = (pf - p0) / np.linalg.norm(pf - p0)
+            p_h = hand.position
+            S_H = human_progress(p_h, p0, pf, hand.c_h, h)
+            S_R = (c_r + min(s / L[path], 1.0)) / (2 * r) if c_r < 2 * r * N_p else N_p
+            v_h = float(i_h @ (p_h - p_prev)) / Ts
+            p_prev = p_h.copy()
+            v = float(np.clip(v_bar - k_sync * (S_R - S_H), 0.0, v_bar)) if robot == "move" else 0.0
+            rows.append({"t": t, "S_R": S_R, "S_H": S_H, "v": v, "v_h_along": v_h, "T": trust.T,
+                         "P_R": trust.P_R, "P_H": trust.P_H, "T_avg": trust.T_avg, "path": path,
+                         "robot": robot})
+            trust.update(S_R, S_H, v, v_h, hold_P_R=(robot != "move"))
+        hand.step(dt, HumanContext(t, placed, None, "happy"))
+        if robot == "move" and c_r < 2 * r * N_p:
+            s += v * v_phys * dt
+            if s >= L[path]:
+                c_r, s = c_r + 1, 0.0
+                robot, pause = ("pick", params.task.t_pick) if c_r % 2 else ("place", params.task.t_place)
+        elif robot in ("pick", "place"):
+            pause -= dt
+            if pause <= 0:
+                if robot == "place":
+                    placed += 1
+                robot = "move" if c_r < 2 * r * N_p else "done"
+                if robot == "move":   # a path end: Algorithm 2 picks the next path from T_avg
+                    path = (choose_path_bwd if c_r % 2 else choose_path_fwd)(trust.T_avg, params)
+        k += 1
+        t = k * dt
+    return pd.DataFrame(rows)
+
+
+def regions(log: pd.DataFrame, r: int = DEFAULT.task.r, tol: float = 1e-6) -> dict:
+    """Time spans of regions A–E of Section VI-A (first product) from the S_R column.
+
+    A: S_R rises to 1/(2r) (to the robot bin); B: S_R held there (pick); C: rises to 1/r (back);
+    D: held at 1/r (place); E: rises to 3/(2r) (off for the next part).
+    """
+    t, S = log["t"].to_numpy(), log["S_R"].to_numpy()
+    q = 1.0 / (2 * r)
+
+    def first(cond):
+        idx = np.flatnonzero(cond)
+        return float(t[idx[0]]) if idx.size else float(t[-1])
+
+    tB = first(S >= q - tol)
+    tC = first((S > q + tol) & (t > tB))
+    tD = first((S >= 2 * q - tol) & (t > tC))
+    tE = first((S > 2 * q + tol) & (t > tD))
+    tEnd = first((S >= 3 * q - tol) & (t > tE))
+    return {"A": (float(t[0]), tB), "B": (tB, tC), "C": (tC, tD), "D": (tD, tE), "E": (tE, tEnd)}
+
+
+def fig11(log: pd.DataFrame, ax=None, r: int = DEFAULT.task.r, mark_regions: bool = True, t_max=None):
+    """Fig. 11: (a) S_R and S_H, (b) T, P_H and P_R against time, regions A–E shaded."""
+    import matplotlib.pyplot as plt
+
+    for col in ("t", "S_R", "S_H", "T", "P_R", "P_H"):
+        if col not in log:
+            raise ValueError(f"log is missing column {col!r} (need t, S_R, S_H, T, P_R, P_H)")
+    if ax is None:
+        fig, ax = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+    else:
+        fig = ax[0].figure
+    a, b = ax
+    d = log if t_max is None else log[log["t"] <= t_max]
+    a.plot(d["t"], d["S_R"], label="$S_R$ (robot)")
+    a.plot(d["t"], d["S_H"], label="$S_H$ (human)")
+    a.set_ylabel("progress (products)")
+    a.legend(loc="lower right")
+    b.plot(d["t"], d["T"], "k", lw=2, label="$T$")
+    b.plot(d["t"], d["P_H"], label="$P_H$")
+    b.plot(d["t"], d["P_R"], label="$P_R$")
+    b.set_xlabel("t (s)")
+    b.set_ylabel("trust, performance")
+    b.legend(loc="lower right")
+    if mark_regions:
+        colours = ["#f3f3f3", "#e0ecf8"]
+        for i, (name, (t0, t1)) in enumerate(regions(log, r).items()):
+            for axis in (a, b):
+                axis.axvspan(t0, t1, color=colours[i % 2], zorder=0)
+            a.text(0.5 * (t0 + t1), 0.98, name, transform=a.get_xaxis_transform(), ha="center", va="top",
+                   fontweight="bold")
+    a.set_title("(a) human and robot progress")
+    b.set_title("(b) trust and performances")
+    fig.tight_layout()
+    return fig
+
+
+def fig_v_ref(samples: pd.DataFrame | None = None, ax=None, v_H_bar: float = DEFAULT.trust.v_H_bar):
+    """v_ref(S) over one period with the experts' samples (``trust.expert_samples``) behind it."""
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(8, 3.5))
+    if samples is not None:
+        m = samples.dS.abs() > 1e-5
+        for j, g in samples[m].groupby("expert"):
+            ax.scatter(g.S_H % 1.0, g.v_along / v_H_bar, s=2, alpha=0.4, label=f"expert {j + 1}")
+    S = np.linspace(0, 1, 500)
+    ax.plot(S, load_v_ref()(S), "k", lw=2, label=r"$v_{ref}(S)$ (Fourier fit)")
+    ax.set_xlabel("progress S mod 1 (products)")
+    ax.set_ylabel(r"speed along the line / $\bar v_H$")
+    ax.set_xlim(0, 1)
+    ax.legend(loc="lower center", markerscale=4)
+    return ax.figure
+
+
+def fig_identification(err: pd.DataFrame, ax=None):
+    """Mean absolute error of a, b, c against the number of training trials (log-log)."""
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(6, 3.5))
+    for k in ("a", "b", "c"):
+        ax.loglog(err.n_trials, err[f"err_{k}"], "o-", label=f"|{k} error|")
+    n = err.n_trials.to_numpy(dtype=float)
+    ax.loglog(n, err.err_a.iloc[-1] * math.sqrt(n[-1]) / np.sqrt(n), "k:", label=r"$\propto 1/\sqrt{n}$")
+    ax.set_xlabel("training trials (products)")
+    ax.set_ylabel("mean absolute error")
+    ax.legend()
+    return ax.figure
