@@ -802,6 +802,9 @@ def synthetic_log(duration: float = 12.0, rate: float = 20.0, params: Params = D
                        "hand_x": hand[:, 0], "hand_y": hand[:, 1], "hand_z": hand[:, 2],
                        "ee_x": X[:, 0], "ee_y": X[:, 1], "ee_z": X[:, 2],
                        "S_R": S_R, "S_H": S_H, "I_S": I_S, "I_E": I_E, "emotion": emo, "v": v, "T": T})
+    half = t < 0.5 * duration
+    df["part_current"] = np.where(half, "I-drive", "switch row")
+    df["part_next"] = np.where(half, "switch row", "I-drive")
     part = np.where(t[:, None] < 0.5 * duration, np.array(c.robot_bin) + [0, 0, 0.05], X)
     for a, i in zip("xyz", range(3)):
         df[f"part_idrive_{a}"] = part[:, i]
