@@ -1,0 +1,148 @@
+"""Command line: ``python -m hrc trial ...``, ``python -m hrc study ...``, ``python -m hrc figures``.
+
+Outputs are written atomically: every file goes to a temporary folder beside ``--out`` first and
+is moved into place only when all of them are complete, so a failed run leaves no half-written file.
+"""
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import os
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+CONDITIONS = ("C1", "C2", "C3", "C4")
+
+
+def _positive_int(name: str):
+    def parse(text: str) -> int:
+        try:
+            val = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be an integer, got {text!r}") from None
+        if val < 0:
+            raise argparse.ArgumentTypeError(f"{name} must be >= 0, got {val}")
+        return val
+    return parse
+
+
+@contextlib.contextmanager
+def atomic_dir(out: Path):
+    """Yield a staging folder; on success move its files into ``out`` (created), else discard it."""
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    try:
+        yield stage
+        out.mkdir(parents=True, exist_ok=True)
+        for f in sorted(stage.iterdir()):
+            os.replace(f, out / f.name)
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
+
+
+def _json(obj, path: Path) -> None:
+    path.write_text(json.dumps(obj, indent=2, sort_keys=True, default=_jsonable) + "\n")
+
+
+def _jsonable(x):
+    import numpy as np
+
+    if isinstance(x, np.generic):
+        return x.item()
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, tuple):
+        return list(x)
+    raise TypeError(f"not JSON serialisable: {type(x).__name__}")
+
+
+def cmd_trial(args) -> int:
+    from hrc import human, trial
+    from hrc.params import DEFAULT
+
+    people = human.population(max(args.participant + 1, 1), seed=args.population_seed)
+    result = trial.run_trial(people[args.participant], args.condition, seed=args.seed, params=DEFAULT)
+    with atomic_dir(args.out) as stage:
+        result.log.to_csv(stage / "log.csv", index=False)
+        _json(result.measures, stage / "measures.json")
+        _json(DEFAULT.to_dict(), stage / "params.json")
+    print(json.dumps(result.measures, indent=2, default=_jsonable))
+    return 0
+
+
+def cmd_study(args) -> int:
+    from hrc import stats, study
+    from hrc.figures import study as fstudy
+
+    if args.participants < 2:
+        raise SystemExit("error: --participants must be >= 2 (a repeated-measures ANOVA needs at least two)")
+    if args.workers < 1:
+        raise SystemExit("error: --workers must be >= 1")
+    df = study.run_study(n_participants=args.participants, seed=args.seed, workers=args.workers)
+    paper = stats.load_paper_results()
+    anova = stats.anova_table(df)
+    table = stats.reproduction_table(df, paper)
+    with atomic_dir(args.out) as stage:
+        df.to_csv(stage / "study.csv", index=False)
+        anova.to_csv(stage / "anova.csv", index=False)
+        (stage / "reproduction.md").write_text(stats.to_markdown(table) + "\n")
+        fig = fstudy.fig12(df)
+        fig.savefig(stage / "fig12.png", dpi=120, bbox_inches="tight")
+    print(stats.to_markdown(table))
+    return 0
+
+
+def cmd_figures(args) -> int:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from hrc.figures import overview
+
+    with atomic_dir(args.out) as stage:
+        ax = overview.control_framework()
+        ax.figure.savefig(stage / "fig8_control_framework.png", dpi=120, bbox_inches="tight")
+    print(f"figures written to {args.out}")
+    return 0
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m hrc", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", required=True)
+
+    t = sub.add_parser("trial", help="run one closed-loop trial of one participant under one condition")
+    t.add_argument("--participant", type=_positive_int("--participant"), required=True,
+                   help="index of the synthetic participant (0-based) in the seeded population")
+    t.add_argument("--condition", choices=CONDITIONS, required=True)
+    t.add_argument("--seed", type=_positive_int("--seed"), default=0)
+    t.add_argument("--population-seed", type=_positive_int("--population-seed"), default=0)
+    t.add_argument("--out", type=Path, required=True)
+    t.set_defaults(func=cmd_trial)
+
+    s = sub.add_parser("study", help="run the synthetic within-subject study and its statistics")
+    s.add_argument("--out", type=Path, required=True)
+    s.add_argument("--participants", type=_positive_int("--participants"), default=20)
+    s.add_argument("--seed", type=_positive_int("--seed"), default=0)
+    s.add_argument("--workers", type=_positive_int("--workers"), default=2)
+    s.set_defaults(func=cmd_study)
+
+    f = sub.add_parser("figures", help="write the book's summary figures as PNG")
+    f.add_argument("--out", type=Path, default=Path("out/figures"))
+    f.set_defaults(func=cmd_figures)
+    return p
+
+
+def main(argv=None) -> int:
+    args = parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except ValueError as err:  # bad input from the library: one clear line, no traceback
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
