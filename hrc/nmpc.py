@@ -527,7 +527,7 @@ class TrustMPC:
                 if status != "optimal" or plan is None:
                     break
                 S_new = np.asarray(self.S_R.value)[:N]
-                done = np.max(np.abs(S_new - S_bar)) < 1e-9
+                done = np.max(np.abs(S_new - S_bar)) < 1e-6      # tangent point settled
                 S_bar = S_new
                 if done:
                     break
