@@ -314,7 +314,7 @@ def _abc(participant) -> tuple[float, float, float]:
 
 
 def simulate_reports(participant, n_trials: int, rng: np.random.Generator, P_R_mean=None, P_H_mean=None,
-                     T0: float | None = None, noise: float = 0.03, scale: tuple = REPORT_SCALE,
+                     T0: float | None = None, noise: float | None = None, scale: tuple = REPORT_SCALE,
                      params: Params = DEFAULT):
     """A training block of ``n_trials`` products and the trust reported after each (Section IV-C).
 
@@ -322,7 +322,8 @@ def simulate_reports(participant, n_trials: int, rng: np.random.Generator, P_R_m
     Per-product mean performances are given, or drawn ``P_R ~ U(0.3, 1)``, ``P_H ~ U(0.4, 1)``
     (during training the robot's speed and path are varied, so performances vary and a, b, c are
     identifiable). The latent trust follows eq. (20) per product with an equation error
-    ``N(0, noise^2)`` (trust drifts between reports), starting at ``T0`` (``params.trust.T0``);
+    ``N(0, noise^2)`` (trust drifts between reports; ``noise`` defaults to the participant's
+    ``trust_noise``, else 0.03), starting at ``T0`` (``params.trust.T0``);
     the report is the latent trust rounded onto the integer ``scale``. Returns a DataFrame with
     columns trial, P_R, P_H, T_true, report, T_report (the report mapped to [0, 1]).
     """
@@ -332,6 +333,8 @@ def simulate_reports(participant, n_trials: int, rng: np.random.Generator, P_R_m
         raise ValueError("rng must be a numpy.random.Generator")
     if not (isinstance(n_trials, (int, np.integer)) and n_trials >= 2):
         raise ValueError(f"n_trials = {n_trials!r} is invalid: must be an integer >= 2")
+    if noise is None:
+        noise = float(getattr(participant, "trust_noise", 0.03))
     if not (math.isfinite(noise) and noise >= 0):
         raise ValueError(f"noise = {noise!r} is invalid: must be finite and >= 0")
     a, b, c = _abc(participant)

@@ -227,3 +227,20 @@ def test_shipped_v_ref_matches_a_refit_from_the_experts(tmp_path):
     assert np.max(np.abs(load_v_ref(str(tmp_path / "v.json"))(g) - v_ref(g))) < 0.05
     assert info["rmse_in_progress"] < 0.15
     assert info["rmse_floor_binned"] <= info["rmse_in_progress"]
+
+
+# ---------------------------------------------------------------- Fig. 11 helpers
+def test_regions_from_a_hand_made_progress_log():
+    import pandas as pd
+
+    from hrc.figures.trust import fig11, regions
+    # r = 2: rise to 0.25 by t = 2, hold to 3, rise to 0.5 by 5, hold to 6, rise to 0.75 by 8
+    t = np.arange(0, 9.01, 0.5)
+    S_R = np.interp(t, [0, 2, 3, 5, 6, 8, 9], [0, 0.25, 0.25, 0.5, 0.5, 0.75, 0.8])
+    log = pd.DataFrame({"t": t, "S_R": S_R, "S_H": S_R, "T": 0.8, "P_R": 1.0, "P_H": 1.0})
+    reg = regions(log, r=2)
+    assert reg == {"A": (0.0, 2.0), "B": (2.0, 3.5), "C": (3.5, 5.0), "D": (5.0, 6.5), "E": (6.5, 8.0)}
+    fig = fig11(log)
+    assert len(fig.axes) == 2
+    with pytest.raises(ValueError, match="missing column 'T'"):
+        fig11(log.drop(columns="T"))
