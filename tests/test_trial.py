@@ -1,0 +1,104 @@
+"""Closed-loop trials: the loop finishes the task, keeps its invariants, and is deterministic."""
+import numpy as np
+import pandas as pd
+import pytest
+
+from hrc import human, trial
+from hrc.params import DEFAULT
+
+REQUIRED = ["t", "S_R", "S_H", "v", "qdot_norm", "ee_x", "ee_y", "ee_z", "hand_x", "hand_y", "hand_z",
+            "T", "P_R", "P_H", "I_S", "I_E", "emotion", "path"]
+
+
+@pytest.fixture(scope="module")
+def people():
+    return human.population(3, seed=0)
+
+
+@pytest.fixture(scope="module")
+def c2(people):
+    return trial.run_trial(people[0], "C2", seed=1)
+
+
+@pytest.fixture(scope="module")
+def c4(people):
+    return trial.run_trial(people[1], "C4", seed=2)
+
+
+def test_c2_trial_completes_the_task(c2):
+    m, lg = c2.measures, c2.log
+    assert m["finished"]
+    # Fig. 6: S_R ends at N_p, and the robot delivered r parts per product.
+    assert lg["S_R"].iloc[-1] == pytest.approx(DEFAULT.task.N_p, abs=1e-9)
+    assert lg["parts_delivered"].iloc[-1] == DEFAULT.task.r * DEFAULT.task.N_p
+    assert (c2.events["kind"] == "place").sum() == DEFAULT.task.r * DEFAULT.task.N_p
+    assert 0.0 < m["v_avg"] <= 1.0
+    assert m["assembly_time_s"] >= m["robot_time_s"] - 1e-9  # the last assembly needs the last part
+
+
+def test_log_columns_finite_and_progress_monotone(c2, c4):
+    for res in (c2, c4):
+        lg = res.log
+        assert set(REQUIRED) <= set(lg.columns)
+        num = lg.select_dtypes(include=[np.number])
+        assert np.isfinite(num.to_numpy()).all()
+        assert (np.diff(lg["S_R"]) >= -1e-12).all()  # eq. (13): v >= 0, S_R never decreases
+        assert lg["v"].between(0.0, 1.0 + 1e-9).all()
+
+
+def test_places_happen_at_multiples_of_one_over_r(c2):
+    # S_R = k/r each time the robot has just put a part down (Fig. 6 / eq. 12).
+    lg = c2.log
+    placed = lg.index[lg["parts_delivered"].diff() > 0]
+    got = lg.loc[placed, "S_R"].to_numpy()
+    expect = np.arange(1, len(got) + 1) / DEFAULT.task.r
+    np.testing.assert_allclose(got, expect, atol=1e-9)
+
+
+def test_safety_stop_zeroes_the_command(c2, c4):
+    # Recompute I_S independently from the logged gripper and the estimate the controller used.
+    L_S = DEFAULT.emotion.L_S
+    for res in (c2, c4):
+        lg = res.log
+        ee = lg[["ee_x", "ee_y", "ee_z"]].to_numpy()
+        est = lg[["hand_est_x", "hand_est_y", "hand_est_z"]].to_numpy()
+        close = (np.linalg.norm(ee - est, axis=1) <= L_S) | ~lg["tracking"].to_numpy(bool)
+        assert close.any(), "the trial never brought the hand near the gripper: test is vacuous"
+        assert (lg.loc[close, "qdot_norm"] == 0.0).all()
+
+
+def test_c4_displays_faces_and_c2_does_not(c2, c4):
+    assert set(c4.log["emotion"]) <= {"happy", "worried", "bored"}
+    assert (c4.log["emotion"] == "worried").any()
+    assert (c2.log["emotion"] == "").all()
+
+
+def test_same_seed_same_log(people):
+    a = trial.run_trial(people[2], "C3", seed=5, max_time=4.0)
+    b = trial.run_trial(people[2], "C3", seed=5, max_time=4.0)
+    pd.testing.assert_frame_equal(a.log, b.log)
+    c = trial.run_trial(people[2], "C3", seed=6, max_time=4.0)
+    assert not a.log[["hand_x"]].equals(c.log[["hand_x"]])
+
+
+def test_timeout_is_reported(people):
+    res = trial.run_trial(people[0], "C1", seed=0, max_time=2.0)
+    assert not res.measures["finished"]
+    assert "timeout" in set(res.events["kind"])
+
+
+@pytest.mark.parametrize("kwargs, name", [
+    ({"condition": "C5"}, "condition"),
+    ({"seed": -1}, "seed"),
+    ({"max_time": float("nan")}, "max_time"),
+    ({"params": {"N": 3}}, "params"),
+])
+def test_bad_input(people, kwargs, name):
+    args = {"participant": people[0], "condition": "C2", "seed": 0, **kwargs}
+    with pytest.raises(ValueError, match=name):
+        trial.run_trial(**args)
+
+
+def test_faults_validated():
+    with pytest.raises(ValueError, match="dropout"):
+        trial.Faults(dropout=1.5)
