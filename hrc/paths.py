@@ -233,10 +233,17 @@ class HandDensity:
     """A Gaussian kernel density (scipy ``gaussian_kde``, Scott's bandwidth) of pilot hand positions.
 
     The paper fits "appropriate probability distributions" to the hand data of its pilot study
-    (Section III-A, Fig. 4); a kernel density is the assumption-free choice. Units: 1/m^3.
+    (Section III-A, Fig. 4); a kernel density is the assumption-free choice. By default it is fitted
+    on the table-plane coordinates ``dims=(0, 1)`` (x, y), the top view of Fig. 4: the hand works on
+    the table, its height varies by about a centimetre, so a 3-D kernel would be degenerate in z and
+    would call a gripper 10 cm above the hand "safe"; the forearm rises above the hand anyway.
+    Units: 1/m^2 (1/m^3 with ``dims=(0, 1, 2)``).
+
+    ``radius`` is the reach of :meth:`score`: by default 0.15 m; :func:`pilot_density` passes the
+    safety distance L_S of the emotion block (``params.emotion.L_S``).
     """
 
-    def __init__(self, samples):
+    def __init__(self, samples, dims=(0, 1), radius: float = 0.15):
         from scipy.stats import gaussian_kde
 
         arr = np.asarray(samples, dtype=float)
@@ -244,25 +251,42 @@ class HandDensity:
             raise ValueError(f"samples has shape {arr.shape}: expected (n >= 10, 3) hand positions")
         if not np.all(np.isfinite(arr)):
             raise ValueError("samples is invalid: must be finite (drop the missed mocap frames first)")
+        dims = tuple(int(d) for d in dims)
+        if not dims or len(set(dims)) != len(dims) or not set(dims) <= {0, 1, 2}:
+            raise ValueError(f"dims = {dims!r} is invalid: distinct axes among 0, 1, 2")
+        if not (math.isfinite(radius) and radius > 0):
+            raise ValueError(f"radius = {radius!r} is invalid: must be a finite number > 0")
         self.samples = arr
-        self._kde = gaussian_kde(arr.T)
+        self.dims = dims
+        self.radius = float(radius)
+        self._kde = gaussian_kde(arr[:, dims].T)
 
     def __call__(self, x) -> np.ndarray:
-        """Density at points ``x`` of shape (3,) or (n, 3)."""
+        """Density at points ``x`` of shape (3,) or (n, 3) (only the ``dims`` coordinates are used)."""
         x = np.atleast_2d(np.asarray(x, dtype=float))
-        return self._kde(x.T)
+        return self._kde(x[:, self.dims].T)
 
-    def score(self, path: CubicPath, n: int = 200) -> float:
-        """Mean density along the path, (1/l) ∫ f(p(s)) ds (1/m^3): how much of the hand's
-        probability mass the path passes through per metre. Lower is safer."""
+    def score(self, path: CubicPath, n: int = 100) -> float:
+        """The hand's probability mass the path passes through: (1/l) ∫ P(|h − p(s)| < radius) ds,
+        the mean over the path of the fraction of pilot hand positions within ``radius`` of the
+        gripper (in the ``dims`` coordinates). It is the chance that a hand caught at a random pilot
+        instant is within reach of the gripper at a random point of the move. Lower is safer."""
+        d = list(self.dims)
+        pts = path.sample(n)[:, d]
+        d2 = ((self.samples[None, :, d] - pts[:, None, :]) ** 2).sum(axis=2)
+        return float(np.mean(d2 < self.radius ** 2))
+
+    def mean_density(self, path: CubicPath, n: int = 200) -> float:
+        """Mean kernel density along the path, (1/l) ∫ f(p(s)) ds (a smooth but short-sighted score)."""
         return float(np.mean(self(path.sample(n))))
 
     def mass_within(self, path: CubicPath, radius: float) -> float:
-        """Fraction of the pilot samples closer than ``radius`` to the path (an empirical mass)."""
+        """Fraction of the pilot samples closer than ``radius`` to the path (in the ``dims`` coordinates)."""
         if not radius > 0:
             raise ValueError(f"radius = {radius!r} is invalid: must be > 0")
-        pts = path.sample(max(50, int(path.length / 0.005)))
-        d2 = ((self.samples[:, None, :] - pts[None, :, :]) ** 2).sum(axis=2).min(axis=1)
+        d = list(self.dims)
+        pts = path.sample(max(50, int(path.length / 0.005)))[:, d]
+        d2 = ((self.samples[:, None, d] - pts[None, :, :]) ** 2).sum(axis=2).min(axis=1)
         return float(np.mean(d2 < radius ** 2))
 
     def level_for_mass(self, mass: float) -> float:
@@ -282,7 +306,8 @@ def _pilot_density(params: Params) -> HandDensity:
     from .human import pilot_hand_samples
 
     pl = params.planning
-    return HandDensity(pilot_hand_samples(np.random.default_rng(pl.pilot_seed), pl.n_pilot, params))
+    return HandDensity(pilot_hand_samples(np.random.default_rng(pl.pilot_seed), pl.n_pilot, params),
+                       radius=params.emotion.L_S)
 
 
 def endpoints(params: Params = DEFAULT) -> tuple[np.ndarray, np.ndarray]:
@@ -338,7 +363,7 @@ def safe_pois(params: Params = DEFAULT, density: HandDensity | None = None) -> n
                 except ValueError:
                     continue
                 if path.length <= pl.safe_length_ratio * eff_len:
-                    cands.append((density.score(path, 100), via, path))
+                    cands.append((density.score(path), via, path))
     cands.sort(key=lambda c: c[0])
     for _, via, path in cands:
         if _reachable(path):

@@ -126,7 +126,7 @@ def test_random_pois_property(pts):
 def test_kde_matches_the_formula_written_out():
     rng = np.random.default_rng(3)
     x = rng.normal(size=(40, 3)) * [0.05, 0.1, 0.02]
-    dens = paths.HandDensity(x)
+    dens = paths.HandDensity(x, dims=(0, 1, 2))
     # Scott's rule: bandwidth factor n^(-1/(d+4)), kernel covariance = factor^2 * sample covariance
     f = 40 ** (-1 / 7)
     cov = np.cov(x.T) * f * f
@@ -135,34 +135,33 @@ def test_kde_matches_the_formula_written_out():
     r = x - y
     ref = np.mean(np.exp(-0.5 * np.einsum("ij,jk,ik->i", r, inv, r))) / math.sqrt((2 * math.pi) ** 3 * det)
     assert dens(y)[0] == pytest.approx(ref, rel=1e-10)
+    # the planar default uses (x, y) only: d = 2, factor n^(-1/6)
+    d2 = paths.HandDensity(x)
+    cov2 = np.cov(x[:, :2].T) * 40 ** (-1 / 3)
+    r2 = x[:, :2] - y[:2]
+    ref2 = np.mean(np.exp(-0.5 * np.einsum("ij,jk,ik->i", r2, np.linalg.inv(cov2), r2))) / (
+        2 * math.pi * math.sqrt(np.linalg.det(cov2)))
+    assert d2(y + [0, 0, 5.0])[0] == pytest.approx(ref2, rel=1e-10)
     with pytest.raises(ValueError):
         paths.HandDensity(np.full((20, 3), np.nan))
 
 
-def _samples(rng, n):
-    """Pilot hand samples from the human engineer's generator."""
-    human = pytest.importorskip("hrc.human")
-    if not hasattr(human, "pilot_hand_samples"):
-        pytest.skip("hrc.human.pilot_hand_samples not there yet")
-    return human.pilot_hand_samples(rng, n, DEFAULT)
-
-
-def _stand_in_samples(rng, n):
-    """Stand-in until hrc.human.pilot_hand_samples lands: reaches human_bin <-> human_ws, work at the pad."""
-    c = DEFAULT.cell
-    a, b = np.array(c.human_bin), np.array(c.human_ws)
-    u = rng.uniform(0, 1, (n - n // 4, 1))
-    reach = a + u * (b - a) + rng.normal(0, 0.04, (len(u), 3))
-    work = np.array(c.shared_ws) + rng.normal(0, 0.05, (n // 4, 3))
-    return np.r_[reach, work]
+def test_score_by_hand():
+    """Every hand sample 10 cm beside a 1 m straight path, reach 15 cm: the hand is within reach on a
+    stretch of 2 sqrt(0.15^2 - 0.1^2) = 0.2236 m, so the score is 0.2236 (up to the sampling of s)."""
+    rng = np.random.default_rng(5)
+    x = np.c_[rng.uniform(0.49, 0.51, 50), rng.uniform(0.0999, 0.1001, 50), rng.uniform(-0.01, 0.01, 50)]
+    dens = paths.HandDensity(x, radius=0.15)
+    p = paths.CubicPath([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    assert dens.score(p, n=20001) == pytest.approx(2 * math.sqrt(0.15 ** 2 - 0.1 ** 2), abs=0.01)
+    far = paths.CubicPath([[0.0, 0.5, 0.0], [1.0, 0.5, 0.0]])
+    assert dens.score(far) == 0.0
+    with pytest.raises(ValueError, match="radius"):
+        paths.HandDensity(x, radius=0.0)
 
 
 @pytest.fixture(scope="module")
 def dens():
-    try:
-        from hrc.human import pilot_hand_samples  # noqa: F401
-    except ImportError:
-        return paths.HandDensity(_stand_in_samples(np.random.default_rng(0), 2000))
     return paths.pilot_density(DEFAULT)
 
 
@@ -199,11 +198,10 @@ def test_library_paths_reachable_with_the_gripper_down(lib):
             assert err < 1e-6, (name, s)
 
 
-def test_density_from_real_generator_peaks_on_the_hand_region():
-    rng = np.random.default_rng(0)
-    x = _samples(rng, 500)
-    assert x.shape == (500, 3)
-    dens = paths.HandDensity(x)
+def test_pilot_density_peaks_where_the_hand_works(dens):
+    assert dens.samples.shape == (DEFAULT.planning.n_pilot, 3)
     hand = np.array(DEFAULT.cell.human_ws)
     far = np.array(DEFAULT.cell.robot_bin)
-    assert dens(hand)[0] > dens(far)[0]
+    assert dens(hand)[0] > 100 * dens(far)[0]
+    # contour levels: the 50 % region is inside the 90 % one (a higher density level)
+    assert dens.level_for_mass(0.5) > dens.level_for_mass(0.9)
