@@ -205,3 +205,43 @@ class HandRLS:
             d *= np.minimum(1.0, cap / np.maximum(norms, 1e-300))[:, None]
             out = self._p + np.cumsum(d, axis=0)
         return out
+
+
+def evaluate_forecast(true_positions, frames, params: RLSParams = DEFAULT.rls, Ts: float | None = None,
+                      N: int = 15, every: int = 10, start: int = 100, stride: int = 10) -> dict:
+    """Run :class:`HandRLS` over ``frames`` (mocap, ``None`` = dropped) and score its forecasts.
+
+    Every ``stride`` frames after ``start`` the N-step forecast (eq. 19, spacing ``every`` frames)
+    is compared with ``true_positions`` and with the constant-velocity baseline (last measured
+    position and finite-difference velocity held). Returns ``theta`` (K, n), ``dtheta`` (K,),
+    ``k`` (evaluation indices), ``err_rls`` and ``err_cv`` (len(k), N) Euclidean errors in metres,
+    ``us_per_update`` (mean wall time of one update, µs).
+    """
+    import time
+
+    P = np.asarray(true_positions, dtype=float)
+    if P.ndim != 2 or P.shape[1] != 3 or len(frames) != len(P):
+        raise ValueError("true_positions must be (K, 3) and frames a list of K entries")
+    rls = HandRLS(params, Ts)
+    K, horizon = len(P), N * every
+    theta, dtheta, ks, e_rls, e_cv = np.zeros((K, rls.n)), np.full(K, np.nan), [], [], []
+    last, v_last, spent = None, np.zeros(3), 0.0
+    for k, z in enumerate(frames):
+        t0 = time.perf_counter()
+        rls.update(z)
+        spent += time.perf_counter() - t0
+        if z is not None:
+            z = np.asarray(z, dtype=float)
+            if last is not None:
+                v_last = (z - last[1]) / ((k - last[0]) * rls.Ts)
+            last = (k, z)
+        theta[k] = rls.theta
+        dtheta[k] = rls.dtheta if rls.n_updates else np.nan
+        if k >= start and (k - start) % stride == 0 and k + horizon < K and last is not None:
+            truth = P[k + every:k + horizon + 1:every]
+            e_rls.append(np.linalg.norm(rls.forecast(N, every) - truth, axis=1))
+            cv = constant_velocity_forecast(last[1] + (k - last[0]) * rls.Ts * v_last, v_last, N, rls.Ts * every)
+            e_cv.append(np.linalg.norm(cv - truth, axis=1))
+            ks.append(k)
+    return {"theta": theta, "dtheta": dtheta, "k": np.array(ks), "err_rls": np.array(e_rls),
+            "err_cv": np.array(e_cv), "us_per_update": 1e6 * spent / K, "rls": rls}
