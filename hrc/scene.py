@@ -20,7 +20,7 @@ Two ways to show it:
   :class:`CellScene`. The offline record is kept too, so the live scene exports the same way.
 
 Meshes: the COLLADA files of the URDF total ~25 MB of text. By default (``mesh="decimated"``) they
-are read into triangle lists and simplified by vertex clustering on a ``decimate`` grid (6 mm),
+are read into triangle lists and simplified by vertex clustering on a ``decimate`` grid (8 mm),
 which keeps Baxter recognisable and the exported page a few MB. ``mesh="dae"`` sends the original
 files to meshcat's COLLADA loader (``DaeMeshGeometry``), full detail, large pages.
 """
@@ -461,7 +461,7 @@ class CellScene:
     ROOT = "hrc"
 
     def __init__(self, zmq_url: str | None = None, params: Params = DEFAULT, paths: dict | None = None,
-                 mesh: str = "decimated", decimate: float = 0.006, camera=(2.3, -0.9, 0.9), target=(0.55, 0.25, -0.05)):
+                 mesh: str = "decimated", decimate: float = 0.008, camera=(2.3, -0.9, 0.9), target=(0.55, 0.25, -0.05)):
         import meshcat
 
         if mesh not in ("decimated", "dae"):
@@ -692,12 +692,13 @@ def decimate_log(log, fps: float):
 
 
 def record_trial(log, params: Params = DEFAULT, paths: dict | None = None, fps: float = 10.0,
-                 scene: CellScene | None = None, **scene_kw) -> CellScene:
+                 scene: CellScene | None = None, max_frames: int = 600, **scene_kw) -> CellScene:
     """A whole trial log as a meshcat animation (arm links, hand, parts, face switches, pupils).
 
     ``log``: DataFrame with ``t`` (s), ``q_s0..q_w2`` (rad), ``hand_x/y/z`` (m, base frame, NaN
     when tracking is lost), ``emotion``, and optionally ``part_<name>_x/y/z``. The log is
-    decimated to ``fps`` frames per second of trial time; the animation plays in real time.
+    decimated to ``fps`` frames per second of trial time, lowered so that there are at most
+    ``max_frames`` frames (about 2.4 kB each in the page); the animation plays in real time.
     """
     from meshcat.animation import Animation
 
@@ -708,6 +709,11 @@ def record_trial(log, params: Params = DEFAULT, paths: dict | None = None, fps: 
     bad = set(log["emotion"]) - set(EXPRESSIONS)
     if bad:
         raise ValueError(f"log['emotion'] has values {sorted(bad)}: must be in {EXPRESSIONS}")
+    if not (isinstance(max_frames, int) and max_frames >= 2):
+        raise ValueError(f"max_frames = {max_frames!r} is invalid: must be an integer >= 2")
+    span = float(log["t"].iloc[-1] - log["t"].iloc[0])
+    if span * fps > max_frames - 1:
+        fps = (max_frames - 1) / span
     frames = decimate_log(log, fps)
     sc = scene or CellScene(params=params, paths=paths, **scene_kw)
     parts = _log_parts(frames)
@@ -760,9 +766,14 @@ def _moving_links(sc: CellScene) -> list[str]:
     return out
 
 
-def export_trial_html(log, path, params: Params = DEFAULT, paths: dict | None = None, fps: float = 10.0, **scene_kw) -> int:
-    """Record ``log`` (see :func:`record_trial`) and write ONE self-contained HTML file; return its size (bytes)."""
-    sc = record_trial(log, params=params, paths=paths, fps=fps, **scene_kw)
+def export_trial_html(log, path, params: Params = DEFAULT, paths: dict | None = None, fps: float = 10.0,
+                      max_frames: int = 600, **scene_kw) -> int:
+    """Record ``log`` (see :func:`record_trial`) and write ONE self-contained HTML file; return its size (bytes).
+
+    With the default 8 mm meshes the page is about 3.0 MB plus 2.4 kB per frame: 4.4 MB at most
+    with the default ``max_frames = 600``.
+    """
+    sc = record_trial(log, params=params, paths=paths, fps=fps, max_frames=max_frames, **scene_kw)
     return sc.save_html(path)
 
 
