@@ -120,3 +120,13 @@ def test_browser_shows_the_robot(tmp_path):
     assert centre.mean() > 0.3, f"only {centre.mean():.0%} of the centre differs from the empty scene"
     assert diff.mean() < 0.6  # and not the whole picture: the background is still there
     del v
+
+
+def test_paths_drawn_as_lines():
+    pts = np.array([[0.85, 0.2, -0.1], [0.7, 0.5, 0.1], [0.55, 0.8, -0.1]])
+    sc = scene.CellScene(paths={"fwd_safe": pts})
+    cmds = _commands(sc)
+    obj = cmds[("set_object", "/meshcat/hrc/paths/fwd_safe", "")]["object"]
+    assert obj["object"]["type"] == "Line"
+    with pytest.raises(ValueError, match="polyline"):
+        sc.draw_paths({"bad": np.zeros((1, 3))})
