@@ -437,17 +437,27 @@ def fast_decision(Y: np.ndarray, alpha: float = 0.05) -> bool:
 def _power_task(task: tuple) -> dict:
     study_df, model, n, n_rep, seed, measures = task
     rng = np.random.default_rng(seed)
-    people = study_df["participant"].unique()
-    by_p = {p: g for p, g in study_df.groupby("participant")}
+    d = study_df.sort_values(["participant", "condition"], kind="stable").reset_index(drop=True)
+    P, k = d["participant"].nunique(), len(CONDITIONS)
+    if len(d) != P * k:
+        raise ValueError("study_df must hold every condition once per participant")
+    feat = features(d)
+    cond = d["condition"].astype(str).to_numpy()
+    idx = np.arange(len(d)).reshape(P, k)
+    by_col = {q.column: name for name, q in QUESTIONNAIRES.items()}
     hits = dict.fromkeys(measures, 0)
-    for r in range(n_rep):
-        pick = rng.choice(people, size=n, replace=True)
-        boot = pd.concat([by_p[p].assign(participant=j) for j, p in enumerate(pick)], ignore_index=True)
-        boot = rescore(boot, model, seed=int(rng.integers(2**31)))
+    for _ in range(n_rep):
+        pick = rng.integers(0, P, size=n)
+        rows = idx[pick].ravel()
+        f, c, part = feat.iloc[rows], cond[rows], np.repeat(np.arange(n), k)
         for name, col in measures.items():
-            Y = boot.pivot(index="participant", columns="condition", values=col)[list(CONDITIONS)].to_numpy(float)
+            if col in by_col:             # fresh answers from the response model
+                q = by_col[col]
+                Y = _answer_scores(q, model["instruments"][q], f, part, c, rng, model["scaling"])[0].reshape(n, k)
+            else:                         # objective measure: the simulated trials, resampled
+                Y = d[col].to_numpy(float)[rows].reshape(n, k)
             hits[name] += fast_decision(Y)
-    return {"n": n, "n_rep": n_rep, **{k: v / n_rep for k, v in hits.items()}}
+    return {"n": n, "n_rep": n_rep, **{m: h / n_rep for m, h in hits.items()}}
 
 
 def power_curve(study_df: pd.DataFrame, ns=range(8, 41, 4), n_rep: int = 100, seed: int = 0,
@@ -487,8 +497,11 @@ def main(argv=None) -> int:
     c.add_argument("--seed", type=int, default=0)
     c.add_argument("--workers", type=int, default=2)
     c.add_argument("--out", type=Path, default=MODEL_PATH)
+    c.add_argument("--save-study", type=Path, default=None, help="also write the trial table (CSV)")
     args = ap.parse_args(argv)
     df = run_study(args.participants, args.seed, workers=args.workers, model=_identity_model(), progress=True)
+    if args.save_study is not None:
+        df.to_csv(args.save_study, index=False)
     model = calibrate(df, load_paper())
     model["fitted_on"] = {"n_participants": args.participants, "seed": args.seed}
     print(f"wrote {save_model(model, args.out)}")
