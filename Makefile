@@ -4,7 +4,6 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 JOBS   ?= 2
-export MPLBACKEND := Agg
 export PYTHONHASHSEED := 0
 
 .PHONY: test book lab study bench clean install chromium
@@ -26,7 +25,7 @@ chromium:
 	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; }
 
 test: $(STAMP) chromium
-	$(BIN)/python -m pytest -q -p no:cacheprovider tests --nbmake chapters -n $(JOBS) --dist loadfile
+	$(BIN)/python -m pytest -q -p no:cacheprovider tests --nbmake chapters -n $(JOBS) --dist loadfile --benchmark-disable
 
 book: $(STAMP)
 	$(BIN)/python -m sphinx -b html -q hrc_book _build/html

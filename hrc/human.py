@@ -112,6 +112,9 @@ def sample_participant(rng: np.random.Generator, index: int, params: Params = DE
     a = float(np.clip(rng.normal(tp.a, hp.trust_a_sd), 0.0, 0.98))
     b = max(0.0, rng.normal(tp.b, hp.trust_bc_sd))
     c = max(0.0, rng.normal(tp.c, hp.trust_bc_sd))
+    if a + b + c > 1.0:  # eq. (20) with P <= 1 keeps T in [0, 1] only if a + b + c <= 1
+        shrink = (1.0 - a) / (b + c)
+        b, c = b * shrink, c * shrink
     noise = max(0.0, rng.normal(hp.trust_noise_mean, 0.3 * hp.trust_noise_mean))
     return Participant(int(index), float(peak), cv, float(t_asm), float(dev), att, float(rate), style,
                        float(start), a, float(b), float(c), float(noise))

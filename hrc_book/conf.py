@@ -5,7 +5,7 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
-os.environ.setdefault("MPLBACKEND", "Agg")
+os.environ.setdefault("HRC_STATIC", "1")  # live widgets render static figures in the book
 
 from hrc.booktools import install_mathjax  # noqa: E402
 

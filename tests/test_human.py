@@ -199,3 +199,11 @@ def test_pilot_samples():
     assert np.min(np.linalg.norm(X - hb, axis=1)) < 0.01
     with pytest.raises(ValueError):
         pilot_hand_samples(np.random.default_rng(0), 0)
+
+
+def test_trust_coefficients_keep_trust_bounded():
+    # With P_R, P_H <= 1, T(k) = a T + b P_R + c P_H stays <= 1 from T0 <= 1 iff a + b + c <= 1.
+    people = population(300, seed=7)
+    sums = np.array([p.a + p.b + p.c for p in people])
+    assert (sums <= 1.0 + 1e-12).all()
+    assert all(min(p.a, p.b, p.c) >= 0 and p.a < 1 for p in people)

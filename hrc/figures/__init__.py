@@ -2,4 +2,4 @@
 
 ``from hrc.figures import paths as fpaths; fpaths.fig3(...)``.
 """
-from . import cell, emotion, human, mpc, overview, paths, study, trust  # noqa: F401
+from . import cell, conditions, emotion, human, mpc, overview, paths, study, trust  # noqa: F401
