@@ -32,6 +32,13 @@ R_GRASP.setflags(write=False)
 
 # ---------------------------------------------------------------------------- the model (eq. 1)
 @functools.lru_cache(maxsize=1)
+def _pin():
+    import pinocchio
+
+    return pinocchio
+
+
+@functools.lru_cache(maxsize=1)
 def _model():
     """One shared pinocchio model of the working arm (the other joints locked at zero)."""
     import pinocchio as pin
@@ -292,6 +299,7 @@ class Clik:
         c = params.control
         _check_rho(c.rho1, c.rho2)
         _check_damping(c.damping)
+        self._lam2I = c.damping ** 2 * np.eye(6)
 
     def start(self, path, q) -> float:
         q = baxter.check_q(q)
@@ -304,19 +312,18 @@ class Clik:
 
     def xdot(self, p_a, R_a, v: float) -> np.ndarray:
         """The bracket of eq. (11) at the current s: v(ρ1 t + ρ2 τ) v_phys + K (x − f_t(q))."""
-        import pinocchio as pin
-
         c = self.params.control
         path, s = self.path, self.s
-        v = _check_v(v)
+        if not 0.0 <= v <= 1.0:
+            _check_v(v)
         t = path.tangent(s)
         tau = path.position(min(s + v * c.v_phys * c.Ts_clik, path.length)) - p_a
         n = math.sqrt(tau @ tau)
         tau = tau / n if n >= 1e-9 else t
-        e_p = path.position(s) - p_a
-        e_o = pin.log3(self.R_d @ R_a.T)
-        lin = v * c.v_phys * (c.rho1 * t + c.rho2 * tau) + c.K * e_p
-        return np.r_[lin, c.K * e_o]
+        out = np.empty(6)
+        out[:3] = (v * c.v_phys) * (c.rho1 * t + c.rho2 * tau) + c.K * (path.position(s) - p_a)
+        out[3:] = c.K * _pin().log3(self.R_d @ R_a.T)
+        return out
 
     def tick(self, q, v: float):
         if self.path is None:
@@ -331,8 +338,7 @@ class Clik:
         if self._placo is not None:
             qd = self._placo.qdot(q, xd)
         else:
-            lam2 = self.params.control.damping ** 2
-            qd = np.linalg.solve(J @ J.T + lam2 * np.eye(6), xd) @ J
+            qd = np.linalg.solve(J @ J.T + self._lam2I, xd) @ J
         return qd, self.s, False
 
 
