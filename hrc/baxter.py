@@ -81,19 +81,16 @@ def _shared_robot():
 
 @functools.lru_cache(maxsize=2)
 def limits(arm: str = ARM) -> dict[str, np.ndarray]:
-    """Joint limits of ``arm`` from the URDF: ``lower``, ``upper`` (rad), ``velocity`` (rad/s)."""
+    """Joint limits of ``arm`` from the URDF: ``lower``, ``upper`` (rad), ``velocity`` (rad/s).
+
+    Read from the URDF's ``<limit>`` tags (no placo load, so ``hrc.cell`` builds fast); the
+    tests check they equal the limits placo/pinocchio read from the same file."""
+    import xml.etree.ElementTree as ET
+
     _check_arm(arm)
-    robot = _shared_robot()
-    model = robot.model
-    lower, upper, vel = [], [], []
-    for name in joints(arm):
-        jid = model.getJointId(name)
-        iq = model.joints[jid].idx_q
-        iv = model.joints[jid].idx_v
-        lower.append(model.lowerPositionLimit[iq])
-        upper.append(model.upperPositionLimit[iq])
-        vel.append(model.velocityLimit[iv])
-    out = {"lower": np.array(lower), "upper": np.array(upper), "velocity": np.array(vel)}
+    root = ET.parse(urdf_path()).getroot()
+    tags = {j.get("name"): j.find("limit") for j in root.findall("joint")}
+    out = {k: np.array([float(tags[n].get(k)) for n in joints(arm)]) for k in ("lower", "upper", "velocity")}
     for v in out.values():
         v.setflags(write=False)
     return out

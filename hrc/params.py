@@ -91,7 +91,7 @@ class ControlParams:
     K: float = _f(0.01, "paper (Section V, eq. 11): K = 0.01 I", "K", "1/s")
     damping: float = _f(0.05, "chosen: bounds |qdot| by |xdot|/(2 lambda) near singularities", "lambda")
     v_phys: float = _f(0.3, "chosen: the end-effector speed behind v = 1, a brisk but safe Baxter move", "v_phys", "m/s")
-    kv_servo: float = _f(50.0, "chosen: gain of MuJoCo's velocity actuators (tracks a step in < 50 ms)", None, "N m s/rad")
+    kv_servo: float = _f(1000.0, "chosen: gain of MuJoCo's (implicit) velocity servo; a step is within 1 % after 50 ms on every joint", None, "N m s/rad")
 
     def __post_init__(self) -> None:
         _finite(self)
@@ -318,20 +318,52 @@ class HumanParams:
 
 @dataclass(frozen=True)
 class CellParams:
-    """Layout of the hybrid cell (Fig. 1b, Fig. 3), in Baxter's ``base`` frame (x ahead, y left, z up)."""
+    """Layout of the hybrid cell (Fig. 1b, Fig. 3), in Baxter's ``base`` frame (x ahead, y left, z up).
+
+    The four points are where the gripper (``shared_ws``, ``robot_bin``) or the hand (``human_ws``,
+    ``human_bin``) goes; the bins and the shared-workspace pad sit on the table below them. All
+    four are reachable by the left arm with the gripper held at its neutral, downward orientation
+    (checked by ``tests/test_cell.py``), with 5 cm to spare in every direction.
+    """
 
     table_top_z: float = _f(-0.20, "chosen: a work bench at Baxter's waist, below the arm mounts", None, "m")
-    shared_ws: tuple = _f((0.85, 0.20, -0.10), "chosen: across the table from Baxter, reachable by the left arm", None, "m")
-    robot_bin: tuple = _f((0.55, 0.80, -0.10), "chosen: on Baxter's left, out of the worker's reach", None, "m")
-    human_bin: tuple = _f((1.10, 0.70, -0.15), "chosen: on the worker's side of the table", None, "m")
-    human_ws: tuple = _f((0.98, 0.22, -0.15), "chosen: where the worker puts the face plate, beside the robot's place point", None, "m")
+    floor_z: float = _f(-0.93, "chosen: the table top 0.73 m above the floor, a standard bench height", None, "m")
+    table_center: tuple = _f((0.65, 0.25), "chosen: the bench spans Baxter's left-arm workspace", None, "m")
+    table_size: tuple = _f((0.80, 1.40, 0.04), "chosen: 0.8 m deep, 1.4 m wide, 4 cm top", None, "m")
+    shared_ws: tuple = _f((0.68, 0.32, -0.10), "chosen: in front of Baxter, 12 cm above the table, well inside the left arm's reach", None, "m")
+    robot_bin: tuple = _f((0.45, 0.75, -0.10), "chosen: on Baxter's left, 0.55 m from the shared workspace, away from the worker", None, "m")
+    human_bin: tuple = _f((0.72, -0.10, -0.15), "chosen: on the worker's side of the shared workspace, 0.33 m from human_ws", None, "m")
+    human_ws: tuple = _f((0.78, 0.22, -0.15), "chosen: where the worker puts the face plate, 14 cm from the robot's place point", None, "m")
+    worker_x: float = _f(1.30, "chosen: the worker stands across the table, facing Baxter", None, "m")
+    bin_size: tuple = _f((0.26, 0.32, 0.06), "chosen: a tote that holds N_p parts of each kind", None, "m")
+    bin_wall: float = _f(0.01, "chosen: 1 cm walls", None, "m")
+    shared_ws_size: tuple = _f((0.30, 0.30), "chosen: a 30 cm square pad where the console is assembled", None, "m")
+    face_plate_size: tuple = _f((0.22, 0.10, 0.015), "chosen: about a car center-console face plate (Fig. 9a)", None, "m")
+    i_drive_size: tuple = _f((0.07, 0.07, 0.04), "chosen: about an iDrive knob module", None, "m")
+    switch_row_size: tuple = _f((0.14, 0.04, 0.025), "chosen: about a row of console switches", None, "m")
+    part_mass: float = _f(0.2, "chosen: light plastic parts, far below Baxter's 2.2 kg payload", None, "kg")
+    grasp_offset: float = _f(0.02, "chosen: a held part's center sits 2 cm inside the finger tips (site left_gripper)", None, "m")
+    hand_radius: float = _f(0.045, "chosen: a sphere the size of a hand around the tracked marker", None, "m")
 
     def __post_init__(self) -> None:
         _finite(self)
+        _check(self.floor_z < self.table_top_z, "CellParams.floor_z", "must lie below the table top", self.floor_z)
         for n in ("shared_ws", "robot_bin", "human_bin", "human_ws"):
             v = getattr(self, n)
             _check(isinstance(v, tuple) and len(v) == 3, f"CellParams.{n}", "must be a 3-tuple (x, y, z)", v)
             _check(v[2] > self.table_top_z, f"CellParams.{n}", "must lie above the table top", v)
+        for n, k in (("table_center", 2), ("table_size", 3), ("bin_size", 3), ("shared_ws_size", 2),
+                     ("face_plate_size", 3), ("i_drive_size", 3), ("switch_row_size", 3)):
+            v = getattr(self, n)
+            _check(isinstance(v, tuple) and len(v) == k, f"CellParams.{n}", f"must be a {k}-tuple", v)
+            if n != "table_center":
+                _check(all(x > 0 for x in v), f"CellParams.{n}", "every extent must be > 0", v)
+        _positive(self, "bin_wall", "part_mass", "hand_radius")
+        _nonneg(self, "grasp_offset")
+        _check(2 * self.bin_wall < min(self.bin_size[:2]), "CellParams.bin_wall",
+               "must leave room inside the bin", self.bin_wall)
+        _check(self.worker_x > self.table_center[0] + self.table_size[0] / 2, "CellParams.worker_x",
+               "the worker must stand beyond the far edge of the table", self.worker_x)
 
 
 @dataclass(frozen=True)
