@@ -93,6 +93,26 @@ def human_progress(p_h, p_start, p_end, c_h: int, h: int) -> float:
     return line_fraction(p_h, p_start, p_end) / (2 * h) + c_h / (2 * h)
 
 
+def human_progress_forecast(P, p_start, p_end, c_h: int, h: int) -> np.ndarray:
+    """Eq. (14) for each row of ``P`` (N x 3 forecast hand positions, eq. (19)), on the current line.
+
+    The same clipped ratio as :func:`line_fraction`, vectorised for the MPC horizon: a forecast
+    cannot know when the hand will arrive, so it stays on the current reference line.
+    """
+    P = np.asarray(P, dtype=float)
+    if P.ndim != 2 or P.shape[1] != 3 or not np.all(np.isfinite(P)):
+        raise ValueError(f"P has shape {P.shape}: must be a finite N x 3 array of positions")
+    _check_count("c_h", c_h, 0)
+    _check_count("h", h, 1)
+    p0 = np.asarray(p_start, dtype=float)
+    i_h = np.asarray(p_end, dtype=float) - p0
+    l_h2 = float(i_h @ i_h)
+    if l_h2 <= 1e-18:
+        raise ValueError("p_start, p_end are invalid: the reference line must have non-zero length")
+    ratio = np.clip((P - p0) @ i_h / l_h2, 0.0, 1.0)
+    return ratio / (2 * h) + c_h / (2 * h)
+
+
 def fig6_profile(r: int = 2, n_products: int = 1, n: int = 50, length_fwd: float = 1.0,
                  length_bwd: float = 1.0):
     """S_R along the robot's paths for ``n_products`` products (Fig. 6), for plotting.

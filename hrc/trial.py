@@ -383,7 +383,7 @@ def run_trial(participant, condition: str, seed: int, params: Params = DEFAULT, 
                 v = wheel.update(t, S_R, S_H, v)
             else:
                 fc = tracker.rls.forecast(N, every=per_mpc)
-                S_H_fc = np.array([progress.human_progress(p, p0, pf, hand.c_h, params.task.h) for p in fc])
+                S_H_fc = progress.human_progress_forecast(fc, p0, pf, hand.c_h, params.task.h)
                 if p_hat is None:
                     S_H_fc[:] = S_H
                 g = robot.gains(N)

@@ -87,3 +87,16 @@ def test_projection_clipped_and_perpendicular_ignored():
 def test_bad_input_raises(call):
     with pytest.raises(ValueError):
         call()
+
+
+def test_forecast_matches_pointwise_eq14():
+    from hrc.progress import human_progress, human_progress_forecast
+
+    rng = np.random.default_rng(3)
+    p0, pf = np.array([1.0, 0.2, -0.15]), np.array([1.1, 0.7, -0.15])
+    P = p0 + rng.uniform(-0.3, 1.3, (20, 1)) * (pf - p0) + rng.normal(0, 0.02, (20, 3))
+    got = human_progress_forecast(P, p0, pf, c_h=3, h=1)
+    expect = [human_progress(p, p0, pf, 3, 1) for p in P]
+    np.testing.assert_allclose(got, expect, atol=1e-15)
+    with pytest.raises(ValueError, match="P has shape"):
+        human_progress_forecast(P[:, :2], p0, pf, 0, 1)
