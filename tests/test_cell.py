@@ -6,6 +6,9 @@ import mujoco
 import numpy as np
 import placo
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
 from test_baxter import rot_err, urdf_chain_fk
 
 from hrc import baxter, cell
@@ -301,3 +304,20 @@ def test_params_change_the_model():
     top = m.geom("table_top")
     assert m.body_pos[int(top.bodyid[0])][2] + top.size[2] == pytest.approx(-0.25)
     assert cell.cell_xml(p) is cell.cell_xml(p)  # cached
+
+
+# ---------------------------------------------------------------- invariant of the clipping
+
+@settings(max_examples=200, deadline=None)
+@given(frac=arrays(float, 7, elements=st.floats(0.0, 1.0)),
+       cmd=arrays(float, 7, elements=st.floats(-1e3, 1e3)))
+def test_safe_qdot_respects_both_limits(frac, cmd):
+    lo, hi, vmax = LIM["lower"], LIM["upper"], LIM["velocity"]
+    q = lo + frac * (hi - lo)
+    dt = DEFAULT.control.Ts_clik
+    qd = cell.safe_qdot(cmd, q, lo, hi, vmax, dt)
+    assert np.all(np.abs(qd) <= vmax + 1e-12)
+    assert np.all(q + qd * dt <= hi + 1e-12) and np.all(q + qd * dt >= lo - 1e-12)
+    # a command that already satisfies both limits is sent unchanged
+    inside = (np.abs(cmd) <= vmax) & (q + cmd * dt <= hi - 1e-9) & (q + cmd * dt >= lo + 1e-9)
+    assert np.array_equal(qd[inside], cmd[inside])
