@@ -17,6 +17,10 @@ Modelling choices (see chapter 01):
   velocity mode) with gain ``ControlParams.kv_servo``; the other arm has stiff ``position``
   actuators holding ``NEUTRAL``; every robot body has ``gravcomp="1"`` (Baxter compensates
   gravity itself), the head pan and gripper fingers are frozen at 0 (their joints are removed);
+- the URDF's joint efforts are not imposed: a clamped servo torque defeats the implicit
+  integration of the stiff velocity servo (it rings); Baxter's own servo is not torque-bound
+  at these light loads either;
+- MuJoCo's island sleeping is on: parts at rest in a bin cost nothing per step;
 - the robot's geoms do not collide (the velocity servo plays back kinematics, as on Baxter);
   parts collide with the table, bins and pad but not with each other;
 - a part is attached by teleporting it into the gripper (or under the hand) and switching on a
@@ -44,7 +48,6 @@ the robot the I-drive and the switch row. The cell holds ``N_p`` copies of each,
 HAND = "hand"
 """Name of the mocap body of the worker's hand."""
 
-_ROBOT_PARTS = ("i_drive", "switch_row")
 _OTHER = {"left": "right", "right": "left"}
 _HOLD_KP = 500.0  # stiffness of the position actuators that hold the idle arm (N m / rad)
 
@@ -113,8 +116,6 @@ def _robot_rgba(name: str):
 
 def _add_robot(root, params: Params, arm: str) -> None:
     """Turn the imported URDF into the controlled robot (in place)."""
-    from dm_control import mjcf  # noqa: F401  (the root is an mjcf element)
-
     _, radii, frames = _baxter_urdf_xml()
     radii = dict(radii)
     base = root.find("body", "base")
@@ -144,8 +145,8 @@ def _add_robot(root, params: Params, arm: str) -> None:
         _capsules_from_frames(root.find("body", f"{arm_name}_arm_mount"), radii)
     # torso and pedestal: the URDF gives them only meshes; boxes sized from the arm mounts
     torso = root.find("body", "torso")
-    mount_y = 0.219645  # |y| of the arm mounts (URDF joint left_torso_arm_mount)
-    head_z = 0.686  # z of head_pan (URDF)
+    mount_y = abs(float(root.find("body", "left_arm_mount").pos[1]))  # URDF left_torso_arm_mount
+    head_z = float(root.find("body", "head").pos[2])  # URDF head_pan origin
     torso.add("geom", name="torso_box", type="box", pos=[-0.06, 0, head_z / 2 - 0.05],
               size=[0.14, mount_y - 0.05, head_z / 2 + 0.05], rgba=[0.35, 0.35, 0.38, 1],
               contype=0, conaffinity=0, group=1)
