@@ -378,7 +378,7 @@ def run_trial(participant, condition: str, seed: int, params: Params = DEFAULT, 
         if k % per_mpc == 0:
             line = (pf - p0) / max(np.linalg.norm(pf - p0), 1e-9)
             v_h_along = float(line @ tracker.rls.velocity)
-            tstate.update(S_R, S_H, v, v_h_along)
+            tstate.update(S_R, S_H, v, v_h_along, hold_P_R=robot.phase in ("pick", "place"))
             if condition == "C1":
                 v = wheel.update(t, S_R, S_H, v)
             else:
