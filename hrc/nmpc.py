@@ -60,6 +60,11 @@ class MPCResult:
     predicted: dict = field(default_factory=dict, compare=False)
 
 
+# solver statuses accepted as a solution: Clarabel says "AlmostSolved" (cvxpy: optimal_inaccurate)
+# when only its reduced tolerances (~5e-5) are met, still far inside what the loop needs
+_OK = ("optimal", "optimal_inaccurate")
+
+
 class ForcedFailure(RuntimeError):
     """Raised inside a solve when ``fail_next`` is set (a test hook)."""
 
@@ -188,9 +193,14 @@ class _Fallback:
         return MPCResult(float(plan[0]), plan.copy(), status, time.perf_counter() - t0, True, 0.0)
 
 
-def _solve_kwargs(solver: str) -> dict:
+def _clarabel_tols(tol: float) -> dict:
+    """Clarabel's termination tolerances from ``params.mpc.solver_tol``."""
+    return {"tol_gap_abs": tol, "tol_gap_rel": tol, "tol_feas": tol, "tol_ktratio": min(1e-6, 100 * tol)}
+
+
+def _solve_kwargs(solver: str, tol: float = 1e-8) -> dict:
     if solver == "CLARABEL":
-        return {"solver": cp.CLARABEL, "verbose": False}
+        return {"solver": cp.CLARABEL, "verbose": False, **_clarabel_tols(tol)}
     if solver == "OSQP":
         return {"solver": cp.OSQP, "verbose": False, "eps_abs": 1e-9, "eps_rel": 1e-9,
                 "polish": True, "max_iter": 20000}
@@ -210,9 +220,10 @@ class PHRIMPC:
     to about sqrt(tolerance) at a weakly active bound, the polished one to round-off.
     """
 
-    def __init__(self, params: Params = DEFAULT, backend: str = "cvxpy", solver: str | None = None,
+    def __init__(self, params: Params = DEFAULT, backend: str | None = None, solver: str | None = None,
                  polish: bool = True) -> None:
         self.polish = polish
+        backend = params.mpc.backend if backend is None else backend
         if backend not in ("cvxpy", "direct"):
             raise ValueError(f"backend must be 'cvxpy' or 'direct', got {backend!r}")
         self.params, self.backend = params, backend
@@ -222,6 +233,9 @@ class PHRIMPC:
         self.qS = m.Q / m.S_scale ** 2                       # weight on the raw progress gap
         self._fb = _Fallback(self.N, self.v_bar)
         N = self.N
+        idx = np.arange(N)
+        self._P2qS_C = 2.0 * self.qS * (N - np.maximum.outer(idx, idx)).astype(float)   # for :meth:`_qp`
+        self._2R, self._2qS, self._2Rvb = 2.0 * m.R, 2.0 * self.qS, 2.0 * m.R * self.v_bar
         self._S0 = cp.Parameter(name="S_R0")
         self._SH = cp.Parameter(N, name="S_H")
         self._g = cp.Parameter(N, nonneg=True, name="g")
@@ -230,7 +244,7 @@ class PHRIMPC:
         cost = self.qS * cp.sum_squares(self.S_R - self._SH) + m.R * cp.sum_squares(self.v - self.v_bar)
         self.problem = cp.Problem(cp.Minimize(cost), [self.v >= 0, self.v <= self.v_bar])
         assert self.problem.is_dcp(dpp=True) and self.problem.is_dpp()
-        self._kw = _solve_kwargs(self.solver)
+        self._kw = _solve_kwargs(self.solver, m.solver_tol)
         if backend == "direct":
             self._direct_setup()
 
@@ -256,11 +270,14 @@ class PHRIMPC:
         With M[k, j] = g(j) for j <= k (lower triangle), S_R(1..N) = S_R0 + M v, so
         P = 2 (qS M'M + R I) and q = 2 (qS M'(S_R0 - S_H) - R v_bar 1).
         """
-        S_R0, S_H, g = self._inputs(S_R0, S_H, g)
-        R = self.params.mpc.R
-        M = np.tril(np.broadcast_to(g, (self.N, self.N)))
-        P = 2.0 * (self.qS * (M.T @ M) + R * np.eye(self.N))
-        q = 2.0 * (self.qS * (M.T @ (S_R0 - S_H)) - R * self.v_bar * np.ones(self.N))
+        return self._qp(*self._inputs(S_R0, S_H, g))
+
+    def _qp(self, S_R0: float, S_H: np.ndarray, g: np.ndarray):
+        """:meth:`qp` on validated inputs, with (M'M)[i, j] = g(i) g(j) (N - max(i, j)) and
+        (M'x)(j) = g(j) sum_{k >= j} x(k) (no N x N products)."""
+        P = self._P2qS_C * np.outer(g, g)
+        P.flat[:: self.N + 1] += self._2R
+        q = self._2qS * g * np.cumsum((S_R0 - S_H)[::-1])[::-1] - self._2Rvb
         return P, q
 
     def _direct_setup(self) -> None:
@@ -280,7 +297,7 @@ class PHRIMPC:
 
     def _solve_direct(self, S_R0, S_H, g) -> tuple[np.ndarray | None, str]:
         """OSQP's own API: set up once, then update P's values and q each tick (warm start)."""
-        P, q = self.qp(S_R0, S_H, g)
+        P, q = self._qp(S_R0, S_H, g)
         Pdata = P[self._ord]
         if self._osqp is None:
             Pm = self._Pcsc.copy()
@@ -292,7 +309,7 @@ class PHRIMPC:
             self._osqp.update(Px=Pdata, q=q)
         res = self._osqp.solve(raise_error=False)
         status = str(res.info.status)
-        status = "optimal" if status == "solved" else status
+        status = {"solved": "optimal", "solved inaccurate": "optimal_inaccurate"}.get(status, status)
         return _polish_box_qp(P, q, np.asarray(res.x, dtype=float), self.v_bar), status
 
     def _inputs(self, S_R0, S_H, g):
@@ -312,11 +329,11 @@ class PHRIMPC:
                 self.problem.solve(**self._kw)
                 plan, status = self.v.value, self.problem.status
                 if self.polish and plan is not None and np.all(np.isfinite(plan)):
-                    plan = _polish_box_qp(*self.qp(S_R0, S_H, g), np.asarray(plan, dtype=float), self.v_bar)
+                    plan = _polish_box_qp(*self._qp(S_R0, S_H, g), np.asarray(plan, dtype=float), self.v_bar)
         except Exception as exc:                               # noqa: BLE001 - any solver failure falls back
             return self._fb._fallback(f"error: {type(exc).__name__}: {exc}", t0)
         plan = self._fb._accept(plan)
-        if status != "optimal" or plan is None:
+        if status not in _OK or plan is None:
             return self._fb._fallback(str(status) if plan is not None else f"{status} (no finite solution)", t0)
         self._fb._plan = plan
         return MPCResult(float(plan[0]), plan.copy(), status, time.perf_counter() - t0, False, 0.0)
@@ -393,6 +410,167 @@ def trust_cost(v, roll: dict, params: Params = DEFAULT, slack: float = 0.0) -> f
                  + m.W * np.sum(np.maximum(m.T_bar - roll["T"][1:], 0.0) ** 2) + m.slack_penalty * slack)
 
 
+_CLARABEL_STATUS = {
+    "Solved": "optimal", "AlmostSolved": "optimal_inaccurate", "PrimalInfeasible": "infeasible",
+    "DualInfeasible": "unbounded", "AlmostPrimalInfeasible": "infeasible_inaccurate",
+    "AlmostDualInfeasible": "unbounded_inaccurate", "MaxIterations": "user_limit", "MaxTime": "user_limit",
+    "NumericalError": "solver_error", "InsufficientProgress": "solver_error",
+}
+
+
+class _TrustConic:
+    """One convex pass of eq. (23) written by hand as the QP Clarabel takes directly:
+    min 1/2 x'Px + q'x  s.t.  A x + s = b,  s in {0}^n_eq x R+^n_in.
+
+    Same convexification as the cvxpy problem of :class:`TrustMPC`, with the |.| and max(., 0)
+    terms as epigraph variables.  x stacks v(0..N-1), S_R(0..N), T(1..N), sigma, P_R(1..N-1),
+    P_H(1..N-1), u >= |S_R - S_H|, z >= |v/v_bar - v_ref lin|, p >= max(S_R - S_H, 0) (k = 0..N-2)
+    y >= max(T_bar - T, 0) (N) and the residuals e, w (N each).  The sparsity pattern is fixed at construction; a tick only
+    rewrites the numbers that depend on it: g, the tangent slope of v_ref, a, b, c in A and the
+    state, forecast and tangent offsets in b (P and q are constant: the cost is written in the
+    residual variables e = S_R - S_H and w = v - v_bar).
+    """
+
+    def __init__(self, params: Params) -> None:
+        from scipy import sparse
+
+        m, tp = params.mpc, params.trust
+        N = self.N = m.N
+        n1 = max(N - 1, 0)
+        vb = m.v_bar_R
+        qS = m.Q / m.S_scale ** 2
+        sizes = [("v", N), ("S", N + 1), ("T", N), ("sig", 1), ("PR", n1), ("PH", n1),
+                 ("u", n1), ("z", n1), ("p", n1), ("y", N), ("e", N), ("w", N)]
+        off, o = {}, 0
+        for name, n in sizes:
+            off[name] = o
+            o += n
+        self.off, self.n = off, o
+        ix = lambda name, k: off[name] + k                     # noqa: E731
+        rows, cols, vals, bvals = [], [], [], []
+        slots: dict[str, list[int]] = {}                        # entries of A rewritten each tick
+        bslots: dict[str, list[int]] = {}                       # entries of b rewritten each tick
+        r = [0]
+
+        def row(entries, bv=0.0, bslot=None):
+            for c, val, slot in entries:
+                if slot is not None:
+                    slots.setdefault(slot, []).append(len(vals))
+                rows.append(r[0])
+                cols.append(c)
+                vals.append(val)
+            if bslot is not None:
+                bslots.setdefault(bslot, []).append(r[0])
+            bvals.append(bv)
+            r[0] += 1
+
+        # zero cone: S(0) = S_R0; S(k+1) - S(k) - g(k) v(k) = 0 (eq. 13); T(1) = a T0 + b P_R0 + c P_H0
+        row([(ix("S", 0), 1.0, None)], bslot="S_R0")
+        for k in range(N):
+            row([(ix("S", k + 1), 1.0, None), (ix("S", k), -1.0, None), (ix("v", k), 0.0, "g")])
+        row([(ix("T", 0), 1.0, None)], bslot="T1")
+        # the cost's residuals as variables, so the objective carries no large cancelling linear
+        # term (Clarabel's relative gap then measures the true cost): e = S_R(1..N) - S_H(1..N),
+        # w = v - v_bar
+        for k in range(N):
+            row([(ix("e", k), 1.0, None), (ix("S", k + 1), -1.0, None)], bslot="-SH")
+        for k in range(N):
+            row([(ix("w", k), 1.0, None), (ix("v", k), -1.0, None)], -vb)
+        self.n_eq = r[0]
+        # nonnegative cone (A x <= b)
+        for k in range(N):
+            row([(ix("v", k), -1.0, None)])
+            row([(ix("v", k), 1.0, None)], vb)
+            row([(ix("T", k), -1.0, None), (ix("sig", 0), -1.0, None)], -m.T_min)     # T >= T_min - sigma
+            row([(ix("y", k), -1.0, None), (ix("T", k), -1.0, None)], -m.T_bar)       # y >= T_bar - T
+            row([(ix("y", k), -1.0, None)])                                           # y >= 0
+        row([(ix("sig", 0), -1.0, None)])
+        for k in range(n1):
+            S_k, v_k = ix("S", k), ix("v", k)
+            row([(S_k, 1.0, None), (ix("u", k), -1.0, None)], bslot="SH+")           # u >= d
+            row([(S_k, -1.0, None), (ix("u", k), -1.0, None)], bslot="SH-")          # u >= -d
+            row([(v_k, 1.0 / vb, None), (S_k, 0.0, "-vr1"), (ix("z", k), -1.0, None)], bslot="vr0+")
+            row([(v_k, -1.0 / vb, None), (S_k, 0.0, "+vr1"), (ix("z", k), -1.0, None)], bslot="vr0-")
+            row([(S_k, 1.0, None), (ix("p", k), -1.0, None)], bslot="SH+")           # p >= d
+            row([(ix("p", k), -1.0, None)])                                           # p >= 0
+            row([(ix("PR", k), 1.0, None), (ix("u", k), tp.w3, None), (ix("z", k), tp.w4, None)],
+                tp.P_R_bar)                                                           # eq. (22)
+            row([(ix("PH", k), 1.0, None), (ix("p", k), tp.w1, None)], bslot="PH")    # eq. (21)
+            row([(ix("T", k + 1), 1.0, None), (ix("T", k), 0.0, "-a"), (ix("PR", k), 0.0, "-b"),
+                 (ix("PH", k), 0.0, "-c")])                                           # eq. (20)
+        self.n_in = r[0] - self.n_eq
+        rows, cols, vals = np.array(rows), np.array(cols), np.array(vals, dtype=float)
+        order = np.lexsort((rows, cols))                        # CSC order: by column, then row
+        inv = np.empty_like(order)
+        inv[order] = np.arange(len(order))
+        self._A = sparse.csc_matrix((vals[order], (rows[order], cols[order])), shape=(r[0], o))
+        self._A.sort_indices()
+        # the csc constructor keeps the COO order when it is already sorted, duplicates absent
+        assert self._A.nnz == len(vals) and np.array_equal(self._A.indices, rows[order])
+        self._Adata = self._A.data.copy()
+        self._slot = {k: inv[np.array(v)] for k, v in slots.items()}
+        self._b0 = np.array(bvals, dtype=float)
+        self._bslot = {k: np.array(v) for k, v in bslots.items()}
+        self._b = self._b0.copy()
+        # cost (constant): qS e^2 + R w^2 + W y^2 + slack_penalty sigma
+        diag = np.zeros(o)
+        diag[off["e"]: off["e"] + N] = 2 * qS
+        diag[off["w"]: off["w"] + N] = 2 * m.R
+        diag[off["y"]: off["y"] + N] = 2 * m.W
+        self._P = sparse.diags(diag, format="csc")
+        self._q0 = np.zeros(o)
+        self._q0[off["sig"]] = m.slack_penalty
+        self._qS, self._P_H_bar, self._w2 = qS, tp.P_H_bar, tp.w2
+        self._q = self._q0.copy()
+        import clarabel
+
+        self._clarabel = clarabel
+        st = clarabel.DefaultSettings()
+        st.verbose = False
+        st.presolve_enable = False                              # keep the pattern: data updates allowed
+        for k, val in _clarabel_tols(m.solver_tol).items():
+            setattr(st, k, val)
+        self._settings = st
+        self._cones = [clarabel.ZeroConeT(self.n_eq), clarabel.NonnegativeConeT(self.n_in)]
+        self._solver = None
+
+    def set_tick(self, S_R0, S_Hf, g, T1, a, b, c, hum) -> None:
+        """The numbers fixed for the whole tick (all SCP passes)."""
+        N, n1 = self.N, max(self.N - 1, 0)
+        A, sl, bb, bs = self._Adata, self._slot, self._b, self._bslot
+        A[sl["g"]] = -g
+        if n1:
+            A[sl["-a"]], A[sl["-b"]], A[sl["-c"]] = -a, -b, -c
+            sh = S_Hf[:n1]
+            bb[bs["SH+"]] = np.repeat(sh, 2)                     # rows u >= d and p >= d, per k
+            bb[bs["SH-"]] = -sh
+            bb[bs["PH"]] = self._P_H_bar - self._w2 * hum
+        bb[bs["S_R0"]] = S_R0
+        bb[bs["T1"]] = T1
+        bb[bs["-SH"]] = -S_Hf[1:]
+
+    def set_tangent(self, vr0, vr1) -> None:
+        """The tangent of v_ref(S_R) of this SCP pass: v_ref ~ vr0 + vr1 S_R."""
+        if self.N > 1:
+            self._Adata[self._slot["-vr1"]] = -vr1
+            self._Adata[self._slot["+vr1"]] = vr1
+            self._b[self._bslot["vr0+"]] = vr0
+            self._b[self._bslot["vr0-"]] = -vr0
+
+    def solve(self):
+        """Solve with Clarabel's own API; returns (status, x or None)."""
+        A = self._A
+        A.data[:] = self._Adata
+        if self._solver is None:
+            self._solver = self._clarabel.DefaultSolver(self._P, self._q, A, self._b, self._cones, self._settings)
+        else:
+            self._solver.update(b=self._b, A=self._Adata)
+        sol = self._solver.solve()
+        status = _CLARABEL_STATUS.get(str(sol.status), str(sol.status))
+        x = np.asarray(sol.x, dtype=float)
+        return status, (x if x.shape == (self.n,) and np.all(np.isfinite(x)) else None)
+
+
 class TrustMPC:
     """The trust-constrained MPC of eq. (23) subject to eqs. (13), (14), (20)–(22) and
     T(i) >= T_min, convexified and solved by sequential convex programming.
@@ -416,8 +594,11 @@ class TrustMPC:
     """
 
     def __init__(self, params: Params = DEFAULT, v_ref: Callable | None = None, solver: str | None = None,
-                 v_ref_slope: Callable | None = None) -> None:
-        self.params = params
+                 v_ref_slope: Callable | None = None, backend: str | None = None) -> None:
+        backend = params.mpc.backend if backend is None else backend
+        if backend not in ("cvxpy", "direct"):
+            raise ValueError(f"backend must be 'cvxpy' or 'direct', got {backend!r}")
+        self.params, self.backend = params, backend
         if v_ref is None and v_ref_slope is None:
             from hrc import trust
 
@@ -457,7 +638,8 @@ class TrustMPC:
                 + m.W * cp.sum(cp.square(cp.pos(m.T_bar - T))) + m.slack_penalty * sigma)
         self.problem = cp.Problem(cp.Minimize(cost), cons)
         assert self.problem.is_dcp(dpp=True) and self.problem.is_dpp()
-        self._kw = _solve_kwargs(self.solver)
+        self._kw = _solve_kwargs(self.solver, m.solver_tol)
+        self._conic = _TrustConic(params) if backend == "direct" else None
 
     @property
     def v_ref(self) -> Callable:
@@ -479,6 +661,35 @@ class TrustMPC:
 
     def reset(self) -> None:
         self._fb.reset()
+
+    def _set_tick(self, x: dict, S_Hf: np.ndarray, T1: float, hum: np.ndarray) -> None:
+        """Load the numbers fixed for the whole tick into the backend."""
+        if self._conic is not None:
+            self._conic.set_tick(x["S_R0"], S_Hf, x["g"], T1, x["a"], x["b"], x["c"], hum)
+            return
+        P = self._par
+        P["S_R0"].value, P["S_H"].value, P["g"].value, P["T1"].value = x["S_R0"], S_Hf, x["g"], T1
+        P["a"].value, P["b"].value, P["c"].value = x["a"], x["b"], x["c"]
+        if self.N > 1:
+            P["hum"].value = hum
+
+    def _pass(self, vr0: np.ndarray, vr1: np.ndarray):
+        """One convex SCP pass with the tangent v_ref ~ vr0 + vr1 S_R: (status, v, S_R, sigma)."""
+        if self._conic is not None:
+            cz = self._conic
+            cz.set_tangent(vr0, vr1)
+            status, xs = cz.solve()
+            if xs is None:
+                return status, None, None, 0.0
+            o, N = cz.off, self.N
+            return status, xs[o["v"]: o["v"] + N], xs[o["S"]: o["S"] + N + 1], xs[o["sig"]]
+        if self.N > 1:
+            self._par["vr0"].value, self._par["vr1"].value = vr0, vr1
+        self.problem.solve(**self._kw)
+        plan = self.v.value
+        if plan is None:
+            return self.problem.status, None, None, 0.0
+        return self.problem.status, plan, self.S_R.value, self.sigma.value
 
     def _inputs(self, S_R0, S_H0, S_H, vh, T0, P_R0, P_H0, a, b, c, g):
         N = self.N
@@ -506,27 +717,25 @@ class TrustMPC:
         t0 = time.perf_counter()
         try:
             self._fb._check_forced()
-            P = self._par
             S_Hf = np.concatenate([[x["S_H0"]], x["S_H"]])
-            P["S_R0"].value, P["S_H"].value, P["g"].value = x["S_R0"], S_Hf, x["g"]
-            P["T1"].value = x["a"] * x["T0"] + x["b"] * x["P_R0"] + x["c"] * x["P_H0"]
-            P["a"].value, P["b"].value, P["c"].value = x["a"], x["b"], x["c"]
+            T1 = x["a"] * x["T0"] + x["b"] * x["P_R0"] + x["c"] * x["P_H0"]
             prev = self._fb._accept(self._fb._plan)
             guess = np.concatenate([prev[1:], prev[-1:]]) if prev is not None else np.full(N, self.v_bar)
             S_bar = x["S_R0"] + np.concatenate([[0.0], np.cumsum(x["g"] * guess)])[:N]
-            if N > 1:
-                hum = np.abs(x["vh"][:N - 1] / tp.v_H_bar - _vref_eval(self.v_ref, S_Hf[:N - 1]))
-                P["hum"].value = hum
-            status, plan = "not solved", None
+            hum = (np.abs(x["vh"][:N - 1] / tp.v_H_bar - _vref_eval(self.v_ref, S_Hf[:N - 1]))
+                   if N > 1 else np.zeros(0))
+            self._set_tick(x, S_Hf, T1, hum)
+            status, plan, sigma = "not solved", None, 0.0
             for _ in range(m.scp_iters):
                 if N > 1:
                     val, slope = _vref_lin(self.v_ref, S_bar[:N - 1], self._v_ref_slope)
-                    P["vr0"].value, P["vr1"].value = val - slope * S_bar[:N - 1], slope
-                self.problem.solve(**self._kw)
-                status, plan = self.problem.status, self.v.value
-                if status != "optimal" or plan is None:
+                    vr0, vr1 = val - slope * S_bar[:N - 1], slope
+                else:
+                    vr0 = vr1 = np.zeros(0)
+                status, plan, S_all, sigma = self._pass(vr0, vr1)
+                if status not in _OK or plan is None:
                     break
-                S_new = np.asarray(self.S_R.value)[:N]
+                S_new = np.asarray(S_all)[:N]
                 done = np.max(np.abs(S_new - S_bar)) < 1e-6      # tangent point settled
                 S_bar = S_new
                 if done:
@@ -534,10 +743,10 @@ class TrustMPC:
         except Exception as exc:                               # noqa: BLE001
             return self._fb._fallback(f"error: {type(exc).__name__}: {exc}", t0)
         plan = self._fb._accept(plan)
-        if status != "optimal" or plan is None:
+        if status not in _OK or plan is None:
             return self._fb._fallback(str(status) if plan is not None else f"{status} (no finite solution)", t0)
         self._fb._plan = plan
-        sigma = float(self.sigma.value)
+        sigma = float(sigma)
         sigma = sigma if sigma > 1e-7 else 0.0
         roll = trust_rollout(plan, x["S_R0"], x["S_H0"], x["S_H"], x["vh"], x["T0"], x["P_R0"], x["P_H0"],
                              x["a"], x["b"], x["c"], x["g"], params=self.params, v_ref=self.v_ref)

@@ -122,7 +122,7 @@ class MPCParams:
     scp_iters: int = _f(2, "chosen: the linearisation of v_ref(S_R) settles in two passes", None)
     solver: str = _f("CLARABEL", "chosen: interior point, robust on this small conic problem", None)
     solver_tol: float = _f(1e-13, "chosen: Clarabel's gap and feasibility tolerance; at its default 1e-8 the plan of eq. (23) is only ~1e-3 accurate (weakly active |.| kinks), at 1e-13 the two backends agree to < 5e-6", None)
-    backend: str = _f("cvxpy", "chosen: how PHRIMPC / TrustMPC solve; 'cvxpy' = the DPP reference with `solver`, 'direct' = the same problems built once by hand and solved through OSQP's / Clarabel's own API (tested equal to 1e-5)", None)
+    backend: str = _f("direct", "chosen: how PHRIMPC / TrustMPC solve; 'cvxpy' = the DPP reference with `solver`, 'direct' = the same problems built once by hand and solved through OSQP's / Clarabel's own API (tested equal to 1e-5)", None)
 
     def __post_init__(self) -> None:
         _finite(self)

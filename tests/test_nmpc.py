@@ -105,14 +105,14 @@ def test_first_input_matches_bvls(backend):
 
 def test_direct_equals_cvxpy():
     rng = np.random.default_rng(4)
-    a, b = nmpc.PHRIMPC(DEFAULT), nmpc.PHRIMPC(DEFAULT, backend="direct")
+    a, b = nmpc.PHRIMPC(DEFAULT, backend="cvxpy"), nmpc.PHRIMPC(DEFAULT, backend="direct")
     for _ in range(25):
         case = _random_case(rng)
         np.testing.assert_allclose(a.solve(*case).plan, b.solve(*case).plan, atol=1e-5)
 
 
 def test_dcp_dpp_and_compiled_once():
-    mpc = nmpc.PHRIMPC(DEFAULT)
+    mpc = nmpc.PHRIMPC(DEFAULT, backend="cvxpy")
     assert mpc.problem.is_dcp(dpp=True) and mpc.problem.is_dpp()
     rng = np.random.default_rng(0)
     mpc.solve(*_random_case(rng))
@@ -166,7 +166,7 @@ def test_fallback_on_forced_failure():
 
 
 def test_fallback_on_non_optimal_status(monkeypatch):
-    mpc = nmpc.PHRIMPC(DEFAULT)
+    mpc = nmpc.PHRIMPC(DEFAULT, backend="cvxpy")
 
     def fake_solve(**kw):
         mpc.v.value = np.full(mpc.N, np.nan)
@@ -270,3 +270,89 @@ def test_trust_mpc_with_shipped_v_ref():
     mpc = nmpc.TrustMPC(DEFAULT)
     res = mpc.solve(**_trust_state())
     assert res.status == "optimal" and res.slack == 0.0 and 0.0 <= res.v <= 1.0
+
+
+# --------------------------------------------------------------------------- direct backends
+
+_TRUST_KEYS = ("S_R0", "S_H0", "S_H", "vh", "T0", "P_R0", "P_H0", "a", "b", "c", "g")
+
+
+def test_backend_default_read_from_params():
+    for be in ("cvxpy", "direct"):
+        p = _params(backend=be)
+        assert nmpc.PHRIMPC(p).backend == be and nmpc.TrustMPC(p, v_ref=_vref).backend == be
+    assert nmpc.TrustMPC(_params(backend="direct"), v_ref=_vref, backend="cvxpy").backend == "cvxpy"
+    with pytest.raises(ValueError, match="backend"):
+        _params(backend="fast")
+    with pytest.raises(ValueError, match="backend"):
+        nmpc.TrustMPC(DEFAULT, v_ref=_vref, backend="fast")
+
+
+def _compare_trust(p, states, v_ref=None, reset=True):
+    kw = {} if v_ref is None else {"v_ref": v_ref}
+    a, b = nmpc.TrustMPC(p, backend="cvxpy", **kw), nmpc.TrustMPC(p, backend="direct", **kw)
+    worst, n_slack = 0.0, 0
+    for st in states:
+        if reset:
+            a.reset(), b.reset()
+        ra, rb = a.solve(**st), b.solve(**st)
+        assert (ra.status, ra.fallback) == (rb.status, rb.fallback) == ("optimal", False)
+        np.testing.assert_allclose(rb.plan, ra.plan, atol=1e-5, rtol=0)
+        assert rb.slack == pytest.approx(ra.slack, abs=1e-5)
+        for k in ("S_R", "P_R", "P_H", "T"):
+            np.testing.assert_allclose(rb.predicted[k], ra.predicted[k], atol=1e-5, rtol=0)
+        worst = max(worst, float(np.max(np.abs(rb.plan - ra.plan))))
+        n_slack += ra.slack > 0
+    return worst, n_slack
+
+
+def test_trust_direct_equals_cvxpy_on_sampled_states():
+    """The hand-built conic problem (Clarabel's own API) against the cvxpy DPP problem, on 60
+    states with the shipped v_ref: same plan, status, slack and predicted trust."""
+    states = nmpc.sample_trust_states(60, np.random.default_rng(11))
+    worst, n_slack = _compare_trust(DEFAULT, states)
+    assert n_slack >= 5                                     # the soft constraint is exercised too
+
+
+def test_trust_direct_equals_cvxpy_in_sequence_and_other_horizons():
+    """Without reset (the SCP starts from the previous plan, as in the loop) and at N = 1, 2, 10
+    with one and three SCP passes and a stand-in v_ref."""
+    states = nmpc.sample_trust_states(15, np.random.default_rng(12))
+    _compare_trust(DEFAULT, states, v_ref=_vref, reset=False)
+    for N, it in ((1, 2), (2, 1), (10, 3)):
+        p = _params(N=N, scp_iters=it)
+        _compare_trust(p, nmpc.sample_trust_states(6, np.random.default_rng(N), p), v_ref=_vref)
+
+
+def test_trust_direct_slack_by_hand_and_fallbacks(monkeypatch):
+    mpc = nmpc.TrustMPC(DEFAULT, v_ref=_vref, backend="direct")
+    res = mpc.solve(**_trust_state(T0=0.2, P_R0=0.3, P_H0=0.3))
+    assert res.slack == pytest.approx(DEFAULT.mpc.T_min - 0.22, abs=1e-6)   # as for cvxpy above
+    good = mpc.solve(**_trust_state())
+    mpc.fail_next = True
+    fb = mpc.solve(**_trust_state())
+    assert fb.fallback and "forced" in fb.status
+    np.testing.assert_allclose(fb.plan, np.r_[good.plan[1:], good.plan[-1]])
+    monkeypatch.setattr(mpc._conic, "solve", lambda: ("solver_error", None))
+    bad = mpc.solve(**_trust_state())
+    assert bad.fallback and bad.status.startswith("solver_error") and np.all(np.isfinite(bad.plan))
+    assert mpc.n_fallbacks == 2
+
+
+def test_trust_direct_matrices_state_independent_pattern():
+    """The sparsity pattern handed to Clarabel does not depend on the tick (data updates only),
+    even when gains and slopes are zero; its solution obeys eq. (13) exactly and its hypograph
+    trust T never exceeds eq. (20) run forward on the plan."""
+    mpc = nmpc.TrustMPC(DEFAULT, v_ref=_vref, backend="direct")
+    cz = mpc._conic
+    nnz = cz._A.nnz
+    assert not mpc.solve(**_trust_state(g=np.zeros(DEFAULT.mpc.N))).fallback
+    st = _trust_state()
+    res = mpc.solve(**st)
+    assert cz._A.nnz == nnz and not res.fallback
+    status, x = cz.solve()                                  # the last SCP pass again
+    o, N = cz.off, DEFAULT.mpc.N
+    v, S, T = x[o["v"]:o["v"] + N], x[o["S"]:o["S"] + N + 1], x[o["T"]:o["T"] + N]
+    np.testing.assert_allclose(S, st["S_R0"] + np.r_[0.0, np.cumsum(st["g"] * v)], atol=1e-9)
+    assert T[0] == pytest.approx(0.8 * 0.8 + 0.1 * 0.9 + 0.1 * 0.9, abs=1e-9)
+    assert np.all(T <= res.predicted["T"][1:] + 1e-7)
