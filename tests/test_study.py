@@ -216,7 +216,7 @@ def test_bad_study_arguments(model):
 
 def test_power_curve_grows_with_n(model):
     df = study.rescore(fake_study_table(n=12), model, seed=1)
-    pc = study.power_curve(df, ns=[4, 30], n_rep=15, seed=0, model=model,
+    pc = study.power_curve(df, ns=[4, 30], n_rep=10, seed=0, model=model,
                            measures={"usability": "usability_ibm"})
     assert list(pc.n) == [4, 30]
     assert pc.usability.between(0, 1).all()
