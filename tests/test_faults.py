@@ -224,3 +224,13 @@ def test_lost_first_frames_do_not_crash(faults):
     res = trial.run_trial(_participant(), "C2", seed=0, params=P, faults=faults, max_time=1.0)
     assert "tracking_lost" in set(res.events["kind"])
     assert (res.log["qdot_norm"] == 0.0).all()
+
+
+@pytest.mark.xfail(strict=True, raises=ValueError,
+                   reason="defect: the same crash without any injected fault: the natural 1 % mocap "
+                   "occlusion drops frame 0 for about 0.5 % of C2-C4 trials")
+def test_default_trial_whose_first_frame_is_occluded_runs():
+    p = human.population(3, seed=11)[2]
+    res = trial.run_trial(p, "C4", seed=9, max_time=0.5)          # no Faults at all
+    assert not res.log["tracking"].iloc[0]
+    assert res.log["qdot_norm"].iloc[0] == 0.0
