@@ -3,7 +3,15 @@ trust-constrained MPC of eq. (23) (Section IV-A and IV-C).
 
 Both controllers are cvxpy problems built and compiled once, with every per-tick number a
 ``cvxpy.Parameter`` (disciplined parametrized programming, DPP), and re-solved at each
-10 Hz MPC tick with Clarabel (``params.mpc.solver``).
+10 Hz MPC tick with Clarabel (``params.mpc.solver``): the package's reference formulation,
+``backend="cvxpy"``.  ``backend="direct"`` solves the same problems without cvxpy's per-solve
+overhead (``get_problem_data`` / ``unpack_results``, ~70 % of a cvxpy solve here): eq. (15) as
+the QP of :meth:`PHRIMPC.qp` through OSQP's API, eq. (23) as a hand-built conic QP whose sparsity
+pattern is fixed once (:class:`_TrustConic`) through Clarabel's API with data updates.  The
+backend defaults to ``params.mpc.backend`` ("direct"); tests hold both to the same plan
+(<= 1e-5), status, fallback and slack.  Clarabel runs at ``params.mpc.solver_tol`` (1e-13):
+at its default 1e-8 the plans of eq. (23) are only ~1e-3 accurate (the |.| kinks of eqs.
+(21)-(22) are weakly active, where an interior point converges like sqrt(tolerance)).
 
 Reading of the paper's weighted norms.  ``||x||_Q`` is read as the quadratic penalty
 ``Q x^2``.  The progress gap is measured in units of ``params.mpc.S_scale``, so the cost of
@@ -202,8 +210,10 @@ def _solve_kwargs(solver: str, tol: float = 1e-8) -> dict:
     if solver == "CLARABEL":
         return {"solver": cp.CLARABEL, "verbose": False, **_clarabel_tols(tol)}
     if solver == "OSQP":
+        # warm_start=False: cvxpy's warm path (osqp.update) fails "Problem data validation" on
+        # eq. (23) and OSQP then silently re-solves the previous tick's data
         return {"solver": cp.OSQP, "verbose": False, "eps_abs": 1e-9, "eps_rel": 1e-9,
-                "polish": True, "max_iter": 20000}
+                "polish": True, "max_iter": 20000, "warm_start": False}
     return {"solver": solver, "verbose": False}
 
 
@@ -213,9 +223,9 @@ class PHRIMPC:
     """The pHRI MPC of eq. (15) subject to eq. (13): the robot's progress S_R follows the
     forecast human progress S_H while v stays close to v_bar_R, 0 <= v <= v_bar_R.
 
-    ``backend="cvxpy"`` (default) solves the DPP problem with ``params.mpc.solver``;
+    ``backend="cvxpy"`` solves the DPP problem with ``params.mpc.solver``;
     ``backend="direct"`` builds the same QP in v by hand (:meth:`qp`) and calls OSQP's own API,
-    updating only the data each tick.  Both backends finish with an exact active-set polish
+    updating only the data each tick; ``backend=None`` takes ``params.mpc.backend``.  Both backends finish with an exact active-set polish
     of the box-constrained QP (``polish=True``): an interior-point solution is only accurate
     to about sqrt(tolerance) at a weakly active bound, the polished one to round-off.
     """
@@ -591,6 +601,11 @@ class TrustMPC:
 
     ``v_ref`` defaults to :func:`hrc.trust.v_ref` (slope :func:`hrc.trust.v_ref_slope`); another
     smooth callable may be passed (its slope is then taken by central differences).
+
+    ``backend="cvxpy"`` solves each SCP pass as the cvxpy DPP problem (``self.problem``, always
+    built: it is the formulation the chapters show); ``backend="direct"`` solves the identical
+    convex pass through Clarabel's own API (:class:`_TrustConic`); ``None`` takes
+    ``params.mpc.backend``.
     """
 
     def __init__(self, params: Params = DEFAULT, v_ref: Callable | None = None, solver: str | None = None,

@@ -1,67 +1,77 @@
-"""Solve-time benchmarks of the MPCs of eqs. (15) and (23) at N = 10, 15, 20 (``make bench``).
+"""Solve-time benchmarks of the MPCs of eq. (15) and eq. (23) at N = 10, 15, 20 (``make bench``).
 
-Timed with pytest-benchmark on a fixed set of sampled states (seeded), cycling through them so
-every call is a warm re-solve of a new tick, as in the 10 Hz loop.  Nothing is asserted about
-time; the solution of each call is checked to be a success so a fast failure cannot pass.
+Inputs: every MPC tick of real closed-loop trials (``hrc.bench.record_mpc_inputs``: participant 0
+of ``hrc.human.population(3, 0)``, seed 0, C2 for eq. (15) and C3 for eq. (23), recorded at
+N = 20 and cut to each horizon), solved in the trial's order so the SCP of eq. (23) starts from the
+previous plan as in the loop.  Methods: cvxpy + Clarabel (the package's formulation, the
+reference), cvxpy + OSQP, the direct backends of ``hrc.nmpc`` and do-mpc (CasADi + IPOPT, eq. (15)).
+Nothing is asserted about time; each method's plans are checked against the reference
+(direct <= 1e-5, OSQP <= 1e-4, do-mpc <= 1e-4) so a fast wrong answer cannot pass.
 """
 from __future__ import annotations
 
-import dataclasses
+import functools
 import itertools
 
 import numpy as np
 import pytest
-
-from hrc import nmpc
+from hrc import bench, nmpc
 from hrc.params import DEFAULT
 
 HORIZONS = [10, 15, 20]
+N_STATES = bench.sizes()["n_states"]
+TOL = {"direct": 1e-5, "cvxpy+osqp": 1e-4, "do-mpc": 1e-4, "cvxpy+clarabel": 1e-8}
 
 
-def _p95(benchmark) -> None:
-    """Record the 95th percentile (ms) and the fraction of the 100 ms MPC period."""
+def _inputs(problem, N):
+    return bench.phri_inputs(N, N_STATES) if problem == "eq15" else bench.trust_inputs(N, N_STATES)
+
+
+def _controller(problem, N, method):
+    p = bench._with_N(DEFAULT, N)
+    if method == "do-mpc":
+        ctl = bench.DoMPCPHRI(p)
+        return lambda x: ctl.solve(*x)[0], ctl
+    be = "direct" if method == "direct" else "cvxpy"
+    ctl = nmpc.PHRIMPC(p, backend=be) if problem == "eq15" else nmpc.TrustMPC(p, backend=be)
+    if method == "cvxpy+osqp":
+        bench._cvx_osqp(ctl)
+    if problem == "eq15":
+        return lambda x: ctl.solve(*x), ctl
+    return lambda x: ctl.solve(**x), ctl
+
+
+@functools.lru_cache(maxsize=None)
+def _reference(problem, N):
+    call, _ = _controller(problem, N, "cvxpy+clarabel")
+    return np.array([call(x).plan for x in _inputs(problem, N)])
+
+
+CASES = [(pb, N, m) for pb in ("eq15", "eq23") for N in HORIZONS
+         for m in ("cvxpy+clarabel", "cvxpy+osqp", "direct", "do-mpc") if not (pb == "eq23" and m == "do-mpc")]
+
+
+@pytest.mark.parametrize("problem,N,method", CASES, ids=[f"{a}-N{b}-{c}" for a, b, c in CASES])
+def test_bench_mpc(benchmark, bench_rows, problem, N, method):
+    inputs = _inputs(problem, N)
+    call, ctl = _controller(problem, N, method)
+    call(inputs[0])                                         # compile / set up once
+    if hasattr(ctl, "reset"):
+        ctl.reset()
+    it = itertools.cycle(inputs)
+    plans = []
+
+    def one():
+        out = call(next(it))
+        plans.append(out if isinstance(out, np.ndarray) else out.plan)
+        return out
+
+    benchmark.group = f"{'pHRI MPC eq. (15)' if problem == 'eq15' else 'trust MPC eq. (23)'}, N = {N}"
+    benchmark.pedantic(one, rounds=len(inputs), iterations=1)
     data = np.asarray(benchmark.stats.stats.data)
-    benchmark.extra_info["p95_ms"] = float(np.percentile(data, 95) * 1e3)
-    benchmark.extra_info["median_of_period"] = float(np.median(data) / DEFAULT.control.Ts_mpc)
-
-
-def _params(N):
-    return dataclasses.replace(DEFAULT, mpc=dataclasses.replace(DEFAULT.mpc, N=N))
-
-
-def _phri_cases(N, n=50, seed=0):
-    p = _params(N)
-    rng = np.random.default_rng(seed)
-    out = []
-    for _ in range(n):
-        S0 = rng.uniform(0, 2)
-        S_H = S0 + rng.uniform(-0.2, 0.2) + rng.uniform(0, 0.03) * np.arange(1, N + 1)
-        out.append((S0, S_H, nmpc.gain_vector(0.8, rng.uniform(0, 0.8), p)))
-    return p, out
-
-
-@pytest.mark.parametrize("N", HORIZONS)
-@pytest.mark.parametrize("backend", ["cvxpy", "direct"])
-def test_bench_phri(benchmark, N, backend):
-    p, cases = _phri_cases(N)
-    mpc = nmpc.PHRIMPC(p, backend=backend)
-    it = itertools.cycle(cases)
-    mpc.solve(*next(it))                                    # compile / set up once
-    benchmark.group = f"pHRI MPC eq. (15), N = {N}"
-    res = benchmark(lambda: mpc.solve(*next(it)))
-    _p95(benchmark)
-    assert not res.fallback
-
-
-@pytest.mark.parametrize("N", HORIZONS)
-@pytest.mark.parametrize("scp_iters", [1, 2])
-def test_bench_trust(benchmark, N, scp_iters):
-    p = dataclasses.replace(DEFAULT, mpc=dataclasses.replace(DEFAULT.mpc, N=N, scp_iters=scp_iters))
-    states = nmpc.sample_trust_states(50, np.random.default_rng(1), p)
-    mpc = nmpc.TrustMPC(p)
-    it = itertools.cycle(states)
-    mpc.solve(**next(it))
-    benchmark.group = f"trust MPC eq. (23), N = {N}"
-    res = benchmark(lambda: mpc.solve(**next(it)))
-    _p95(benchmark)
-    assert not res.fallback
+    dev = float(np.max(np.abs(np.array(plans[: len(inputs)]) - _reference(problem, N))))
+    row = {"kind": "MPC solve (ms; of = fraction of the 100 ms period)", "problem": problem, "N": N,
+           "method": method, **bench.summarize(data), "max_dev": dev}
+    benchmark.extra_info.update({k: v for k, v in row.items() if k != "kind"})
+    bench_rows.append(row)
+    assert dev <= TOL[method], f"{method} deviates from cvxpy + Clarabel by {dev:.2e}"

@@ -1,0 +1,340 @@
+"""Timing helpers behind ``make bench`` and the book's "Performance" page.
+
+Every function returns a pandas DataFrame of wall-clock timings (milliseconds unless the column
+says otherwise).  Nothing here asserts a time: the numbers depend on the machine and its load.
+
+* :func:`record_mpc_inputs` — the solver inputs of every MPC tick of a real closed-loop trial
+  (``hrc.trial.run_trial``), recorded by wrapping the controller the trial builds;
+* :func:`mpc_timings` — eq. (15) and eq. (23) at several horizons, cvxpy + Clarabel, cvxpy + OSQP,
+  the direct backends of :mod:`hrc.nmpc` and do-mpc (CasADi + IPOPT, eq. (15)), on the same
+  recorded inputs, each solution compared with the reference (cvxpy + Clarabel);
+* :func:`clik_timings` — one 100 Hz CLIK step, numpy vs placo;
+* :func:`trial_profile` — one trial's real-time factor and where its time goes (cProfile);
+* :func:`study_timings` — the study's wall time against participants and workers.
+"""
+from __future__ import annotations
+
+import contextlib
+import cProfile
+import dataclasses
+import functools
+import pstats
+import time
+
+import numpy as np
+import pandas as pd
+
+from hrc import nmpc
+from hrc.params import DEFAULT, Params
+
+__all__ = ["sizes", "record_mpc_inputs", "phri_inputs", "trust_inputs", "DoMPCPHRI", "mpc_timings",
+           "clik_timings", "trial_profile", "study_timings", "summarize"]
+
+_TRUST_KEYS = ("S_R0", "S_H0", "S_H", "vh", "T0", "P_R0", "P_H0", "a", "b", "c", "g")
+
+
+def sizes() -> dict:
+    """Benchmark sizes from the environment: ``HRC_BENCH_FULL=1`` solves every recorded tick
+    (default: the first 200), ``HRC_BENCH_STUDY_N=4,8,20,40`` sets the study sizes (default 2)."""
+    import os
+
+    full = os.environ.get("HRC_BENCH_FULL", "0") not in ("", "0")
+    study_n = [int(x) for x in os.environ.get("HRC_BENCH_STUDY_N", "2").split(",") if x.strip()]
+    if not study_n or min(study_n) < 1:
+        raise ValueError("HRC_BENCH_STUDY_N must be a comma-separated list of integers >= 1")
+    return {"full": full, "n_states": None if full else 200, "study_n": study_n}
+
+
+def _with_N(params: Params, N: int, **mpc) -> Params:
+    return dataclasses.replace(params, mpc=dataclasses.replace(params.mpc, N=int(N), **mpc))
+
+
+def summarize(times_s) -> dict:
+    """Median and 95th percentile (ms) of solve times in seconds, and both as a fraction of
+    the MPC period ``params.control.Ts_mpc``."""
+    t = np.asarray(times_s, dtype=float) * 1e3
+    if t.size == 0:
+        raise ValueError("times_s must not be empty")
+    period_ms = DEFAULT.control.Ts_mpc * 1e3
+    med, p95 = float(np.median(t)), float(np.percentile(t, 95))
+    return {"median_ms": med, "p95_ms": p95, "median_of_period": med / period_ms,
+            "p95_of_period": p95 / period_ms}
+
+
+# --------------------------------------------------------------------------- recorded inputs
+
+@contextlib.contextmanager
+def _recording(calls: list):
+    """Replace the MPC classes the trial builds by subclasses that log each solve's inputs."""
+    orig = nmpc.PHRIMPC, nmpc.TrustMPC
+
+    class RecPHRI(orig[0]):
+        def solve(self, S_R0, S_H, g):
+            calls.append(("phri", (float(S_R0), np.array(S_H, float), np.array(g, float))))
+            return super().solve(S_R0, S_H, g)
+
+    class RecTrust(orig[1]):
+        def solve(self, *args, **kw):
+            st = dict(zip(_TRUST_KEYS, args), **kw)
+            calls.append(("trust", {k: (np.array(v, float) if np.ndim(v) else float(v)) for k, v in st.items()}))
+            return super().solve(*args, **kw)
+
+    nmpc.PHRIMPC, nmpc.TrustMPC = RecPHRI, RecTrust
+    try:
+        yield calls
+    finally:
+        nmpc.PHRIMPC, nmpc.TrustMPC = orig
+
+
+@functools.lru_cache(maxsize=8)
+def record_mpc_inputs(condition: str = "C3", N: int = 20, participant: int = 0, seed: int = 0,
+                      max_time: float = 600.0) -> tuple:
+    """The MPC inputs of every 10 Hz tick of one real trial: participant ``participant`` of
+    ``hrc.human.population(3, 0)``, ``condition`` "C2" (eq. 15, tuples (S_R0, S_H, g)) or
+    "C3"/"C4" (eq. 23, dicts of :meth:`hrc.nmpc.TrustMPC.solve` keywords), run with horizon
+    ``N`` (the longest horizon benchmarked: shorter ones use the first entries).  Cached."""
+    from hrc import human, trial
+
+    if condition not in ("C2", "C3", "C4"):
+        raise ValueError(f"condition must be 'C2', 'C3' or 'C4' (an MPC condition), got {condition!r}")
+    calls: list = []
+    with _recording(calls):
+        trial.run_trial(human.population(3, 0)[participant], condition, seed=seed,
+                        params=_with_N(DEFAULT, N), max_time=max_time)
+    return tuple(c for _, c in calls)
+
+
+def phri_inputs(N: int, n: int | None = None, N_rec: int = 20) -> list:
+    """Recorded eq. (15) inputs (C2 trial) cut to horizon ``N`` (first ``n`` ticks, all if None)."""
+    if N > N_rec:
+        raise ValueError(f"N must be <= N_rec = {N_rec}, got {N}")
+    rec = record_mpc_inputs("C2", N_rec)[:n]
+    return [(S0, S_H[:N].copy(), g[:N].copy()) for S0, S_H, g in rec]
+
+
+def trust_inputs(N: int, n: int | None = None, N_rec: int = 20) -> list:
+    """Recorded eq. (23) inputs (C3 trial) cut to horizon ``N``."""
+    if N > N_rec:
+        raise ValueError(f"N must be <= N_rec = {N_rec}, got {N}")
+    out = []
+    for st in record_mpc_inputs("C3", N_rec)[:n]:
+        st = dict(st)
+        for k in ("S_H", "vh", "g"):
+            st[k] = st[k][:N].copy()
+        out.append(st)
+    return out
+
+
+# --------------------------------------------------------------------------- do-mpc peer
+
+class DoMPCPHRI:
+    """Eq. (15) set up in do-mpc (CasADi + IPOPT), the tool a reader would pick instead.
+
+    Discrete model S_R(k+1) = S_R(k) + g(k) v(k) with time-varying parameters g and S_H; stage
+    cost qS (S_R - S_H)^2 + R (v - v_bar)^2 (the k = 0 gap is a constant), terminal cost
+    qS (S_R(N) - S_H(N))^2, no input-rate penalty, 0 <= v <= v_bar.  ``solve`` has the
+    signature of :meth:`hrc.nmpc.PHRIMPC.solve` and returns (plan, wall time in s)."""
+
+    def __init__(self, params: Params = DEFAULT, tol: float = 1e-10) -> None:
+        import do_mpc
+
+        m = params.mpc
+        self.N, self.v_bar = N, vb = m.N, m.v_bar_R
+        qS = m.Q / m.S_scale ** 2
+        model = do_mpc.model.Model("discrete")
+        S = model.set_variable("_x", "S_R")
+        v = model.set_variable("_u", "v")
+        g = model.set_variable("_tvp", "g")
+        SH = model.set_variable("_tvp", "S_H")
+        model.set_rhs("S_R", S + g * v)
+        model.setup()
+        mpc = do_mpc.controller.MPC(model)
+        mpc.settings.n_horizon = N
+        mpc.settings.t_step = params.control.Ts_mpc
+        mpc.settings.store_full_solution = True
+        mpc.settings.nlpsol_opts = {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": 0,
+                                    "ipopt.tol": tol, "ipopt.acceptable_tol": tol}
+        mpc.set_objective(lterm=qS * (S - SH) ** 2 + m.R * (v - vb) ** 2, mterm=qS * (S - SH) ** 2)
+        mpc.set_rterm(v=0.0)
+        mpc.bounds["lower", "_u", "v"] = 0.0
+        mpc.bounds["upper", "_u", "v"] = vb
+        tmpl = mpc.get_tvp_template()
+        self._data = {"g": np.zeros(N), "S_H": np.zeros(N + 1)}
+
+        def tvp(_t):
+            for k in range(N + 1):
+                tmpl["_tvp", k, "g"] = self._data["g"][min(k, N - 1)]
+                tmpl["_tvp", k, "S_H"] = self._data["S_H"][k]
+            return tmpl
+
+        mpc.set_tvp_fun(tvp)
+        mpc.setup()
+        self.mpc = mpc
+
+    def solve(self, S_R0: float, S_H, g):
+        self._data["g"] = np.asarray(g, dtype=float)
+        self._data["S_H"] = np.concatenate([[S_R0], np.asarray(S_H, dtype=float)])
+        x0 = np.array([[float(S_R0)]])
+        self.mpc.x0 = x0
+        self.mpc.set_initial_guess()
+        t0 = time.perf_counter()
+        self.mpc.make_step(x0)
+        wall = time.perf_counter() - t0
+        plan = np.array([float(self.mpc.opt_x_num["_u", k, 0]) for k in range(self.N)])
+        return plan, wall
+
+
+# --------------------------------------------------------------------------- MPC timings
+
+def _cvx_osqp(mpc):
+    mpc.solver = "OSQP"
+    mpc._kw = nmpc._solve_kwargs("OSQP")
+    return mpc
+
+
+def mpc_timings(horizons=(10, 15, 20), n_states: int | None = 100, methods=None, repeat: int = 1) -> pd.DataFrame:
+    """Solve times of eq. (15) and eq. (23) on the recorded inputs of real trials.
+
+    Methods: ``cvxpy+clarabel`` (the package's default formulation and the reference of the
+    ``max_dev`` column), ``cvxpy+osqp``, ``direct`` (:mod:`hrc.nmpc` backend="direct": OSQP's
+    API for eq. (15), Clarabel's for eq. (23)) and ``do-mpc`` (CasADi + IPOPT, eq. (15) only).
+    Each controller is built once and warmed by one solve; the inputs are then solved in the
+    order of the trial (``repeat`` times), so the SCP of eq. (23) starts from the previous plan
+    as in the loop.  One row per problem x N x method: median, p95, both as a fraction of the
+    100 ms period, the largest deviation of the plan from the reference and the fallbacks."""
+    methods = list(methods or ("cvxpy+clarabel", "cvxpy+osqp", "direct", "do-mpc"))
+    rows = []
+    for problem in ("eq15", "eq23"):
+        for N in horizons:
+            p = _with_N(DEFAULT, N)
+            inputs = phri_inputs(N, n_states) if problem == "eq15" else trust_inputs(N, n_states)
+            ref_plans = None
+            for meth in ["cvxpy+clarabel"] + [x for x in methods if x != "cvxpy+clarabel"]:
+                if meth == "do-mpc" and problem == "eq23":
+                    continue
+                plans, times, fb = [], [], 0
+                if meth == "do-mpc":
+                    ctl = DoMPCPHRI(p)
+                    ctl.solve(*inputs[0])
+                    for _ in range(repeat):
+                        for x in inputs:
+                            plan, t = ctl.solve(*x)
+                            plans.append(plan), times.append(t)
+                else:
+                    be = "direct" if meth == "direct" else "cvxpy"
+                    ctl = nmpc.PHRIMPC(p, backend=be) if problem == "eq15" else nmpc.TrustMPC(p, backend=be)
+                    if meth == "cvxpy+osqp":
+                        _cvx_osqp(ctl)
+                    call = (lambda x: ctl.solve(*x)) if problem == "eq15" else (lambda x: ctl.solve(**x))
+                    call(inputs[0])
+                    for _ in range(repeat):
+                        ctl.reset()
+                        for x in inputs:
+                            res = call(x)
+                            plans.append(res.plan), times.append(res.solve_time)
+                            fb += res.fallback
+                plans = np.array(plans)
+                if meth == "cvxpy+clarabel":
+                    ref_plans = plans
+                row = {"problem": "pHRI eq. (15)" if problem == "eq15" else "trust eq. (23)", "N": N,
+                       "method": meth, "n_solves": len(times), **summarize(times),
+                       "max_dev": float(np.max(np.abs(plans - ref_plans))), "fallbacks": int(fb)}
+                rows.append(row)
+    return pd.DataFrame(rows)
+
+
+# --------------------------------------------------------------------------- CLIK
+
+def clik_timings(n_steps: int = 300, backends=("numpy", "placo")) -> pd.DataFrame:
+    """Wall time of one CLIK tick of eq. (11) (``hrc.kinematics.Clik.tick``) along the forward
+    efficient path from the trial's start pose, integrating q with the returned qdot."""
+    from hrc import kinematics, paths
+
+    path = paths.library(DEFAULT)["fwd_efficient"]
+    q0, _ = kinematics.solve_ik(path.position(0.0), q0=__import__("hrc.baxter", fromlist=["NEUTRAL"]).NEUTRAL)
+    rows = []
+    for be in backends:
+        clik = kinematics.Clik(DEFAULT, backend=be)
+        clik.start(path, q0)
+        q, times = np.array(q0, dtype=float), []
+        for _ in range(n_steps):
+            t0 = time.perf_counter()
+            qdot, s, done = clik.tick(q, 0.8)
+            times.append(time.perf_counter() - t0)
+            q = q + DEFAULT.control.Ts_clik * np.asarray(qdot)
+            if done:
+                clik.start(path, q0)
+                q = np.array(q0, dtype=float)
+        t = np.asarray(times) * 1e6
+        rows.append({"backend": be, "n_steps": n_steps, "median_us": float(np.median(t)),
+                     "p95_us": float(np.percentile(t, 95))})
+    return pd.DataFrame(rows)
+
+
+# --------------------------------------------------------------------------- one trial
+
+_GROUPS = (  # (group, substrings of the code's file name), first match wins
+    ("MPC", ("hrc/nmpc.py", "cvxpy", "clarabel", "osqp", "scipy/sparse")),
+    ("CLIK", ("hrc/kinematics.py", "placo", "pinocchio", "hrc/paths.py")),
+    ("physics", ("hrc/cell.py", "dm_control", "mujoco")),
+    ("RLS", ("hrc/rls.py", "filterpy")),
+    ("human", ("hrc/human.py", "hrc/progress.py")),
+    ("trust, emotion", ("hrc/trust.py", "hrc/emotion.py", "hrc/path_selection.py")),
+    ("logging (tidy log, events)", ("pandas",)),
+    ("trial loop", ("hrc/trial.py",)),
+)
+
+
+def _group(filename: str) -> str:
+    f = filename.replace("\\", "/")
+    for name, keys in _GROUPS:
+        if any(k in f for k in keys):
+            return name
+    return "other (numpy, python)"
+
+
+def trial_profile(condition: str = "C3", participant: int = 0, seed: int = 0, params: Params = DEFAULT):
+    """Run one trial under cProfile.  Returns (summary, table): ``summary`` a dict with the
+    simulated time, the wall time without the profiler, the real-time factor (simulated s per
+    wall s), the MPC backend and the median solve; ``table`` the profiled self time grouped by
+    the module it is spent in (physics, CLIK, MPC, RLS, logging, ...), with shares."""
+    from hrc import human, trial
+
+    part = human.population(3, 0)[participant]
+    t0 = time.perf_counter()
+    res = trial.run_trial(part, condition, seed=seed, params=params)
+    wall = time.perf_counter() - t0
+    sim = float(res.log["t"].iloc[-1])
+    prof = cProfile.Profile()
+    prof.enable()
+    trial.run_trial(part, condition, seed=seed, params=params)
+    prof.disable()
+    st = pstats.Stats(prof)
+    acc: dict[str, float] = {}
+    for (fname, _line, _fn), (_cc, _nc, tottime, _ct, _callers) in st.stats.items():
+        g = _group(fname)
+        acc[g] = acc.get(g, 0.0) + tottime
+    total = sum(acc.values())
+    table = (pd.DataFrame({"part": list(acc), "self_time_s": list(acc.values())})
+             .assign(share=lambda d: d["self_time_s"] / total)
+             .sort_values("self_time_s", ascending=False).reset_index(drop=True))
+    summary = {"condition": condition, "simulated_s": sim, "wall_s": wall, "real_time_factor": sim / wall,
+               "mpc_backend": params.mpc.backend, "mpc_solve_ms_median": res.measures["mpc_solve_ms_median"]}
+    return summary, table
+
+
+# --------------------------------------------------------------------------- study
+
+def study_timings(participants=(4,), workers=(1, 2), seed: int = 0) -> pd.DataFrame:
+    """Wall time of ``hrc.study.run_study(n, workers=w)`` for each n and w (one row each)."""
+    from hrc import study
+
+    rows = []
+    for n in participants:
+        for w in workers:
+            t0 = time.perf_counter()
+            df = study.run_study(int(n), seed=seed, workers=int(w), progress=False)
+            wall = time.perf_counter() - t0
+            rows.append({"participants": int(n), "workers": int(w), "trials": int(len(df)),
+                         "wall_s": wall, "s_per_trial": wall / max(len(df), 1)})
+    return pd.DataFrame(rows)
