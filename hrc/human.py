@@ -181,7 +181,9 @@ class Human:
     point), ``grasp``, ``reach_back``, ``place``, ``wait`` until ``r·(products_done+1)`` robot parts
     are in, ``assemble``; ``done`` after ``N_p`` products. While idle (place / wait / assemble) the
     hand sometimes ``intrude``s toward the gripper; when the face is ``"worried"`` it ``withdraw``s
-    away from the gripper after a reaction time, holds, and comes back. ``c_h`` (eq. (14)) counts
+    (after a reaction time) until it is ``withdraw_dist`` from the gripper, holds, and comes back;
+    a reach goes on, offset, while the hand is pulled back (only the assembly pauses), so a worker
+    and a waiting robot can never block each other. ``c_h`` (eq. (14)) counts
     arrivals at the bin and back at the workspace; ``line`` is (p_0, p_f) of the current reference line.
     """
 
@@ -306,13 +308,14 @@ class Human:
 
         # C4 reaction: withdraw from the gripper after a reaction time, hold, then come back.
         worried = ctx.emotion == "worried"
+        delay = hp.reaction_time / self.participant.attention
         if worried:
             if self._worried_since is None:
                 self._worried_since = self.t
-            self._last_worried = self.t
+            if self.t - self._worried_since >= delay:  # a face shown shorter than the reaction time
+                self._last_worried = self.t           # is not perceived (flicker at the threshold)
         else:
             self._worried_since = None
-        delay = hp.reaction_time / self.participant.attention
         if worried and self.t - self._worried_since >= delay:
             away = self.position - ee
             away[2] = 0.0
@@ -320,17 +323,18 @@ class Human:
             away = away / n if n > 1e-6 else np.array([1.0, 0.0, 0.0])   # toward the worker's side
             if not np.any(self._offset):
                 self.n_withdrawals += 1
-            new = self._offset + away * (hp.withdraw_speed * dt)
-            norm = float(np.linalg.norm(new))
-            if norm > hp.withdraw_dist:
-                new *= hp.withdraw_dist / norm
-            self._offset = new
+            if self._intrusion is not None:  # abandon the intrusion: withdraw from where the hand is,
+                base = self._intrusion[0]     # and come back to the work spot, not to the gripper
+                self._offset = self._offset + (self._nominal - base)
+                self._nominal, self._intrusion = base.copy(), None
+            if float(np.linalg.norm(self.position - ee)) < hp.withdraw_dist:  # pull back to withdraw_dist
+                self._offset = self._offset + away * (hp.withdraw_speed * dt)
         elif np.any(self._offset) and self.t - self._last_worried >= hp.withdraw_hold:
             norm = float(np.linalg.norm(self._offset))
             shrink = 0.5 * hp.withdraw_speed * dt
             self._offset = np.zeros(3) if norm <= shrink else self._offset * (1.0 - shrink / norm)
-        if np.any(self._offset) or (worried and self.t - self._worried_since >= delay):
-            return self.position.copy()   # the task is paused while the hand is pulled back
+        if self._phase == "assemble" and (np.any(self._offset) or (worried and self.t - self._worried_since >= delay)):
+            return self.position.copy()   # no screwing while the hand is pulled back; reaches go on, offset
 
         # An intrusion in progress: out toward the gripper and back, the task clock paused.
         if self._intrusion is not None:

@@ -12,7 +12,7 @@ REQUIRED = ["t", "S_R", "S_H", "v", "qdot_norm", "ee_x", "ee_y", "ee_z", "hand_x
 
 @pytest.fixture(scope="module")
 def people():
-    return human.population(3, seed=0)
+    return human.population(4, seed=0)
 
 
 @pytest.fixture(scope="module")
@@ -22,7 +22,9 @@ def c2(people):
 
 @pytest.fixture(scope="module")
 def c4(people):
-    return trial.run_trial(people[1], "C4", seed=2)
+    # Participant 3 with this seed once deadlocked: the hand hovered at I_S = L_S while the
+    # worried face flickered, and both agents waited for each other. It must finish now.
+    return trial.run_trial(people[3], "C4", seed=3930314130)
 
 
 def test_c2_trial_completes_the_task(c2):
@@ -68,6 +70,7 @@ def test_safety_stop_zeroes_the_command(c2, c4):
 
 
 def test_c4_displays_faces_and_c2_does_not(c2, c4):
+    assert c4.measures["finished"]
     assert set(c4.log["emotion"]) <= {"happy", "worried", "bored"}
     assert (c4.log["emotion"] == "worried").any()
     assert (c2.log["emotion"] == "").all()
