@@ -285,19 +285,56 @@ _GROUPS = (  # (group, substrings of the code's file name), first match wins
 )
 
 
-def _group(filename: str) -> str:
+def _group(filename: str) -> str | None:
     f = filename.replace("\\", "/")
     for name, keys in _GROUPS:
         if any(k in f for k in keys):
             return name
-    return "other (numpy, python)"
+    return None
+
+
+def _grouped_self_time(stats: pstats.Stats) -> dict:
+    """Self time per group.  Time spent in code of no group (numpy, builtins, the standard
+    library) is charged to the group of the caller it was spent for (cProfile keeps each
+    callee's self time per caller); callers of no group are followed up to their heaviest
+    caller."""
+    st = stats.stats
+    memo: dict = {}
+
+    def dom(fn, depth=0):
+        if fn in memo:
+            return memo[fn]
+        g = _group(fn[0])
+        if g is None:
+            callers = st.get(fn, (0, 0, 0, 0, {}))[4]
+            memo[fn] = "other"                              # recursion guard
+            if callers and depth < 50:
+                heavy = max(callers, key=lambda c: callers[c][3])
+                g = dom(heavy, depth + 1)
+            else:
+                g = "other"
+        memo[fn] = g
+        return g
+
+    acc: dict[str, float] = {}
+    for fn, (_cc, _nc, tottime, _ct, callers) in st.items():
+        g = _group(fn[0])
+        if g is not None or not callers:
+            key = g or "other"
+            acc[key] = acc.get(key, 0.0) + tottime
+            continue
+        for c, (_c1, _n1, tt, _ct1) in callers.items():
+            key = dom(c)
+            acc[key] = acc.get(key, 0.0) + tt
+    return acc
 
 
 def trial_profile(condition: str = "C3", participant: int = 0, seed: int = 0, params: Params = DEFAULT):
     """Run one trial under cProfile.  Returns (summary, table): ``summary`` a dict with the
     simulated time, the wall time without the profiler, the real-time factor (simulated s per
     wall s), the MPC backend and the median solve; ``table`` the profiled self time grouped by
-    the module it is spent in (physics, CLIK, MPC, RLS, logging, ...), with shares."""
+    the module it is spent for (physics, CLIK, MPC, RLS, logging, ...; numpy and builtins are
+    charged to their caller), with shares of the profiled total."""
     from hrc import human, trial
 
     part = human.population(3, 0)[participant]
@@ -309,11 +346,7 @@ def trial_profile(condition: str = "C3", participant: int = 0, seed: int = 0, pa
     prof.enable()
     trial.run_trial(part, condition, seed=seed, params=params)
     prof.disable()
-    st = pstats.Stats(prof)
-    acc: dict[str, float] = {}
-    for (fname, _line, _fn), (_cc, _nc, tottime, _ct, _callers) in st.stats.items():
-        g = _group(fname)
-        acc[g] = acc.get(g, 0.0) + tottime
+    acc = _grouped_self_time(pstats.Stats(prof))
     total = sum(acc.values())
     table = (pd.DataFrame({"part": list(acc), "self_time_s": list(acc.values())})
              .assign(share=lambda d: d["self_time_s"] / total)

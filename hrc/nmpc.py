@@ -143,7 +143,14 @@ def _polish_box_qp(P: np.ndarray, q: np.ndarray, x0: np.ndarray, ub: float, tol:
     """Refine an approximate minimiser of 1/2 x'Px + q'x, 0 <= x <= ub (P positive definite)
     by a primal-dual active-set iteration started from the bounds ``x0`` nearly touches.
     Returns the exact KKT point, or ``x0`` if the iteration does not settle."""
-    n = len(x0)
+    x, ok = _box_qp_active_set(P, q, x0, ub, tol, max_iter)
+    return x if ok else x0
+
+
+def _box_qp_active_set(P: np.ndarray, q: np.ndarray, x0: np.ndarray, ub: float, tol: float = 1e-6,
+                       max_iter: int = 30) -> tuple[np.ndarray, bool]:
+    """Primal-dual active-set iteration for 1/2 x'Px + q'x, 0 <= x <= ub, from the bounds ``x0``
+    touches; returns (x, True) at an exact KKT point, (x0, False) if it does not settle."""
     lo, hi = x0 <= tol * ub, x0 >= ub * (1 - tol)
     for _ in range(max_iter):
         free = ~(lo | hi)
@@ -156,10 +163,10 @@ def _polish_box_qp(P: np.ndarray, q: np.ndarray, x0: np.ndarray, ub: float, tol:
         out_lo, out_hi = free & (x < 0), free & (x > ub)
         bad_lo, bad_hi = lo & (grad < -scale), hi & (grad > scale)
         if not (out_lo.any() or out_hi.any() or bad_lo.any() or bad_hi.any()):
-            return np.clip(x, 0.0, ub)
+            return np.clip(x, 0.0, ub), True
         lo = (lo & ~bad_lo) | out_lo
         hi = (hi & ~bad_hi) | out_hi
-    return x0 if n else x0
+    return x0, False
 
 
 class _Fallback:
@@ -224,8 +231,10 @@ class PHRIMPC:
     forecast human progress S_H while v stays close to v_bar_R, 0 <= v <= v_bar_R.
 
     ``backend="cvxpy"`` solves the DPP problem with ``params.mpc.solver``;
-    ``backend="direct"`` builds the same QP in v by hand (:meth:`qp`) and calls OSQP's own API,
-    updating only the data each tick; ``backend=None`` takes ``params.mpc.backend``.  Both backends finish with an exact active-set polish
+    ``backend="direct"`` builds the same QP in v by hand (:meth:`qp`, no N x N products) and
+    solves it exactly by an active-set iteration warm-started from the previous plan, calling
+    OSQP's own API (data updates only) when that does not settle; ``backend=None`` takes
+    ``params.mpc.backend``.  Both backends finish with an exact active-set polish
     of the box-constrained QP (``polish=True``): an interior-point solution is only accurate
     to about sqrt(tolerance) at a weakly active bound, the polished one to round-off.
     """
@@ -306,8 +315,16 @@ class PHRIMPC:
         self._lu = (np.zeros(N), np.full(N, self.v_bar))
 
     def _solve_direct(self, S_R0, S_H, g) -> tuple[np.ndarray | None, str]:
-        """OSQP's own API: set up once, then update P's values and q each tick (warm start)."""
+        """The QP of :meth:`qp` solved exactly by the active-set iteration warm-started from the
+        previous plan shifted by one step (the active set rarely changes between ticks); when it
+        does not settle, OSQP's own API (set up once, then P's values and q updated; warm start)
+        followed by the same active-set polish."""
         P, q = self._qp(S_R0, S_H, g)
+        prev = self._fb._plan
+        if prev is not None and len(prev) == self.N:
+            x, ok = _box_qp_active_set(P, q, np.concatenate([prev[1:], prev[-1:]]), self.v_bar)
+            if ok:
+                return x, "optimal"
         Pdata = P[self._ord]
         if self._osqp is None:
             Pm = self._Pcsc.copy()

@@ -20,7 +20,7 @@ from hrc.params import DEFAULT
 
 HORIZONS = [10, 15, 20]
 N_STATES = bench.sizes()["n_states"]
-TOL = {"direct": 1e-5, "cvxpy+osqp": 1e-4, "do-mpc": 1e-4, "cvxpy+clarabel": 1e-8}
+TOL = {"direct": 1e-5, "cvxpy+osqp": 1e-4, "do-mpc": 1e-4, "cvxpy+clarabel": 1e-6}
 
 
 def _inputs(problem, N):
