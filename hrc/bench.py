@@ -28,7 +28,7 @@ from hrc import nmpc
 from hrc.params import DEFAULT, Params
 
 __all__ = ["sizes", "record_mpc_inputs", "phri_inputs", "trust_inputs", "DoMPCPHRI", "mpc_timings",
-           "clik_timings", "trial_profile", "study_timings", "summarize"]
+           "clik_timings", "trial_profile", "study_timings", "summarize", "quick_tables"]
 
 _TRUST_KEYS = ("S_R0", "S_H0", "S_H", "vh", "T0", "P_R0", "P_H0", "a", "b", "c", "g")
 
@@ -371,3 +371,14 @@ def study_timings(participants=(4,), workers=(1, 2), seed: int = 0) -> pd.DataFr
             rows.append({"participants": int(n), "workers": int(w), "trials": int(len(df)),
                          "wall_s": wall, "s_per_trial": wall / max(len(df), 1)})
     return pd.DataFrame(rows)
+
+
+def quick_tables(n_states: int = 40, horizons=(15,)) -> dict:
+    """A short run of the benchmark for the book's Performance page (about a minute on a loaded
+    2-core machine): ``mpc`` (:func:`mpc_timings` on the first ``n_states`` recorded ticks),
+    ``clik`` (:func:`clik_timings`), ``trial`` (real-time factor of one C3 trial) and ``profile``
+    (its grouped cProfile).  The study is left out (minutes); see :func:`study_timings`."""
+    mpc = mpc_timings(horizons=horizons, n_states=n_states)
+    clik = clik_timings(200)
+    summary, profile = trial_profile("C3")
+    return {"mpc": mpc, "clik": clik, "trial": pd.DataFrame([summary]), "profile": profile}
