@@ -7,6 +7,12 @@ suite's own servers use it: nbmake's Jupyter kernels (ZMQ, which uses libzmq's C
 anyway), meshcat's bridge (``hrc.scene.LocalServer``) and dask's LocalCluster. Worker processes
 forked from the test process inherit the guard. ``NetworkBlocked`` is an ``OSError`` so callers
 that handle a missing network see the ordinary failure type, with a message saying why.
+
+pytest-socket (installed) resets ``socket.socket.connect`` to the connect it saved at import
+after every test (``_remove_restrictions``), which would silently drop a plain monkeypatch after
+the first test. So the guard is installed at configure time, re-installed before each test's
+setup (before any fixture runs), and pytest-socket's saved connect is pointed at the guard: its
+"restore" then restores the guard, and its own ``--allow-hosts`` checks still compose with ours.
 """
 from __future__ import annotations
 
@@ -61,11 +67,53 @@ def _connect_ex(self, address):
     return _REAL_CONNECT_EX(self, address)
 
 
+def _install() -> None:
+    socket.socket.connect = _connect
+    socket.socket.connect_ex = _connect_ex
+    try:
+        import pytest_socket
+    except ImportError:
+        return
+    pytest_socket._true_connect = _connect
+
+
+def _uninstall() -> None:
+    socket.socket.connect = _REAL_CONNECT
+    socket.socket.connect_ex = _REAL_CONNECT_EX
+    try:
+        import pytest_socket
+    except ImportError:
+        return
+    pytest_socket._true_connect = _REAL_CONNECT
+
+
+def guard_active() -> bool:
+    return socket.socket.connect is _connect and socket.socket.connect_ex is _connect_ex
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_configure(config):
+    _install()
+
+
+def pytest_unconfigure(config):
+    _uninstall()
+
+
+@pytest.hookimpl(hookwrapper=True, tryfirst=True)
+def pytest_runtest_setup(item):
+    _install()              # before any fixture of this test is set up
+    yield
+
+
 @pytest.fixture(autouse=True, scope="session")
 def no_outbound_network():
     """Autouse, whole session: refuse non-loopback connections (see the module docstring)."""
-    mp = pytest.MonkeyPatch()
-    mp.setattr(socket.socket, "connect", _connect)
-    mp.setattr(socket.socket, "connect_ex", _connect_ex)
+    _install()
     yield
-    mp.undo()
+
+
+@pytest.fixture(autouse=True)
+def _network_guard_is_on():
+    assert guard_active(), "the no-network guard of tests/conftest.py was removed"
+    yield
