@@ -178,8 +178,9 @@ class Human:
     """Reactive hand model of one participant, ticked at 100 Hz by the trial loop.
 
     Per product: ``reach_out`` (shared workspace → human bin, minimum jerk through a deviated via
-    point), ``grasp``, ``reach_back``, ``place``, ``wait`` until ``r·(products_done+1)`` robot parts
-    are in, ``assemble``; ``done`` after ``N_p`` products. While idle (place / wait / assemble) the
+    point), ``grasp``, ``reach_back``, ``place``, then for each of the r robot parts: ``wait`` until
+    that part is in, ``assemble`` it (a 1/r share of the assembly time: the I-drive can be screwed
+    on before the switch row arrives); ``done`` after ``N_p`` products. While idle (place / wait / assemble) the
     hand sometimes ``intrude``s toward the gripper; when the face is ``"worried"`` it ``withdraw``s
     (after a reaction time) until it is ``withdraw_dist`` from the gripper, holds, and comes back;
     a reach goes on, offset, while the hand is pulled back (only the assembly pauses), so a worker
@@ -203,6 +204,8 @@ class Human:
         self.t = 0.0
         self.c_h = 0
         self.products_done = 0
+        self.stage = 0         # robot parts already screwed onto the current face plate
+        self._busy = 0.0       # task time still owed to the speed wheel (C1)
         self.n_intrusions = 0
         self.n_withdrawals = 0
         self._nominal = self.ws.copy()
@@ -219,6 +222,11 @@ class Human:
     @property
     def done(self) -> bool:
         return self._phase == "done"
+
+    @property
+    def parts_needed(self) -> int:
+        """Robot parts that must be in the shared workspace before the next assembly stage."""
+        return self.r * self.products_done + self.stage + 1
 
     @property
     def phase(self) -> str:
@@ -260,8 +268,9 @@ class Human:
             self._T = hp.grasp_time * max(0.3, 1.0 + 0.2 * self.rng.standard_normal())
         elif phase == "place":
             self._T = hp.place_time * max(0.3, 1.0 + 0.2 * self.rng.standard_normal())
-        elif phase == "assemble":
-            self._T = self.participant.assembly_time * max(0.3, 1.0 + hp.assembly_cv * self.rng.standard_normal())
+        elif phase == "assemble":  # one stage per robot part: the I-drive, then the switch row
+            self._T = (self.participant.assembly_time / self.r
+                       * max(0.3, 1.0 + hp.assembly_cv * self.rng.standard_normal()))
         else:  # wait, done: open-ended
             self._T = math.inf
 
@@ -281,8 +290,12 @@ class Human:
         elif ph == "wait":
             self._start_phase("assemble")
         elif ph == "assemble":
-            self.products_done += 1
-            self._start_phase("done" if self.products_done >= self.N_p else "reach_out")
+            self.stage += 1
+            if self.stage < self.r:
+                self._start_phase("wait")
+            else:
+                self.products_done, self.stage = self.products_done + 1, 0
+                self._start_phase("done" if self.products_done >= self.N_p else "reach_out")
 
     def _nominal_at(self, elapsed: float) -> np.ndarray:
         ph = self._phase
@@ -296,12 +309,19 @@ class Human:
         return self.ws + amp * np.array([math.sin(2.1 * t + w[0]), math.sin(3.3 * t + w[1]),
                                          0.5 * math.sin(1.7 * t + w[2])])
 
+    def use_wheel(self) -> None:
+        """The worker turned the speed wheel (C1): ``wheel_time`` seconds of task time are lost."""
+        self._busy += self.hp.wheel_time
+
     # -- one tick ------------------------------------------------------------------------
     def step(self, dt: float, ctx: HumanContext) -> np.ndarray:
         """Advance the hand by ``dt`` seconds given ``ctx``; returns p_h (3,) in the base frame."""
         if not (dt > 0 and math.isfinite(dt)):
             raise ValueError(f"dt = {dt!r} is invalid: must be a finite number > 0")
         self.t += dt
+        if self._busy > 0.0 and self._intrusion is None and not np.any(self._offset):
+            self._busy = max(0.0, self._busy - dt)   # attention on the wheel: the hand holds still
+            return self.position.copy()
         hp = self.hp
         ee = ctx.robot_ee
         ee = self._place_target if ee is None else np.asarray(ee, dtype=float)
@@ -365,7 +385,7 @@ class Human:
         target = (self.hp.assembly_motion if ph == "assemble"
                   else 0.3 * self.hp.assembly_motion if ph in ("place", "wait", "done") else 0.0)
         self._amp += (target - self._amp) * min(1.0, dt / 0.3)
-        if ph == "wait" and ctx.parts_delivered >= self.r * (self.products_done + 1):
+        if ph == "wait" and ctx.parts_delivered >= self.parts_needed:
             self._finish_phase(ctx)
         elif ph != "done":
             self._tau += dt

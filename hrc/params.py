@@ -90,7 +90,7 @@ class ControlParams:
     rho2: float = _f(0.5, "paper (Section III-B)", "rho_2")
     K: float = _f(0.01, "paper (Section V, eq. 11): K = 0.01 I", "K", "1/s")
     damping: float = _f(0.05, "chosen: bounds |qdot| by |xdot|/(2 lambda) near singularities", "lambda")
-    v_phys: float = _f(0.3, "chosen: the end-effector speed behind v = 1, a brisk but safe Baxter move", "v_phys", "m/s")
+    v_phys: float = _f(0.4, "chosen: the end-effector speed behind v = 1, a brisk but safe Baxter move; with it the pHRI robot averages v near the paper's 0.5", "v_phys", "m/s")
     kv_servo: float = _f(1000.0, "chosen: gain of MuJoCo's (implicit) velocity servo; a step is within 1 % after 50 ms on every joint", None, "N m s/rad")
 
     def __post_init__(self) -> None:
@@ -289,6 +289,7 @@ class HumanParams:
     withdraw_hold: float = _f(0.8, "chosen: the worker waits before reaching back in", None, "s")
     p_competitive: float = _f(0.35, "chosen: Section VI-C's competitive wheel users", None)
     p_distracted: float = _f(0.30, "chosen: Section VI-C's distracted wheel users; the rest are careful", None)
+    wheel_time: float = _f(1.0, "chosen: looking at the screen and turning Baxter's wrist wheel takes about a second of the worker's task time per change", None, "s")
     wheel_step: float = _f(0.1, "chosen: one click of Baxter's wrist wheel", None)
     wheel_check_period: float = _f(2.5, "chosen: a careful worker glances at the screen every few seconds", None, "s")
     wheel_tol: float = _f(0.1, "chosen: a progress gap the worker notices on the screen", None)

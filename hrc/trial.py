@@ -380,7 +380,10 @@ def run_trial(participant, condition: str, seed: int, params: Params = DEFAULT, 
             v_h_along = float(line @ tracker.rls.velocity)
             tstate.update(S_R, S_H, v, v_h_along, hold_P_R=robot.phase in ("pick", "place"))
             if condition == "C1":
+                n_changes = len(wheel.changes)
                 v = wheel.update(t, S_R, S_H, v)
+                if len(wheel.changes) > n_changes and hasattr(hand, "use_wheel"):
+                    hand.use_wheel()
             else:
                 fc = tracker.rls.forecast(N, every=per_mpc)
                 S_H_fc = progress.human_progress_forecast(fc, p0, pf, hand.c_h, params.task.h)

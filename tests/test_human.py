@@ -84,8 +84,8 @@ def test_task_cycle_phases_and_progress():
     phases = [row[2] for row in log]
     # collapse runs: the nominal order of one product, N_p times
     runs = [ph for k, ph in enumerate(phases) if k == 0 or ph != phases[k - 1]]
-    one = ["reach_out", "grasp", "reach_back", "place", "wait", "assemble"]
-    assert runs[:-1] == [x for x in one * DEFAULT.task.N_p if x != "wait"] or runs[:-1] == one * DEFAULT.task.N_p
+    one = ["reach_out", "grasp", "reach_back", "place"] + ["wait", "assemble"] * DEFAULT.task.r
+    assert runs[:-1] == one * DEFAULT.task.N_p
     assert runs[-1] == "done" and log[-1][3] == 2 * DEFAULT.task.N_p
     # S_H: 0.5 on arrival at the bin (c_h = 1), 1 back at the workspace, N_p at the end
     S = np.array([row[4] for row in log])
@@ -102,8 +102,9 @@ def test_task_cycle_phases_and_progress():
 def test_waits_for_robot_parts():
     p = dataclasses.replace(mean_participant(), intrusion_rate=0.0)
     h = Human(p, DEFAULT, np.random.default_rng(1))
-    log = _run(h, parts=1, t_max=30.0)      # only one of r = 2 parts delivered
-    assert h.phase == "wait" and h.products_done == 0
+    log = _run(h, parts=1, t_max=30.0)      # only one of r = 2 parts delivered:
+    assert h.phase == "wait" and h.products_done == 0 and h.stage == 1   # first stage done, waits
+    assert h.parts_needed == 2
     ctx = HumanContext(h.t, 2, WS, "happy")
     h.step(DT, ctx)
     h.step(DT, ctx)
@@ -207,3 +208,13 @@ def test_trust_coefficients_keep_trust_bounded():
     sums = np.array([p.a + p.b + p.c for p in people])
     assert (sums <= 1.0 + 1e-12).all()
     assert all(min(p.a, p.b, p.c) >= 0 and p.a < 1 for p in people)
+
+
+def test_using_the_wheel_costs_task_time():
+    p = dataclasses.replace(mean_participant(), intrusion_rate=0.0)
+    a, b = Human(p, DEFAULT, np.random.default_rng(5)), Human(p, DEFAULT, np.random.default_rng(5))
+    b.use_wheel()
+    b.use_wheel()
+    ta = _run(a, parts=99)[-1][0]
+    tb = _run(b, parts=99)[-1][0]
+    assert tb - ta == pytest.approx(2 * DEFAULT.human.wheel_time, abs=0.02)
