@@ -248,10 +248,10 @@ def mpc_timings(horizons=(10, 15, 20), n_states: int | None = 100, methods=None,
 def clik_timings(n_steps: int = 300, backends=("numpy", "placo")) -> pd.DataFrame:
     """Wall time of one CLIK tick of eq. (11) (``hrc.kinematics.Clik.tick``) along the forward
     efficient path from the trial's start pose, integrating q with the returned qdot."""
-    from hrc import kinematics, paths
+    from hrc import baxter, kinematics, paths
 
     path = paths.library(DEFAULT)["fwd_efficient"]
-    q0, _ = kinematics.solve_ik(path.position(0.0), q0=__import__("hrc.baxter", fromlist=["NEUTRAL"]).NEUTRAL)
+    q0, _ = kinematics.solve_ik(path.position(0.0), q0=baxter.NEUTRAL)
     rows = []
     for be in backends:
         clik = kinematics.Clik(DEFAULT, backend=be)

@@ -274,9 +274,6 @@ def test_trust_mpc_with_shipped_v_ref():
 
 # --------------------------------------------------------------------------- direct backends
 
-_TRUST_KEYS = ("S_R0", "S_H0", "S_H", "vh", "T0", "P_R0", "P_H0", "a", "b", "c", "g")
-
-
 def test_backend_default_read_from_params():
     for be in ("cvxpy", "direct"):
         p = _params(backend=be)
