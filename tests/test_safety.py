@@ -138,7 +138,7 @@ def check_invariant(res) -> dict:
         end = k
         while end < len(unsafe) and unsafe[end]:
             end += 1
-        coast = step[k:end - 1].sum()    # displacement while stopped (the last tick is the resume)
+        coast = step[k:end].sum()        # gripper displacement over the stopped ticks k .. end-1
         assert coast <= DEFAULT.control.v_phys * TS + 1e-9, f"coasted {coast * 1e3:.2f} mm after t = {lg['t'].iloc[k]:.2f}"
     return {"stopped": bool(unsafe.any()), "near": bool((tracking & (I_S <= L_S)).any()),
             "resumed": bool(resume.size), "moved": bool(moving.any())}
