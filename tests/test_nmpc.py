@@ -21,6 +21,10 @@ def _params(**mpc) -> Params:
     return dataclasses.replace(DEFAULT, mpc=dataclasses.replace(DEFAULT.mpc, **mpc))
 
 
+# the hand-worked numbers below use v_phys = 0.3 m/s, whatever the shipped default is
+P03 = dataclasses.replace(DEFAULT, control=dataclasses.replace(DEFAULT.control, v_phys=0.3))
+
+
 def _vref(S):
     """A smooth stand-in v_ref for tests that must not depend on the shipped fit."""
     return 0.6 + 0.3 * np.sin(2 * np.pi * np.asarray(S, dtype=float)) ** 2
@@ -49,13 +53,14 @@ def _random_case(rng, params=DEFAULT):
 
 def test_gain_matches_eq13_by_hand():
     # Ts = 0.1 s, v_phys = 0.3 m/s, r = 2, l = 0.8 m: g = 0.03 / 3.2 = 0.009375
-    assert nmpc.progress_gain(0.8) == pytest.approx(0.1 * 0.3 / (2 * 2 * 0.8))
+    assert nmpc.progress_gain(0.8, P03) == pytest.approx(0.1 * 0.3 / (2 * 2 * 0.8))
+    assert nmpc.progress_gain(0.8) == pytest.approx(0.1 * DEFAULT.control.v_phys / 3.2)
 
 
 def test_gain_vector_pause_layout():
     # 0.2 s of pause left -> 2 zero steps; 0.1 m to go at 0.03 m/step -> 4 moving steps;
     # then a 0.8 s pick -> 8 zero steps; then the next path (1.0 m)
-    g = nmpc.gain_vector(0.8, 0.1, DEFAULT, pause_left=0.2, next_length=1.0, N=16)
+    g = nmpc.gain_vector(0.8, 0.1, P03, pause_left=0.2, next_length=1.0, N=16)
     g_now, g_next = 0.03 / 3.2, 0.03 / 4.0
     expect = np.r_[0, 0, [g_now] * 4, [0] * 8, [g_next] * 2]
     np.testing.assert_allclose(g, expect)
@@ -135,7 +140,7 @@ def test_human_far_ahead_full_speed_and_robot_ahead_slows():
 def test_Q_vs_R_behaviour():
     """Q >> R: robot stops when it leads; Q << R: robot ignores the human (Section IV-A)."""
     N = DEFAULT.mpc.N
-    g = np.full(N, nmpc.progress_gain(0.8))
+    g = np.full(N, nmpc.progress_gain(0.8, P03))
     S_H = np.full(N, 0.52)                                   # human pauses just ahead of the robot
     v = {}
     for name, (Q, R) in {"Q>>R": (100.0, 1.0), "Q=R": (1.0, 1.0), "Q<<R": (0.01, 1.0)}.items():
