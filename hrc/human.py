@@ -206,6 +206,7 @@ class Human:
         self.products_done = 0
         self.stage = 0         # robot parts already screwed onto the current face plate
         self._busy = 0.0       # task time still owed to the speed wheel (C1)
+        self.pace = float(np.exp(self.hp.pace_cv * self.rng.standard_normal()))  # this trial's pace (x durations)
         self.n_intrusions = 0
         self.n_withdrawals = 0
         self._nominal = self.ws.copy()
@@ -249,7 +250,7 @@ class Human:
         p = self.participant
         speed = p.peak_speed * (1.0 + p.speed_cv * self.rng.standard_normal())
         speed = max(speed, 0.5 * self.hp.peak_speed_min)
-        return max(1.875 * dist / speed, 0.1)   # minimum jerk peaks at 1.875 · distance / duration
+        return max(1.875 * dist / speed, 0.1) * self.pace   # minimum jerk peaks at 1.875 · distance / duration
 
     def _start_phase(self, phase: str) -> None:
         self._phase, self._tau = phase, 0.0
@@ -269,7 +270,7 @@ class Human:
         elif phase == "place":
             self._T = hp.place_time * max(0.3, 1.0 + 0.2 * self.rng.standard_normal())
         elif phase == "assemble":  # one stage per robot part: the I-drive, then the switch row
-            self._T = (self.participant.assembly_time / self.r
+            self._T = (self.participant.assembly_time / self.r * self.pace
                        * max(0.3, 1.0 + hp.assembly_cv * self.rng.standard_normal()))
         else:  # wait, done: open-ended
             self._T = math.inf

@@ -208,7 +208,7 @@ class PathSelectionParams:
     the paper's two-row table: ``((0.0, "safe"), (T_safe, "efficient"))``.
     """
 
-    T_safe: float = _f(0.7, "chosen: between T_min and the trust of a well-synchronised trial", "T_avg threshold")
+    T_safe: float = _f(0.65, "chosen: between T_min = 0.55 and the ~0.8 of a synchronised trial, so only a clear drop in trust picks the safe path", "T_avg threshold")
     avg_window: int = _f(50, "chosen: T_avg is the mean of the last 5 s of MPC ticks", None)
     table: tuple | None = _f(None, "chosen: None = two rows split at T_safe (the paper gives no table)", None)
 
@@ -271,6 +271,7 @@ class HumanParams:
     assembly_time_sd: float = _f(3.0, "chosen: between-worker spread of screwdriver skill", None, "s")
     assembly_time_min: float = _f(5.0, "chosen: a fast expert", None, "s")
     assembly_cv: float = _f(0.10, "chosen: product-to-product jitter of the assembly time", None)
+    pace_cv: float = _f(0.12, "chosen: a worker's pace varies by about 12 % from one trial (condition) to the next", None)
     reach_dev_mean: float = _f(0.04, "chosen: via point a few cm off the straight line (curved reaches)", None, "m")
     reach_dev_sd: float = _f(0.015, "chosen: as the field above", None, "m")
     reach_lift: float = _f(0.05, "chosen: the hand arcs ~5 cm up over the bin's rim mid-reach", None, "m")

@@ -30,7 +30,8 @@ from .params import DEFAULT, Params
 from .stats import ASSETS, CONDITIONS, load_paper
 
 MODEL_PATH = ASSETS / "response_model.json"
-REFIT_COMMAND = "python -m hrc.study calibrate"
+STUDY_PATH = ASSETS / "study_default.csv"
+REFIT_COMMAND = "python -m hrc.study calibrate --save-study assets/study_default.csv"
 N_TRAINING = 8
 """Products in the training block (chosen: enough reports to identify 3 coefficients, eq. (20))."""
 
@@ -266,6 +267,19 @@ def _answer_scores(name: str, spec: dict, feat: pd.DataFrame, part, cond, rng: n
         raw[:, idx] = ins.lo + ins.hi - raw[:, idx]
     ans = np.clip(ins.lo + ins.step * np.rint((raw - ins.lo) / ins.step), ins.lo, ins.hi)
     return ins.score(ans), ans
+
+
+def load_default_study(path: str | Path | None = None) -> pd.DataFrame:
+    """The default study's trial table (n = 20, seed 0), as ``REFIT_COMMAND`` wrote it.
+
+    Its objective measures come from the closed-loop simulation; a test re-runs a participant
+    and checks the shipped rows are current. The book uses it because the physics of 80 trials
+    takes a few minutes on two cores.
+    """
+    path = Path(path) if path is not None else STUDY_PATH
+    if not path.exists():
+        raise FileNotFoundError(f"{path} is missing: run `{REFIT_COMMAND}` to write it")
+    return pd.read_csv(path)
 
 
 def load_model(path: str | Path | None = None) -> dict:

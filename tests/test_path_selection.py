@@ -14,7 +14,7 @@ def _with_table(table):
 
 def test_default_table_switches_at_T_safe():
     T_safe = DEFAULT.paths.T_safe
-    assert T_safe == 0.7
+    assert T_safe == 0.65
     assert choose_path_fwd(0.6999) == "fwd_safe"
     assert choose_path_fwd(0.7) == "fwd_efficient"        # the threshold itself belongs to the upper row
     assert choose_path_bwd(0.6999) == "bwd_safe"
