@@ -15,9 +15,9 @@ def _with_table(table):
 def test_default_table_switches_at_T_safe():
     T_safe = DEFAULT.paths.T_safe
     assert T_safe == 0.65
-    assert choose_path_fwd(0.6999) == "fwd_safe"
-    assert choose_path_fwd(0.7) == "fwd_efficient"        # the threshold itself belongs to the upper row
-    assert choose_path_bwd(0.6999) == "bwd_safe"
+    assert choose_path_fwd(0.6499) == "fwd_safe"
+    assert choose_path_fwd(0.65) == "fwd_efficient"       # the threshold itself belongs to the upper row
+    assert choose_path_bwd(0.6499) == "bwd_safe"
     assert choose_path_bwd(0.95) == "bwd_efficient"
     assert choose_path_fwd(0.0) == "fwd_safe"
     assert choose_path_fwd(-0.3) == "fwd_safe"            # below the table: most cautious row
@@ -27,7 +27,7 @@ def test_default_table_switches_at_T_safe():
 def test_threshold_follows_params():
     p = dataclasses.replace(DEFAULT, paths=PathSelectionParams(T_safe=0.4))
     assert choose_path_fwd(0.45, p) == "fwd_efficient"
-    assert choose_path_fwd(0.45) == "fwd_safe"
+    assert choose_path_fwd(0.45) == "fwd_safe"  # under the default 0.65
 
 
 def test_three_row_table():
