@@ -87,7 +87,8 @@ def cmd_study(args) -> int:
     anova = stats.anova_table(df)
     table = stats.reproduction_table(df, paper)
     with atomic_dir(args.out) as stage:
-        df.to_csv(stage / "study.csv", index=False)
+        wall_clock = [c for c in ("wall_time_s", "mpc_solve_ms_median") if c in df.columns]
+        df.drop(columns=wall_clock).to_csv(stage / "study.csv", index=False)  # byte-reproducible
         anova.to_csv(stage / "anova.csv", index=False)
         (stage / "reproduction.md").write_text(stats.to_markdown(table) + "\n")
         fig = fstudy.fig12(df)

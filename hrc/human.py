@@ -124,6 +124,8 @@ def population(n: int, seed: int, params: Params = DEFAULT) -> list[Participant]
     """``n`` participants, each from its own stream ``SeedSequence(seed).spawn(n)[i]``."""
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise ValueError(f"n = {n!r} is invalid: must be an integer >= 1")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed = {seed!r} is invalid: must be an integer >= 0")
     children = np.random.SeedSequence(seed).spawn(int(n))
     return [sample_participant(np.random.default_rng(ch), i, params) for i, ch in enumerate(children)]
 

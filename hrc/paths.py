@@ -374,6 +374,8 @@ def safe_pois(params: Params = DEFAULT, density: HandDensity | None = None) -> n
 def library(params: Params = DEFAULT, density: HandDensity | None = None) -> dict[str, CubicPath]:
     """The candidate paths: ``fwd_efficient``, ``fwd_safe`` (shared workspace -> robot bin) and
     ``bwd_efficient``, ``bwd_safe`` (back). ``density`` defaults to :func:`pilot_density`."""
+    if not isinstance(params, Params):
+        raise ValueError(f"params = {params!r} is invalid: must be an hrc.params.Params")
     if density is None:
         return dict(_library(params))
     return _build_library(params, density)

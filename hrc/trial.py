@@ -97,7 +97,7 @@ class _HandTracker:
         self.rls = rls.HandRLS(params.rls, params.control.Ts_clik)
         self.rng, self.faults, self.events = rng, faults, events
         self.last = None
-        self.age = TRACKING_LOST_FRAMES + 1
+        self.age = TRACKING_LOST_FRAMES  # no frame yet: the first lost frame reports tracking lost
         self.dropped = 0
 
     def _corrupt(self, t: float, p):
@@ -385,8 +385,12 @@ def run_trial(participant, condition: str, seed: int, params: Params = DEFAULT, 
                 if len(wheel.changes) > n_changes and hasattr(hand, "use_wheel"):
                     hand.use_wheel()
             else:
-                fc = tracker.rls.forecast(N, every=per_mpc)
-                S_H_fc = progress.human_progress_forecast(fc, p0, pf, hand.c_h, params.task.h)
+                if tracker.last is None:  # no valid frame yet: hold S_H, no hand motion predicted
+                    fc = np.tile(p0, (N, 1))
+                    S_H_fc = np.full(N, S_H)
+                else:
+                    fc = tracker.rls.forecast(N, every=per_mpc)
+                    S_H_fc = progress.human_progress_forecast(fc, p0, pf, hand.c_h, params.task.h)
                 if p_hat is None:
                     S_H_fc[:] = S_H
                 g = robot.gains(N)

@@ -149,12 +149,7 @@ CASES = [
 ]
 
 # Cases that expose a defect in a module (see the report): kept, expected to fail until fixed.
-DEFECTS = {
-    "paths: library(params={})": "hrc/paths.py library(): params is not validated; a dict raises "
-                                 "TypeError 'unhashable type' from lru_cache instead of ValueError naming params",
-    "human: population seed = -1": "hrc/human.py population(): seed is not validated; numpy's SeedSequence "
-                                   "raises 'expected non-negative integer' without naming seed",
-}
+DEFECTS: dict = {}  # case id -> defect, for cases pinned as strict xfail (none open)
 
 
 def _param(case):

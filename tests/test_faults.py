@@ -216,19 +216,14 @@ def test_infeasible_trust_uses_the_slack(runs):
     assert res.measures["trust_slack_ticks"] > 0      # ... so the soft constraint's slack is active
 
 
-@pytest.mark.xfail(strict=True, raises=ValueError,
-                   reason="defect: hrc/trial.py run_trial calls HandRLS.forecast before any motion-capture "
-                   "update when the first frames are lost -> ValueError 'forecast before any measurement'")
 @pytest.mark.parametrize("faults", [F(blackout=(0.0, 0.5)), F(nan_rate=1.0)], ids=["blackout at start", "all NaN"])
 def test_lost_first_frames_do_not_crash(faults):
     res = trial.run_trial(_participant(), "C2", seed=0, params=P, faults=faults, max_time=1.0)
     assert "tracking_lost" in set(res.events["kind"])
-    assert (res.log["qdot_norm"] == 0.0).all()
+    lost = ~res.log["tracking"].to_numpy(bool)
+    assert lost[0] and (res.log.loc[lost, "qdot_norm"] == 0.0).all()   # still while the hand is unknown
 
 
-@pytest.mark.xfail(strict=True, raises=ValueError,
-                   reason="defect: the same crash without any injected fault: the natural 1 % mocap "
-                   "occlusion drops frame 0 for about 0.5 % of C2-C4 trials")
 def test_default_trial_whose_first_frame_is_occluded_runs():
     p = human.population(3, seed=11)[2]
     res = trial.run_trial(p, "C4", seed=9, max_time=0.5)          # no Faults at all

@@ -50,3 +50,8 @@ def _labels():
 def test_equation_labels_are_unique():
     dup = {n: where for n, where in _labels().items() if len(where) > 1}
     assert not dup, f"equations labelled twice: {dup}"
+
+
+def test_every_paper_equation_is_rebuilt_and_labelled():
+    # The paper numbers 23 equations; each is rebuilt in the chapter that owns it.
+    assert sorted(_labels()) == list(range(1, 24))
