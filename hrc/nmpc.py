@@ -226,7 +226,26 @@ def _solve_kwargs(solver: str, tol: float = 1e-8) -> dict:
 
 # --------------------------------------------------------------------------- eq. (15)
 
-class PHRIMPC:
+class _FallbackAPI:
+    """The fallback hooks both MPCs share: ``fail_next`` (force a failure), ``n_fallbacks``, ``reset``."""
+
+    @property
+    def fail_next(self):
+        return self._fb.fail_next
+
+    @fail_next.setter
+    def fail_next(self, value) -> None:
+        self._fb.fail_next = value
+
+    @property
+    def n_fallbacks(self) -> int:
+        return self._fb.n_fallbacks
+
+    def reset(self) -> None:
+        self._fb.reset()
+
+
+class PHRIMPC(_FallbackAPI):
     """The pHRI MPC of eq. (15) subject to eq. (13): the robot's progress S_R follows the
     forecast human progress S_H while v stays close to v_bar_R, 0 <= v <= v_bar_R.
 
@@ -266,22 +285,6 @@ class PHRIMPC:
         self._kw = _solve_kwargs(self.solver, m.solver_tol)
         if backend == "direct":
             self._direct_setup()
-
-    # fallback API shared with TrustMPC
-    @property
-    def fail_next(self):
-        return self._fb.fail_next
-
-    @fail_next.setter
-    def fail_next(self, value) -> None:
-        self._fb.fail_next = value
-
-    @property
-    def n_fallbacks(self) -> int:
-        return self._fb.n_fallbacks
-
-    def reset(self) -> None:
-        self._fb.reset()
 
     def qp(self, S_R0: float, S_H, g):
         """The QP in v of eq. (15): cost = 1/2 v'Pv + q'v + const, 0 <= v <= v_bar.
@@ -598,7 +601,7 @@ class _TrustConic:
         return status, (x if x.shape == (self.n,) and np.all(np.isfinite(x)) else None)
 
 
-class TrustMPC:
+class TrustMPC(_FallbackAPI):
     """The trust-constrained MPC of eq. (23) subject to eqs. (13), (14), (20)–(22) and
     T(i) >= T_min, convexified and solved by sequential convex programming.
 
@@ -678,21 +681,6 @@ class TrustMPC:
         if self._v_ref is None:
             self._v_ref = _default_v_ref()
         return self._v_ref
-
-    @property
-    def fail_next(self):
-        return self._fb.fail_next
-
-    @fail_next.setter
-    def fail_next(self, value) -> None:
-        self._fb.fail_next = value
-
-    @property
-    def n_fallbacks(self) -> int:
-        return self._fb.n_fallbacks
-
-    def reset(self) -> None:
-        self._fb.reset()
 
     def _set_tick(self, x: dict, S_Hf: np.ndarray, T1: float, hum: np.ndarray) -> None:
         """Load the numbers fixed for the whole tick into the backend."""
