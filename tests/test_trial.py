@@ -105,3 +105,17 @@ def test_bad_input(people, kwargs, name):
 def test_faults_validated():
     with pytest.raises(ValueError, match="dropout"):
         trial.Faults(dropout=1.5)
+
+
+def test_low_trust_takes_the_safe_path_and_switches_only_at_path_ends(people):
+    # A participant whose trust starts far below the table's threshold (Faults.T0): Algorithm 2's
+    # choose_path_fwd(T_avg) must pick the safe path in C3, while C2 (no trust) keeps the efficient one.
+    low = trial.Faults(T0=0.2)
+    c3 = trial.run_trial(people[0], "C3", seed=4, faults=low, max_time=12.0).log
+    c2 = trial.run_trial(people[0], "C2", seed=4, faults=low, max_time=12.0).log
+    assert c3["T_avg"].iloc[0] < DEFAULT.paths.T_safe
+    assert c3["path"].iloc[0] == "fwd_safe" and c2["path"].iloc[0] == "fwd_efficient"
+    # the path only changes in a tick where the robot has just finished a pick or a place
+    changed = c3.index[c3["path"].ne(c3["path"].shift()) & (c3.index > 0)]
+    assert len(changed) >= 1
+    assert c3.loc[changed - 1, "robot_phase"].isin(["pick", "place"]).all()
