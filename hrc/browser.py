@@ -28,6 +28,8 @@ FLAGS = (
     "--disable-default-apps",
     "--no-first-run",
     "--no-default-browser-check",
+    "--proxy-server=127.0.0.1:9",                        # nothing may leave the machine: a dead proxy
+    "--host-resolver-rules=MAP * ~NOTFOUND, EXCLUDE localhost",  # and no name resolves off loopback
 )
 """Flags that give a working WebGL context in a container without a GPU (checked on Chromium 156)."""
 

@@ -28,7 +28,8 @@ The robot model, eq. (13), is written with a per-step gain ``g(k) >= 0``::
 ``v = 1`` is ``params.control.v_phys``).  The caller fills ``g``; :func:`gain_vector` does it for
 the usual case (finish the current path at full speed, pause, start the next path).
 
-A failed or inaccurate solve never returns NaN: the controller falls back to its previous plan
+A failed solve (an exception, NaN, or any status but optimal / optimal_inaccurate, the latter
+being Clarabel's reduced-tolerance solution) never returns NaN: the controller falls back to its previous plan
 shifted by one step (or to ``v = 0`` if there is none) and reports ``fallback=True`` with the
 solver's status.  ``fail_next`` forces one such failure (for tests of the loop).
 """

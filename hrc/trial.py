@@ -346,7 +346,7 @@ def run_trial(participant, condition: str, seed: int, params: Params = DEFAULT, 
     robot.start_path(tstate.T_avg, cell.arm_q())
     v = 0.0 if condition != "C1" else wheel.update(0.0, 0.0, 0.0, 0.0)
     expr, stop_prev = "happy", False
-    solve_times, fallbacks, slack_ticks = [], 0, 0
+    solve_times, fallbacks, slack_ticks, slack_ticks_prev = [], 0, 0, False
     human_done_t = robot_done_t = None
     rows = []
     n_max = int(round(max_time / c.Ts_clik))
@@ -402,7 +402,10 @@ def run_trial(participant, condition: str, seed: int, params: Params = DEFAULT, 
                     base = fc[0] if p_hat is None else p_hat
                     vh_fc = np.diff(np.vstack([base, fc]), axis=0) @ line / c.Ts_mpc
                     res = ctrl.solve(S_R, S_H, S_H_fc, vh_fc, tstate.T, tstate.P_R, tstate.P_H, a, b, cc, g)
-                    slack_ticks += int(res.slack > 1e-6)
+                    if res.slack > 1e-6 and not slack_ticks_prev:
+                        events.add(t, "trust_slack", f"T >= T_min relaxed by {res.slack:.3f}")
+                    slack_ticks_prev = res.slack > 1e-6
+                    slack_ticks += int(slack_ticks_prev)
                 v, status = float(res.v), res.status
                 solve_times.append(res.solve_time)
                 if res.fallback:

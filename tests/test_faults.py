@@ -214,6 +214,7 @@ def test_infeasible_trust_uses_the_slack(runs):
     # T(1) = a T0 + b P_R + c P_H (eq. 20) with T0 = 0.3 < T_min: the hard constraint is infeasible
     assert res.log["T"].iloc[0] < P.mpc.T_min
     assert res.measures["trust_slack_ticks"] > 0      # ... so the soft constraint's slack is active
+    assert "trust_slack" in set(res.events["kind"])   # and the relaxation is logged
 
 
 @pytest.mark.parametrize("faults", [F(blackout=(0.0, 0.5)), F(nan_rate=1.0)], ids=["blackout at start", "all NaN"])
