@@ -1,4 +1,5 @@
-"""Command line: ``python -m hrc trial ...``, ``python -m hrc study ...``, ``python -m hrc figures``.
+"""Command line: ``python -m hrc trial ...``, ``python -m hrc study ...``, ``python -m hrc calibrate``,
+``python -m hrc figures``.
 
 Outputs are written atomically: every file goes to a temporary folder beside ``--out`` first and
 is moved into place only when all of them are complete, so a failed run leaves no half-written file.
@@ -97,6 +98,17 @@ def cmd_study(args) -> int:
     return 0
 
 
+def cmd_calibrate(args) -> int:
+    """Refit the questionnaire response model (and the shipped default study table)."""
+    from hrc import study
+
+    argv = ["calibrate", "--participants", str(args.participants), "--seed", str(args.seed),
+            "--workers", str(args.workers)]
+    if args.save_study is not None:
+        argv += ["--save-study", str(args.save_study)]
+    return study.main(argv)
+
+
 def cmd_figures(args) -> int:
     import matplotlib
 
@@ -129,6 +141,14 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=_positive_int("--seed"), default=0)
     s.add_argument("--workers", type=_positive_int("--workers"), default=2)
     s.set_defaults(func=cmd_study)
+
+    k = sub.add_parser("calibrate", help="refit the questionnaire response model to the paper's condition means")
+    k.add_argument("--participants", type=_positive_int("--participants"), default=20)
+    k.add_argument("--seed", type=_positive_int("--seed"), default=0)
+    k.add_argument("--workers", type=_positive_int("--workers"), default=2)
+    k.add_argument("--save-study", type=Path, default=None,
+                   help="also write the study's trial table (assets/study_default.csv is the shipped one)")
+    k.set_defaults(func=cmd_calibrate)
 
     f = sub.add_parser("figures", help="write the book's summary figures as PNG")
     f.add_argument("--out", type=Path, default=Path("out/figures"))
