@@ -13,7 +13,7 @@ Frame: Baxter's ``base`` (x ahead, y left, z up), metres, seconds.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 

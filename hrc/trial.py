@@ -14,7 +14,6 @@ face that explains it is shown in C4 only.
 """
 from __future__ import annotations
 
-import dataclasses
 import logging
 import math
 import time
@@ -250,7 +249,7 @@ class _Robot:
             self.events.add(t, "robot_done", f"{self.parts_delivered} parts delivered")
 
 
-def _controller(condition: str, params: Params, participant, rng, abc):
+def _controller(condition: str, params: Params, participant, rng):
     """The speed source of a condition: the wheel (C1), the pHRI MPC (C2) or the trust MPC (C3, C4)."""
     from . import human, nmpc
 
@@ -261,7 +260,7 @@ def _controller(condition: str, params: Params, participant, rng, abc):
     return nmpc.TrustMPC(params)
 
 
-def _initial_q(cell, params: Params):
+def _initial_q(params: Params):
     """Algorithm 2, line 1: move to the shared workspace (IK to the start of the forward path)."""
     from . import kinematics
 
@@ -332,13 +331,13 @@ def run_trial(participant, condition: str, seed: int, params: Params = DEFAULT, 
 
     events = _Events()
     cell = cellmod.CellSim(params, seed=int(seed))
-    cell.reset(_initial_q(cell, params))
+    cell.reset(_initial_q(params))
     hand = human.Human(participant, params, rng_h) if human_model is None else human_model
     tracker = _HandTracker(params, rng_m, faults, events)
     robot = _Robot(cell, params, condition, events)
     a, b, cc = trust_coeffs if trust_coeffs is not None else (params.trust.a, params.trust.b, params.trust.c)
     tstate = trust.TrustState(params, a, b, cc, T0=faults.T0)
-    ctrl = _controller(condition, params, participant, rng_w, (a, b, cc))
+    ctrl = _controller(condition, params, participant, rng_w)
     wheel = ctrl if condition == "C1" else None
     lim_v = baxter.limits()["velocity"]
     L_S, L_E = params.emotion.L_S, params.emotion.L_E

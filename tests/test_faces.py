@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from hrc import baxter, faces
+from hrc import faces
 from hrc.emotion import EXPRESSIONS
 
 

@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from hrc import baxter, human, nmpc, trial
+from hrc import baxter, human, trial
 from hrc.params import DEFAULT
 
 P = dataclasses.replace(DEFAULT, task=dataclasses.replace(DEFAULT.task, N_p=1))

@@ -4,7 +4,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from hrc.human import (Human, HumanContext, Mocap, Participant, SpeedWheel, experts, mean_participant,
+from hrc.human import (Human, HumanContext, Mocap, SpeedWheel, experts, mean_participant,
                        min_jerk, pilot_hand_samples, population, sample_participant)
 from hrc.params import DEFAULT, MocapParams
 from hrc.progress import human_progress

@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from hrc.params import DEFAULT, Params, PathSelectionParams
+from hrc.params import DEFAULT, PathSelectionParams
 from hrc.path_selection import choose_path_bwd, choose_path_fwd, path_kind, table_frame
 
 

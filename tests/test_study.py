@@ -1,6 +1,5 @@
 """hrc.study: Williams square, questionnaire scoring, calibration, determinism across executors, bad input."""
 import concurrent.futures as cf
-import itertools
 import math
 import multiprocessing as mp
 from dataclasses import dataclass
