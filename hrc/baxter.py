@@ -101,7 +101,7 @@ def check_q(q, name: str = "q") -> np.ndarray:
     arr = np.asarray(q, dtype=float)
     if arr.shape != (7,):
         raise ValueError(f"{name} has shape {arr.shape}: expected 7 joint values (s0..w2)")
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         raise ValueError(f"{name} = {arr} is invalid: must be finite (no NaN or inf)")
     return arr
 

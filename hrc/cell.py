@@ -332,7 +332,7 @@ def _check_vec3(p, name: str) -> np.ndarray:
     arr = np.asarray(p, dtype=float)
     if arr.shape != (3,):
         raise ValueError(f"{name} has shape {arr.shape}: expected a 3-vector (x, y, z) in metres")
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         raise ValueError(f"{name} = {arr} is invalid: must be finite (no NaN or inf)")
     return arr
 

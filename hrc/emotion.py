@@ -55,12 +55,12 @@ def safety_index(x, p_h) -> float:
     then unknown and returned as ``nan``, which :func:`expression` reads as unsafe.
     """
     x = _point(x, "x")
-    if not np.all(np.isfinite(x)):
+    if not np.isfinite(x).all():
         raise ValueError(f"x = {x} is invalid: the robot's own position must be finite")
     if p_h is None:
         return math.nan
     p = _point(p_h, "p_h")
-    if not np.all(np.isfinite(p)):
+    if not np.isfinite(p).all():
         return math.nan
     return float(np.linalg.norm(x - p))
 

@@ -49,7 +49,7 @@ def _check_expression(expr: str) -> None:
 
 def _check_look(look) -> np.ndarray:
     arr = np.asarray(look, dtype=float)
-    if arr.shape != (2,) or not np.all(np.isfinite(arr)):
+    if arr.shape != (2,) or not np.isfinite(arr).all():
         raise ValueError(f"look = {look!r} is invalid: must be a finite pair (u, v) in [-1, 1]")
     n = float(np.hypot(*arr))
     return arr / n if n > 1.0 else arr
@@ -151,10 +151,10 @@ def pupil_offset(hand_pos_base, display_pose_4x4=None) -> np.ndarray:
     p = np.asarray(hand_pos_base, dtype=float)
     if p.shape != (3,):
         raise ValueError(f"hand_pos_base has shape {p.shape}: expected a 3-vector in the base frame")
-    if not np.all(np.isfinite(p)):
+    if not np.isfinite(p).all():
         return np.zeros(2)
     T = display_pose() if display_pose_4x4 is None else np.asarray(display_pose_4x4, dtype=float)
-    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+    if T.shape != (4, 4) or not np.isfinite(T).all():
         raise ValueError("display_pose_4x4 must be a finite 4x4 homogeneous transform")
     R, o = T[:3, :3], T[:3, 3]
     if not np.allclose(R.T @ R, np.eye(3), atol=1e-6):

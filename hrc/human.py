@@ -233,7 +233,7 @@ class Human:
 
     @property
     def phase(self) -> str:
-        if np.any(self._offset != 0.0):
+        if self._offset.any():
             return "withdraw"
         if self._intrusion is not None:
             return "intrude"
@@ -322,7 +322,7 @@ class Human:
         if not (dt > 0 and math.isfinite(dt)):
             raise ValueError(f"dt = {dt!r} is invalid: must be a finite number > 0")
         self.t += dt
-        if self._busy > 0.0 and self._intrusion is None and not np.any(self._offset):
+        if self._busy > 0.0 and self._intrusion is None and not self._offset.any():
             self._busy = max(0.0, self._busy - dt)   # attention on the wheel: the hand holds still
             return self.position.copy()
         hp = self.hp
@@ -344,7 +344,7 @@ class Human:
             away[2] = 0.0
             n = float(np.linalg.norm(away))
             away = away / n if n > 1e-6 else np.array([1.0, 0.0, 0.0])   # toward the worker's side
-            if not np.any(self._offset):
+            if not self._offset.any():
                 self.n_withdrawals += 1
             if self._intrusion is not None:  # abandon the intrusion: withdraw from where the hand is,
                 base = self._intrusion[0]     # and come back to the work spot, not to the gripper
@@ -352,11 +352,11 @@ class Human:
                 self._nominal, self._intrusion = base.copy(), None
             if float(np.linalg.norm(self.position - ee)) < hp.withdraw_dist:  # pull back to withdraw_dist
                 self._offset = self._offset + away * (hp.withdraw_speed * dt)
-        elif np.any(self._offset) and self.t - self._last_worried >= hp.withdraw_hold:
+        elif self._offset.any() and self.t - self._last_worried >= hp.withdraw_hold:
             norm = float(np.linalg.norm(self._offset))
             shrink = 0.5 * hp.withdraw_speed * dt
             self._offset = np.zeros(3) if norm <= shrink else self._offset * (1.0 - shrink / norm)
-        if self._phase == "assemble" and (np.any(self._offset) or (worried and self.t - self._worried_since >= delay)):
+        if self._phase == "assemble" and (self._offset.any() or (worried and self.t - self._worried_since >= delay)):
             return self.position.copy()   # no screwing while the hand is pulled back; reaches go on, offset
 
         # An intrusion in progress: out toward the gripper and back, the task clock paused.
@@ -450,7 +450,7 @@ class Mocap:
     def measure(self, p) -> np.ndarray | None:
         """One frame: ``p`` plus noise, or ``None`` when the marker is occluded."""
         p = np.asarray(p, dtype=float)
-        if p.shape != (3,) or not np.all(np.isfinite(p)):
+        if p.shape != (3,) or not np.isfinite(p).all():
             raise ValueError(f"p = {p!r} is invalid: must be a finite 3-vector")
         self.n_frames += 1
         u = self.rng.random()

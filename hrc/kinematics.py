@@ -156,7 +156,7 @@ def damped_pinv(J, damping: float) -> np.ndarray:
     """
     lam = _check_damping(damping)
     J = np.asarray(J, float)
-    if J.ndim != 2 or not np.all(np.isfinite(J)):
+    if J.ndim != 2 or not np.isfinite(J).all():
         raise ValueError("J is invalid: must be a finite 2-D matrix")
     m = J.shape[0]
     return np.linalg.solve(J @ J.T + lam * lam * np.eye(m), J).T

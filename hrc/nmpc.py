@@ -94,7 +94,7 @@ def _vector(x, n: int, name: str, nonneg: bool = False) -> np.ndarray:
         arr = np.full(n, float(arr))
     if arr.shape != (n,):
         raise ValueError(f"{name} must have length N = {n}, got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         raise ValueError(f"{name} must be finite (no NaN or inf)")
     if nonneg and np.any(arr < 0):
         raise ValueError(f"{name} must be >= 0 elementwise")
@@ -194,7 +194,7 @@ class _Fallback:
         if plan is None:
             return None
         plan = np.asarray(plan, dtype=float).reshape(-1)
-        if plan.shape != (self.N,) or not np.all(np.isfinite(plan)):
+        if plan.shape != (self.N,) or not np.isfinite(plan).all():
             return None
         return np.clip(plan, 0.0, self.v_bar)
 
@@ -359,7 +359,7 @@ class PHRIMPC(_FallbackAPI):
                 self._S0.value, self._SH.value, self._g.value = S_R0, S_H, g
                 self.problem.solve(**self._kw)
                 plan, status = self.v.value, self.problem.status
-                if self.polish and plan is not None and np.all(np.isfinite(plan)):
+                if self.polish and plan is not None and np.isfinite(plan).all():
                     plan = _polish_box_qp(*self._qp(S_R0, S_H, g), np.asarray(plan, dtype=float), self.v_bar)
         except Exception as exc:                               # noqa: BLE001 - any solver failure falls back
             return self._fb._fallback(f"error: {type(exc).__name__}: {exc}", t0)
@@ -599,7 +599,7 @@ class _TrustConic:
         sol = self._solver.solve()
         status = _CLARABEL_STATUS.get(str(sol.status), str(sol.status))
         x = np.asarray(sol.x, dtype=float)
-        return status, (x if x.shape == (self.n,) and np.all(np.isfinite(x)) else None)
+        return status, (x if x.shape == (self.n,) and np.isfinite(x).all() else None)
 
 
 class TrustMPC(_FallbackAPI):

@@ -31,7 +31,7 @@ def _check_pois(pois) -> np.ndarray:
         raise ValueError(f"pois has shape {arr.shape}: expected (n_p, 3) points (x, y, z)")
     if arr.shape[0] < 2:
         raise ValueError(f"pois has {arr.shape[0]} point(s): a path needs at least 2 POIs")
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         raise ValueError("pois is invalid: every coordinate must be finite (no NaN or inf)")
     gaps = np.linalg.norm(np.diff(arr, axis=0), axis=1)
     if np.any(gaps < 1e-6):
@@ -189,7 +189,7 @@ class CubicPath:
         f(s) = (p(s) - x) . p'(s) = 0. The result is clamped to [0, l].
         """
         x = np.asarray(x, dtype=float)
-        if x.shape != (3,) or not np.all(np.isfinite(x)):
+        if x.shape != (3,) or not np.isfinite(x).all():
             raise ValueError(f"x = {x!r} is invalid: must be a finite 3-vector")
         s_max = self.length if s_max is None else min(float(s_max), self.length)
         s_min = max(float(s_min), 0.0)
@@ -249,7 +249,7 @@ class HandDensity:
         arr = np.asarray(samples, dtype=float)
         if arr.ndim != 2 or arr.shape[1] != 3 or arr.shape[0] < 10:
             raise ValueError(f"samples has shape {arr.shape}: expected (n >= 10, 3) hand positions")
-        if not np.all(np.isfinite(arr)):
+        if not np.isfinite(arr).all():
             raise ValueError("samples is invalid: must be finite (drop the missed mocap frames first)")
         dims = tuple(int(d) for d in dims)
         if not dims or len(set(dims)) != len(dims) or not set(dims) <= {0, 1, 2}:

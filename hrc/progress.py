@@ -71,7 +71,7 @@ def line_fraction(p_h, p_start, p_end) -> float:
     p0 = np.asarray(p_start, dtype=float)
     pf = np.asarray(p_end, dtype=float)
     for name, p in (("p_h", p_h), ("p_start", p0), ("p_end", pf)):
-        if p.shape != (3,) or not np.all(np.isfinite(p)):
+        if p.shape != (3,) or not np.isfinite(p).all():
             raise ValueError(f"{name} = {p!r} is invalid: must be a finite 3-vector")
     i_h = pf - p0
     l_h2 = float(i_h @ i_h)
@@ -100,7 +100,7 @@ def human_progress_forecast(P, p_start, p_end, c_h: int, h: int) -> np.ndarray:
     cannot know when the hand will arrive, so it stays on the current reference line.
     """
     P = np.asarray(P, dtype=float)
-    if P.ndim != 2 or P.shape[1] != 3 or not np.all(np.isfinite(P)):
+    if P.ndim != 2 or P.shape[1] != 3 or not np.isfinite(P).all():
         raise ValueError(f"P has shape {P.shape}: must be a finite N x 3 array of positions")
     _check_count("c_h", c_h, 0)
     _check_count("h", h, 1)

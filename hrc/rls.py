@@ -143,7 +143,7 @@ class HandRLS:
                 self._shift(self._p + self.Ts * v, v)
             return
         p = np.asarray(p, dtype=float)
-        if p.shape != (3,) or not np.all(np.isfinite(p)):
+        if p.shape != (3,) or not np.isfinite(p).all():
             raise ValueError(f"p = {p!r} is invalid: must be a finite 3-vector or None")
         if self._p is None:                  # first frame: a hand at rest
             self._real = 1

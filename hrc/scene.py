@@ -581,7 +581,7 @@ class CellScene:
             self._root("robot", n).set_transform(T)
 
     def set_hand(self, p):
-        if p is None or not np.all(np.isfinite(np.asarray(p, float))):
+        if p is None or not np.isfinite(np.asarray(p, float)).all():
             self._root("hand").set_property("visible", False)
             return
         self._root("hand").set_property("visible", True)
@@ -652,7 +652,7 @@ def _polyline(path, n: int) -> np.ndarray:
         pts = np.array([path.position(si) for si in s], dtype=float)
     else:
         pts = np.asarray(path, dtype=float)
-    if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) < 2 or not np.all(np.isfinite(pts)):
+    if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) < 2 or not np.isfinite(pts).all():
         raise ValueError("a path must be an (N, 3) finite polyline with N >= 2 (or a CubicPath)")
     return pts
 
@@ -676,7 +676,7 @@ def check_log(log) -> None:
     if len(log) == 0:
         raise ValueError("log is empty: nothing to record")
     t = log["t"].to_numpy(float)
-    if not np.all(np.isfinite(t)) or np.any(np.diff(t) < 0):
+    if not np.isfinite(t).all() or np.any(np.diff(t) < 0):
         raise ValueError("log['t'] must be finite and non-decreasing")
 
 
@@ -734,7 +734,7 @@ def record_trial(log, params: Params = DEFAULT, paths: dict | None = None, fps: 
             poses = sc.link_poses(Q[k])
             for n in moving:
                 fr[sc.ROOT]["robot"][n].set_transform(poses[n])
-            hand_ok = bool(np.all(np.isfinite(P[k])))
+            hand_ok = bool(np.isfinite(P[k]).all())
             if hand_ok:
                 fr[sc.ROOT]["hand"].set_transform(_translation(P[k]))
             if hand_ok != prev_hand_ok:
@@ -750,9 +750,9 @@ def record_trial(log, params: Params = DEFAULT, paths: dict | None = None, fps: 
                 fr[sc.ROOT]["face"][f"pupil{i}"].set_transform(T)
             for p in parts:
                 xyz = [float(frames[f"part_{p}_{a}"].iloc[k]) for a in "xyz"]
-                if np.all(np.isfinite(xyz)):
+                if np.isfinite(xyz).all():
                     fr[sc.ROOT]["parts"][p].set_transform(_translation(xyz))
-    sc.set_face(str(first["emotion"]), P[0] if np.all(np.isfinite(P[0])) else None)
+    sc.set_face(str(first["emotion"]), P[0] if np.isfinite(P[0]).all() else None)
     sc.vis.set_animation(anim, play=True, repetitions=1)
     return sc
 

@@ -82,7 +82,7 @@ def _value(row, name: str) -> float:
 def _hand(row):
     if all(c in row.index for c in ("hand_x", "hand_y", "hand_z")):
         p = np.array([row["hand_x"], row["hand_y"], row["hand_z"]], dtype=float)
-        return p if np.all(np.isfinite(p)) else None
+        return p if np.isfinite(p).all() else None
     return None
 
 

@@ -83,7 +83,7 @@ class Instrument:
         a = np.asarray(answers, float)
         if a.shape[-1] != self.n_items:
             raise ValueError(f"answers for {self.name} must have {self.n_items} items in the last axis, got {a.shape}")
-        if not np.all(np.isfinite(a)) or a.min() < self.lo or a.max() > self.hi:
+        if not np.isfinite(a).all() or a.min() < self.lo or a.max() > self.hi:
             raise ValueError(f"answers for {self.name} must be finite and lie in [{self.lo}, {self.hi}]")
         if not np.allclose((a - self.lo) / self.step, np.rint((a - self.lo) / self.step)):
             raise ValueError(f"answers for {self.name} must lie on the grid {self.lo}, {self.lo + self.step}, ...")

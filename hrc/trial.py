@@ -118,7 +118,7 @@ class _HandTracker:
         """Reject NaN frames and jumps faster than a hand can move (outliers)."""
         if p is None:
             return False
-        if not np.all(np.isfinite(p)):
+        if not np.isfinite(p).all():
             self.events.add(t, "mocap_nan", "frame with NaN rejected")
             return False
         if self.last is not None:

@@ -29,7 +29,7 @@ V_REF_PATH = Path(__file__).resolve().parent.parent / "assets" / "v_ref.json"
 # --------------------------------------------------------------------------- helpers
 def _arr(x, name: str) -> np.ndarray:
     a = np.asarray(x, dtype=float)
-    if not np.all(np.isfinite(a)):
+    if not np.isfinite(a).all():
         raise ValueError(f"{name} must be finite (no NaN or inf), got {x!r}")
     return a
 
