@@ -264,11 +264,14 @@ class TrustState:
         self.P_H = tp.P_H_bar
         self.k = 0
         self._window = collections.deque([self.T], maxlen=params.paths.avg_window)
+        self._T_avg = None
 
     @property
     def T_avg(self) -> float:
-        """Mean of the last ``avg_window`` trust values (Algorithm 2's T_avg)."""
-        return float(np.mean(self._window))
+        """Mean of the last ``avg_window`` trust values (Algorithm 2's T_avg), kept since the last update."""
+        if self._T_avg is None:
+            self._T_avg = float(np.mean(self._window))
+        return self._T_avg
 
     def update(self, S_R: float, S_H: float, v: float, v_h_along: float, hold_P_R: bool = False) -> float:
         """Advance one tick; ``hold_P_R=True`` keeps P_R while the gripper only picks or places
@@ -280,6 +283,7 @@ class TrustState:
         self.T = float(T_next)
         self.k += 1
         self._window.append(self.T)
+        self._T_avg = None
         return self.T
 
     def snapshot(self) -> dict:
