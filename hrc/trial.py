@@ -93,7 +93,8 @@ class _HandTracker:
         from . import human, rls
 
         self.mocap = human.Mocap(params.mocap, rng)
-        self.rls = rls.HandRLS(params.rls, params.control.Ts_clik)
+        self.dt = params.control.Ts_clik  # one motion-capture frame per control tick
+        self.rls = rls.HandRLS(params.rls, self.dt)
         self.rng, self.faults, self.events = rng, faults, events
         self.last = None
         self.age = TRACKING_LOST_FRAMES  # no frame yet: the first lost frame reports tracking lost
@@ -122,7 +123,7 @@ class _HandTracker:
             self.events.add(t, "mocap_nan", "frame with NaN rejected")
             return False
         if self.last is not None:
-            max_jump = 3.0 * (self.age + 1) * 0.01 + 0.05  # 3 m/s hand plus 5 cm slack
+            max_jump = 3.0 * (self.age + 1) * self.dt + 0.05  # 3 m/s hand plus 5 cm slack
             if np.linalg.norm(p - self.last) > max_jump:
                 self.events.add(t, "mocap_outlier", f"jump of {np.linalg.norm(p - self.last):.2f} m rejected")
                 return False
@@ -151,7 +152,7 @@ class _HandTracker:
             return None
         if self.age == 0:
             return self.last
-        return self.last + self.age * self.rls.velocity * 0.01
+        return self.last + self.age * self.rls.velocity * self.dt
 
 
 class _Robot:
@@ -412,9 +413,7 @@ def run_trial(participant, condition: str, seed: int, params: Params = DEFAULT, 
                     events.add(t, "mpc_fallback", res.status)
 
         q = cell.arm_q()
-        qdot = robot.tick(q, v, stop, tstate.T_avg, t) * faults.qdot_scale
-        if stop:
-            qdot = np.zeros(7)
+        qdot = robot.tick(q, v, stop, tstate.T_avg, t) * faults.qdot_scale  # zero while stopped
         if np.any(np.abs(qdot) > lim_v):
             events.add(t, "qdot_clipped", f"max |qdot|/limit = {np.max(np.abs(qdot) / lim_v):.2f}")
         sent = cell.step(qdot)
