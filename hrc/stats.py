@@ -135,6 +135,28 @@ def mauchly_numpy(Y: np.ndarray) -> dict:
     return {"W": W, "chi2": chi2, "dof": dof, "p": p1, "p_second_order": p2}
 
 
+def decisions_numpy(Y: np.ndarray, alpha: float = ALPHA, conditions=CONDITIONS) -> dict:
+    """The paper's decisions from a participants x conditions array, in numpy (tested equal to
+    :func:`rm_anova` / :func:`posthoc`): ``sphericity_violated`` (Mauchly p, second order, < alpha),
+    ``significant`` (GG-corrected p when violated, else uncorrected, < alpha) and ``pairs``:
+    {(A, B): Bonferroni-adjusted paired t-test p < alpha} in :func:`all_pairs` order."""
+    Y = np.asarray(Y, float)
+    n, k = Y.shape
+    r = rm_anova_numpy(Y)
+    violated = bool(k > 2 and n > k - 1 and mauchly_numpy(Y)["p_second_order"] < alpha)
+    p = r["p_unc"]
+    if violated:
+        eps = gg_epsilon_numpy(Y)
+        p = float(_sps.f.sf(r["F"], r["df1"] * eps, r["df2"] * eps))
+    pairs, m = {}, k * (k - 1) // 2
+    for i, j in itertools.combinations(range(k), 2):
+        d = Y[:, i] - Y[:, j]
+        sd = d.std(ddof=1)
+        t = d.mean() / (sd / math.sqrt(n)) if sd > 0 else (math.inf if d.mean() != 0 else 0.0)
+        pairs[(conditions[i], conditions[j])] = bool(min(1.0, m * 2 * _sps.t.sf(abs(t), n - 1)) < alpha)
+    return {"sphericity_violated": violated, "significant": bool(p < alpha), "pairs": pairs}
+
+
 # --------------------------------------------------------------------------- the pipeline
 def rm_anova(df: pd.DataFrame, dv: str, alpha: float = ALPHA) -> dict:
     """One-way RM-ANOVA of measure ``dv`` over condition (pingouin), Section VI-B.

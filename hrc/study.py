@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import concurrent.futures as cf
+import itertools
 import json
 import math
 from dataclasses import dataclass
@@ -134,8 +135,13 @@ ITEM_NOISE = {"workload": 12.0, "trust": 0.8, "usability": 0.7}
 """Item-level answer noise SD (chosen: about a sixth of each scale's range)."""
 TLX_OFFSETS = (5.0, -15.0, 5.0, 0.0, 5.0, 0.0)
 """Subscale offsets of NASA-TLX (chosen: bench assembly is light physical work); they sum to 0."""
-SHARE_EXPERIENCE = 0.5
-"""Share of the within-condition spread explained by the experience index (chosen)."""
+SHARE_EXPERIENCE = 0.25
+"""Share of the paper's within-condition variance explained by the experience index (chosen)."""
+SLOPE_FLAG = "display"
+"""The flag with a per-participant random slope (chosen): people differ in how much the trust and
+performance display and the trust-aware robot of C3/C4 matter to them (Section VI-C credits the
+display for the rise in trust). It is what lets the model reach the paper's Greenhouse-Geisser
+epsilon: a shared participant effect alone leaves the conditions exchangeable (sphericity)."""
 
 
 def features(measures: pd.DataFrame) -> pd.DataFrame:
@@ -160,13 +166,35 @@ def features(measures: pd.DataFrame) -> pd.DataFrame:
     return out
 
 
-def experience_index(feat: pd.DataFrame, name: str, scaling: dict) -> np.ndarray:
-    """z = sum_f w_f (x_f - mean_f) / sd_f over the instrument's experience features (zero-sd ones drop)."""
+def feature_scaling(feat: pd.DataFrame, cond) -> dict:
+    """Per condition and feature: (mean, sd) over the participants, the standardisation of ``experience_index``."""
+    cond = np.asarray(cond).astype(str)
+    return {c: {f: (float(feat[f][cond == c].mean()), float(feat[f][cond == c].std(ddof=0)))
+                for f in feat.columns} for c in CONDITIONS}
+
+
+def _raw_index(feat: pd.DataFrame, name: str, cond, scaling: dict) -> np.ndarray:
+    cond = np.asarray(cond).astype(str)
     z = np.zeros(len(feat))
-    for f, w in EXPERIENCE[name].items():
-        mu, sd = scaling.get(f, (0.0, 0.0))
-        if sd > 0:
-            z += w * (feat[f].to_numpy(float) - mu) / sd
+    for c in CONDITIONS:
+        rows = cond == c
+        for f, w in EXPERIENCE[name].items():
+            mu, sd = scaling.get(c, {}).get(f, (0.0, 0.0))
+            if sd > 0:                     # a feature constant within a condition (no wheel in C2) drops
+                z[rows] += w * (feat[f].to_numpy(float)[rows] - mu) / sd
+    return z
+
+
+def experience_index(feat: pd.DataFrame, name: str, cond, scaling: dict, z_sd: dict | None = None) -> np.ndarray:
+    """z = sum_f w_f (x_f - mean_cf) / sd_cf, standardised within each condition c, then divided by
+    its sd in that condition (``z_sd``), so z has mean 0 and sd 1 in every condition of the
+    calibration table: lived experience says who reports more *within* a condition; the flags carry
+    the condition effects. Conditions where no feature varies give z = 0."""
+    z = _raw_index(feat, name, cond, scaling)
+    cond = np.asarray(cond).astype(str)
+    for c in CONDITIONS:
+        sd = (z_sd or {}).get(c, 0.0)
+        z[cond == c] = z[cond == c] / sd if sd > 0 else 0.0
     return z
 
 
@@ -174,40 +202,92 @@ def _design(feat: pd.DataFrame) -> np.ndarray:
     return np.column_stack([np.ones(len(feat))] + [feat[f].to_numpy(float) for f in FLAGS])
 
 
-def _rm_parts(values: np.ndarray, participant: np.ndarray, condition: np.ndarray) -> tuple[float, float]:
-    """(mean within-condition variance, residual (interaction) variance) of a balanced table."""
-    w = pd.DataFrame({"p": participant, "c": condition, "v": values}).pivot(index="p", columns="c", values="v")
-    Y = w.to_numpy(float)
-    n, k = Y.shape
-    within = float(Y.var(axis=0, ddof=1).mean())
-    R = Y - Y.mean(0) - Y.mean(1, keepdims=True) + Y.mean()
-    return within, float((R ** 2).sum() / ((n - 1) * (k - 1)))
+def _wide(values: np.ndarray, participant, condition) -> np.ndarray:
+    w = pd.DataFrame({"p": np.asarray(participant), "c": np.asarray(condition).astype(str), "v": values})
+    return w.pivot(index="p", columns="c", values="v")[list(CONDITIONS)].to_numpy(float)
+
+
+_CENTER = np.eye(len(CONDITIONS)) - 1.0 / len(CONDITIONS)
+
+
+def ms_error_of(S: np.ndarray) -> float:
+    """Expected error mean square of a one-way RM-ANOVA whose participants have covariance ``S``."""
+    return float(np.trace(_CENTER @ S @ _CENTER) / (len(S) - 1))
+
+
+def gg_epsilon_of(S: np.ndarray) -> float:
+    """Greenhouse-Geisser epsilon of a covariance matrix (double-centred; Box 1954)."""
+    D = _CENTER @ S @ _CENTER
+    return float(np.trace(D) ** 2 / ((len(S) - 1) * np.trace(D @ D)))
+
+
+def latent_covariance(gamma: float, R_z: np.ndarray, sigma_u: float, sigma_v: float, tau: np.ndarray,
+                      item_var: float) -> np.ndarray:
+    """Covariance over conditions of one participant's scores (before rounding and clipping):
+    gamma^2 R_z + sd(u)^2 J + sd(v)^2 g g^T + diag(tau^2) + item_var I, g the ``SLOPE_FLAG`` column."""
+    g = np.array([float(c in _FLAG_CONDITIONS[SLOPE_FLAG]) for c in CONDITIONS])
+    k = len(CONDITIONS)
+    return (gamma ** 2 * R_z + sigma_u ** 2 * np.ones((k, k)) + sigma_v ** 2 * np.outer(g, g)
+            + np.diag(np.asarray(tau, float) ** 2) + item_var * np.eye(k))
+
+
+_FLAG_CONDITIONS = {"autonomy": ("C2", "C3", "C4"), "display": ("C3", "C4"), "faces": ("C4",)}
 
 
 def paper_targets(paper: dict, name: str) -> dict:
-    """Targets of one instrument from the paper: condition means, within-condition variance from the
-    printed spread read as SE (SD = SE sqrt(n)), residual variance MS_error = MS_condition / F."""
+    """Targets of one instrument from the paper: condition means; within-condition variances from the
+    printed spread read as SE (SD^2 = n SE^2); MS_error = MS_condition / F; the GG epsilon."""
     m = paper["measures"][name]
     n, k = paper["n_participants"], len(CONDITIONS)
     mu = np.array([m["mean"][c] for c in CONDITIONS], float)
     se = np.array([m["spread_printed_as_SD"][c] for c in CONDITIONS], float)
     ms_cond = n * ((mu - mu.mean()) ** 2).sum() / (k - 1)
-    return {"mean": mu, "within_var": float((n * se ** 2).mean()), "ms_error": ms_cond / m["F"],
-            "cond_scale": se / math.sqrt((se ** 2).mean())}
+    return {"mean": mu, "var": n * se ** 2, "ms_error": ms_cond / m["F"], "epsilon": float(m["gg_epsilon"])}
+
+
+def fit_variances(t: dict, gamma: float, R_z: np.ndarray, item_var: float) -> dict:
+    """sd(u), sd(v) and the per-condition tau of ``latent_covariance`` from the paper's second moments.
+
+    tau_c^2 = var_c - (everything else on the diagonal), clipped at 0, so the per-condition variances
+    match; (sd(u), sd(v)) solve MS_error(S) = target and epsilon(S) = target in least squares
+    (relative residuals; scipy ``least_squares`` on log-variances). Returns the fit and its residuals.
+    """
+    from scipy.optimize import least_squares
+
+    g = np.array([float(c in _FLAG_CONDITIONS[SLOPE_FLAG]) for c in CONDITIONS])
+
+    def build(x):
+        su2, sv2 = np.exp(x)
+        tau2 = np.maximum(t["var"] - gamma ** 2 * np.diag(R_z) - su2 - sv2 * g - item_var, 0.0)
+        return latent_covariance(gamma, R_z, math.sqrt(su2), math.sqrt(sv2), np.sqrt(tau2), item_var), tau2
+
+    def resid(x):
+        S, _ = build(x)
+        return [ms_error_of(S) / t["ms_error"] - 1.0, gg_epsilon_of(S) / t["epsilon"] - 1.0]
+
+    v0 = float(t["var"].mean())
+    r = least_squares(resid, np.log([0.2 * v0, 0.2 * v0]), bounds=(np.log(1e-12 * v0), np.log(10 * v0)),
+                      xtol=1e-14, ftol=1e-14, gtol=1e-14)
+    S, tau2 = build(r.x)
+    return {"sigma_u": float(math.exp(r.x[0] / 2)), "sigma_v": float(math.exp(r.x[1] / 2)),
+            "tau": dict(zip(CONDITIONS, map(float, np.sqrt(tau2)))),
+            "fit": {"ms_error": ms_error_of(S), "epsilon": gg_epsilon_of(S),
+                    "var": dict(zip(CONDITIONS, map(float, np.diag(S))))}}
 
 
 def calibrate(study_features: pd.DataFrame, paper: dict | None = None, share: float = SHARE_EXPERIENCE,
-              refine: int = 3, seed: int = 12345) -> dict:
-    """Fit the response model's coefficients to the paper's condition means (least squares).
+              refine: int = 6, seed: int = 12345) -> dict:
+    """Fit the response model's coefficients to the paper's Section VI-B numbers (moments).
 
-    ``study_features`` holds ``participant``, ``condition`` and the trial measures (a study table).
-    Per instrument the latent score of participant i in condition c is
-        eta = b0 + b_A autonomy + b_D display + b_F faces + gamma z_ic + u_i + s_c e_ic,
-    z the standardised experience index. gamma is set so z explains ``share`` of the paper's
-    within-condition variance; (b0, b_A, b_D, b_F) solve the condition-mean equations in least
-    squares (4 equations, 4 unknowns: exact); sd(u) and sd(e) match the paper's within-condition
-    and residual variances (moments); s_c follows the paper's per-condition spread. ``refine``
-    passes of simulated answers correct the means for rounding and clipping at the scale ends.
+    ``study_features`` holds ``participant``, ``condition`` and the trial measures (a balanced study
+    table). Per instrument the latent score of participant i in condition c is
+        eta = b0 + b_A autonomy + b_D display + b_F faces + gamma z_ic + u_i + v_i g_c + tau_c e_ic,
+    z the experience index (sd 1 within each condition), u a participant effect, v a participant
+    slope on the ``SLOPE_FLAG`` column g. gamma^2 = ``share`` x the paper's mean within-condition
+    variance; the variances (``fit_variances``) match the paper's per-condition spreads, its
+    MS_error = MS_condition / F and its Greenhouse-Geisser epsilon; (b0, b_A, b_D, b_F) solve the
+    four condition-mean equations (exact). ``refine`` passes of simulated answers correct the means
+    for rounding and clipping at the scale ends.
     """
     paper = load_paper() if paper is None else paper
     if not 0 <= share < 1:
@@ -215,27 +295,29 @@ def calibrate(study_features: pd.DataFrame, paper: dict | None = None, share: fl
     feat = features(study_features)
     part = study_features["participant"].to_numpy()
     cond = study_features["condition"].astype(str).to_numpy()
-    scaling = {f: (float(feat[f].mean()), float(feat[f].std(ddof=0))) for f in feat.columns}
+    counts = pd.crosstab(part, cond)
+    if list(counts.columns) != list(CONDITIONS) or not (counts.to_numpy() == 1).all():
+        raise ValueError("calibrate needs a balanced table: every participant once in each of C1..C4")
+    scaling = feature_scaling(feat, cond)
     X = _design(feat)
     ci = np.array([CONDITIONS.index(c) for c in cond])
-    model = {"command": REFIT_COMMAND, "share_experience": share, "scaling": scaling,
+    model = {"command": REFIT_COMMAND, "share_experience": share, "slope_flag": SLOPE_FLAG, "scaling": scaling,
              "experience_weights": EXPERIENCE, "item_noise": ITEM_NOISE, "tlx_offsets": list(TLX_OFFSETS),
              "instruments": {}}
     for name, ins in QUESTIONNAIRES.items():
         t = paper_targets(paper, name)
-        z = experience_index(feat, name, scaling)
-        zw, zr = _rm_parts(z, part, cond)
-        gamma = math.sqrt(share * t["within_var"] / zw) if zw > 1e-12 else 0.0
+        raw = _raw_index(feat, name, cond, scaling)
+        z_sd = {c: float(raw[cond == c].std(ddof=0)) for c in CONDITIONS}
+        z = experience_index(feat, name, cond, scaling, z_sd)
+        Zw = _wide(z, part, cond)
+        R_z = np.cov(Zw, rowvar=False, ddof=0)
+        gamma = math.sqrt(share * t["var"].mean())
         item_var = (ITEM_NOISE[name] ** 2 + ins.step ** 2 / 12) / ins.n_items
-        sig_e2 = max(t["ms_error"] - gamma ** 2 * zr - item_var, 0.0)
-        sig_u2 = max(t["within_var"] - gamma ** 2 * zw - sig_e2 - item_var, 0.0)
+        spec = {"gamma": gamma, "z_sd": z_sd, **fit_variances(t, gamma, R_z, item_var)}
         Xbar = np.array([X[ci == j].mean(0) for j in range(len(CONDITIONS))])
-        zbar = np.array([z[ci == j].mean() for j in range(len(CONDITIONS))])
         target = t["mean"].copy()
-        spec = {"gamma": gamma, "sigma_u": math.sqrt(sig_u2), "sigma_e": math.sqrt(sig_e2),
-                "cond_scale": dict(zip(CONDITIONS, map(float, t["cond_scale"])))}
         for it in range(refine + 1):
-            beta = np.linalg.lstsq(Xbar, target - gamma * zbar, rcond=None)[0]
+            beta = np.linalg.lstsq(Xbar, target, rcond=None)[0]      # z has mean 0 in every condition
             spec["beta"] = dict(zip(("intercept",) + FLAGS, map(float, beta)))
             if it == refine:
                 break
@@ -255,11 +337,13 @@ def _answer_scores(name: str, spec: dict, feat: pd.DataFrame, part, cond, rng: n
     b = spec["beta"]
     X = _design(feat)
     beta = np.array([b["intercept"]] + [b[f] for f in FLAGS])
-    z = experience_index(feat, name, scaling)
+    cond = np.asarray(cond).astype(str)
+    z = experience_index(feat, name, cond, scaling, spec.get("z_sd"))
     uniq, inv = np.unique(np.asarray(part).astype(str), return_inverse=True)
     u = rng.normal(0.0, spec["sigma_u"], len(uniq))[inv]
-    s = np.array([spec["cond_scale"][c] for c in cond])
-    eta = X @ beta + spec["gamma"] * z + u + s * rng.normal(0.0, spec["sigma_e"], len(feat))
+    v = rng.normal(0.0, spec["sigma_v"], len(uniq))[inv] * feat[SLOPE_FLAG].to_numpy(float)
+    tau = np.array([spec["tau"][c] for c in cond])
+    eta = X @ beta + spec["gamma"] * z + u + v + tau * rng.normal(0.0, 1.0, len(feat))
     offs = np.array(TLX_OFFSETS) if name == "workload" else np.zeros(ins.n_items)
     raw = eta[:, None] + offs[None, :] + rng.normal(0.0, ITEM_NOISE[name], (len(feat), ins.n_items))
     if ins.reverse:                       # a distrust item is answered mirrored, then reverse-scored back
@@ -435,17 +519,49 @@ def rescore(study_df: pd.DataFrame, model: dict, seed: int = 0) -> pd.DataFrame:
 def fast_decision(Y: np.ndarray, alpha: float = 0.05) -> bool:
     """The paper's omnibus decision with the numpy statistics (tested equal to pingouin):
     Mauchly p < alpha -> Greenhouse-Geisser corrected p, else the uncorrected p; significant?"""
-    from scipy import stats as sps
+    from .stats import decisions_numpy
 
-    from .stats import gg_epsilon_numpy, mauchly_numpy, rm_anova_numpy
+    return decisions_numpy(Y, alpha)["significant"]
 
-    r = rm_anova_numpy(Y)
-    n, k = Y.shape
-    p = r["p_unc"]
-    if k > 2 and n > k - 1 and mauchly_numpy(Y)["p_second_order"] < alpha:
-        eps = gg_epsilon_numpy(Y)
-        p = sps.f.sf(r["F"], r["df1"] * eps, r["df2"] * eps)
-    return bool(p < alpha)
+
+def agreement_rates(study_df: pd.DataFrame, model: dict, n_draws: int = 200, seed: int = 0,
+                    paper: dict | None = None) -> pd.DataFrame:
+    """How robust each questionnaire decision is: the share of ``n_draws`` fresh answer draws
+    (same trials, new participant effects and noise) whose decision agrees with the paper.
+
+    One row per instrument x decision (omnibus, sphericity, each Bonferroni pair, and "all of the
+    above"), with the paper's decision and ``agree_share``. A decision the paper makes at the edge of its own noise agrees in
+    well under all draws; the shipped study is one draw (seed 0 of ``rescore``).
+    """
+    from .stats import _pair, decisions_numpy
+
+    paper = load_paper() if paper is None else paper
+    if not (isinstance(n_draws, (int, np.integer)) and n_draws >= 1):
+        raise ValueError(f"n_draws = {n_draws!r} is invalid: must be an integer >= 1")
+    d = study_df.sort_values(["participant", "condition"], kind="stable").reset_index(drop=True)
+    P = d["participant"].nunique()
+    if len(d) != P * len(CONDITIONS) or (d.groupby("participant")["condition"].nunique() != len(CONDITIONS)).any():
+        raise ValueError("study_df must hold every condition once per participant")
+    feat, part, cond = features(d), d["participant"].to_numpy(), d["condition"].astype(str).to_numpy()
+    rows = []
+    for name, ins in QUESTIONNAIRES.items():
+        spec, pm = model["instruments"][name], paper["measures"][name]
+        sig = {_pair(*q) for q in pm["bonferroni_pairs"]}
+        want = {"omnibus significant": bool(pm["significant"]), "sphericity violated": bool(pm["sphericity_violated"]),
+                **{f"Bonferroni {a}-{b} significant": (a, b) in sig for a, b in itertools.combinations(CONDITIONS, 2)}}
+        hits, all_agree = dict.fromkeys(want, 0), 0
+        rngs = np.random.SeedSequence([int(seed), 0xD1CE]).spawn(int(n_draws))
+        for ss in rngs:
+            sc = _answer_scores(name, spec, feat, part, cond, np.random.default_rng(ss), model["scaling"])[0]
+            dec = decisions_numpy(sc.reshape(P, len(CONDITIONS)))
+            got = {"omnibus significant": dec["significant"], "sphericity violated": dec["sphericity_violated"],
+                   **{f"Bonferroni {a}-{b} significant": v for (a, b), v in dec["pairs"].items()}}
+            for q in want:
+                hits[q] += got[q] == want[q]
+            all_agree += got == want
+        rows += [{"measure": name, "decision": q, "paper": want[q], "agree_share": hits[q] / n_draws} for q in want]
+        rows.append({"measure": name, "decision": "all of the above", "paper": None, "agree_share": all_agree / n_draws})
+    return pd.DataFrame(rows)
 
 
 def _power_task(task: tuple) -> dict:
@@ -525,7 +641,7 @@ def main(argv=None) -> int:
 def _identity_model() -> dict:
     """A neutral model used only to run the physics before the first calibration."""
     inst = {name: {"beta": {"intercept": (q.lo + q.hi) / 2, **dict.fromkeys(FLAGS, 0.0)}, "gamma": 0.0,
-                   "sigma_u": 0.0, "sigma_e": 0.0, "cond_scale": dict.fromkeys(CONDITIONS, 1.0)}
+                   "sigma_u": 0.0, "sigma_v": 0.0, "tau": dict.fromkeys(CONDITIONS, 0.0)}
             for name, q in QUESTIONNAIRES.items()}
     return {"scaling": {}, "instruments": inst}
 

@@ -100,50 +100,85 @@ def fake_study_table(n=20, seed=0):
     return pd.DataFrame(rows)
 
 
-def test_calibration_recovers_known_coefficients():
-    df = fake_study_table()
+def _z_by_hand(df, name):
+    """Experience index: each feature standardised within its condition, weighted, re-standardised."""
+    z = np.zeros(len(df))
     feat = study.features(df)
-    scaling = {f: (float(feat[f].mean()), float(feat[f].std(ddof=0))) for f in feat.columns}
-    n, share = 20, 0.4
-    truth = {"workload": [30.0, -10.0, -2.0, -1.5], "trust": [4.0, 0.5, 0.8, 0.2], "usability": [4.0, 0.8, 0.4, 1.0]}
+    for c in stats.CONDITIONS:
+        m = (df.condition == c).to_numpy()
+        for f, w in study.EXPERIENCE[name].items():
+            x = feat[f].to_numpy(float)[m]
+            if x.std() > 0:
+                z[m] += w * (x - x.mean()) / x.std()
+        if z[m].std() > 0:
+            z[m] /= z[m].std()
+    return z
+
+
+def test_calibration_recovers_known_coefficients():
+    """Paper numbers generated forward (numpy, by hand) from known coefficients; calibrate inverts them."""
+    df = fake_study_table()
+    n, k, share = 20, 4, 0.3
+    g = np.array([0, 0, 1, 1.0])                          # the display slope (C3, C4)
+    assert study.SLOPE_FLAG == "display"
+    truth = {"workload": ([30.0, -10.0, -2.0, -1.5], 6.0, 5.0, [9.0, 7.0, 6.0, 5.0]),
+             "trust": ([4.0, 0.5, 0.8, 0.2], 0.3, 0.35, [0.6, 0.5, 0.4, 0.3]),
+             "usability": ([4.0, 0.8, 0.4, 1.0], 0.4, 0.3, [0.7, 0.5, 0.45, 0.3])}
     paper = {"n_participants": n, "measures": {}}
-    expect = {}
-    for name, beta in truth.items():
-        z = study.experience_index(feat, name, scaling)
-        Z = pd.DataFrame({"p": df.participant, "c": df.condition, "z": z}).pivot(index="p", columns="c", values="z")
-        Zy = Z.to_numpy()
-        zw = Zy.var(axis=0, ddof=1).mean()
-        R = Zy - Zy.mean(0) - Zy.mean(1, keepdims=True) + Zy.mean()
-        zr = (R ** 2).sum() / (3 * (n - 1))
-        V = {"workload": 250.0, "trust": 1.2, "usability": 1.0}[name]
-        gamma = math.sqrt(share * V / zw)
-        # condition means of the linear predictor: flags are 0/1 by condition
-        flags = np.array([[1, 0, 0, 0], [1, 1, 0, 0], [1, 1, 1, 0], [1, 1, 1, 1]], float)
-        mu = flags @ np.array(beta) + gamma * Z.mean(0).to_numpy()
-        ms_err = 0.4 * V
-        F = n * ((mu - mu.mean()) ** 2).sum() / 3 / ms_err
-        se = math.sqrt(V / n)
-        paper["measures"][name] = {"mean": dict(zip(stats.CONDITIONS, mu)), "F": F,
-                                   "spread_printed_as_SD": dict.fromkeys(stats.CONDITIONS, se)}
+    flags = np.array([[1, 0, 0, 0], [1, 1, 0, 0], [1, 1, 1, 0], [1, 1, 1, 1]], float)
+    C = np.eye(k) - 1 / k
+    gammas = {}
+    for name, (beta, su, sv, tau) in truth.items():
+        Z = pd.DataFrame({"p": df.participant, "c": df.condition, "z": _z_by_hand(df, name)}).pivot(
+            index="p", columns="c", values="z").to_numpy()
+        R = np.cov(Z, rowvar=False, ddof=0)
         ins = study.QUESTIONNAIRES[name]
         item_var = (study.ITEM_NOISE[name] ** 2 + ins.step ** 2 / 12) / ins.n_items
-        se2 = max(ms_err - gamma ** 2 * zr - item_var, 0)
-        expect[name] = (beta, gamma, math.sqrt(se2), math.sqrt(max(V - gamma ** 2 * zw - se2 - item_var, 0)))
+        # the mean within-condition variance fixes gamma: solve gamma^2 = share * mean(diag S)
+        rest = su ** 2 + sv ** 2 * g.mean() + np.mean(np.square(tau)) + item_var
+        gamma = math.sqrt(share * rest / (1 - share))
+        gammas[name] = gamma
+        S = gamma ** 2 * R + su ** 2 + sv ** 2 * np.outer(g, g) + np.diag(np.square(tau)) + item_var * np.eye(k)
+        Sc = C @ S @ C
+        ms_err = np.trace(Sc) / (k - 1)
+        eps = np.trace(Sc) ** 2 / ((k - 1) * np.trace(Sc @ Sc))
+        mu = flags @ np.array(beta)
+        F = n * ((mu - mu.mean()) ** 2).sum() / (k - 1) / ms_err
+        paper["measures"][name] = {"mean": dict(zip(stats.CONDITIONS, mu)), "F": F, "gg_epsilon": eps,
+                                   "spread_printed_as_SD": dict(zip(stats.CONDITIONS, np.sqrt(np.diag(S) / n)))}
     model = study.calibrate(df, paper, share=share, refine=0)
-    for name, (beta, gamma, sig_e, sig_u) in expect.items():
+    for name, (beta, su, sv, tau) in truth.items():
         spec = model["instruments"][name]
-        got = [spec["beta"][k] for k in ("intercept", "autonomy", "display", "faces")]
+        got = [spec["beta"][q] for q in ("intercept", "autonomy", "display", "faces")]
         np.testing.assert_allclose(got, beta, rtol=1e-9, atol=1e-9)
-        assert spec["gamma"] == pytest.approx(gamma, rel=1e-10)
-        assert spec["sigma_e"] == pytest.approx(sig_e, rel=1e-9, abs=1e-12)
-        assert spec["sigma_u"] == pytest.approx(sig_u, rel=1e-9, abs=1e-12)
-        assert spec["cond_scale"]["C2"] == pytest.approx(1.0)
+        assert spec["gamma"] == pytest.approx(gammas[name], rel=1e-10)
+        assert spec["sigma_u"] == pytest.approx(su, rel=1e-5)
+        assert spec["sigma_v"] == pytest.approx(sv, rel=1e-5)
+        np.testing.assert_allclose([spec["tau"][c] for c in stats.CONDITIONS], tau, rtol=1e-5)
+
+
+def test_calibration_rejects_an_unbalanced_table():
+    df = fake_study_table().iloc[:-1]
+    with pytest.raises(ValueError, match="balanced"):
+        study.calibrate(df, stats.load_paper(), refine=0)
+
+
+def test_shipped_model_is_the_calibration_of_the_shipped_study():
+    shipped = study.load_model()
+    fresh = study.calibrate(study.load_default_study(), stats.load_paper())
+    for name in study.QUESTIONNAIRES:
+        a, b = shipped["instruments"][name], fresh["instruments"][name]
+        for key in ("gamma", "sigma_u", "sigma_v"):
+            assert a[key] == pytest.approx(b[key], rel=1e-9), (name, key)
+        for key in ("beta", "tau"):
+            for q in a[key]:
+                assert a[key][q] == pytest.approx(b[key][q], rel=1e-9, abs=1e-9), (name, key, q)
 
 
 def test_calibrated_model_reproduces_paper_means_on_average():
     df = fake_study_table()
     paper = stats.load_paper()
-    model = study.calibrate(df, paper, refine=3)
+    model = study.calibrate(df, paper, refine=6)
     draws = [study.rescore(df, model, seed=s) for s in range(30)]
     allr = pd.concat(draws)
     for name in study.QUESTIONNAIRES:
@@ -229,3 +264,34 @@ def test_fast_decision_matches_pingouin_pipeline():
         t = pd.DataFrame([(i, f"C{j + 1}", Y[i, j]) for i in range(15) for j in range(4)],
                          columns=["participant", "condition", "y"])
         assert study.fast_decision(Y) == stats.rm_anova(t, "y")["significant"]
+
+
+def test_numpy_decisions_equal_the_pingouin_pipeline():
+    rng = np.random.default_rng(5)
+    for r in range(6):
+        # a strong single contrast in some tables makes Mauchly reject, so both branches are hit
+        Y = (rng.normal(size=(20, 1)) + rng.normal(size=(20, 4)) * rng.uniform(0.3, 2, 4)
+             + rng.normal(0, 1, 4) + (r % 2) * 3 * rng.normal(size=(20, 1)) * np.array([1, -1, 0, 0]))
+        t = pd.DataFrame([(i, f"C{j + 1}", Y[i, j]) for i in range(20) for j in range(4)],
+                         columns=["participant", "condition", "y"])
+        dn = stats.decisions_numpy(Y)
+        a, ph = stats.rm_anova(t, "y"), stats.posthoc(t, "y")
+        assert dn["significant"] == a["significant"] and dn["sphericity_violated"] == a["sphericity_violated"]
+        assert [dn["pairs"][(q.A, q.B)] for q in ph.itertuples()] == list(ph.significant)
+
+
+def test_agreement_rates(model):
+    df = fake_study_table()
+    r = study.agreement_rates(df, model, n_draws=30, seed=1)
+    assert r.equals(study.agreement_rates(df, model, n_draws=30, seed=1))
+    assert r.agree_share.between(0, 1).all() and len(r) == 3 * 9
+    # "all of the above" cannot agree more often than its least robust decision
+    for name, g in r.groupby("measure"):
+        assert g.loc[g.decision == "all of the above", "agree_share"].item() <= g.agree_share.min() + 1e-12
+    # the paper's decision on a pair the paper calls significant, e.g. workload C1-C2
+    row = r[(r.measure == "workload") & (r.decision == "Bonferroni C1-C2 significant")]
+    assert row.paper.item() is True
+    with pytest.raises(ValueError, match="n_draws"):
+        study.agreement_rates(df, model, n_draws=0)
+    with pytest.raises(ValueError, match="every condition"):
+        study.agreement_rates(df.iloc[:-1], model, n_draws=2)
