@@ -5,10 +5,11 @@ What is simulated and what is modelled:
   come from running the closed loop (``hrc.trial.run_trial``) for every participant x condition;
   they are never drawn from, or calibrated to, the paper's numbers;
 - questionnaire answers come from a response model: item answers driven by what the participant
-  lived through in that trial plus a participant effect and noise, rounded and clipped to each
+  lived through in that trial plus participant effects and noise, rounded and clipped to each
   instrument's scale and scored like the instrument. Its coefficients are calibrated to the
-  paper's condition means (``calibrate``) and shipped in ``assets/response_model.json``;
-  ``python -m hrc.study calibrate`` refits them.
+  paper's condition means and second moments (spreads, MS_error, GG epsilon; ``calibrate``) and
+  shipped in ``assets/response_model.json``; ``python -m hrc.study calibrate`` refits them;
+  ``agreement_rates`` says how often each of the paper's decisions survives a fresh draw.
 
 Design: each participant does a training block (trust reports -> identified a, b, c of eq. (20),
 used by the C3/C4 controllers), then C1..C4 in the order of a Williams balanced Latin square.
