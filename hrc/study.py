@@ -118,7 +118,8 @@ QUESTIONNAIRES = {
 
 
 # --------------------------------------------------------------------------- response model
-FLAGS = ("autonomy", "display", "faces")
+FLAG_CONDITIONS = {"autonomy": ("C2", "C3", "C4"), "display": ("C3", "C4"), "faces": ("C4",)}
+FLAGS = tuple(FLAG_CONDITIONS)
 """What the participant saw: the robot sets its own speed (C2-C4), the performance/trust display
 (C3, C4), the robot's faces (C4)."""
 
@@ -158,9 +159,7 @@ def features(measures: pd.DataFrame) -> pd.DataFrame:
         "safety_stops": m["safety_stops"].astype(float),
         "worried_seen": np.where(c == "C4", (m["time_worried_s"].astype(float) + m["time_bored_s"].astype(float)) / T, 0.0),
         "mean_trust": m["mean_trust"].astype(float),
-        "autonomy": (c != "C1").astype(float),
-        "display": c.isin(["C3", "C4"]).astype(float),
-        "faces": (c == "C4").astype(float),
+        **{f: c.isin(FLAG_CONDITIONS[f]).astype(float) for f in FLAGS},
     }, index=m.index)
     if not np.isfinite(out.to_numpy()).all():
         raise ValueError("trial measures give non-finite response-model features (check the trial log)")
@@ -222,17 +221,18 @@ def gg_epsilon_of(S: np.ndarray) -> float:
     return float(np.trace(D) ** 2 / ((len(S) - 1) * np.trace(D @ D)))
 
 
+def _slope_column() -> np.ndarray:
+    """g: 1 in the conditions where the ``SLOPE_FLAG`` is on, in ``CONDITIONS`` order."""
+    return np.array([float(c in FLAG_CONDITIONS[SLOPE_FLAG]) for c in CONDITIONS])
+
+
 def latent_covariance(gamma: float, R_z: np.ndarray, sigma_u: float, sigma_v: float, tau: np.ndarray,
                       item_var: float) -> np.ndarray:
     """Covariance over conditions of one participant's scores (before rounding and clipping):
     gamma^2 R_z + sd(u)^2 J + sd(v)^2 g g^T + diag(tau^2) + item_var I, g the ``SLOPE_FLAG`` column."""
-    g = np.array([float(c in _FLAG_CONDITIONS[SLOPE_FLAG]) for c in CONDITIONS])
-    k = len(CONDITIONS)
+    g, k = _slope_column(), len(CONDITIONS)
     return (gamma ** 2 * R_z + sigma_u ** 2 * np.ones((k, k)) + sigma_v ** 2 * np.outer(g, g)
             + np.diag(np.asarray(tau, float) ** 2) + item_var * np.eye(k))
-
-
-_FLAG_CONDITIONS = {"autonomy": ("C2", "C3", "C4"), "display": ("C3", "C4"), "faces": ("C4",)}
 
 
 def paper_targets(paper: dict, name: str) -> dict:
@@ -251,11 +251,11 @@ def fit_variances(t: dict, gamma: float, R_z: np.ndarray, item_var: float) -> di
 
     tau_c^2 = var_c - (everything else on the diagonal), clipped at 0, so the per-condition variances
     match; (sd(u), sd(v)) solve MS_error(S) = target and epsilon(S) = target in least squares
-    (relative residuals; scipy ``least_squares`` on log-variances). Returns the fit and its residuals.
+    (relative residuals; scipy ``least_squares`` on log-variances). ``fit`` holds the moments reached.
     """
     from scipy.optimize import least_squares
 
-    g = np.array([float(c in _FLAG_CONDITIONS[SLOPE_FLAG]) for c in CONDITIONS])
+    g = _slope_column()
 
     def build(x):
         su2, sv2 = np.exp(x)
@@ -531,8 +531,8 @@ def agreement_rates(study_df: pd.DataFrame, model: dict, n_draws: int = 200, see
     (same trials, new participant effects and noise) whose decision agrees with the paper.
 
     One row per instrument x decision (omnibus, sphericity, each Bonferroni pair, and "all of the
-    above"), with the paper's decision and ``agree_share``. A decision the paper makes at the edge of its own noise agrees in
-    well under all draws; the shipped study is one draw (seed 0 of ``rescore``).
+    above"), with the paper's decision and ``agree_share``. A decision the paper made at the edge of
+    its own noise agrees in well under all draws; the shipped study is one draw (``rescore`` seed 0).
     """
     from .stats import _pair, decisions_numpy
 
@@ -545,7 +545,7 @@ def agreement_rates(study_df: pd.DataFrame, model: dict, n_draws: int = 200, see
         raise ValueError("study_df must hold every condition once per participant")
     feat, part, cond = features(d), d["participant"].to_numpy(), d["condition"].astype(str).to_numpy()
     rows = []
-    for name, ins in QUESTIONNAIRES.items():
+    for name in QUESTIONNAIRES:
         spec, pm = model["instruments"][name], paper["measures"][name]
         sig = {_pair(*q) for q in pm["bonferroni_pairs"]}
         want = {"omnibus significant": bool(pm["significant"]), "sphericity violated": bool(pm["sphericity_violated"]),
