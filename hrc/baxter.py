@@ -96,14 +96,19 @@ def limits(arm: str = ARM) -> dict[str, np.ndarray]:
     return out
 
 
-def check_q(q, name: str = "q") -> np.ndarray:
-    """``q`` as a float array of the working arm's 7 joints; ValueError if wrong length or not finite."""
-    arr = np.asarray(q, dtype=float)
-    if arr.shape != (7,):
-        raise ValueError(f"{name} has shape {arr.shape}: expected 7 joint values (s0..w2)")
+def check_vector(x, size: int, name: str, what: str) -> np.ndarray:
+    """``x`` as a finite float vector of ``size`` values; ValueError naming ``name`` and ``what`` otherwise."""
+    arr = np.asarray(x, dtype=float)
+    if arr.shape != (size,):
+        raise ValueError(f"{name} has shape {arr.shape}: expected {what}")
     if not np.isfinite(arr).all():
         raise ValueError(f"{name} = {arr} is invalid: must be finite (no NaN or inf)")
     return arr
+
+
+def check_q(q, name: str = "q") -> np.ndarray:
+    """``q`` as a float array of the working arm's 7 joints; ValueError if wrong length or not finite."""
+    return check_vector(q, 7, name, "7 joint values (s0..w2)")
 
 
 def set_arm(robot, q, arm: str = ARM) -> None:

@@ -328,15 +328,6 @@ def safe_qdot(qdot_cmd, q: np.ndarray, lower: np.ndarray, upper: np.ndarray, vma
 
 # --------------------------------------------------------------------------- CellSim
 
-def _check_vec3(p, name: str) -> np.ndarray:
-    arr = np.asarray(p, dtype=float)
-    if arr.shape != (3,):
-        raise ValueError(f"{name} has shape {arr.shape}: expected a 3-vector (x, y, z) in metres")
-    if not np.isfinite(arr).all():
-        raise ValueError(f"{name} = {arr} is invalid: must be finite (no NaN or inf)")
-    return arr
-
-
 class CellSim:
     """Lean physics wrapper of the cell, ticked by the trial loop at 100 Hz.
 
@@ -433,7 +424,7 @@ class CellSim:
 
     def set_hand(self, p) -> None:
         """Move the worker's hand (mocap body) to ``p`` (base frame, m); takes effect at once."""
-        self._d.mocap_pos[self._mocap] = _check_vec3(p, "p")
+        self._d.mocap_pos[self._mocap] = baxter.check_vector(p, 3, "p", "a 3-vector (x, y, z) in metres")
 
     def hand_pos(self) -> np.ndarray:
         """Position of the worker's hand (m)."""
