@@ -87,14 +87,19 @@ def cmd_study(args) -> int:
     paper = stats.load_paper_results()
     anova = stats.anova_table(df)
     table = stats.reproduction_table(df, paper)
+    rates = (study.agreement_rates(df, study.load_model(), paper=paper)
+             .pivot(index="decision", columns="measure", values="agree_share").reset_index())
+    report = (stats.to_markdown(table) + "\n## How robust is each questionnaire decision?\n\n"
+              "Share of 200 fresh draws of the answers (same trials) whose decision agrees with the paper "
+              "(`hrc.study.agreement_rates`).\n\n" + stats.to_markdown(rates))
     with atomic_dir(args.out) as stage:
         wall_clock = [c for c in ("wall_time_s", "mpc_solve_ms_median") if c in df.columns]
         df.drop(columns=wall_clock).to_csv(stage / "study.csv", index=False)  # byte-reproducible
         anova.to_csv(stage / "anova.csv", index=False)
-        (stage / "reproduction.md").write_text(stats.to_markdown(table) + "\n")
+        (stage / "reproduction.md").write_text(report + "\n")
         fig = fstudy.fig12(df)
         fig.savefig(stage / "fig12.png", dpi=120, bbox_inches="tight")
-    print(stats.to_markdown(table))
+    print(report)
     return 0
 
 

@@ -7,11 +7,25 @@ OBJECTIVE = ["participant", "condition", "order", "trial_seed", "v_avg", "assemb
              "wheel_changes", "wait_human_s", "rms_sync", "safety_stops", "min_distance_m", "mean_trust"]
 
 
-def test_shipped_study_matches_a_fresh_run():
+def test_shipped_study_matches_a_fresh_cli_run(tmp_path):
+    """``python -m hrc study`` end to end with two participants: its rows equal the shipped table's
+    (so the asset is current), and it writes the four files, the table's columns and the
+    reproduction report with its robustness section."""
+    from hrc import __main__ as cli
+
+    out = tmp_path / "study"
+    assert cli.main(["study", "--participants", "2", "--seed", "0", "--workers", "2", "--out", str(out)]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["anova.csv", "fig12.png", "reproduction.md", "study.csv"]
+    df = pd.read_csv(out / "study.csv")
+    for col in ("participant", "condition", "order", "v_avg", "assembly_time_s", "workload_tlx", "trust_jian",
+                "usability_ibm"):
+        assert col in df.columns
+    assert sorted(df.condition.unique()) == ["C1", "C2", "C3", "C4"] and len(df) == 8
     shipped = study.load_default_study()
     assert len(shipped) == 20 * 4 and shipped["finished"].all()
-    live = study.run_study(n_participants=2, seed=0, workers=2, progress=False)
-    cols = [c for c in OBJECTIVE if c in live.columns]
-    pd.testing.assert_frame_equal(live[cols].reset_index(drop=True),
-                                  shipped[shipped["participant"] < 2][cols].reset_index(drop=True),
+    cols = [c for c in OBJECTIVE if c in df.columns]
+    pd.testing.assert_frame_equal(df[cols], shipped[shipped["participant"] < 2][cols].reset_index(drop=True),
                                   check_exact=False, rtol=1e-9)
+    report = (out / "reproduction.md").read_text()
+    assert "Bonferroni C1-C2 significant" in report and "How robust is each questionnaire decision?" in report
+    assert "all of the above" in report
