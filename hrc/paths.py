@@ -150,23 +150,22 @@ class CubicPath:
     def _clamp(self, s):
         return np.clip(s, 0.0, self.length)
 
-    def position(self, s):
-        """p(s) (m), shape (3,) for scalar s or (..., 3); s clamped to [0, l]."""
+    def _query(self, s, order: int, spline):
+        """p(s) (order 0) or p'(s) (order 1): the scalar fast path, or ``spline`` on an array."""
         if np.ndim(s) == 0:
-            return np.array(self._eval(self._scalar(s), 0)[0])
+            return np.array(self._eval(self._scalar(s), order)[order])
         s = np.asarray(s, dtype=float)
         if np.any(np.isnan(s)):
             raise ValueError("s contains NaN: must be numbers")
-        return self._spline(self._clamp(s))
+        return spline(self._clamp(s))
+
+    def position(self, s):
+        """p(s) (m), shape (3,) for scalar s or (..., 3); s clamped to [0, l]."""
+        return self._query(s, 0, self._spline)
 
     def derivative(self, s):
         """p'(s) (unit length up to ~1e-5), s clamped to [0, l]."""
-        if np.ndim(s) == 0:
-            return np.array(self._eval(self._scalar(s), 1)[1])
-        s = np.asarray(s, dtype=float)
-        if np.any(np.isnan(s)):
-            raise ValueError("s contains NaN: must be numbers")
-        return self._d1(self._clamp(s))
+        return self._query(s, 1, self._d1)
 
     def tangent(self, s):
         """The unit tangent t̂_p(s) = p'(s)/|p'(s)| of Section III-B; s clamped to [0, l]."""
