@@ -13,10 +13,14 @@ install: $(STAMP)
 # A stamp file makes the install idempotent: it is redone only when the pins or the package change.
 $(STAMP): requirements.txt pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -r requirements.txt
-	$(BIN)/python -m pip install --quiet --no-deps --no-build-isolation -e .
+	@echo "install 1/3: pip"
+	$(BIN)/python -m pip install --upgrade pip
+	@echo "install 2/3: the pinned requirements (about 2.6 GB into $(VENV); pip lists each package)"
+	$(BIN)/python -m pip install -r requirements.txt
+	@echo "install 3/3: the hrc package (editable)"
+	$(BIN)/python -m pip install --no-deps --no-build-isolation -e .
 	touch $(STAMP)
+	@echo "install: done ($$(du -sh $(VENV) | cut -f1) in $(VENV))"
 
 # Headless Chromium for the browser tests (Debian package), installed only when missing.
 chromium:
@@ -32,8 +36,10 @@ book: $(STAMP)
 	$(BIN)/python -m hrc.booktools check _build/html
 	@echo "book: _build/html/index.html"
 
+# JupyterLab on chapters/, on 127.0.0.1 only; --allow-root is added when run as root; prints the URL with its token.
+LAB_PORT ?= 8888
 lab: $(STAMP)
-	$(BIN)/jupyter lab --notebook-dir=chapters --ip=127.0.0.1
+	$(BIN)/python -m hrc.lab --port $(LAB_PORT)
 
 study: $(STAMP)
 	$(BIN)/python -m hrc study --out out/study

@@ -12,6 +12,7 @@ import os
 import shutil
 import sys
 import tempfile
+import textwrap
 from pathlib import Path
 
 CONDITIONS = ("C1", "C2", "C3", "C4")
@@ -137,42 +138,90 @@ def cmd_figures(args) -> int:
     return 0
 
 
+class HelpFormatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter):
+    """Descriptions and epilogs as written (line breaks kept); each option's default appended to its
+    help, except for required options and for those whose None default the help text explains."""
+
+    def _get_help_string(self, action):
+        if action.required or action.default is None:
+            return action.help
+        return super()._get_help_string(action)
+
+
+def _example(line: str) -> str:
+    return f"Example:\n  {line}"
+
+
+SEED_HELP = "integer >= 0, no unit"
+
+
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m hrc", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(
+        prog="python -m hrc", formatter_class=HelpFormatter,
+        description="Command line of hrc: run one trial, the synthetic study, the response-model calibration,\n"
+                    "or draw the figures. Each subcommand has its own --help.\n\n"
+                    "Outputs are written atomically: a failed run leaves no half-written file in --out.",
+        epilog=_example("python -m hrc trial --participant 3 --condition C4 --seed 0 --out out/trial"))
     sub = p.add_subparsers(dest="command", required=True)
 
-    t = sub.add_parser("trial", help="run one closed-loop trial of one participant under one condition")
-    t.add_argument("--participant", type=_int_at_least("--participant"), required=True,
-                   help="index of the synthetic participant (0-based) in the seeded population")
-    t.add_argument("--condition", choices=CONDITIONS, required=True)
-    t.add_argument("--seed", type=_int_at_least("--seed"), default=0)
-    t.add_argument("--population", type=_int_at_least("--population", 1), default=20,
-                   help="size of the seeded population (the study's 20 by default)")
-    t.add_argument("--population-seed", type=_int_at_least("--population-seed"), default=0)
-    t.add_argument("--out", type=Path, required=True, help="folder for log.csv, measures.json, params.json")
+    def add(name, help, example):
+        return sub.add_parser(name, help=help, description=textwrap.fill(help[0].upper() + help[1:] + ".", 78),
+                              epilog=_example(example), formatter_class=HelpFormatter)
+
+    t = add("trial", "run one closed-loop trial of one participant under one condition",
+            "python -m hrc trial --participant 3 --condition C4 --seed 0 --out out/trial")
+    t.add_argument("--participant", type=_int_at_least("--participant"), required=True, metavar="I",
+                   help="index of the synthetic participant in the seeded population: integer 0 .. N-1 "
+                        "with N = --population; required")
+    t.add_argument("--condition", choices=CONDITIONS, required=True,
+                   help="experimental condition: C1 manual speed wheel, C2 pHRI MPC, C3 trust MPC, "
+                        "C4 trust MPC with the faces shown; required")
+    t.add_argument("--seed", type=_int_at_least("--seed"), default=0, metavar="S",
+                   help=f"seed of the trial's random streams (hand, motion capture, wheel, physics): {SEED_HELP}")
+    t.add_argument("--population", type=_int_at_least("--population", 1), default=20, metavar="N",
+                   help="size of the seeded population, in participants: integer >= 1; the study has 20")
+    t.add_argument("--population-seed", type=_int_at_least("--population-seed"), default=0, metavar="S",
+                   help=f"seed that draws the population's participants: {SEED_HELP}")
+    t.add_argument("--out", type=Path, required=True, metavar="DIR",
+                   help="folder for log.csv, measures.json, params.json (created); required")
     t.set_defaults(func=cmd_trial)
 
-    s = sub.add_parser("study", help="run the synthetic within-subject study and its statistics")
-    s.add_argument("--out", type=Path, required=True,
-                   help="folder for study.csv, anova.csv, reproduction.md, fig12.png")
-    s.add_argument("--participants", type=_int_at_least("--participants", 2, " (an RM-ANOVA needs two)"), default=20)
-    s.add_argument("--seed", type=_int_at_least("--seed"), default=0)
-    s.add_argument("--workers", type=_int_at_least("--workers", 1), default=2)
+    s = add("study", "run the synthetic within-subject study and its statistics",
+            "python -m hrc study --out out/study --participants 20 --seed 0 --workers 2")
+    s.add_argument("--out", type=Path, required=True, metavar="DIR",
+                   help="folder for study.csv, anova.csv, reproduction.md, fig12.png (created); required")
+    s.add_argument("--participants", type=_int_at_least("--participants", 2, " (an RM-ANOVA needs two)"), default=20,
+                   metavar="N", help="number of synthetic participants, each in all four conditions: "
+                                     "integer >= 2 (an RM-ANOVA needs two)")
+    s.add_argument("--seed", type=_int_at_least("--seed"), default=0, metavar="S",
+                   help=f"seed of the whole study (population, training, trials, answers): {SEED_HELP}")
+    s.add_argument("--workers", type=_int_at_least("--workers", 1), default=2, metavar="W",
+                   help="parallel worker processes for the trials: integer >= 1 (1: all in this process); "
+                        "the results do not depend on it")
     s.set_defaults(func=cmd_study)
 
-    k = sub.add_parser("calibrate", help="run the study's physics and refit the questionnaire response model "
-                       "to the paper (writes assets/response_model.json unless --model says otherwise)")
-    k.add_argument("--participants", type=_int_at_least("--participants", 2, " (an RM-ANOVA needs two)"), default=20)
-    k.add_argument("--seed", type=_int_at_least("--seed"), default=0)
-    k.add_argument("--workers", type=_int_at_least("--workers", 1), default=2)
-    k.add_argument("--model", type=Path, default=None,
-                   help="where to write the fitted model (default: the shipped assets/response_model.json)")
-    k.add_argument("--save-study", type=Path, default=None,
-                   help="also write the study's trial table (assets/study_default.csv is the shipped one)")
+    k = add("calibrate", "run the study's physics and refit the questionnaire response model to the paper "
+            "(writes assets/response_model.json unless --model says otherwise)",
+            "python -m hrc calibrate --save-study assets/study_default.csv")
+    k.add_argument("--participants", type=_int_at_least("--participants", 2, " (an RM-ANOVA needs two)"), default=20,
+                   metavar="N", help="number of synthetic participants to fit on: integer >= 2 "
+                                     "(an RM-ANOVA needs two)")
+    k.add_argument("--seed", type=_int_at_least("--seed"), default=0, metavar="S",
+                   help=f"seed of the study that is fitted: {SEED_HELP}")
+    k.add_argument("--workers", type=_int_at_least("--workers", 1), default=2, metavar="W",
+                   help="parallel worker processes for the trials: integer >= 1 (1: all in this process)")
+    k.add_argument("--model", type=Path, default=None, metavar="FILE",
+                   help="JSON file for the fitted model, in an existing folder "
+                        "(default: the shipped assets/response_model.json)")
+    k.add_argument("--save-study", type=Path, default=None, metavar="FILE",
+                   help="also write the study's trial table as CSV, in an existing folder; "
+                        "assets/study_default.csv is the shipped one (default: not written)")
     k.set_defaults(func=cmd_calibrate)
 
-    f = sub.add_parser("figures", help="write the control-framework diagram (Fig. 8) as PNG")
-    f.add_argument("--out", type=Path, default=Path("out/figures"), help="folder for fig8_control_framework.png")
+    f = add("figures", "write the control-framework diagram (Fig. 8) as PNG",
+            "python -m hrc figures --out out/figures")
+    f.add_argument("--out", type=Path, default=Path("out/figures"), metavar="DIR",
+                   help="folder for fig8_control_framework.png (created)")
     f.set_defaults(func=cmd_figures)
     return p
 

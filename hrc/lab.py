@@ -1,0 +1,113 @@
+"""Start JupyterLab on the chapters (what make lab runs): python -m hrc.lab [--port P] [--no-browser].
+
+The server listens on 127.0.0.1 only, with a fresh random token. It gets --allow-root when, and
+only when, it runs as root (as it does in most containers, where JupyterLab otherwise refuses to
+start). Once the server answers, the URL with its token is printed. Ctrl-C stops it (JupyterLab
+asks for confirmation; a second Ctrl-C stops it at once). Any further arguments go to jupyter lab.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import secrets
+import signal
+import socket
+import subprocess
+import sys
+import time
+import urllib.error
+import urllib.request
+from pathlib import Path
+
+HOST = "127.0.0.1"
+CHAPTERS = Path(__file__).resolve().parent.parent / "chapters"
+
+
+def port_is_free(port: int, host: str = HOST) -> bool:
+    """True if a server could listen on ``port`` now (as tornado does, with SO_REUSEADDR)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        try:
+            s.bind((host, port))
+        except OSError:
+            return False
+    return True
+
+
+def free_port(host: str = HOST) -> int:
+    """A port on ``host`` that nothing listens on now (the OS picks it)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind((host, 0))
+        return s.getsockname()[1]
+
+
+def command(port: int, root_dir: Path = CHAPTERS, *, open_browser: bool = True, extra=()) -> list[str]:
+    """The jupyter lab command line: 127.0.0.1, exactly ``port`` (no silent move to another one),
+    ``root_dir`` as the notebook folder, and --allow-root only when running as root."""
+    cmd = [sys.executable, "-m", "jupyterlab", f"--ip={HOST}", f"--port={port}", "--port-retries=0",
+           f"--notebook-dir={root_dir}"]
+    if not open_browser:
+        cmd.append("--no-browser")
+    if os.geteuid() == 0:
+        cmd.append("--allow-root")
+    return cmd + list(extra)
+
+
+def url(port: int, token: str, path: str = "lab") -> str:
+    return f"http://{HOST}:{port}/{path}?token={token}"
+
+
+def wait_ready(proc: subprocess.Popen, port: int, token: str, timeout: float = 120.0) -> bool:
+    """True once the server answers /api/status; False if it exits or ``timeout`` s pass first."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and proc.poll() is None:
+        try:
+            with urllib.request.urlopen(url(port, token, "api/status"), timeout=2) as resp:
+                if resp.status == 200:
+                    return True
+        except (urllib.error.URLError, OSError):
+            pass
+        time.sleep(0.3)
+    return False
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        proc.terminate()
+        try:
+            proc.wait(15)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m hrc.lab", description=__doc__.splitlines()[0])
+    ap.add_argument("--port", type=int, default=8888,
+                    help="TCP port on 127.0.0.1; if it is taken, a free one is used instead (default: 8888)")
+    ap.add_argument("--no-browser", action="store_true", help="do not open a web browser")
+    ap.add_argument("--notebook-dir", type=Path, default=CHAPTERS, help="folder to serve (default: chapters/)")
+    args, extra = ap.parse_known_args(argv)
+    port = args.port
+    if not port_is_free(port):
+        port = free_port()
+        print(f"hrc.lab: port {args.port} is taken, using {port}", flush=True)
+    token = secrets.token_hex(24)
+    env = dict(os.environ, JUPYTER_TOKEN=token)       # in the environment, not on the command line (ps)
+    proc = subprocess.Popen(command(port, args.notebook_dir, open_browser=not args.no_browser, extra=extra), env=env)
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C reaches JupyterLab, which handles it
+    signal.signal(signal.SIGTERM, lambda *_: proc.terminate())
+    try:
+        if wait_ready(proc, port, token):
+            print(f"\nJupyterLab is serving {args.notebook_dir} at\n\n    {url(port, token)}\n\n"
+                  "Open that URL (it carries the token). Stop with Ctrl-C.\n", flush=True)
+        elif proc.poll() is None:
+            print(f"hrc.lab: JupyterLab did not answer on port {port}; see its log above", file=sys.stderr)
+        return proc.wait()
+    finally:
+        _stop(proc)
+        signal.signal(signal.SIGINT, previous)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
