@@ -425,6 +425,24 @@ def pilot_hand_samples(rng: np.random.Generator, n: int, params: Params = DEFAUL
     return allp[np.sort(rng.choice(len(allp), size=int(n), replace=False))]
 
 
+def reach_accel_peak(params: Params = DEFAULT, z: float = 2.0) -> float:
+    """Peak hand acceleration (m/s^2) of a fast reach between workspace and bin.
+
+    A minimum-jerk reach over distance d in time T accelerates at most (10/√3) d/T^2; with
+    T = 1.875 d / v_peak (the relation :class:`Human` uses) that is (10/√3) v_peak^2 / (1.875^2 d).
+    ``v_peak`` is the population's fast end, mean + ``z`` sd of the peak speed. It sets the
+    process noise of the hand-velocity Kalman filter (``hrc.rls.HandVelocityKF``): the textbook
+    choice for a white-noise-acceleration model is σ_a of the order of the largest acceleration
+    the target makes (Bar-Shalom, Li and Kirubarajan 2001, sec. 6.3.2), and a filter set for the
+    average hand lags the fast ones.
+    """
+    hp = _hp(params)
+    cell = params.cell if isinstance(params, Params) else DEFAULT.cell
+    d = float(np.linalg.norm(np.subtract(cell.human_bin, cell.human_ws)))
+    v = hp.peak_speed_mean + z * hp.peak_speed_sd
+    return (10.0 / math.sqrt(3.0)) * v ** 2 / (1.875 ** 2 * d)
+
+
 # --------------------------------------------------------------------------- motion capture
 class Mocap:
     """PhaseSpace stand-in (Section V-C): Gaussian jitter and occlusion bursts that drop frames.

@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -111,13 +112,16 @@ def progress_gain(length: float, params: Params = DEFAULT) -> float:
 
 def gain_vector(length: float, remaining: float, params: Params = DEFAULT, *,
                 pause_left: float = 0.0, pause: float | None = None,
-                next_length: float | None = None, N: int | None = None) -> np.ndarray:
+                next_length: float | None = None, N: int | None = None, final: bool = False) -> np.ndarray:
     """Fill the gains g(0..N-1) of eq. (13) for the horizon.
 
     The robot is on a path of ``length`` m with ``remaining`` m to go, possibly still pausing
     for ``pause_left`` s (a pick or place under way).  The prediction assumes full speed
     ``v_bar_R`` to the path end (the earliest arrival), then a stop of ``pause`` s (default
-    ``params.task.t_pick``) with g = 0, then the next path of ``next_length`` (default the same).
+    ``params.task.t_pick``) with g = 0, then the next path of ``next_length`` (default the same),
+    or, when ``final``, no next path (g = 0 after the stop: the robot is done). Two
+    simplifications remain (chapter 04): a partial last step keeps the full gain, and the
+    arrival is timed at full speed, so at lower v the predicted stop comes a little early.
     """
     c, m = params.control, params.mpc
     N = m.N if N is None else int(N)
@@ -135,7 +139,7 @@ def gain_vector(length: float, remaining: float, params: Params = DEFAULT, *,
     g[:k] = 0.0
     g[k:min(k + n_move, N)] = g_now
     k = min(k + n_move, N)
-    g[k:min(k + n_pause, N)] = 0.0
+    g[k:N if final else min(k + n_pause, N)] = 0.0
     return g
 
 
@@ -413,6 +417,16 @@ def _vref_lin(v_ref: Callable, S: np.ndarray, slope_fn: Callable | None = None, 
     return val, slope
 
 
+_BOX = 10.0
+"""Bound on the auxiliary variables of the trust MPC, far outside any value they can take."""
+
+
+def held_P_R(g) -> np.ndarray:
+    """Steps k of the horizon where P_R(k+1) = P_R(k): the robot does not move along its path
+    (g(k) = 0 in eq. (13): picking, placing or done), as in the trust simulator."""
+    return np.asarray(g, dtype=float) == 0.0
+
+
 def _abs(x, delta):
     return np.abs(x) if delta is None else np.sqrt(x * x + delta * delta) - delta
 
@@ -426,7 +440,9 @@ def trust_rollout(v, S_R0, S_H0, S_H, vh, T0, P_R0, P_H0, a, b, c, g, *, params:
     """Simulate the model of eq. (23) for inputs v(0..N-1): eq. (13) for S_R, eqs. (21)–(22) for
     P_H, P_R and eq. (20) for T.  Returns arrays S_R(0..N), P_R(0..N), P_H(0..N), T(0..N).
 
-    Timing: P(k+1) uses S(k) and v(k); T(k) = a T(k-1) + b P_R(k-1) + c P_H(k-1).
+    Timing: P(k+1) uses S(k) and v(k); T(k) = a T(k-1) + b P_R(k-1) + c P_H(k-1). Where the
+    robot is predicted not to move along its path (g(k) = 0: a pick, a place, or done) P_R is held,
+    P_R(k+1) = P_R(k), exactly as :class:`hrc.trust.TrustState` holds it.
     ``delta`` smooths |x| as sqrt(x^2 + delta^2) - delta and max(x, 0) likewise (None: exact).
     ``vh`` is the forecast hand speed along the reference line, m/s, for k = 0..N-1.
     """
@@ -438,6 +454,8 @@ def trust_rollout(v, S_R0, S_H0, S_H, vh, T0, P_R0, P_H0, a, b, c, g, *, params:
     d = S_R[:-1] - S_Hf[:-1]
     P_R = np.concatenate([[P_R0], tp.P_R_bar - tp.w3 * _abs(d, delta)
                           - tp.w4 * _abs(v / m.v_bar_R - _vref_eval(v_ref, S_R[:-1]), delta)])
+    for k in np.flatnonzero(held_P_R(g)):               # as TrustState: P_R held while picking/placing
+        P_R[k + 1] = P_R[k]
     P_H = np.concatenate([[P_H0], tp.P_H_bar - tp.w1 * _pos(d, delta)
                           - tp.w2 * _abs(np.asarray(vh) / tp.v_H_bar - _vref_eval(v_ref, S_Hf[:-1]), delta)])
     T = np.empty(len(v) + 1)
@@ -539,11 +557,16 @@ class _TrustConic:
             row([(v_k, -1.0 / vb, None), (S_k, 0.0, "+vr1"), (ix("z", k), -1.0, None)], bslot="vr0-")
             row([(S_k, 1.0, None), (ix("p", k), -1.0, None)], bslot="SH+")           # p >= d
             row([(ix("p", k), -1.0, None)])                                           # p >= 0
-            row([(ix("PR", k), 1.0, None), (ix("u", k), tp.w3, None), (ix("z", k), tp.w4, None)],
-                tp.P_R_bar)                                                           # eq. (22)
+            held = [(ix("PR", k - 1), 0.0, "-hold")] if k else []                     # P_R held at g = 0
+            row([(ix("PR", k), 1.0, None), *held, (ix("u", k), tp.w3, "w3keep"), (ix("z", k), tp.w4, "w4keep")],
+                tp.P_R_bar, bslot="PR")                                               # eq. (22)
             row([(ix("PH", k), 1.0, None), (ix("p", k), tp.w1, None)], bslot="PH")    # eq. (21)
             row([(ix("T", k + 1), 1.0, None), (ix("T", k), 0.0, "-a"), (ix("PR", k), 0.0, "-b"),
                  (ix("PH", k), 0.0, "-c")])                                           # eq. (20)
+            # boxes far outside any reachable value: while P_R is held no term pins the epigraph
+            # variables u, z, and an interior point method needs a bounded optimal set
+            row([(ix("u", k), 1.0, None)], _BOX)
+            row([(ix("z", k), 1.0, None)], _BOX)
         self.n_in = r[0] - self.n_eq
         rows, cols, vals = np.array(rows), np.array(cols), np.array(vals, dtype=float)
         order = np.lexsort((rows, cols))                        # CSC order: by column, then row
@@ -567,6 +590,7 @@ class _TrustConic:
         self._q0 = np.zeros(o)
         self._q0[off["sig"]] = m.slack_penalty
         self._qS, self._P_H_bar, self._w2 = qS, tp.P_H_bar, tp.w2
+        self._P_R_bar, self._w3, self._w4 = tp.P_R_bar, tp.w3, tp.w4
         self._q = self._q0.copy()
         import clarabel
 
@@ -580,13 +604,20 @@ class _TrustConic:
         self._cones = [clarabel.ZeroConeT(self.n_eq), clarabel.NonnegativeConeT(self.n_in)]
         self._solver = None
 
-    def set_tick(self, S_R0, S_Hf, g, T1, a, b, c, hum) -> None:
+    def set_tick(self, S_R0, S_Hf, g, T1, a, b, c, hum, P_R0) -> None:
         """The numbers fixed for the whole tick (all SCP passes)."""
         N, n1 = self.N, max(self.N - 1, 0)
         A, sl, bb, bs = self._Adata, self._slot, self._b, self._bslot
         A[sl["g"]] = -g
         if n1:
             A[sl["-a"]], A[sl["-b"]], A[sl["-c"]] = -a, -b, -c
+            hold = held_P_R(g)[:n1].astype(float)
+            keep = 1.0 - hold
+            if n1 > 1:
+                A[sl["-hold"]] = -hold[1:]
+            A[sl["w3keep"]], A[sl["w4keep"]] = self._w3 * keep, self._w4 * keep
+            bb[bs["PR"]] = keep * self._P_R_bar
+            bb[bs["PR"][0]] += hold[0] * P_R0
             sh = S_Hf[:n1]
             bb[bs["SH+"]] = np.repeat(sh, 2)                     # rows u >= d and p >= d, per k
             bb[bs["SH-"]] = -sh
@@ -668,7 +699,9 @@ class TrustMPC(_FallbackAPI):
             "S_R0": {}, "S_H": {"shape": N + 1}, "g": {"shape": N, "nonneg": True},
             "hum": {"shape": n1, "nonneg": True} if n1 else None,
             "vr0": {"shape": n1} if n1 else None, "vr1": {"shape": n1} if n1 else None,
-            "T1": {}, "a": {"nonneg": True}, "b": {"nonneg": True}, "c": {"nonneg": True}}.items()
+            "T1": {}, "a": {"nonneg": True}, "b": {"nonneg": True}, "c": {"nonneg": True},
+            "hold": {"shape": n1, "nonneg": True} if n1 else None, "keep": {"shape": n1, "nonneg": True} if n1 else None,
+            "PR0h": {}}.items()
             if kw is not None}
         self._par = P
         self.v = v = cp.Variable(N, name="v")
@@ -681,9 +714,13 @@ class TrustMPC(_FallbackAPI):
             self.P_R = PR = cp.Variable(n1, name="P_R")           # P_R(1..N-1)
             self.P_H = PH = cp.Variable(n1, name="P_H")           # P_H(1..N-1)
             d = S[:n1] - P["S_H"][:n1]
+            PR0 = cp.reshape(P["PR0h"], (1,), order="C")
+            PR_prev = cp.hstack([PR0, cp.multiply(P["hold"][1:], PR[:-1])]) if n1 > 1 else PR0
+            U, Z = cp.Variable(n1, name="abs_gap"), cp.Variable(n1, name="abs_speed")   # epigraphs of |.|
             cons += [
-                PR <= tp.P_R_bar - tp.w3 * cp.abs(d)
-                - tp.w4 * cp.abs(v[:n1] / vb - P["vr0"] - cp.multiply(P["vr1"], S[:n1])),      # eq. (22)
+                U >= cp.abs(d), Z >= cp.abs(v[:n1] / vb - P["vr0"] - cp.multiply(P["vr1"], S[:n1])),
+                U <= _BOX, Z <= _BOX,                                                 # as in _TrustConic
+                PR <= PR_prev + cp.multiply(P["keep"], tp.P_R_bar - tp.w3 * U - tp.w4 * Z),   # eq. (22), held at g = 0
                 PH <= tp.P_H_bar - tp.w1 * cp.pos(d) - tp.w2 * P["hum"],                       # eq. (21)
                 T[1:] <= P["a"] * T[:-1] + P["b"] * PR + P["c"] * PH,                          # eq. (20)
             ]
@@ -703,13 +740,17 @@ class TrustMPC(_FallbackAPI):
     def _set_tick(self, x: dict, S_Hf: np.ndarray, T1: float, hum: np.ndarray) -> None:
         """Load the numbers fixed for the whole tick into the backend."""
         if self._conic is not None:
-            self._conic.set_tick(x["S_R0"], S_Hf, x["g"], T1, x["a"], x["b"], x["c"], hum)
+            self._conic.set_tick(x["S_R0"], S_Hf, x["g"], T1, x["a"], x["b"], x["c"], hum, x["P_R0"])
             return
         P = self._par
         P["S_R0"].value, P["S_H"].value, P["g"].value, P["T1"].value = x["S_R0"], S_Hf, x["g"], T1
         P["a"].value, P["b"].value, P["c"].value = x["a"], x["b"], x["c"]
+        hold = held_P_R(x["g"])
+        P["PR0h"].value = x["P_R0"] if hold[0] else 0.0
         if self.N > 1:
             P["hum"].value = hum
+            P["hold"].value = hold[:self.N - 1].astype(float)
+            P["keep"].value = 1.0 - P["hold"].value
 
     def _pass(self, vr0: np.ndarray, vr1: np.ndarray):
         """One convex SCP pass with the tangent v_ref ~ vr0 + vr1 S_R: (status, v, S_R, sigma)."""
@@ -723,7 +764,9 @@ class TrustMPC(_FallbackAPI):
             return status, xs[o["v"]: o["v"] + N], xs[o["S"]: o["S"] + N + 1], xs[o["sig"]]
         if self.N > 1:
             self._par["vr0"].value, self._par["vr1"].value = vr0, vr1
-        self.problem.solve(**self._kw)
+        with warnings.catch_warnings():      # "may be inaccurate": the status says so already
+            warnings.filterwarnings("ignore", message="Solution may be inaccurate")
+            self.problem.solve(**self._kw)
         plan = self.v.value
         if plan is None:
             return self.problem.status, None, None, 0.0

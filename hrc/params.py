@@ -185,6 +185,7 @@ class RLSParams:
     forgetting: float = _f(1.0, "chosen: 1 = the paper's plain RLS (eq. 18)", None)
     eps: float = _f(1e-6, "chosen: termination tolerance on |theta(k) - theta(k-1)|", "epsilon")
     v_max: float = _f(2.0, "chosen: forecast speeds capped at twice a brisk reach, so an unstable fit cannot run away", None, "m/s")
+    velocity: str = _f("kalman", "chosen: how v_h(k) is measured from mocap positions; 'kalman' = a constant-velocity Kalman filter whose process noise is the hand model's own peak acceleration of a fast reach (hrc.human.reach_accel_peak) and whose measurement noise is MocapParams.noise; 'difference' = the paper-literal backward difference (p(k) - p(k-1))/T_s, mostly noise at 2 mm jitter", None)
 
     def __post_init__(self) -> None:
         _finite(self)
@@ -193,6 +194,8 @@ class RLSParams:
             _check(isinstance(v, int) and v >= 1, f"RLSParams.{n}", "must be an integer >= 1 (eq. 17)", v)
         _positive(self, "F0", "eps", "v_max")
         _check(0.0 < self.forgetting <= 1.0, "RLSParams.forgetting", "must lie in (0, 1]", self.forgetting)
+        _check(self.velocity in ("kalman", "difference"), "RLSParams.velocity",
+               "must be 'kalman' or 'difference'", self.velocity)
 
 
 @dataclass(frozen=True)

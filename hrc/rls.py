@@ -11,11 +11,20 @@ state θ never moves (F = I, Q = 0), measured through H = Φᵀ with unit noise 
 ``KalmanFilter.update`` is exactly (18) with K = FΦ(I + ΦᵀFΦ)⁻¹ (the 3×3 inverse replacing the
 paper's scalar one). A forgetting factor λ < 1 is filterpy's fading memory, α² = 1/λ.
 
-Velocities are backward differences of consecutive mocap positions, v_h(k) = (p_h(k) − p_h(k−1))/T_s,
-so in our indexing the velocity that carries p̂(k+m−1) to p̂(k+m) in (19) is v̂_h(k+m).
-A dropped frame (``None``) makes no update: the history is advanced by the model's own one-step
-prediction and the forecast continues from it; updates resume when the regressor again holds
-only measured samples.
+Measuring v_h(k). The paper's regressand is "the velocity of the hand"; a motion-capture system
+gives positions. ``RLSParams.velocity`` chooses how the velocity is obtained:
+
+- ``"kalman"`` (default): :class:`HandVelocityKF`, a constant-velocity Kalman filter on the mocap
+  positions (also filterpy), whose process noise is the peak acceleration of a fast reach of the
+  hand model and
+  whose measurement noise is the tracker's jitter. Φ then holds the filtered positions and
+  velocities; a dropped frame is bridged by the filter's prediction.
+- ``"difference"`` (paper-literal): backward differences v_h(k) = (p_h(k) − p_h(k−1))/T_s of
+  consecutive positions; with 2 mm jitter at 100 Hz they are mostly noise (about 0.28 m/s).
+  A dropped frame is bridged by the RLS model's own one-step prediction.
+
+In both, the velocity that carries p̂(k+m−1) to p̂(k+m) in (19) is v̂_h(k+m). A dropped frame
+(``None``) makes no RLS update; updates resume when the regressor again holds only measured samples.
 """
 from __future__ import annotations
 
@@ -56,6 +65,68 @@ def constant_velocity_forecast(p, v, N: int, Ts: float) -> np.ndarray:
     return check_vector(p, 3, "p", "a 3-D point")[None, :] + m * Ts * check_vector(v, 3, "v", "a 3-D velocity")[None, :]
 
 
+class HandVelocityKF:
+    """Constant-velocity Kalman filter on the mocap positions: p̂_h(k), v̂_h(k) (filterpy).
+
+    State (x, y, z, ẋ, ẏ, ż); transition p ← p + T_s v; the acceleration is white noise of
+    standard deviation ``accel_sd`` per axis (filterpy's discrete white-noise model, a piecewise
+    constant acceleration over one frame); measurement z = p + noise of ``noise`` m per axis.
+    ``step(z)`` predicts one frame and, when ``z`` is not ``None``, updates with it. The first
+    frame initialises the position at z with zero velocity of variance ``(v0_sd)^2``.
+    """
+
+    def __init__(self, Ts: float, accel_sd: float, noise: float, v0_sd: float = 1.0):
+        from filterpy.common import Q_discrete_white_noise
+
+        for name, val, ok in (("Ts", Ts, Ts > 0), ("accel_sd", accel_sd, accel_sd > 0),
+                              ("noise", noise, noise >= 0), ("v0_sd", v0_sd, v0_sd > 0)):
+            if isinstance(val, bool) or not isinstance(val, (int, float, np.floating)) or not (
+                    math.isfinite(val) and ok):
+                raise ValueError(f"{name} = {val!r} is invalid: must be a finite number "
+                                 f"{'>= 0' if name == 'noise' else '> 0'}")
+        self.Ts, self.accel_sd, self.noise, self.v0_sd = float(Ts), float(accel_sd), float(noise), float(v0_sd)
+        kf = KalmanFilter(dim_x=6, dim_z=3)
+        kf.F = np.block([[np.eye(3), Ts * np.eye(3)], [np.zeros((3, 3)), np.eye(3)]])
+        kf.H = np.hstack([np.eye(3), np.zeros((3, 3))])
+        kf.Q = Q_discrete_white_noise(dim=2, dt=Ts, var=accel_sd ** 2, block_size=3, order_by_dim=False)
+        kf.R = max(noise, 1e-6) ** 2 * np.eye(3)     # a floor keeps a perfect tracker well posed
+        self.kf = kf
+        self.started = False
+
+    def step(self, z) -> None:
+        """One frame: predict, then update with ``z`` (a finite 3-vector) unless it is ``None``."""
+        if z is not None:
+            z = np.asarray(z, dtype=float)
+            if z.shape != (3,) or not np.isfinite(z).all():
+                raise ValueError(f"z = {z!r} is invalid: must be a finite 3-vector or None")
+        if not self.started:
+            if z is None:
+                return
+            self.kf.x = np.r_[z, np.zeros(3)].reshape(6, 1)
+            self.kf.P = np.diag(np.r_[np.full(3, self.kf.R[0, 0]), np.full(3, self.v0_sd ** 2)])
+            self.started = True
+            return
+        self.kf.predict()
+        if z is not None:
+            self.kf.update(z.reshape(3, 1))
+
+    @property
+    def position(self) -> np.ndarray:
+        return self.kf.x[:3, 0].copy()
+
+    @property
+    def velocity(self) -> np.ndarray:
+        return self.kf.x[3:, 0].copy()
+
+
+def velocity_kf(params: Params = DEFAULT, Ts: float | None = None) -> HandVelocityKF:
+    """The :class:`HandVelocityKF` of ``params``: σ_a from the hand model, σ_z from the tracker."""
+    from .human import reach_accel_peak
+
+    Ts = 1.0 / params.mocap.rate if Ts is None else Ts
+    return HandVelocityKF(Ts, reach_accel_peak(params), params.mocap.noise)
+
+
 class HandRLS:
     """On-line RLS estimate of the hand velocity and its N-step forecast (eqs. (16)–(19)).
 
@@ -63,17 +134,19 @@ class HandRLS:
     gives the positions ``every``, ``2·every``, … ``N·every`` frames ahead.
     """
 
-    def __init__(self, params: RLSParams = DEFAULT.rls, Ts: float | None = None):
+    def __init__(self, params: RLSParams | Params = DEFAULT.rls, Ts: float | None = None):
+        full = params if isinstance(params, Params) else DEFAULT   # the hand and tracker of the KF
         if isinstance(params, Params):
             params = params.rls
         if not isinstance(params, RLSParams):
-            raise ValueError(f"params = {params!r} is invalid: must be an RLSParams")
-        Ts = 1.0 / DEFAULT.mocap.rate if Ts is None else Ts
+            raise ValueError(f"params = {params!r} is invalid: must be an RLSParams or Params")
+        Ts = 1.0 / full.mocap.rate if Ts is None else Ts
         if isinstance(Ts, bool) or not isinstance(Ts, (int, float)) or not (Ts > 0 and math.isfinite(Ts)):
             raise ValueError(f"Ts = {Ts!r} is invalid: must be a finite number > 0")
         self.params, self.Ts = params, float(Ts)
         self.i, self.j = params.i, params.j
         self.n = self.i + self.j + 1
+        self.vkf = velocity_kf(full, self.Ts) if params.velocity == "kalman" else None
         kf = KalmanFilter(dim_x=self.n, dim_z=3)
         kf.x = np.zeros((self.n, 1))                # θ̂(0) = 0
         kf.P = params.F0 * np.eye(self.n)           # F(0)
@@ -117,11 +190,12 @@ class HandRLS:
 
     @property
     def measured_velocity(self) -> np.ndarray:
+        """v_h(k), the velocity measurement RLS learns from (Kalman-filtered or differenced)."""
         return self._v.copy()
 
     @property
-    def velocity(self) -> np.ndarray:
-        """v̂_h(k+1) = θ̂ᵀ Φ(k) (eq. 16); the last finite difference until the first update."""
+    def predicted_velocity(self) -> np.ndarray:
+        """v̂_h(k+1) = θ̂ᵀ Φ(k) (eq. 16), a one-step *prediction*; v_h(k) until the first update."""
         return self._predict_v()
 
     def _predict_v(self) -> np.ndarray:
@@ -144,22 +218,31 @@ class HandRLS:
         """One mocap frame: eq. (18) on (Φ(k−1), v_h(k)); ``None`` = dropped frame (no update)."""
         self.k += 1
         self._A = None
+        if p is not None:
+            p = np.asarray(p, dtype=float)
+            if p.shape != (3,) or not np.isfinite(p).all():
+                raise ValueError(f"p = {p!r} is invalid: must be a finite 3-vector or None")
+        if self.vkf is not None:
+            self.vkf.step(p)
         if p is None:
             self.n_dropped += 1
             self._real = 0
-            if self._p is not None:          # advance the history by the model's own prediction
-                v = self._predict_v()
-                self._shift(self._p + self.Ts * v, v)
+            if self._p is not None:          # bridge the gap: the filter's, else the model's prediction
+                if self.vkf is not None:
+                    self._shift(self.vkf.position, self.vkf.velocity)
+                else:
+                    v = self._predict_v()
+                    self._shift(self._p + self.Ts * v, v)
             return
-        p = np.asarray(p, dtype=float)
-        if p.shape != (3,) or not np.isfinite(p).all():
-            raise ValueError(f"p = {p!r} is invalid: must be a finite 3-vector or None")
         if self._p is None:                  # first frame: a hand at rest
             self._real = 1
             for _ in range(self.j + 1):
                 self._shift(p.copy(), np.zeros(3))
             return
-        v = (p - self._p) / self.Ts
+        if self.vkf is not None:
+            p, v = self.vkf.position, self.vkf.velocity
+        else:
+            v = (p - self._p) / self.Ts
         self._real += 1
         if self._real >= self._need:
             before = self.kf.x[:, 0].copy()
@@ -187,9 +270,9 @@ class HandRLS:
     def forecast(self, N: int, every: int = 1) -> np.ndarray:
         """p̂_h(k + every·m), m = 1..N, shape (N, 3) (eq. 19), from the current estimate θ̂(k).
 
-        Before the first update the last velocity is held (constant velocity); after a dropout
-        the RLS model runs on from its own predicted history. Forecast speeds are capped at
-        ``params.v_max``.
+        Before the first update, or if the fitted model runs away to overflow, the last velocity is
+        held (constant velocity); after a dropout the RLS model runs on from its bridged history.
+        Forecast speeds are capped at ``params.v_max``.
         """
         _check_horizon(N)
         if isinstance(every, bool) or not isinstance(every, (int, np.integer)) or every < 1:
@@ -200,13 +283,16 @@ class HandRLS:
         if self.n_updates == 0:
             out = constant_velocity_forecast(self._p, self._v, N, self.Ts * every)
         else:
-            if self._A is None or self._A[0] != every:
-                self._A = (every, np.linalg.matrix_power(self._transition(), every))
-            B, X = self._A[1], self._phi
-            out = np.empty((N, 3))
-            for m in range(N):
-                X = B @ X
-                out[m] = X[self.i]
+            with np.errstate(over="ignore", invalid="ignore"):
+                if self._A is None or self._A[0] != every:
+                    self._A = (every, np.linalg.matrix_power(self._transition(), every))
+                B, X = self._A[1], self._phi
+                out = np.empty((N, 3))
+                for m in range(N):
+                    X = B @ X
+                    out[m] = X[self.i]
+            if not np.isfinite(out).all():   # an unstable fit (e.g. strong forgetting) ran away
+                out = constant_velocity_forecast(self._p, self._v, N, self.Ts * every)
         d = np.diff(np.vstack([self._p, out]), axis=0)
         cap = self.params.v_max * self.Ts * every
         norms = np.linalg.norm(d, axis=1)
@@ -216,15 +302,16 @@ class HandRLS:
         return out
 
 
-def evaluate_forecast(true_positions, frames, params: RLSParams = DEFAULT.rls, Ts: float | None = None,
+def evaluate_forecast(true_positions, frames, params: RLSParams | Params = DEFAULT.rls, Ts: float | None = None,
                       N: int = 15, every: int = 10, start: int = 100, stride: int = 10) -> dict:
     """Run :class:`HandRLS` over ``frames`` (mocap, ``None`` = dropped) and score its forecasts.
 
     Every ``stride`` frames after ``start`` the N-step forecast (eq. 19, spacing ``every`` frames)
-    is compared with ``true_positions`` and with the constant-velocity baseline (last measured
-    position and finite-difference velocity held). Returns ``theta`` (K, n), ``dtheta`` (K,),
-    ``k`` (evaluation indices), ``err_rls`` and ``err_cv`` (len(k), N) Euclidean errors in metres,
-    ``us_per_update`` (mean wall time of one update, µs).
+    is compared with ``true_positions`` and with two baselines built from the same estimator's
+    state: constant velocity (p̂ + m T v_h, the filtered state in ``"kalman"`` mode, the last
+    finite difference in ``"difference"`` mode) and hold (the hand stays at p̂). Returns ``theta``
+    (K, n), ``dtheta`` (K,), ``k`` (evaluation indices), ``err_rls``, ``err_cv``, ``err_hold``
+    (len(k), N) Euclidean errors in metres, ``us_per_update`` (mean wall time of one update, µs).
     """
     import time
 
@@ -233,24 +320,93 @@ def evaluate_forecast(true_positions, frames, params: RLSParams = DEFAULT.rls, T
         raise ValueError("true_positions must be (K, 3) and frames a list of K entries")
     rls = HandRLS(params, Ts)
     K, horizon = len(P), N * every
-    theta, dtheta, ks, e_rls, e_cv = np.zeros((K, rls.n)), np.full(K, np.nan), [], [], []
-    last, v_last, spent = None, np.zeros(3), 0.0
+    theta, dtheta, ks, e_rls, e_cv, e_hold = np.zeros((K, rls.n)), np.full(K, np.nan), [], [], [], []
+    spent = 0.0
     for k, z in enumerate(frames):
         t0 = time.perf_counter()
         rls.update(z)
         spent += time.perf_counter() - t0
-        if z is not None:
-            z = np.asarray(z, dtype=float)
-            if last is not None:
-                v_last = (z - last[1]) / ((k - last[0]) * rls.Ts)
-            last = (k, z)
         theta[k] = rls.theta
         dtheta[k] = rls.dtheta if rls.n_updates else np.nan
-        if k >= start and (k - start) % stride == 0 and k + horizon < K and last is not None:
+        if k >= start and (k - start) % stride == 0 and k + horizon < K and rls.position is not None:
             truth = P[k + every:k + horizon + 1:every]
             e_rls.append(np.linalg.norm(rls.forecast(N, every) - truth, axis=1))
-            cv = constant_velocity_forecast(last[1] + (k - last[0]) * rls.Ts * v_last, v_last, N, rls.Ts * every)
+            cv = constant_velocity_forecast(rls.position, rls.measured_velocity, N, rls.Ts * every)
             e_cv.append(np.linalg.norm(cv - truth, axis=1))
+            e_hold.append(np.linalg.norm(rls.position - truth, axis=1))
             ks.append(k)
     return {"theta": theta, "dtheta": dtheta, "k": np.array(ks), "err_rls": np.array(e_rls),
-            "err_cv": np.array(e_cv), "us_per_update": 1e6 * spent / K, "rls": rls}
+            "err_cv": np.array(e_cv), "err_hold": np.array(e_hold), "us_per_update": 1e6 * spent / K,
+            "rls": rls}
+
+
+def hand_run(participant, params: Params = DEFAULT, seed: int = 0):
+    """One worker doing the task alone at the mocap rate, robot parts always on time.
+
+    Returns a dict of arrays per frame: ``P`` true positions (K, 3), ``frames`` (mocap, ``None``
+    = dropped), ``S_H`` (eq. 14), ``c_h``, ``p0``, ``pf`` (K, 3) of the current reference line,
+    ``phase``.
+    """
+    from .human import Human, HumanContext, Mocap
+    from .progress import human_progress
+
+    rng_h, rng_m = (np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(2))
+    hand, mocap = Human(participant, params, rng_h), Mocap(params.mocap, rng_m)
+    dt = 1.0 / params.mocap.rate
+    ctx = HumanContext(0.0, 10 ** 9, np.array(params.cell.shared_ws, dtype=float), "happy")
+    out = {k: [] for k in ("P", "frames", "S_H", "c_h", "p0", "pf", "phase")}
+    while not hand.done:
+        p = hand.step(dt, ctx)
+        p0, pf = hand.line
+        for key, val in (("P", p), ("frames", mocap.measure(p)), ("c_h", hand.c_h), ("p0", p0), ("pf", pf),
+                         ("S_H", human_progress(p, p0, pf, hand.c_h, params.task.h)), ("phase", hand.phase)):
+            out[key].append(val)
+    return {k: (v if k == "frames" else np.array(v)) for k, v in out.items()}
+
+
+def s_h_forecast_errors(run: dict, params: Params = DEFAULT, N: int | None = None, every: int | None = None,
+                        start: int = 100) -> dict:
+    """Errors of three S_H forecasts over the MPC horizon on one :func:`hand_run`.
+
+    At every MPC tick (``every`` frames, default T_mpc / T_mocap) after ``start``, eq. (14) is
+    applied on the current reference line to (a) the RLS forecast of eq. (19), (b) a constant-
+    velocity forecast from the estimator's state and (c) the held position (S_H stays), and
+    compared with the true S_H ``m·every`` frames later, m = 1..N. Returns ``err`` {name: (K, N)}
+    signed errors in products and ``reach`` (K,) whether the hand is reaching at the tick.
+    """
+    from .progress import human_progress_forecast
+
+    N = params.mpc.N if N is None else int(N)
+    every = int(round(params.control.Ts_mpc * params.mocap.rate)) if every is None else int(every)
+    h, Ts = params.task.h, 1.0 / params.mocap.rate
+    rls = HandRLS(params, Ts)
+    K = len(run["P"])
+    err, reach = {"rls": [], "constant velocity": [], "hold": []}, []
+    for k, z in enumerate(run["frames"]):
+        rls.update(z)
+        if k < start or (k - start) % every or k + N * every >= K or rls.position is None:
+            continue
+        truth = run["S_H"][k + every:k + N * every + 1:every]
+        p0, pf, c_h = run["p0"][k], run["pf"][k], int(run["c_h"][k])
+        fc = {"rls": rls.forecast(N, every),
+              "constant velocity": constant_velocity_forecast(rls.position, rls.measured_velocity, N, Ts * every),
+              "hold": np.tile(rls.position, (N, 1))}
+        for name, P in fc.items():
+            err[name].append(human_progress_forecast(P, p0, pf, c_h, h) - truth)
+        reach.append(run["phase"][k] in ("reach_out", "reach_back"))
+    return {"err": {k: np.array(v) for k, v in err.items()}, "reach": np.array(reach)}
+
+
+def forecast_rmse(participants, params: Params = DEFAULT, seed: int = 0) -> "pd.DataFrame":
+    """RMSE of the three S_H forecasts of :func:`s_h_forecast_errors` per participant, during
+    reaches and overall (products, over all horizon steps), one :func:`hand_run` each."""
+    import pandas as pd
+
+    rows = []
+    for p, ss in zip(participants, np.random.SeedSequence(seed).spawn(len(participants))):
+        res = s_h_forecast_errors(hand_run(p, params, int(ss.generate_state(1)[0])), params)
+        for name, e in res["err"].items():
+            rows.append({"participant": p.index, "forecast": name,
+                         "rmse_reach": float(np.sqrt(np.mean(e[res["reach"]] ** 2))),
+                         "rmse_all": float(np.sqrt(np.mean(e ** 2)))})
+    return pd.DataFrame(rows)

@@ -93,14 +93,14 @@ class _Events:
 
 
 class _HandTracker:
-    """Motion capture + RLS, with the fault injection and the 'tracking lost' rule."""
+    """Motion capture + hand-velocity filter + RLS, with the fault injection and the 'tracking lost' rule."""
 
     def __init__(self, params: Params, rng: np.random.Generator, faults: Faults, events: _Events):
         from . import human, rls
 
         self.mocap = human.Mocap(params.mocap, rng)
         self.dt = params.control.Ts_clik  # one motion-capture frame per control tick
-        self.rls = rls.HandRLS(params.rls, self.dt)
+        self.rls = rls.HandRLS(params, self.dt)
         self.rng, self.faults, self.events = rng, faults, events
         self.last = None
         self.age = TRACKING_LOST_FRAMES  # no frame yet: the first lost frame reports tracking lost
@@ -153,12 +153,19 @@ class _HandTracker:
         return self.age > TRACKING_LOST_FRAMES
 
     def estimate(self):
-        """Best hand position: the last valid frame bridged by the RLS velocity, or None if lost."""
+        """Best hand position: the last valid frame, bridged over dropped frames by the estimator's
+        prediction (the Kalman filter's, or the RLS model's in the paper-literal mode); None if lost."""
         if self.last is None or self.lost:
             return None
         if self.age == 0:
             return self.last
-        return self.last + self.age * self.rls.velocity * self.dt
+        return self.rls.position
+
+    def velocity_along(self, line: np.ndarray) -> float:
+        """v_h(k) of eq. (21): the measured (filtered) hand velocity along î_h; 0 while the hand is unknown."""
+        if self.estimate() is None:
+            return 0.0
+        return float(line @ self.rls.measured_velocity)
 
 
 class _Robot:
@@ -197,16 +204,32 @@ class _Robot:
         length = self.path.length if self.path is not None else 1.0
         return progress.robot_progress(min(self.s, length), length, self.c_r, self.params.task.r)
 
-    def gains(self, N: int) -> np.ndarray:
-        """Gains of eq. (13) over the MPC horizon (``nmpc.gain_vector``): zero while pausing."""
+    def _planned(self, n: int, T_avg: float) -> tuple[float, float]:
+        """(length, pause at its end) of path number ``n`` (forward when even), chosen as now."""
+        if n == self.c_r and self.phase == "move":
+            key = self.key
+        elif self.trust_paths:
+            key = (path_selection.choose_path_fwd if n % 2 == 0 else path_selection.choose_path_bwd)(T_avg, self.params)
+        else:
+            key = "fwd_efficient" if n % 2 == 0 else "bwd_efficient"
+        task = self.params.task
+        return self.library[key].length, task.t_pick if n % 2 == 0 else task.t_place
+
+    def gains(self, N: int, T_avg: float) -> np.ndarray:
+        """Gains of eq. (13) over the MPC horizon (``nmpc.gain_vector``): zero while pausing; the
+        pause and the next path are the ones Algorithm 2 would take with the trust of now."""
         from . import nmpc
 
         if self.phase == "done":
             return np.zeros(N)
-        pausing = self.phase in ("pick", "place")
-        remaining = self.path.length if pausing else max(self.path.length - self.s, 0.0)
-        return nmpc.gain_vector(self.path.length, remaining, self.params,
-                                pause_left=max(self.pause_left, 0.0) if pausing else 0.0, N=N)
+        n = self.c_r                      # the path under way, or the one that follows this pause
+        length, pause = self._planned(n, T_avg)
+        moving = self.phase == "move"
+        final = n + 1 >= self.total
+        nxt = None if final else self._planned(n + 1, T_avg)[0]
+        return nmpc.gain_vector(length, max(length - self.s, 0.0) if moving else length, self.params,
+                                pause_left=0.0 if moving else max(self.pause_left, 0.0), pause=pause,
+                                next_length=nxt, N=N, final=final)
 
     def part_name(self) -> str:
         from .cell import PARTS
@@ -362,7 +385,7 @@ def run_trial(participant, condition: str, seed: int, params: Params = DEFAULT, 
     rows = []
     n_max = int(round(max_time / c.Ts_clik))
     wall0 = time.perf_counter()
-    S_H = 0.0
+    S_H = v_h = 0.0
     status = "none"
     for k in range(n_max):
         t = k * c.Ts_clik
@@ -388,8 +411,7 @@ def run_trial(participant, condition: str, seed: int, params: Params = DEFAULT, 
 
         if k % per_mpc == 0:
             line = (pf - p0) / max(np.linalg.norm(pf - p0), 1e-9)
-            v_h_along = float(line @ tracker.rls.velocity)
-            tstate.update(S_R, S_H, v, v_h_along, hold_P_R=robot.phase in ("pick", "place"))
+            v_h = tracker.velocity_along(line)       # v_h(k) of eq. (21), measured (filtered)
             if condition == "C1":
                 n_changes = len(wheel.changes)
                 v = wheel.update(t, S_R, S_H, v)
@@ -404,14 +426,14 @@ def run_trial(participant, condition: str, seed: int, params: Params = DEFAULT, 
                     S_H_fc = progress.human_progress_forecast(fc, p0, pf, hand.c_h, params.task.h)
                 if p_hat is None:
                     S_H_fc[:] = S_H
-                g = robot.gains(N)
+                g = robot.gains(N, tstate.T_avg)
                 if faults.mpc_fail_rate and rng_f.random() < faults.mpc_fail_rate:
                     ctrl.fail_next = True
                 if condition == "C2":
                     res = ctrl.solve(S_R, S_H_fc, g)
                 else:
-                    base = fc[0] if p_hat is None else p_hat
-                    vh_fc = np.diff(np.vstack([base, fc]), axis=0) @ line / c.Ts_mpc
+                    # v_h(k) measured, then the forecast's mean speed over each later step
+                    vh_fc = np.zeros(N) if p_hat is None else np.r_[v_h, np.diff(fc, axis=0) @ line / c.Ts_mpc]
                     res = ctrl.solve(S_R, S_H, S_H_fc, vh_fc, tstate.T, tstate.P_R, tstate.P_H, a, b, cc, g)
                     if res.slack > 1e-6 and not slack_ticks_prev:
                         events.add(t, "trust_slack", f"T >= T_min relaxed by {res.slack:.3f}")
@@ -422,6 +444,8 @@ def run_trial(participant, condition: str, seed: int, params: Params = DEFAULT, 
                 if res.fallback:
                     fallbacks += 1
                     events.add(t, "mpc_fallback", res.status)
+            # the trust simulator: P(k+1) from the tick-k quantities and the v(k) just decided
+            tstate.update(S_R, S_H, v, v_h, hold_P_R=robot.phase != "move")
 
         q = cell.arm_q()
         qdot = robot.tick(q, v, stop, tstate.T_avg, t) * faults.qdot_scale  # zero while stopped
@@ -436,7 +460,7 @@ def run_trial(participant, condition: str, seed: int, params: Params = DEFAULT, 
         dist = float(np.linalg.norm(ee - p_true))
         rows.append((t, robot.phase, robot.key, robot.s, S_R, S_H, v, float(np.linalg.norm(sent)),
                      *ee, *p_true, *(p_hat if p_hat is not None else p_true), p_hat is not None,
-                     tstate.T, tstate.P_R, tstate.P_H, tstate.T_avg,
+                     tstate.T, tstate.P_R, tstate.P_H, tstate.T_avg, v_h,
                      float(I_S) if p_hat is not None else 0.0, I_E, expr,
                      expr if condition == "C4" else "", stop, dist, robot.c_r, hand.c_h,
                      robot.parts_delivered, hand.phase, status, *q))
@@ -447,7 +471,7 @@ def run_trial(participant, condition: str, seed: int, params: Params = DEFAULT, 
         events.add(t, "timeout", f"trial stopped at max_time = {max_time} s")
     cols = ["t", "robot_phase", "path", "s", "S_R", "S_H", "v", "qdot_norm", "ee_x", "ee_y", "ee_z",
             "hand_x", "hand_y", "hand_z", "hand_est_x", "hand_est_y", "hand_est_z", "tracking",
-            "T", "P_R", "P_H", "T_avg", "I_S", "I_E", "expression", "emotion", "stop", "distance",
+            "T", "P_R", "P_H", "T_avg", "v_h", "I_S", "I_E", "expression", "emotion", "stop", "distance",
             "c_r", "c_h", "parts_delivered", "human_phase", "mpc_status",
             *[f"q_{j}" for j in baxter.JOINT_SUFFIXES]]
     frame = pd.DataFrame(rows, columns=cols)

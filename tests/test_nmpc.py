@@ -288,7 +288,10 @@ def _compare_trust(p, states, v_ref=None, reset=True):
         if reset:
             a.reset(), b.reset()
         ra, rb = a.solve(**st), b.solve(**st)
-        assert (ra.status, ra.fallback) == (rb.status, rb.fallback) == ("optimal", False)
+        # at the 1e-13 tolerance Clarabel may stop at "almost solved" when P_R is held (a flat
+        # optimal face): either status is a solution, and the plans must agree all the same
+        assert ra.status in ("optimal", "optimal_inaccurate") and rb.status in ("optimal", "optimal_inaccurate")
+        assert not ra.fallback and not rb.fallback
         np.testing.assert_allclose(rb.plan, ra.plan, atol=1e-5, rtol=0)
         assert rb.slack == pytest.approx(ra.slack, abs=1e-5)
         for k in ("S_R", "P_R", "P_H", "T"):

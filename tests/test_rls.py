@@ -1,9 +1,10 @@
-"""RLS of eqs. (16)–(19): batch least squares, exact constant-velocity forecast, dropped frames."""
+"""RLS of eqs. (16)–(19): batch least squares, exact constant-velocity forecast, dropped frames;
+the hand-velocity Kalman filter against a numpy one typed by hand."""
 import numpy as np
 import pytest
 
 from hrc.params import DEFAULT, RLSParams
-from hrc.rls import HandRLS, constant_velocity_forecast, regressor
+from hrc.rls import HandRLS, HandVelocityKF, constant_velocity_forecast, regressor, velocity_kf
 
 Ts = 0.01
 
@@ -26,7 +27,7 @@ def test_rls_equals_regularised_batch_least_squares(i, j):
     # RLS from θ(0)=0, F(0)=F0·I minimises Σ|v(k+1) - θᵀΦ(k)|² + |θ|²/F0 exactly
     P = _curved_noisy_track(300)
     F0 = 1e3
-    rls = HandRLS(RLSParams(i=i, j=j, F0=F0), Ts)
+    rls = HandRLS(RLSParams(velocity="difference", i=i, j=j, F0=F0), Ts)
     for p in P:
         rls.update(p)
     first = max(i, j) + 1            # first k whose Φ(k-1) is all measured: k-1 >= max(i, j)
@@ -48,7 +49,7 @@ def test_rls_large_F0_is_min_norm_batch_least_squares():
     # and rounding in the unexcited null direction (variance F0) starts to show (1e-4 at 1e10).
     i, j = 1, 1
     P = _curved_noisy_track(400, seed=3)
-    rls = HandRLS(RLSParams(i=i, j=j, F0=1e6), Ts)
+    rls = HandRLS(RLSParams(velocity="difference", i=i, j=j, F0=1e6), Ts)
     for p in P:
         rls.update(p)
     rows, rhs = [], []
@@ -67,21 +68,21 @@ def test_regressor_matches_hand_written_eq17():
 
 def test_constant_velocity_forecast_exact():
     p0, v = np.array([0.9, 0.1, -0.1]), np.array([0.3, -0.4, 0.1])
-    rls = HandRLS(RLSParams(F0=1e8), Ts)
+    rls = HandRLS(RLSParams(velocity="difference", F0=1e8), Ts)
     for k in range(100):
         rls.update(p0 + k * Ts * v)
     N = 150
     true = p0 + (99 + np.arange(1, N + 1))[:, None] * Ts * v
     np.testing.assert_allclose(rls.forecast(N), true, atol=1e-6)
     np.testing.assert_allclose(rls.forecast(15, every=10), true[9::10], atol=1e-6)
-    np.testing.assert_allclose(rls.velocity, v, atol=1e-6)
+    np.testing.assert_allclose(rls.predicted_velocity, v, atol=1e-6)
     # the baseline is exact here too
     np.testing.assert_allclose(constant_velocity_forecast(p0 + 99 * Ts * v, v, N, Ts), true, atol=1e-12)
 
 
 def test_dropped_frames_no_update_and_forecast_continues():
     p0, v = np.array([0.9, 0.1, -0.1]), np.array([0.2, 0.1, 0.0])
-    rls = HandRLS(RLSParams(F0=1e8), Ts)
+    rls = HandRLS(RLSParams(velocity="difference", F0=1e8), Ts)
     for k in range(80):
         rls.update(p0 + k * Ts * v)
     theta, n = rls.theta, rls.n_updates
@@ -102,7 +103,7 @@ def test_dropped_frames_no_update_and_forecast_continues():
 
 def test_converged_flag():
     p0, v = np.zeros(3), np.array([0.1, 0.0, 0.0])
-    rls = HandRLS(RLSParams(F0=1e3, eps=1e-6), Ts)
+    rls = HandRLS(RLSParams(velocity="difference", F0=1e3, eps=1e-6), Ts)
     assert not rls.converged
     for k in range(3000):
         rls.update(p0 + k * Ts * v)
@@ -113,7 +114,7 @@ def test_forgetting_is_exponentially_weighted_least_squares():
     # with λ < 1, RLS minimises Σ_k λ^(K-k) |v(k+1) - θᵀΦ(k)|² + λ^K |θ|²/F0
     i, j, lam, F0 = 2, 1, 0.98, 1e3
     P = _curved_noisy_track(200, seed=5)
-    rls = HandRLS(RLSParams(i=i, j=j, F0=F0, forgetting=lam), Ts)
+    rls = HandRLS(RLSParams(velocity="difference", i=i, j=j, F0=F0, forgetting=lam), Ts)
     for p in P:
         rls.update(p)
     ks = list(range(max(i, j) + 1, len(P)))
@@ -148,3 +149,95 @@ def test_bad_construction_raises():
         HandRLS(DEFAULT.rls).forecast(3)         # nothing measured yet
     with pytest.raises(ValueError):
         RLSParams(i=0)
+
+
+# --------------------------------------------------------------------------- Kalman velocity
+def _cv_kalman_by_hand(Z, Ts, sa, sz, v0_sd=1.0):
+    """A constant-velocity Kalman filter per axis in plain numpy (Bar-Shalom's DWNA model)."""
+    F = np.array([[1.0, Ts], [0.0, 1.0]])
+    Q = sa ** 2 * np.array([[Ts ** 4 / 4, Ts ** 3 / 2], [Ts ** 3 / 2, Ts ** 2]])
+    H = np.array([[1.0, 0.0]])
+    out = []
+    for ax in range(3):
+        x, P = np.array([Z[0][ax], 0.0]), np.diag([sz ** 2, v0_sd ** 2])
+        est = [x.copy()]
+        for z in Z[1:]:
+            x, P = F @ x, F @ P @ F.T + Q
+            if z is not None:
+                S = H @ P @ H.T + sz ** 2
+                K = P @ H.T / S
+                x = x + (K * (z[ax] - H @ x)).ravel()
+                P = (np.eye(2) - K @ H) @ P
+            est.append(x.copy())
+        out.append(np.array(est))
+    return np.stack(out, axis=2)      # (K, 2, 3): position and velocity per axis
+
+
+def test_velocity_kf_equals_numpy_filter_with_dropped_frames():
+    P = _curved_noisy_track(200, seed=7)
+    Z = [p for p in P]
+    for k in (50, 51, 52, 120):
+        Z[k] = None
+    kf = HandVelocityKF(Ts, accel_sd=4.0, noise=0.002)
+    got = []
+    for z in Z:
+        kf.step(z)
+        got.append(np.r_[kf.position, kf.velocity])
+    ref = _cv_kalman_by_hand(Z, Ts, 4.0, 0.002)
+    np.testing.assert_allclose(np.array(got)[:, :3], ref[:, 0, :], atol=1e-10)
+    np.testing.assert_allclose(np.array(got)[:, 3:], ref[:, 1, :], atol=1e-9)
+
+
+def test_kalman_velocity_tracks_while_differences_are_noise():
+    # a hand moving at 0.3 m/s along x with 2 mm jitter: the filter's velocity is within a few
+    # cm/s, a backward difference is off by ~0.28 m/s (2 mm * sqrt(2) / 10 ms)
+    rng = np.random.default_rng(1)
+    v = np.array([0.3, 0.0, 0.0])
+    Z = [k * Ts * v + 0.002 * rng.standard_normal(3) for k in range(400)]
+    kal, dif = HandRLS(DEFAULT, Ts), HandRLS(RLSParams(velocity="difference"), Ts)
+    ek, ed = [], []
+    for k, z in enumerate(Z):
+        kal.update(z)
+        dif.update(z)
+        if k > 100:
+            ek.append(np.linalg.norm(kal.measured_velocity - v))
+            ed.append(np.linalg.norm(dif.measured_velocity - v))
+    rms_k, rms_d = np.sqrt(np.mean(np.square(ek))), np.sqrt(np.mean(np.square(ed)))
+    # a difference's error is sqrt(2) * 2 mm / 10 ms = 0.283 m/s per axis, 0.49 m/s in 3-D
+    assert rms_d == pytest.approx(np.sqrt(3) * np.sqrt(2) * 0.002 / Ts, rel=0.1)
+    assert rms_k < rms_d / 3
+
+
+def test_kalman_mode_bridges_a_gap_at_constant_velocity():
+    p0, v = np.array([0.9, 0.1, -0.1]), np.array([0.2, 0.1, 0.0])
+    rls = HandRLS(DEFAULT, Ts)
+    for k in range(300):
+        rls.update(p0 + k * Ts * v)
+    n = rls.n_updates
+    for _ in range(5):
+        rls.update(None)
+    assert rls.n_updates == n
+    np.testing.assert_allclose(rls.position, p0 + 304 * Ts * v, atol=1e-4)
+    np.testing.assert_allclose(rls.measured_velocity, v, atol=1e-3)
+
+
+def test_process_noise_is_the_hand_models_peak_acceleration():
+    # minimum jerk: peak acceleration (10/sqrt 3) d / T^2, T = 1.875 d / v (by hand, at mean + 2 sd)
+    from hrc import human
+
+    d = np.linalg.norm(np.subtract(DEFAULT.cell.human_bin, DEFAULT.cell.human_ws))
+    v = DEFAULT.human.peak_speed_mean + 2 * DEFAULT.human.peak_speed_sd
+    T = 1.875 * d / v
+    tau = np.linspace(0, 1, 20001)
+    a_peak = np.max(np.abs(np.gradient(np.gradient(10 * tau**3 - 15 * tau**4 + 6 * tau**5, tau), tau))) * d / T**2
+    assert human.reach_accel_peak(DEFAULT) == pytest.approx(a_peak, rel=1e-3)
+    assert velocity_kf(DEFAULT).accel_sd == pytest.approx(a_peak, rel=1e-3)
+
+
+def test_runaway_forecast_falls_back_to_constant_velocity():
+    rls = HandRLS(RLSParams(velocity="difference", F0=1e8), Ts)
+    for k in range(50):
+        rls.update(np.array([0.01 * k, 0.0, 0.0]))
+    rls.kf.x[:, 0] = [-50.0, 0.0, 1e3, -1e3]           # an absurd, unstable θ̂
+    fc = rls.forecast(15, every=10)
+    assert np.isfinite(fc).all()

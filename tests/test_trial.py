@@ -162,3 +162,79 @@ def test_trial_measures_by_hand():
     m0 = trial._measures(_hand_log(stop0=True), ev, DEFAULT, "C2", None, 0.04, 0.05, True, [], 0, 0, 0)
     assert m0["safety_stops"] == 2 and m0["time_stopped_s"] == pytest.approx(0.04)
     assert m0["wheel_changes"] == 0 and m0["mpc_solve_ms_median"] == 0.0
+
+
+# --------------------------------------------------------------------------- one model of the future
+@pytest.fixture(scope="module")
+def c3(people):
+    return trial.run_trial(people[1], "C3", seed=11)
+
+
+def _mpc_ticks(log, n=100):
+    """(row before, row of) 100 MPC ticks (every 10th row) of a trial log."""
+    ks = np.arange(10, len(log), 10)
+    return [(log.iloc[k - 1], log.iloc[k]) for k in ks[np.linspace(0, len(ks) - 1, n).astype(int)]]
+
+
+def _trust_state(before):
+    from hrc import trust
+
+    st = trust.TrustState(DEFAULT)
+    st.T, st.P_R, st.P_H = float(before["T"]), float(before["P_R"]), float(before["P_H"])
+    return st
+
+
+def test_simulator_step_is_the_mpc_model_on_the_trial_log(c3):
+    """On 100 MPC ticks of a C3 trial, one step of the MPC's model of eqs. (20)-(22)
+    (nmpc.trust_rollout, P_R held where g = 0) from the logged state and the logged v(k), v_h(k)
+    gives the trust and performances the trial's simulator logged, to 1e-9."""
+    from hrc import nmpc
+
+    N = DEFAULT.mpc.N
+    n_held = 0
+    for before, now in _mpc_ticks(c3.log):
+        held = before["robot_phase"] != "move"              # the phase when the tick was decided
+        n_held += held
+        g = np.full(N, 0.01)
+        g[0] = 0.0 if held else 0.01
+        roll = nmpc.trust_rollout(np.full(N, now["v"]), now["S_R"], now["S_H"], np.full(N, now["S_H"]),
+                                  np.full(N, now["v_h"]), before["T"], before["P_R"], before["P_H"],
+                                  DEFAULT.trust.a, DEFAULT.trust.b, DEFAULT.trust.c, g)
+        assert roll["T"][1] == pytest.approx(now["T"], abs=1e-9)
+        assert roll["P_R"][1] == pytest.approx(now["P_R"], abs=1e-9)
+        assert roll["P_H"][1] == pytest.approx(now["P_H"], abs=1e-9)
+    assert 3 <= n_held <= 97                                 # both branches are exercised
+
+
+@pytest.mark.parametrize("backend", ["direct", "cvxpy"])
+def test_mpc_prediction_is_one_simulator_step(c3, backend):
+    """The MPC's predicted T(1), P_R(1), P_H(1) equal TrustState.update on the same inputs (the
+    plan's v(0), the measured v_h(0)), on states taken from a C3 trial, with and without a pause."""
+    from hrc import nmpc
+
+    N, mpc = DEFAULT.mpc.N, nmpc.TrustMPC(DEFAULT, backend=backend)
+    for i, (before, now) in enumerate(_mpc_ticks(c3.log, 20)):
+        g = nmpc.gain_vector(0.5, 0.3, DEFAULT, pause_left=0.5 if i % 2 else 0.0, N=N)
+        S_H = now["S_H"] + 0.01 * np.arange(1, N + 1)
+        vh = np.r_[now["v_h"], np.full(N - 1, 0.2)]
+        res = mpc.solve(now["S_R"], now["S_H"], S_H, vh, before["T"], before["P_R"], before["P_H"],
+                        DEFAULT.trust.a, DEFAULT.trust.b, DEFAULT.trust.c, g)
+        st = _trust_state(before)
+        st.update(now["S_R"], now["S_H"], res.v, now["v_h"], hold_P_R=bool(g[0] == 0))
+        for key, val in (("T", st.T), ("P_R", st.P_R), ("P_H", st.P_H)):
+            assert res.predicted[key][1] == pytest.approx(val, abs=1e-9), key
+
+
+def test_eq21_velocity_tracks_the_true_hand_velocity():
+    """v_h(k) entering eq. (21) against the true along-line hand velocity (central differences
+    of the logged true positions) at the MPC ticks during reaches: correlation >= 0.9."""
+    ws, bn = np.array(DEFAULT.cell.human_ws), np.array(DEFAULT.cell.human_bin)
+    for p in human.population(5, seed=0):                    # participants 0-4 of the default study
+        log = trial.run_trial(p, "C3", seed=11).log
+        P = log[["hand_x", "hand_y", "hand_z"]].to_numpy()
+        V = np.gradient(P, DEFAULT.control.Ts_clik, axis=0)
+        line = np.where((log["c_h"] % 2 == 0).to_numpy()[:, None], bn - ws, ws - bn)
+        v_true = np.sum(V * line / np.linalg.norm(line, axis=1)[:, None], axis=1)
+        at = (np.arange(len(log)) % 10 == 0) & log["human_phase"].isin(["reach_out", "reach_back"]).to_numpy()
+        assert at.sum() > 20
+        assert np.corrcoef(log["v_h"].to_numpy()[at], v_true[at])[0, 1] >= 0.9, p.index
