@@ -229,10 +229,14 @@ class CubicPath:
 
 
 class HandDensity:
-    """A Gaussian kernel density (scipy ``gaussian_kde``, Scott's bandwidth) of pilot hand positions.
+    """Pilot hand positions, with a Gaussian kernel density of them (scipy ``gaussian_kde``, Scott's
+    bandwidth).
 
     The paper fits "appropriate probability distributions" to the hand data of its pilot study
-    (Section III-A, Fig. 4); a kernel density is the assumption-free choice. By default it is fitted
+    (Section III-A, Fig. 4); a kernel density is the assumption-free choice. The kernel draws the
+    contours of Fig. 4 (:meth:`__call__`, :meth:`level_for_mass`, :meth:`mean_density`); the path
+    score that picks the safe via point, :meth:`score`, counts the samples themselves and does not
+    use the kernel. By default the kernel is fitted
     on the table-plane coordinates ``dims=(0, 1)`` (x, y), the top view of Fig. 4: the hand works on
     the table, its height varies by about a centimetre, so a 3-D kernel would be degenerate in z and
     would call a gripper 10 cm above the hand "safe"; the forearm rises above the hand anyway.
@@ -266,10 +270,16 @@ class HandDensity:
         return self._kde(x[:, self.dims].T)
 
     def score(self, path: CubicPath, n: int = 100) -> float:
-        """The hand's probability mass the path passes through: (1/l) ∫ P(|h − p(s)| < radius) ds,
-        the mean over the path of the fraction of pilot hand positions within ``radius`` of the
-        gripper (in the ``dims`` coordinates). It is the chance that a hand caught at a random pilot
-        instant is within reach of the gripper at a random point of the move. Lower is safer."""
+        """The mean over the path of the share of pilot hand samples within ``radius`` of the
+        gripper (in the ``dims`` coordinates), at ``n`` points evenly spaced in arc length:
+        (1/l) ∫ P(|h − p(s)| < radius) ds. It is the chance that a hand caught at a random pilot
+        instant is within reach of the gripper at a random point of the move. It counts samples;
+        the kernel density plays no part.
+
+        It is a mean per metre of path: a detour that adds length far from the hand lowers it
+        without moving the gripper away from the hand where it is close. The exposure per trip
+        at constant speed is ``score(path) * path.length`` (chapter 02 compares the two); the
+        planner (:func:`safe_pois`) minimises the score, as built."""
         d = list(self.dims)
         pts = path.sample(n)[:, d]
         d2 = ((self.samples[None, :, d] - pts[:, None, :]) ** 2).sum(axis=2)
@@ -340,6 +350,11 @@ def safe_pois(params: Params = DEFAULT, density: HandDensity | None = None) -> n
     mean hand position) and above it; the via point kept is the one whose path has the lowest
     :meth:`HandDensity.score`, among those no longer than ``safe_length_ratio`` times the efficient
     path and reachable with the gripper pointing down (sequential IK every 2 cm).
+
+    Because the score is a mean per metre, length added far from the hand lowers it, so the
+    candidate kept tends to be the longest and highest one the limits allow: with the default
+    parameters the via point sits at ``planning.max_rise`` above the path ends and its path just
+    inside ``planning.safe_length_ratio`` (chapter 02 prints both).
     """
     density = pilot_density(params) if density is None else density
     pl = params.planning

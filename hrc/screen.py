@@ -1,10 +1,23 @@
 """The information screen of Fig. 9b (Section IV-F): what the robot tells the worker, tick by tick.
 
 It shows the robot's path velocity ``v``, the human and robot progress ``S_H`` and ``S_R``, the
-computed trust ``T``, the robot's face and the current and next parts. Trust is shown only where
-it steers the robot (C3, C4: the "integrated" conditions that use the trust simulator, Section
-IV-E) and the face only in C4; under manual control (C1) and pHRI (C2) the screen shows ``v``,
-``S_H`` and ``S_R`` (the log still carries the computed T in every condition).
+computed trust ``T`` with the robot and human performances ``P_R`` and ``P_H`` behind it, the
+robot's face and the current and next parts. Per condition:
+
+* C1 (manual): ``v``, ``S_H``, ``S_R``, as the paper says for manual speed control (Section IV-F).
+* C2 (pHRI): the same. The paper does not list C2's screen; we show the states its controller
+  uses, and trust is not one of them (the trust simulator serves the integrated conditions, IV-E).
+  The log still carries the computed T in every condition.
+* C3, C4 (integrated): add ``T``, ``P_R`` and ``P_H``; the paper's discussion (Section VI-C) says
+  the human and robot performances were shown to the participants in C3 and C4.
+* C4 also shows the face.
+
+``v`` is the speed the robot moves at: 0 during a safety stop (the log's ``stop`` column), while the
+log's ``v`` column keeps the speed the MPC (or the wheel) last chose.
+
+The parts (Section V-D) come from the log's ``part_current``/``part_next`` columns when it has
+them, otherwise from ``parts_delivered`` and ``robot_phase`` of a :func:`hrc.trial.run_trial` log
+(:func:`robot_parts`).
 
 * :func:`info_screen` draws one tick of a trial log as a static matplotlib figure.
 * :func:`live_screen` returns an ipywidgets version (a slider over the ticks, or ``update(row)``
@@ -20,12 +33,18 @@ import numpy as np
 
 from . import faces
 from .emotion import EXPRESSIONS
+from .params import DEFAULT, Params
 
 CONDITIONS = ("C1", "C2", "C3", "C4")
 QUANTITIES_PROGRESS = ("v", "S_H", "S_R")
-QUANTITIES = ("v", "S_H", "S_R", "T")
-LABELS = {"v": "robot velocity v", "S_H": "human progress S_H", "S_R": "robot progress S_R", "T": "trust T"}
-COLORS = {"v": "#3182bd", "S_H": "#e6550d", "S_R": "#31a354", "T": "#756bb1"}
+QUANTITIES = ("v", "S_H", "S_R", "T", "P_R", "P_H")
+LABELS = {"v": "robot velocity v", "S_H": "human progress S_H", "S_R": "robot progress S_R", "T": "trust T",
+          "P_R": "robot performance P_R", "P_H": "human performance P_H"}
+COLORS = {"v": "#3182bd", "S_H": "#e6550d", "S_R": "#31a354", "T": "#756bb1", "P_R": "#74c476", "P_H": "#fd8d3c"}
+ROBOT_PARTS = ("i_drive", "switch_row")
+"""The parts the robot fetches, in the order it fetches them for each console (``hrc.cell.PARTS``
+without the face plate, which the worker fetches)."""
+PART_NAMES = {"i_drive": "I-drive", "switch_row": "switch row", "face_plate": "face plate"}
 _STATIC_ENV = ("HRC_STATIC", "PYTEST_CURRENT_TEST", "CI")
 
 
@@ -85,6 +104,19 @@ def _value(row, name: str) -> float:
     return float(row[name])
 
 
+def _stopped(row) -> bool:
+    return "stop" in row.index and bool(row["stop"])
+
+
+def _shown(row, names) -> dict:
+    """The values on the screen: the log's, except ``v`` during a safety stop (log column ``stop``),
+    when the robot stands still whatever speed the MPC last chose; the screen then shows 0."""
+    vals = {n: _value(row, n) for n in names}
+    if _stopped(row) and "v" in vals:
+        vals["v"] = 0.0
+    return vals
+
+
 def _hand(row):
     if all(c in row.index for c in ("hand_x", "hand_y", "hand_z")):
         p = np.array([row["hand_x"], row["hand_y"], row["hand_z"]], dtype=float)
@@ -92,27 +124,53 @@ def _hand(row):
     return None
 
 
-def _parts(row) -> tuple[str, str]:
-    cur = str(row["part_current"]) if "part_current" in row.index else "-"
-    nxt = str(row["part_next"]) if "part_next" in row.index else "-"
-    return cur, nxt
+def robot_parts(parts_delivered: int, robot_phase: str = "move", params: Params = DEFAULT) -> tuple[str, str]:
+    """(current, next) part of the robot after ``parts_delivered`` deliveries, e.g.
+    ``("I-drive, console 1", "switch row, console 1")``; "-" once there is none (all
+    ``N_p * r`` delivered, or ``robot_phase`` "done")."""
+    if isinstance(parts_delivered, bool) or int(parts_delivered) != parts_delivered or parts_delivered < 0:
+        raise ValueError(f"parts_delivered = {parts_delivered!r} is invalid: must be an integer >= 0")
+    total = params.task.N_p * params.task.r
+
+    def name(k):
+        if k >= total:
+            return "-"
+        kind = ROBOT_PARTS[k % len(ROBOT_PARTS)]
+        return f"{PART_NAMES[kind]}, console {k // len(ROBOT_PARTS) + 1}"
+
+    k = int(parts_delivered)
+    if robot_phase == "done" or k >= total:
+        return "-", "-"
+    return name(k), name(k + 1)
 
 
-def info_screen(log, k: int | None = None, t: float | None = None, condition: str = "C4", fig=None):
+def _parts(row, params: Params = DEFAULT) -> tuple[str, str]:
+    if "part_current" in row.index or "part_next" in row.index:
+        cur = str(row["part_current"]) if "part_current" in row.index else "-"
+        nxt = str(row["part_next"]) if "part_next" in row.index else "-"
+        return cur, nxt
+    if "parts_delivered" in row.index:
+        return robot_parts(int(row["parts_delivered"]), str(row.get("robot_phase", "move")), params)
+    return "-", "-"
+
+
+def info_screen(log, k: int | None = None, t: float | None = None, condition: str = "C4", fig=None,
+                params: Params = DEFAULT):
     """The information screen of Fig. 9b for one tick of ``log``, as a matplotlib ``Figure``.
 
-    Needs columns ``v``, ``S_H``, ``S_R`` (and ``T`` in C3 and C4, ``emotion`` in C4);
-    uses ``hand_x/y/z`` for the eyes and ``part_current``/``part_next`` when present.
+    Needs columns ``v``, ``S_H``, ``S_R`` (and ``T``, ``P_R``, ``P_H`` in C3 and C4, ``emotion`` in
+    C4); uses ``hand_x/y/z`` for the eyes and the parts columns described in the module docstring.
     """
     import matplotlib.pyplot as plt
 
     _check_condition(condition)
     row = row_at(log, k, t)
     names = quantities(condition)
-    vals = {n: _value(row, n) for n in names}
+    vals = _shown(row, names)
     face = shows_face(condition)
     if fig is None:
-        fig = plt.figure(figsize=(9.0, 3.6) if face else (6.0, 3.0))
+        tall = len(names) > 3
+        fig = plt.figure(figsize=(9.5, 4.2 if tall else 3.6) if face else (6.5, 4.2 if tall else 3.0))
     gs = fig.add_gridspec(1, 2 if face else 1, width_ratios=[1.1, 1.0] if face else [1.0])
     ax = fig.add_subplot(gs[0, 0])
     y = np.arange(len(names))[::-1]
@@ -120,14 +178,14 @@ def info_screen(log, k: int | None = None, t: float | None = None, condition: st
     ax.barh(y, [min(max(vals[n], 0.0), 1.0) for n in names], color=[COLORS[n] for n in names], height=0.6)
     for yi, n in zip(y, names):
         ax.text(1.02, yi, f"{vals[n]:.2f}", va="center", fontsize=11)
-    ax.set_yticks(y, [LABELS[n] for n in names])
+    ax.set_yticks(y, [LABELS[n] + (" (stopped)" if n == "v" and _stopped(row) else "") for n in names])
     ax.set_xlim(0, 1.15)
     ax.set_xticks([0, 0.5, 1.0])
     for s in ("top", "right"):
         ax.spines[s].set_visible(False)
     tt = f"t = {float(row['t']):.1f} s" if "t" in row.index else ""
-    cur, nxt = _parts(row)
-    ax.set_title(f"{condition}  {tt}   current part: {cur}   next: {nxt}", fontsize=10, loc="left")
+    cur, nxt = _parts(row, params)
+    ax.set_title(f"{condition}  {tt}\ncurrent part: {cur}   next: {nxt}", fontsize=10, loc="left")
     if face:
         emo = str(row["emotion"]) if "emotion" in row.index else "happy"
         if emo not in EXPRESSIONS:
@@ -143,11 +201,12 @@ def info_screen(log, k: int | None = None, t: float | None = None, condition: st
 class LiveScreen:
     """ipywidgets version of the screen: call :meth:`update` with a log row (dict or Series)."""
 
-    def __init__(self, condition: str = "C4"):
+    def __init__(self, condition: str = "C4", params: Params = DEFAULT):
         import ipywidgets as w
 
         _check_condition(condition)
         self.condition = condition
+        self.params = params
         self.bars = {n: w.FloatProgress(min=0.0, max=1.0, description=n, bar_style="info") for n in quantities(condition)}
         self.labels = {n: w.Label("") for n in self.bars}
         rows = [w.HBox([self.bars[n], self.labels[n]]) for n in self.bars]
@@ -160,11 +219,11 @@ class LiveScreen:
         import pandas as pd
 
         row = pd.Series(row) if not isinstance(row, pd.Series) else row
+        vals = _shown(row, self.bars)
         for n, bar in self.bars.items():
-            v = _value(row, n)
-            bar.value = min(max(v, 0.0), 1.0)
-            self.labels[n].value = f"{v:.2f}"
-        cur, nxt = _parts(row)
+            bar.value = min(max(vals[n], 0.0), 1.0)
+            self.labels[n].value = f"{vals[n]:.2f}" + (" (stopped)" if n == "v" and _stopped(row) else "")
+        cur, nxt = _parts(row, self.params)
         self.parts.value = f"current part: {cur}   next: {nxt}"
         if self.face is not None:
             emo = str(row.get("emotion", "happy"))

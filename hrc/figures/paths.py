@@ -1,7 +1,10 @@
-"""Figures of the paths chapters (02, 03): Fig. 3, Fig. 4, Fig. 5, damping, tracking error.
+"""Figures of the paths chapters (02, 03): Fig. 3, Fig. 4, Fig. 5, the hand exposure along a path,
+damping, tracking error.
 
 Plotting code lives here so the notebooks show only the idea. All plots are top views of Baxter's
-``base`` frame (x ahead, y left) in metres unless said otherwise.
+``base`` frame in metres unless said otherwise, drawn as seen from behind Baxter: x (ahead) points
+up the page and y (Baxter's left) to the left. That is chapter 01's top view (``hrc.figures.cell``,
+x to the right, y up) turned by 90 degrees.
 """
 from __future__ import annotations
 
@@ -52,37 +55,115 @@ def fig3(library: dict, params: Params = DEFAULT, human_lines=None, ax=None):
     return ax
 
 
-def fig4(library: dict, density, params: Params = DEFAULT, masses=(0.5, 0.8, 0.95), ax=None, n_dots=600):
+def fig4(library: dict, density, params: Params = DEFAULT, masses=(0.5, 0.8, 0.95), ax=None, n_dots=600,
+         zoom: float = 0.05):
     """Fig. 4: pilot hand samples (dots), density contours holding ``masses`` of them, and the
-    efficient vs the safe path with their scores."""
-    ax = ax or plt.subplots(figsize=(6, 5))[1]
+    efficient vs the safe path with their scores. Left: the whole cell; right: ``zoom`` m around the
+    worker's place point, where most samples lie. Each contour has its own line style, named in the
+    legend.
+
+    The kernel density only draws the contours; the scores are :meth:`hrc.paths.HandDensity.score`,
+    which counts pilot samples within ``density.radius`` of the path. Returns the two axes."""
+    if ax is None:
+        fig, ax = plt.subplots(1, 2, figsize=(12, 4.4), gridspec_kw={"width_ratios": [1.6, 1]})
+    fig = ax[0].figure
     x = density.samples
+    c = params.cell
     pick = np.linspace(0, len(x) - 1, min(n_dots, len(x))).astype(int)
-    ax.plot(x[pick, 1], x[pick, 0], ".", color="0.5", ms=2, label="pilot hand positions")
-    lo = np.minimum(x.min(axis=0), np.r_[params.cell.robot_bin]) - 0.1
-    hi = np.maximum(x.max(axis=0), np.r_[params.cell.robot_bin]) + 0.1
-    gx, gy = np.meshgrid(np.linspace(lo[0], hi[0], 120), np.linspace(lo[1], hi[1], 120), indexing="ij")
-    pts = np.c_[gx.ravel(), gy.ravel(), np.full(gx.size, x[:, 2].mean())]
-    f = density(pts).reshape(gx.shape)
-    levels = sorted(density.level_for_mass(m) for m in masses)
-    cs = ax.contour(gy, gx, f, levels=levels, colors=RED, linewidths=1)
-    fmt = {lev: f"{int(round(100 * m))} %" for lev, m in zip(levels, sorted(masses, reverse=True))}
-    ax.clabel(cs, fmt=fmt, fontsize=7)
-    for name in ("fwd_efficient", "fwd_safe"):
-        p = library[name]
-        q = p.sample(200)
-        ax.plot(q[:, 1], q[:, 0], color=GREEN, ls="-" if "efficient" in name else "--", lw=2,
-                label=f"{name[4:]}: score {density.score(p):.4f}")
-    _cell_marks(ax, params)
-    _top(ax)
-    ax.legend(fontsize=8, loc="best")
-    ax.set_title("Fig. 4: hand density and the two robot paths")
+    styles = ("-", "--", ":", "-.")
+    levels = {m: density.level_for_mass(m) for m in sorted(masses)}
+    lo = np.minimum(x.min(axis=0), np.r_[c.robot_bin]) - 0.1
+    hi = np.maximum(x.max(axis=0), np.r_[c.robot_bin]) + 0.1
+    hw = np.asarray(c.human_ws, float)
+    grids = ((lo[0], hi[0], lo[1], hi[1]), (hw[0] - zoom, hw[0] + zoom, hw[1] - zoom, hw[1] + zoom))
+    for k, (a, (x0, x1, y0, y1)) in enumerate(zip(ax, grids)):
+        gx, gy = np.meshgrid(np.linspace(x0, x1, 200), np.linspace(y0, y1, 200), indexing="ij")
+        f = density(np.c_[gx.ravel(), gy.ravel(), np.full(gx.size, x[:, 2].mean())]).reshape(gx.shape)
+        a.plot(x[pick, 1], x[pick, 0], ".", color="0.5", ms=2, label="pilot hand positions" if k == 0 else None)
+        for i, (m, lev) in enumerate(levels.items()):
+            ls = styles[i % len(styles)]
+            a.contour(gy, gx, f, levels=[lev], colors=RED, linewidths=1.2, linestyles=ls)
+            if k == 0:
+                a.plot([], [], color=RED, ls=ls, lw=1.2, label=f"contour holding {100 * m:.0f} % of the samples")
+        for name in ("fwd_efficient", "fwd_safe"):
+            p = library[name]
+            q = p.sample(300)
+            a.plot(q[:, 1], q[:, 0], color=GREEN, ls="-" if "efficient" in name else "--", lw=2,
+                   label=f"{name[4:]} path: score {density.score(p):.4f}" if k == 0 else None)
+        _top(a)
+    _cell_marks(ax[0], params)
+    ax[1].plot(hw[1], hw[0], "+", color="k", ms=10)
+    ax[1].annotate("human workspace", (hw[1], hw[0]), textcoords="offset points", xytext=(6, -12), fontsize=8)
+    ax[1].set_xlim(hw[1] + zoom, hw[1] - zoom)                # y still grows to the left
+    ax[1].set_ylim(hw[0] - zoom, hw[0] + zoom)
+    ax[0].set_title("Fig. 4: hand density and the two robot paths")
+    ax[1].set_title(f"{100 * zoom:.0f} cm around the human workspace")
+    fig.legend(loc="lower center", ncol=3, fontsize=8, bbox_to_anchor=(0.5, -0.08), frameon=False)
     return ax
+
+
+def reach_profile(density, path, n: int = 2000):
+    """(s, f): the fraction f(s) of pilot hand samples within ``density.radius`` of p(s) (in the
+    density's ``dims``), at ``n`` points evenly spaced in arc length. Its mean is
+    :meth:`~hrc.paths.HandDensity.score` (a mean per metre); ``f.mean() * path.length``, the integral
+    of f over the path, is the exposure per trip: proportional to the time a random pilot hand spends
+    within reach of the gripper when the path is driven at constant speed."""
+    d = list(density.dims)
+    s = np.linspace(0.0, path.length, int(n))
+    pts = path.position(s)[:, d]
+    r2 = density.radius ** 2
+    f = np.array([np.mean(((density.samples[:, d] - p) ** 2).sum(axis=1) < r2) for p in pts])
+    return s, f
+
+
+def exposure_plot(library: dict, density, names=("fwd_efficient", "fwd_safe"), ax=None, n: int = 2000):
+    """Left: f(s) of :func:`reach_profile` for each path; right: the exposure accumulated along the
+    path, ∫_0^s f ds (m). Both paths start over the shared workspace, where nearly all of it lies."""
+    if ax is None:
+        fig, ax = plt.subplots(1, 2, figsize=(11, 3.6))
+    for name in names:
+        s, f = reach_profile(density, library[name], n)
+        ls = "-" if "efficient" in name else "--"
+        ax[0].plot(100 * s, f, color=GREEN, ls=ls, label=name[4:])
+        cum = np.r_[0.0, np.cumsum(0.5 * (f[1:] + f[:-1]) * np.diff(s))]
+        ax[1].plot(100 * s, cum, color=GREEN, ls=ls, label=f"{name[4:]}: {cum[-1]:.4f} m in all")
+    ax[0].set_xlabel("s (cm from the shared workspace)")
+    ax[0].set_ylabel(f"share of hand samples within {density.radius:.2f} m")
+    ax[1].set_xlabel("s (cm from the shared workspace)")
+    ax[1].set_ylabel("exposure so far (m)")
+    for a in ax:
+        a.set_xlim(0, 30)
+        a.grid(alpha=0.3)
+        a.legend(fontsize=8)
+    ax[0].set_title("hand within reach, along the path")
+    ax[1].set_title("exposure accumulated along the path")
+    return ax
+
+
+def tracking_summary(log, length: float | None = None, t_start: float = 0.1, s_end: float = 0.01) -> dict:
+    """Distance from the path of one :func:`hrc.kinematics.move_robot` run, split in three windows:
+
+    * ``start``: the first ``t_start`` s, while the joints come up to speed (the first 10 ms step
+      leaves the path by an amount that grows with v);
+    * ``end``: the last ``s_end`` m of arc length, where the arm brakes and may run past the end of
+      the path (the distance to the path is then the distance to its end point);
+    * ``steady``: everything between, the tracking error proper (max and RMS).
+
+    Values in mm; ``length`` defaults to the largest s the run reached."""
+    t, s, e = np.asarray(log.t), np.asarray(log.s), 1e3 * np.asarray(log.error)
+    l = float(s.max()) if length is None else float(length)
+    start, end = t < t_start, s >= l - s_end
+    mid = ~start & ~end
+    pick = lambda m, f: float(f(e[m])) if m.any() else float("nan")
+    return {"duration_s": float(t[-1]), "start_max_mm": pick(start, np.max), "steady_max_mm": pick(mid, np.max),
+            "steady_rms_mm": pick(mid, lambda x: np.sqrt(np.mean(x ** 2))), "end_max_mm": pick(end, np.max),
+            "done": bool(log.done)}
 
 
 def fig5(path, log_ref, log_comp, ax=None, zoom=None):
     """Fig. 5: the path followed with ρ2 = 0 (reference direction only) and with ρ1 = ρ2 = 0.5
-    (compensated); left: top view, right: distance from the path along s."""
+    (compensated); left: top view, right: distance from the path along s (legend: the largest
+    steady-state distance, see :func:`tracking_summary`)."""
     if ax is None:
         fig, ax = plt.subplots(1, 2, figsize=(11, 4))
     pts = path.sample(300)
@@ -96,7 +177,8 @@ def fig5(path, log_ref, log_comp, ax=None, zoom=None):
         ax[0].set_xlim(y1, y0)
         ax[0].set_ylim(x0, x1)
     for log, col, lab in ((log_ref, "tab:orange", r"$\rho_2 = 0$"), (log_comp, "tab:blue", r"$\rho_1=\rho_2=0.5$")):
-        ax[1].plot(log.s, 1e3 * log.error, color=col, label=f"{lab}: max {1e3 * log.max_error:.1f} mm")
+        st = tracking_summary(log, path.length)
+        ax[1].plot(log.s, 1e3 * log.error, color=col, label=f"{lab}: steady-state max {st['steady_max_mm']:.2f} mm")
     ax[1].set_xlabel("s (m)")
     ax[1].set_ylabel("distance from the path (mm)")
     ax[1].grid(alpha=0.3)
@@ -120,11 +202,14 @@ def damping_plot(sigmas, lambdas, ax=None):
     return ax
 
 
-def tracking_plot(logs: dict, ax=None):
-    """Distance from the path vs time for several runs of Algorithm 1 (``{label: MoveLog}``)."""
+def tracking_plot(logs: dict, ax=None, t_start: float = 0.1):
+    """Distance from the path vs time for several runs of Algorithm 1 (``{label: MoveLog}``); the
+    start window of :func:`tracking_summary` is shaded, the legend gives each steady-state max."""
     ax = ax or plt.subplots(figsize=(7, 4))[1]
     for label, log in logs.items():
-        ax.plot(log.t, 1e3 * log.error, label=f"{label}: max {1e3 * log.max_error:.2f} mm")
+        st = tracking_summary(log, t_start=t_start)
+        ax.plot(log.t, 1e3 * log.error, label=f"{label}: steady-state max {st['steady_max_mm']:.2f} mm")
+    ax.axvspan(0, t_start, color="0.9", zorder=0)
     ax.set_xlabel("t (s)")
     ax.set_ylabel("distance from the path (mm)")
     ax.grid(alpha=0.3)
