@@ -201,7 +201,15 @@ def mpc_timings(horizons=(10, 15, 20), n_states: int | None = 100, methods=None,
     Each controller is built once and warmed by one solve; the inputs are then solved in the
     order of the trial (``repeat`` times), so the SCP of eq. (23) starts from the previous plan
     as in the loop.  One row per problem x N x method: median, p95, both as a fraction of the
-    100 ms period, the largest deviation of the plan from the reference and the fallbacks."""
+    100 ms period, the largest deviation of the plan from the reference and the fallbacks.
+
+    ``max_dev`` is the largest absolute difference, over all solved ticks and all N entries of
+    the plan, between the method's planned speeds v (normalised, in [0, 1]) and those of
+    cvxpy + Clarabel on the same inputs (0 on the reference's own row).  ``fallbacks`` counts the
+    solves reported as ``MPCResult.fallback``: a failure (exception, NaN, a status other than
+    optimal) after which the controller used its previous plan shifted by one step.  The direct
+    eq. (15) path's hand-over to OSQP when its active set does not settle is not a fallback;
+    do-mpc's solves are not checked, so its row always shows 0."""
     methods = list(methods or ("cvxpy+clarabel", "cvxpy+osqp", "direct", "do-mpc"))
     rows = []
     for problem in ("eq15", "eq23"):
@@ -334,7 +342,11 @@ def trial_profile(condition: str = "C3", participant: int = 0, seed: int = 0, pa
     simulated time, the wall time without the profiler, the real-time factor (simulated s per
     wall s), the MPC backend and the median solve; ``table`` the profiled self time grouped by
     the module it is spent for (physics, CLIK, MPC, RLS, logging, ...; numpy and builtins are
-    charged to their caller), with shares of the profiled total."""
+    charged to their caller), with shares of the profiled total.
+
+    The two come from two runs of the same trial: the wall time from a plain run, the table from
+    a second run under cProfile, whose per-call overhead makes it slower.  So the self times add
+    up to more than ``wall_s``; the shares are what to read."""
     from hrc import human, trial
 
     part = human.population(3, 0)[participant]
