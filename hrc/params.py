@@ -120,9 +120,9 @@ class MPCParams:
     """The pHRI MPC of eq. (15) and the trust-constrained MPC of eq. (23)."""
 
     N: int = _f(15, "chosen: 1.5 s of look-ahead at 10 Hz, about two reaches of the hand or one robot path at full speed", "N")
-    Q: float = _f(1.0, "paper (Section IV-A): Q and R weighted equally", "Q")
+    Q: float = _f(1.0, "paper (Section IV-A) asks for equal Q and R; here Q weighs the progress gap in units of S_scale, so its effective weight on the unscaled gap is Q / S_scale^2 = 400 R", "Q")
     R: float = _f(1.0, "paper (Section IV-A)", "R")
-    S_scale: float = _f(0.05, "chosen: the progress gap is weighed in units of 0.05 (a fifth of one path at r = 2), so equal Q and R have equal effect (Section IV-A)", "S_scale")
+    S_scale: float = _f(0.05, "chosen: the progress gap is weighed in units of 0.05 (a fifth of one path at r = 2); the paper-literal Q = R on the unscaled gap (S_scale = 1) lets speed win and the robot does not synchronise (chapter 04)", "S_scale")
     W: float = _f(1.0, "chosen: trust weighted like progress and speed", "W")
     v_bar_R: float = _f(1.0, "paper (Section IV-A): normalised maximal path velocity", "v_bar_R")
     T_min: float = _f(0.55, "chosen: below the trust of a lagging but moving robot", "T_min")

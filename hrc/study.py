@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import concurrent.futures as cf
+import dataclasses
 import itertools
 import json
 import math
@@ -38,8 +39,10 @@ from .stats import ASSETS, CONDITIONS, load_paper
 MODEL_PATH = ASSETS / "response_model.json"
 STUDY_PATH = ASSETS / "study_default.csv"
 REFIT_COMMAND = "python -m hrc.study calibrate --save-study assets/study_default.csv"
-N_TRAINING = 8
-"""Products in the training block (chosen: enough reports to identify 3 coefficients, eq. (20))."""
+N_TRAINING = 64
+"""Products in the training block (chosen: at the default report noise the population's median
+absolute error of b and c is then about 0.018, a quarter of b and c themselves, and of a about
+0.03; with 8 products it is about 0.06, as large as b and c; chapter 06 shows the curve)."""
 
 
 # --------------------------------------------------------------------------- design
@@ -428,13 +431,15 @@ def _run_one(task: tuple) -> dict:
     return dict(res.measures)
 
 
-def _training(participant, ss: np.random.SeedSequence, params: Params) -> tuple[float, float, float]:
-    """Training block: simulated per-product trust reports from the participant's true eq. (20),
-    then a, b, c identified by bounded least squares (hrc.trust)."""
+def training(participant, ss: np.random.SeedSequence, params: Params = DEFAULT) -> tuple[tuple[float, float, float], float]:
+    """Training block of ``N_TRAINING`` products: simulated per-product trust reports from the
+    participant's true eq. (20), then (a, b, c) identified inside the model's domain and the
+    participant's T_min (``hrc.trust.identify``, ``hrc.trust.individual_T_min``)."""
     from . import trust
 
     rep = trust.simulate_reports(participant, N_TRAINING, np.random.default_rng(ss), params=params)
-    return trust.identify(rep["T_report"], rep["P_R"], rep["P_H"], method="constrained").abc
+    abc = trust.identify(rep["T_report"], rep["P_R"], rep["P_H"], method="constrained").abc
+    return abc, trust.individual_T_min(abc, rep["P_R"], rep["P_H"], params)
 
 
 def run_study(n_participants: int = 20, seed: int = 0, executor: cf.Executor | None = None, workers: int = 2,
@@ -480,12 +485,14 @@ def run_study(n_participants: int = 20, seed: int = 0, executor: cf.Executor | N
     tasks, meta = [], []
     for i, (p, order, ss) in enumerate(zip(people, orders, ss_people)):
         s_train, s_trials = ss.spawn(2)
-        coeffs = _training(p, s_train, params)
+        coeffs, T_min = training(p, s_train, params)
+        p_params = dataclasses.replace(params, mpc=dataclasses.replace(params.mpc, T_min=T_min))
         trial_seeds = [int(x) for x in s_trials.generate_state(len(CONDITIONS))]
         for pos, c in enumerate(order):
-            tasks.append((trial_fn, p, c, trial_seeds[pos], params, coeffs))
+            tasks.append((trial_fn, p, c, trial_seeds[pos], p_params, coeffs))
             meta.append({"participant": i, "condition": c, "order": pos + 1, "sequence": "-".join(order),
                          "trial_seed": trial_seeds[pos], "a_hat": coeffs[0], "b_hat": coeffs[1], "c_hat": coeffs[2],
+                         "T_min": T_min,
                          "wheel_style": getattr(p, "wheel_style", "")})
 
     from tqdm.auto import tqdm

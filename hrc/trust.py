@@ -389,6 +389,23 @@ def _design(reports, P_R_mean, P_H_mean):
     return T, PR, PH, np.column_stack([T[:-1], PR[:-1], PH[:-1]]), T[1:]
 
 
+def _domain_least_squares(X: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """min |X θ - y|^2 s.t. θ >= 0, sum θ <= 1, θ_a <= 1 - 1e-6 (cvxpy, Clarabel)."""
+    import cvxpy as cp
+
+    th = cp.Variable(3)
+    prob = cp.Problem(cp.Minimize(cp.sum_squares(X @ th - y)), [th >= 0, cp.sum(th) <= 1, th[0] <= 1 - 1e-6])
+    prob.solve(solver=cp.CLARABEL, tol_gap_abs=1e-12, tol_gap_rel=1e-12, tol_feas=1e-12)
+    if th.value is None or prob.status not in ("optimal", "optimal_inaccurate"):
+        raise ValueError(f"the constrained trust fit failed: {prob.status}")
+    # snap the solver's round-off (~1e-10) onto the bounds it reached
+    theta = np.asarray(th.value, dtype=float)
+    theta[theta < 1e-9] = 0.0
+    theta[0] = min(theta[0], 1 - 1e-6)
+    total = theta.sum()
+    return theta / total if total > 1.0 else theta
+
+
 def identify(reports, P_R_mean, P_H_mean, method: str = "ols") -> TrustFit:
     """Fit a, b, c of eq. (20) to per-product reports (in [0, 1]) and mean performances.
 
@@ -398,8 +415,9 @@ def identify(reports, P_R_mean, P_H_mean, method: str = "ols") -> TrustFit:
       fitted by conditional maximum likelihood, i.e. OLS given the first report: it agrees with
       ``"ols"`` to rounding. (SARIMAX would instead fit a regression with AR *errors* by exact
       likelihood, a different model, so it is not used.)
-    - ``"constrained"``: box-constrained least squares (``scipy.optimize.lsq_linear``) with
-      a, b, c >= 0 and a <= 1 - 1e-6, the physically meaningful region (stable, monotone trust).
+    - ``"constrained"``: least squares inside the model's domain, a, b, c >= 0 and
+      a + b + c <= 1 (with a <= 1 - 1e-6): trust stays in [0, 1] whenever the performances do,
+      and is stable and monotone in them. A convex QP, solved with cvxpy and Clarabel.
     """
     T, PR, PH, X, y = _design(reports, P_R_mean, P_H_mean)
     if method in ("ols", "arx", "constrained") and np.linalg.matrix_rank(X) < 3:
@@ -415,19 +433,7 @@ def identify(reports, P_R_mean, P_H_mean, method: str = "ols") -> TrustFit:
         res = AutoReg(T, lags=1, trend="n", exog=exog).fit()
         theta = np.asarray(res.params)  # order: lag 1, exog 1, exog 2
     elif method == "constrained":
-        from scipy.optimize import lsq_linear
-
-        lo, hi = np.zeros(3), np.array([1 - 1e-6, np.inf, np.inf])
-        theta = raw = np.clip(lsq_linear(X, y, bounds=(lo, hi), tol=1e-12).x, lo, hi)
-        # polish: pin the active bounds exactly and solve least squares for the free coefficients
-        at_lo, at_hi = theta <= lo + 1e-9, theta >= hi - 1e-9
-        theta = np.where(at_lo, lo, np.where(at_hi, hi, theta))
-        free = ~(at_lo | at_hi)
-        if free.any():
-            r = y - X[:, ~free] @ theta[~free]
-            theta[free] = np.linalg.lstsq(X[:, free], r, rcond=None)[0]
-        if np.any(theta < lo) or np.any(theta > hi):
-            theta = raw
+        theta = _domain_least_squares(X, y)
     else:
         raise ValueError(f"method = {method!r} is invalid: must be 'ols', 'arx' or 'constrained'")
     resid = y - X @ theta
@@ -435,9 +441,65 @@ def identify(reports, P_R_mean, P_H_mean, method: str = "ols") -> TrustFit:
                     float(np.sqrt(resid @ resid / max(y.size - 3, 1))))
 
 
+T_MIN_QUANTILE = 0.1
+"""Quantile of the training block's steady-state trust that sets a participant's T_min (chosen)."""
+
+
+def individual_T_min(abc, P_R_train, P_H_train, params: Params = DEFAULT, q: float = T_MIN_QUANTILE) -> float:
+    """T_min of eq. (23) for one participant, from their training block (Section IV-C).
+
+    With the identified (a, b, c), each training product's performances give the trust the
+    participant would settle at if the robot kept behaving so: T*_j = (b P_R,j + c P_H,j)/(1 - a)
+    (eq. (20) in steady state). The rule (chosen; the paper sets T_min per individual from task
+    specifications and preferences, without a formula): T_min is the ``q`` quantile of the T*_j,
+    the trust of the worst tenth of the behaviours the participant accepted in training, capped
+    at the population default ``params.mpc.T_min``. It lies below the trust the participant can
+    reach, so the constraint is feasible for every participant.
+    """
+    a, b, c = (float(x) for x in abc)
+    for name, val in (("a", a), ("b", b), ("c", c)):
+        if not (math.isfinite(val) and val >= 0):
+            raise ValueError(f"{name} = {val!r} is invalid: must be a finite number >= 0")
+    if not (a < 1 and a + b + c <= 1 + 1e-9):
+        raise ValueError(f"(a, b, c) = {(a, b, c)} is invalid: need a < 1 and a + b + c <= 1")
+    if not (isinstance(q, (int, float)) and 0 < q < 1):
+        raise ValueError(f"q = {q!r} is invalid: must lie in (0, 1)")
+    PR, PH = _arr(P_R_train, "P_R_train"), _arr(P_H_train, "P_H_train")
+    if PR.ndim != 1 or PR.shape != PH.shape or PR.size < 1:
+        raise ValueError("P_R_train and P_H_train must be 1-D, non-empty and of the same length")
+    steady = (b * PR + c * PH) / (1.0 - a)
+    return float(min(np.quantile(steady, q), params.mpc.T_min))
+
+
+def population_recovery(participants, n_trials_list, seed: int = 0, method: str = "constrained",
+                        params: Params = DEFAULT):
+    """Median over ``participants`` of |estimate - truth| of a, b, c after one training block of
+    each length in ``n_trials_list`` (each participant and length its own stream of ``seed``).
+    Also the share of fits with b or c at 0, and the median of b and c themselves for scale."""
+    import pandas as pd
+
+    people = list(participants)
+    rows = []
+    for n, ss_n in zip(n_trials_list, np.random.SeedSequence(seed).spawn(len(n_trials_list))):
+        err, zero = [], 0
+        for p, ss in zip(people, ss_n.spawn(len(people))):
+            d = simulate_reports(p, int(n), np.random.default_rng(ss), params=params)
+            est = np.array(identify(d.T_report, d.P_R, d.P_H, method).abc)
+            err.append(np.abs(est - np.array(_abc(p))))
+            zero += bool(min(est[1], est[2]) <= 1e-9)
+        med = np.median(np.array(err), axis=0)
+        rows.append({"n_trials": int(n), "median_err_a": med[0], "median_err_b": med[1], "median_err_c": med[2],
+                     "share_b_or_c_zero": zero / len(people)})
+    out = pd.DataFrame(rows)
+    out.attrs["median_b"] = float(np.median([_abc(p)[1] for p in people]))
+    out.attrs["median_c"] = float(np.median([_abc(p)[2] for p in people]))
+    return out
+
+
 def identification_error(participant, n_trials_list, n_rep: int, rng: np.random.Generator,
                          method: str = "ols", **kw):
-    """Mean and spread of |estimate - truth| of a, b, c over ``n_rep`` synthetic training blocks."""
+    """Mean |estimate - truth| of a, b, c over ``n_rep`` synthetic training blocks per length, and
+    ``err_max_median``: the median over blocks of the worst of the three errors."""
     import pandas as pd
 
     truth = np.array(_abc(participant))

@@ -168,7 +168,7 @@ def test_ols_matches_normal_equations_and_statsmodels_ols():
 
 
 def test_constrained_fit_respects_bounds():
-    # a sequence generated with a negative c: OLS finds it, the constrained fit clips it to 0
+    # a sequence generated with a negative c: OLS finds it, the constrained fit puts it at 0
     rng = np.random.default_rng(5)
     PR, PH = rng.uniform(0.3, 1, 300), rng.uniform(0.3, 1, 300)
     T = np.empty(300)
@@ -178,9 +178,40 @@ def test_constrained_fit_respects_bounds():
     assert identify(T, PR, PH, "ols").c == pytest.approx(-0.1, abs=1e-9)
     f = identify(T, PR, PH, "constrained")
     assert f.c == 0.0 and f.a >= 0 and f.b >= 0 and f.a < 1
-    # with c pinned at 0 the optimum is plain least squares on the two remaining regressors
-    X2 = np.column_stack([T[:-1], PR[:-1]])
-    np.testing.assert_allclose([f.a, f.b], np.linalg.lstsq(X2, T[1:], rcond=None)[0], atol=1e-6)
+    # c pinned at 0 and a + b = 1 active (the data's a + b = 1.1): one free coefficient,
+    # a = argmin |a T + (1 - a) P_R - y|^2, by hand
+    assert f.a + f.b == pytest.approx(1.0, abs=1e-9)
+    u, r = T[:-1] - PR[:-1], T[1:] - PR[:-1]
+    assert f.a == pytest.approx(u @ r / (u @ u), abs=1e-6)
+
+
+def test_constrained_fit_stays_in_the_domain_sum():
+    # coefficients outside the domain (a + b + c = 1.1): the fit lands on the face a + b + c = 1,
+    # where it is least squares with one equality constraint, solved here through its KKT system
+    rng = np.random.default_rng(9)
+    PR, PH = rng.uniform(0.3, 1, 200), rng.uniform(0.3, 1, 200)
+    T = np.empty(200)
+    T[0] = 0.5
+    for j in range(1, 200):
+        T[j] = 0.75 * T[j - 1] + 0.2 * PR[j - 1] + 0.15 * PH[j - 1] + 0.01 * rng.standard_normal()
+    ols = identify(T, PR, PH, "ols")
+    assert sum(ols.abc) > 1.05
+    f = identify(T, PR, PH, "constrained")
+    assert sum(f.abc) == pytest.approx(1.0, abs=1e-9) and min(f.abc) > 0
+    X, y = np.column_stack([T[:-1], PR[:-1], PH[:-1]]), T[1:]
+    K = np.block([[2 * X.T @ X, np.ones((3, 1))], [np.ones((1, 3)), np.zeros((1, 1))]])
+    kkt = np.linalg.solve(K, np.r_[2 * X.T @ y, 1.0])[:3]
+    np.testing.assert_allclose(f.abc, kkt, atol=1e-6)
+
+
+def test_individual_T_min_by_hand():
+    from hrc.trust import individual_T_min
+    PR, PH = np.linspace(0.3, 1.0, 11), np.linspace(0.4, 1.0, 11)
+    steady = (0.1 * PR + 0.1 * PH) / 0.2                        # a = 0.8, b = c = 0.1
+    assert individual_T_min((0.8, 0.1, 0.1), PR, PH) == pytest.approx(np.quantile(steady, 0.1))
+    assert individual_T_min((0.8, 0.1, 0.1), PR + 0.6, PH + 0.6) == DEFAULT.mpc.T_min   # capped
+    with pytest.raises(ValueError, match="a \+ b \+ c"):
+        individual_T_min((0.8, 0.2, 0.1), PR, PH)
 
 
 def test_identification_error_shrinks_with_trials():

@@ -55,24 +55,40 @@ def rls_convergence(t, theta, dtheta, eps=None, axes=None):
     return axes
 
 
-def forecast_errors(horizon_s, err_rls, err_cv, ax=None):
-    """Median and 80 % band (10th to 90th percentile) of forecast error against look-ahead, RLS vs
-    constant velocity."""
+def forecast_errors(horizon_s, errors: dict, ax=None, ylabel="position error [m]"):
+    """Median and 80 % band (10th to 90th percentile) of forecast error against look-ahead, one
+    curve per entry of ``errors`` (name -> (K, N) errors)."""
     ax = _ax(ax)
-    for err, name, c in ((err_rls, "RLS (eq. 19)", "C0"), (err_cv, "constant velocity", "C1")):
-        ax.plot(horizon_s, np.median(err, axis=0), color=c, lw=2, label=name)
+    for j, (name, err) in enumerate(errors.items()):
+        err = np.abs(np.asarray(err))
+        ax.plot(horizon_s, np.median(err, axis=0), color=f"C{j}", lw=2, label=name)
         ax.fill_between(horizon_s, np.percentile(err, 10, axis=0), np.percentile(err, 90, axis=0),
-                        color=c, alpha=0.2)
+                        color=f"C{j}", alpha=0.15)
     ax.set_xlabel("look-ahead [s]")
-    ax.set_ylabel("position error [m]")
+    ax.set_ylabel(ylabel)
     ax.set_ylim(bottom=0)
-    ax.legend()
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    return ax
+
+
+def velocity_estimates(t, v_true, estimates: dict, window=None, ax=None):
+    """The true hand velocity along one axis against estimates of it (name -> (K,) array)."""
+    ax = _ax(ax, (9, 3.2))
+    lo, hi = (0, len(t)) if window is None else window
+    for j, (name, v) in enumerate(estimates.items()):
+        ax.plot(t[lo:hi], np.asarray(v)[lo:hi], color=f"C{j}", lw=0.9, alpha=0.8, label=name)
+    ax.plot(t[lo:hi], np.asarray(v_true)[lo:hi], "k", lw=1.6, label="true")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("velocity [m/s]")
+    ax.legend(fontsize=8, ncol=3)
     ax.grid(alpha=0.3)
     return ax
 
 
 def forecast_snapshot(t, P, frames, k, fc, fc_cv, every, Ts, axis=1, ax=None):
-    """One forecast from frame k on one axis: true hand, mocap frames, RLS and baseline."""
+    """One forecast from frame k on one axis: true hand, mocap frames, RLS and the
+    constant-velocity baseline."""
     ax = _ax(ax)
     P = np.asarray(P)
     lo, hi = max(0, k - 60), min(len(P), k + len(fc) * every + 20)
