@@ -98,7 +98,12 @@ def cmd_study(args) -> int:
     table = stats.reproduction_table(df, paper)
     rates = (study.agreement_rates(df, study.load_model(), paper=paper)
              .pivot(index="decision", columns="measure", values="agree_share").reset_index())
-    report = (stats.to_markdown(table) + "\n## How robust is each questionnaire decision?\n\n"
+    board = stats.scoreboard(table)
+    head = (f"# Paper and package\n\nEmergent decisions (not targeted by any calibration): "
+            f"{board.loc['emergent', 'agree']} of {board.loc['emergent', 'decisions']} as in the paper. "
+            f"Decisions the response model's calibration targets (questionnaire omnibus and sphericity): "
+            f"{board.loc['calibrated', 'agree']} of {board.loc['calibrated', 'decisions']}.\n\n")
+    report = (head + stats.to_markdown(table) + "\n## How robust is each questionnaire decision?\n\n"
               "Share of 200 fresh draws of the answers (same trials) whose decision agrees with the paper "
               "(`hrc.study.agreement_rates`).\n\n" + stats.to_markdown(rates))
     with atomic_dir(args.out) as stage:
@@ -122,6 +127,8 @@ def cmd_calibrate(args) -> int:
         argv += ["--out", str(args.model)]
     if args.save_study is not None:
         argv += ["--save-study", str(args.save_study)]
+    if args.save_fixed is not None:
+        argv += ["--save-fixed", str(args.save_fixed)]
     return study.main(argv)
 
 
@@ -202,7 +209,7 @@ def parser() -> argparse.ArgumentParser:
 
     k = add("calibrate", "run the study's physics and refit the questionnaire response model to the paper "
             "(writes assets/response_model.json unless --model says otherwise)",
-            "python -m hrc calibrate --save-study assets/study_default.csv")
+            "python -m hrc calibrate --save-study assets/study_default.csv --save-fixed assets/study_fixed_order.csv")
     k.add_argument("--participants", type=_int_at_least("--participants", 2, " (an RM-ANOVA needs two)"), default=20,
                    metavar="N", help="number of synthetic participants to fit on: integer >= 2 "
                                      "(an RM-ANOVA needs two)")
@@ -216,6 +223,10 @@ def parser() -> argparse.ArgumentParser:
     k.add_argument("--save-study", type=Path, default=None, metavar="FILE",
                    help="also write the study's trial table as CSV, in an existing folder; "
                         "assets/study_default.csv is the shipped one (default: not written)")
+    k.add_argument("--save-fixed", type=Path, default=None, metavar="FILE",
+                   help="also run the same participants in the fixed order C1, C2, C3, C4 (no counterbalancing) "
+                        "and write that table as CSV; assets/study_fixed_order.csv is the shipped one "
+                        "(default: not run)")
     k.set_defaults(func=cmd_calibrate)
 
     f = add("figures", "write the control-framework diagram (Fig. 8) as PNG",

@@ -41,6 +41,7 @@ class Participant:
     b: float
     c: float
     trust_noise: float     # std of a trust report (per product, on [0, 1])
+    learning_rate: float = 1.0  # Wright's progress ratio of task times: 1 = no practice effect
 
     def __post_init__(self) -> None:
         def bad(name, rule):
@@ -67,6 +68,9 @@ class Participant:
             bad("wheel_start", "must lie in (0, 1]")
         if self.a >= 1:
             bad("a", "must be < 1 (stable trust dynamics, eq. 20)")
+        if isinstance(self.learning_rate, bool) or not isinstance(self.learning_rate, (int, float)) \
+                or not 0.5 <= self.learning_rate <= 1.0:
+            bad("learning_rate", "must lie in [0.5, 1] (1 = no practice effect)")
         if self.wheel_style not in WHEEL_STYLES:
             bad("wheel_style", f"must be one of {WHEEL_STYLES}")
 
@@ -116,8 +120,9 @@ def sample_participant(rng: np.random.Generator, index: int, params: Params = DE
         shrink = (1.0 - a) / (b + c)
         b, c = b * shrink, c * shrink
     noise = max(0.0, rng.normal(hp.trust_noise_mean, 0.3 * hp.trust_noise_mean))
+    lr = float(np.clip(rng.normal(hp.learning_rate_mean, hp.learning_rate_sd), 0.7, 1.0))  # drawn last
     return Participant(int(index), float(peak), cv, float(t_asm), float(dev), att, float(rate), style,
-                       float(start), a, float(b), float(c), float(noise))
+                       float(start), a, float(b), float(c), float(noise), lr)
 
 
 def population(n: int, seed: int, params: Params = DEFAULT) -> list[Participant]:
@@ -150,7 +155,7 @@ def mean_participant(params: Params = DEFAULT) -> Participant:
                        attention=hp.attention_alpha / (hp.attention_alpha + hp.attention_beta),
                        intrusion_rate=hp.intrusion_rate_mean, wheel_style="careful",
                        wheel_start=_quantise(hp.wheel_start_mean, hp.wheel_step), a=tp.a, b=tp.b, c=tp.c,
-                       trust_noise=hp.trust_noise_mean)
+                       trust_noise=hp.trust_noise_mean, learning_rate=hp.learning_rate_mean)
 
 
 # --------------------------------------------------------------------------- hand motion
@@ -188,13 +193,21 @@ class Human:
     a reach goes on, offset, while the hand is pulled back (only the assembly pauses), so a worker
     and a waiting robot can never block each other. ``c_h`` (eq. (14)) counts
     arrivals at the bin and back at the workspace; ``line`` is (p_0, p_f) of the current reference line.
+    The worker practises: every task time is scaled by :attr:`practice`, Wright's learning curve over
+    all products assembled so far (``products_before`` of them before this trial; default: the
+    training block only).
     """
 
-    def __init__(self, participant: Participant, params: Params = DEFAULT, rng: np.random.Generator | None = None):
+    def __init__(self, participant: Participant, params: Params = DEFAULT, rng: np.random.Generator | None = None,
+                 products_before: int | None = None):
         if not isinstance(participant, Participant):
             raise ValueError(f"participant = {participant!r} is invalid: must be a Participant")
         if not isinstance(params, Params):
             raise ValueError(f"params = {params!r} is invalid: must be a Params")
+        n0 = params.task.n_training if products_before is None else products_before
+        if isinstance(n0, bool) or not isinstance(n0, (int, np.integer)) or n0 < 0:
+            raise ValueError(f"products_before = {products_before!r} is invalid: must be an integer >= 0")
+        self.products_before = int(n0)
         self.participant = participant
         self.params = params
         self.rng = _check_rng(rng)
@@ -248,11 +261,20 @@ class Human:
     def position(self) -> np.ndarray:
         return self._nominal + self._offset
 
+    @property
+    def practice(self) -> float:
+        """Wright's learning curve: task times of the product under way relative to the worker's
+        traits, (n / n_ref)^log2(learning rate), n counting every product assembled so far (training
+        included) and n_ref = ``params.task.n_training + 1``, the first product after the training
+        block: the traits describe the worker as they leave it."""
+        n = self.products_before + self.products_done + 1
+        return (n / (self.params.task.n_training + 1)) ** math.log2(self.participant.learning_rate)
+
     def _reach_duration(self, dist: float) -> float:
         p = self.participant
         speed = p.peak_speed * (1.0 + p.speed_cv * self.rng.standard_normal())
         speed = max(speed, 0.5 * self.hp.peak_speed_min)
-        return max(1.875 * dist / speed, 0.1) * self.pace   # minimum jerk peaks at 1.875 · distance / duration
+        return max(1.875 * dist / speed, 0.1) * self.pace * self.practice   # minimum jerk peaks at 1.875 · distance / duration
 
     def _start_phase(self, phase: str) -> None:
         self._phase, self._tau = phase, 0.0
@@ -268,11 +290,11 @@ class Human:
             self._seg = (a, d, via)
             self._T = self._reach_duration(float(np.linalg.norm(d)))
         elif phase == "grasp":
-            self._T = hp.grasp_time * max(0.3, 1.0 + 0.2 * self.rng.standard_normal())
+            self._T = hp.grasp_time * self.practice * max(0.3, 1.0 + 0.2 * self.rng.standard_normal())
         elif phase == "place":
-            self._T = hp.place_time * max(0.3, 1.0 + 0.2 * self.rng.standard_normal())
+            self._T = hp.place_time * self.practice * max(0.3, 1.0 + 0.2 * self.rng.standard_normal())
         elif phase == "assemble":  # one stage per robot part: the I-drive, then the switch row
-            self._T = (self.participant.assembly_time / self.r * self.pace
+            self._T = (self.participant.assembly_time / self.r * self.pace * self.practice
                        * max(0.3, 1.0 + hp.assembly_cv * self.rng.standard_normal()))
         else:  # wait, done: open-ended
             self._T = math.inf

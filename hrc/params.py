@@ -79,10 +79,11 @@ class TaskParams:
     r: int = _f(2, "paper (Section V-D): the robot fetches the I-drive and the switch row", "r")
     t_pick: float = _f(0.8, "chosen: Baxter's gripper closes and lifts in under a second", None, "s")
     t_place: float = _f(0.8, "chosen: same as a pick", None, "s")
+    n_training: int = _f(64, "chosen: products in the training block (Section V-E: until the worker is familiar); at the default report noise the population's median error of the identified b and c is then about a quarter of b and c (chapter 06)", None)
 
     def __post_init__(self) -> None:
         _finite(self)
-        for n in ("N_p", "h", "r"):
+        for n in ("N_p", "h", "r", "n_training"):
             v = getattr(self, n)
             _check(isinstance(v, int) and v >= 1, f"TaskParams.{n}", "must be an integer >= 1", v)
         _nonneg(self, "t_pick", "t_place")
@@ -283,7 +284,7 @@ class HumanParams:
     assembly_time_sd: float = _f(4.0, "chosen: between-worker spread of screwdriver skill (a third of the mean)", None, "s")
     assembly_time_min: float = _f(5.0, "chosen: a fast expert", None, "s")
     assembly_cv: float = _f(0.10, "chosen: product-to-product jitter of the assembly time", None)
-    pace_cv: float = _f(0.25, "chosen: a worker's pace varies by about a quarter from one trial (condition) to the next (practice, fatigue, attention)", None)
+    pace_cv: float = _f(0.25, "chosen: a worker's pace varies by about a quarter from one trial (condition) to the next (fatigue, attention, the day's form; practice is the separate learning curve)", None)
     reach_dev_mean: float = _f(0.04, "chosen: via point a few cm off the straight line (curved reaches)", None, "m")
     reach_dev_sd: float = _f(0.015, "chosen: as the field above", None, "m")
     reach_lift: float = _f(0.05, "chosen: the hand arcs ~5 cm up over the bin's rim mid-reach", None, "m")
@@ -314,6 +315,8 @@ class HumanParams:
     trust_a_sd: float = _f(0.05, "chosen: spread of a around TrustParams.a", None)
     trust_bc_sd: float = _f(0.03, "chosen: spread of b and c around TrustParams.b, .c", None)
     trust_noise_mean: float = _f(0.05, "chosen: noise of a per-product trust report on [0, 1]", None)
+    learning_rate_mean: float = _f(0.85, "chosen: from the literature, not fitted to the paper: learning rate (progress ratio: the time of unit 2n over that of unit n) of Wright's power law; about 0.85 is the usual value for manual assembly work (Yelle 1979, Decision Sciences 10(2); Dutton & Thomas 1984, Academy of Management Review 9(2), whose survey of progress ratios centres near 0.8)", None)
+    learning_rate_sd: float = _f(0.04, "chosen: between-worker spread of the progress ratio, narrower than the spread across firms and tasks in Dutton & Thomas 1984 (mostly 0.7-0.9), since every worker here does the same task", None)
 
     def __post_init__(self) -> None:
         _finite(self)
@@ -331,6 +334,9 @@ class HumanParams:
         _check(self.p_competitive + self.p_distracted <= 1.0, "HumanParams.p_competitive + p_distracted",
                "must be <= 1 (the rest are careful)", self.p_competitive + self.p_distracted)
         _check(self.speed_cv_mean < 0.5, "HumanParams.speed_cv_mean", "must be < 0.5", self.speed_cv_mean)
+        _check(0.5 <= self.learning_rate_mean <= 1.0, "HumanParams.learning_rate_mean",
+               "must lie in [0.5, 1] (1 = no practice effect)", self.learning_rate_mean)
+        _nonneg(self, "learning_rate_sd")
         _check(self.wheel_step <= 1.0, "HumanParams.wheel_step", "must be <= 1 (v is normalised)", self.wheel_step)
 
 

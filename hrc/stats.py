@@ -34,6 +34,13 @@ MEASURES = {
 }
 """The five dependent variables of Section V-B: name -> column of the study table."""
 
+SUBJECTIVE = ("workload", "trust", "usability")
+"""The questionnaire measures, whose condition means, F and epsilon the response model is fitted to."""
+CALIBRATED_DECISIONS = ("omnibus significant", "sphericity violated")
+"""Decisions of a questionnaire measure that follow largely from the calibration: the omnibus test
+(means and MS_error through F are targets) and Mauchly's test (epsilon is a target). Every other
+decision (all of the objective measures', and the questionnaires' post-hoc pairs) is emergent."""
+
 ALPHA = 0.05
 ASSETS = Path(__file__).resolve().parent.parent / "assets"
 SUBJECT, WITHIN = "participant", "condition"
@@ -334,15 +341,17 @@ def reproduction_table(study_df: pd.DataFrame, paper: dict | None = None, alpha:
 
     Columns: measure, quantity, paper, package, test (True for a decision: omnibus significance,
     sphericity, each Bonferroni pair, and for v_avg the 'mean within paper mean +- 2 spread' check),
-    agree (same decision; None for plain numbers). The paper's 'SD' is set beside the package's SE
+    agree (same decision; None for plain numbers), group ('calibrated' or 'emergent' for a
+    decision, see :func:`decision_group`). The paper's 'SD' is set beside the package's SE
     (see the notes in the JSON); the paper's Mauchly df is the printed 2, the package's is 5.
     """
     paper = load_paper() if paper is None else paper
     rows: list[dict] = []
 
     def add(measure, quantity, pv, kv, test=False, agree=None):
+        group = decision_group(measure, quantity) if test else ""
         rows.append({"measure": measure, "quantity": quantity, "paper": pv, "package": kv,
-                     "test": test, "agree": agree})
+                     "test": test, "agree": agree, "group": group})
 
     for name, spec in paper["measures"].items():
         col = spec["column"]
@@ -379,6 +388,23 @@ def reproduction_table(study_df: pd.DataFrame, paper: dict | None = None, alpha:
             add(name, f"Bonferroni {pr[0]}-{pr[1]} significant", ps, bool(r["significant"]), True,
                 ps == bool(r["significant"]))
     return pd.DataFrame(rows)
+
+
+def decision_group(measure: str, quantity: str) -> str:
+    """'calibrated' for a questionnaire's omnibus and sphericity decisions (targets of the response
+    model's fit), 'emergent' for every other decision."""
+    return "calibrated" if measure in SUBJECTIVE and quantity in CALIBRATED_DECISIONS else "emergent"
+
+
+def scoreboard(table: pd.DataFrame) -> pd.DataFrame:
+    """Decisions agreeing with the paper, per group (emergent first: the headline) and in all."""
+    t = table[table["test"]]
+    rows = []
+    for g in ("emergent", "calibrated"):
+        sub = t[t["group"] == g]
+        rows.append({"group": g, "decisions": len(sub), "agree": int(sub["agree"].sum())})
+    rows.append({"group": "all", "decisions": len(t), "agree": int(t["agree"].sum())})
+    return pd.DataFrame(rows).set_index("group")
 
 
 def verdicts(table: pd.DataFrame) -> pd.DataFrame:

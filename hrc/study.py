@@ -7,14 +7,16 @@ What is simulated and what is modelled:
   speed ``v_phys`` behind the normalised v = 1 was chosen so that a typical worker's C2 robot
   runs near the paper's 0.5, because the paper gives v only normalised);
 - questionnaire answers come from a response model: item answers driven by what the participant
-  lived through in that trial plus participant effects and noise, rounded and clipped to each
-  instrument's scale and scored like the instrument. Its coefficients are calibrated to the
-  paper's condition means and second moments (spreads, MS_error, GG epsilon; ``calibrate``) and
-  shipped in ``assets/response_model.json``; ``python -m hrc.study calibrate`` refits them;
+  lived through in that trial (an experience index on the pooled table, ``calibrate``), flags for
+  what was shown (display, faces), participant effects and noise, rounded and clipped to each
+  instrument's scale and scored like the instrument. Its coefficients are fitted to the paper's
+  condition means, F, GG epsilon and mean spread, and shipped in ``assets/response_model.json``;
+  ``REFIT_COMMAND`` refits them; ``calibrate_within`` keeps the earlier "by construction" model;
   ``agreement_rates`` says how often each of the paper's decisions survives a fresh draw.
 
-Design: each participant does a training block (trust reports -> identified a, b, c of eq. (20),
-used by the C3/C4 controllers), then C1..C4 in the order of a Williams balanced Latin square.
+Design: each participant does a training block (trust reports -> identified a, b, c of eq. (20)
+and T_min, used by the C3/C4 controllers), then C1..C4 in the order of a Williams balanced Latin
+square (or a fixed order, for comparison), practising along the way (``hrc.human.Human.practice``).
 """
 from __future__ import annotations
 
@@ -38,11 +40,15 @@ from .stats import ASSETS, CONDITIONS, load_paper
 
 MODEL_PATH = ASSETS / "response_model.json"
 STUDY_PATH = ASSETS / "study_default.csv"
-REFIT_COMMAND = "python -m hrc.study calibrate --save-study assets/study_default.csv"
-N_TRAINING = 64
-"""Products in the training block (chosen: at the default report noise the population's median
-absolute error of b and c is then about 0.018, a quarter of b and c themselves, and of a about
-0.03; with 8 products it is about 0.06, as large as b and c; chapter 06 shows the curve)."""
+REFIT_COMMAND = ("python -m hrc calibrate --save-study assets/study_default.csv "
+                 "--save-fixed assets/study_fixed_order.csv")
+FIXED_PATH = ASSETS / "study_fixed_order.csv"
+N_TRAINING = DEFAULT.task.n_training
+"""Products in the training block (``TaskParams.n_training``, 64: the population's median error of
+the identified b and c is then about a quarter of b and c; chapter 06 shows the curve)."""
+ORDERS = ("williams", "fixed")
+"""Condition orders of ``run_study``: the paper's counterbalanced Williams square, or C1, C2, C3, C4
+for everybody (the bias counterbalancing prevents, for comparison)."""
 
 
 # --------------------------------------------------------------------------- design
@@ -285,9 +291,13 @@ def fit_variances(t: dict, gamma: float, R_z: np.ndarray, item_var: float) -> di
                     "var": dict(zip(CONDITIONS, map(float, np.diag(S))))}}
 
 
-def calibrate(study_features: pd.DataFrame, paper: dict | None = None, share: float = SHARE_EXPERIENCE,
-              refine: int = 6, seed: int = 12345) -> dict:
-    """Fit the response model's coefficients to the paper's Section VI-B numbers (moments).
+def calibrate_within(study_features: pd.DataFrame, paper: dict | None = None, share: float = SHARE_EXPERIENCE,
+                     refine: int = 6, seed: int = 12345) -> dict:
+    """The "by construction" response model (kept for comparison with :func:`calibrate`).
+
+    Experience is standardised *within* each condition, so nothing a controller does can move a
+    condition mean: the flags autonomy (C2-C4), display (C3, C4) and faces (C4) carry every
+    condition effect, and four coefficients meet the paper's four means exactly.
 
     ``study_features`` holds ``participant``, ``condition`` and the trial measures (a balanced study
     table). Per instrument the latent score of participant i in condition c is
@@ -311,7 +321,8 @@ def calibrate(study_features: pd.DataFrame, paper: dict | None = None, share: fl
     scaling = feature_scaling(feat, cond)
     X = _design(feat)
     ci = np.array([CONDITIONS.index(c) for c in cond])
-    model = {"command": REFIT_COMMAND, "share_experience": share, "slope_flag": SLOPE_FLAG, "scaling": scaling,
+    model = {"kind": "within", "command": REFIT_COMMAND, "share_experience": share, "slope_flag": SLOPE_FLAG,
+             "flags": list(FLAGS), "scaling": scaling,
              "experience_weights": EXPERIENCE, "item_noise": ITEM_NOISE, "tlx_offsets": list(TLX_OFFSETS),
              "instruments": {}}
     for name, ins in QUESTIONNAIRES.items():
@@ -332,23 +343,28 @@ def calibrate(study_features: pd.DataFrame, paper: dict | None = None, share: fl
             if it == refine:
                 break
             # simulated means (many fresh draws on the same features) vs the paper: shift the targets
-            sims = np.stack([_answer_scores(name, spec, feat, part, cond, np.random.default_rng([seed, it, r]),
-                                            scaling)[0] for r in range(40)])
+            trial_model = {**model, "instruments": {name: spec}}
+            sims = np.stack([_answer_scores(name, trial_model, feat, part, cond, np.random.default_rng([seed, it, r]))[0]
+                             for r in range(40)])
             got = np.array([sims[:, ci == j].mean() for j in range(len(CONDITIONS))])
             target = target + (t["mean"] - got)
         model["instruments"][name] = spec
     return model
 
 
-def _answer_scores(name: str, spec: dict, feat: pd.DataFrame, part, cond, rng: np.random.Generator,
-                   scaling: dict) -> tuple[np.ndarray, np.ndarray]:
+def _answer_scores(name: str, model: dict, feat: pd.DataFrame, part, cond,
+                   rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     """Item answers and scores of one instrument for every row (participant effects drawn per participant)."""
-    ins = QUESTIONNAIRES[name]
-    b = spec["beta"]
-    X = _design(feat)
-    beta = np.array([b["intercept"]] + [b[f] for f in FLAGS])
+    ins, spec = QUESTIONNAIRES[name], model["instruments"][name]
     cond = np.asarray(cond).astype(str)
-    z = experience_index(feat, name, cond, scaling, spec.get("z_sd"))
+    flags = tuple(model.get("flags", FLAGS))
+    b = spec["beta"]
+    X = np.column_stack([np.ones(len(feat))] + [feat[f].to_numpy(float) for f in flags])
+    beta = np.array([b["intercept"]] + [b[f] for f in flags])
+    if model.get("kind", "within") == "pooled":
+        z = _pooled_raw(feat, name, model["scaling"]) / spec["z_sd"] if spec.get("z_sd") else np.zeros(len(feat))
+    else:
+        z = experience_index(feat, name, cond, model["scaling"], spec.get("z_sd"))
     uniq, inv = np.unique(np.asarray(part).astype(str), return_inverse=True)
     u = rng.normal(0.0, spec["sigma_u"], len(uniq))[inv]
     v = rng.normal(0.0, spec["sigma_v"], len(uniq))[inv] * feat[SLOPE_FLAG].to_numpy(float)
@@ -361,6 +377,145 @@ def _answer_scores(name: str, spec: dict, feat: pd.DataFrame, part, cond, rng: n
         raw[:, idx] = ins.lo + ins.hi - raw[:, idx]
     ans = np.clip(ins.lo + ins.step * np.rint((raw - ins.lo) / ins.step), ins.lo, ins.hi)
     return ins.score(ans), ans
+
+
+# --------------------------------------------------------------------------- the pooled response model
+POOLED_FLAGS = ("display", "faces")
+"""Flags of the pooled model: only what the paper credits to what was *shown*: the trust and
+performance display of C3 and C4 (Section VI-C) and the robot's faces in C4. Manual against
+autonomous speed (C1 against C2) has no flag: it must come from what the worker lived through."""
+
+
+def pooled_scaling(feat: pd.DataFrame) -> dict:
+    """(mean, sd) of every experience feature over the whole table (all conditions pooled)."""
+    used = sorted({f for w in EXPERIENCE.values() for f in w})
+    return {f: (float(feat[f].mean()), float(feat[f].std(ddof=0))) for f in used}
+
+
+def _pooled_raw(feat: pd.DataFrame, name: str, scaling: dict) -> np.ndarray:
+    """sum_f w_f (x_f - mean_f) / sd_f with the pooled (mean, sd) of ``scaling``."""
+    z = np.zeros(len(feat))
+    for f, w in EXPERIENCE[name].items():
+        mu, sd = scaling.get(f, (0.0, 0.0))
+        if sd > 0:
+            z += w * (feat[f].to_numpy(float) - mu) / sd
+    return z
+
+
+def fit_pooled_variances(t: dict, gamma: float, R_z: np.ndarray, item_var: float) -> dict:
+    """sd(u), sd(v) and one common tau of ``latent_covariance`` from three of the paper's second
+    moments: MS_error (through F), the Greenhouse-Geisser epsilon and the mean within-condition
+    variance (scipy ``least_squares`` on log-variances, relative residuals)."""
+    from scipy.optimize import least_squares
+
+    k = len(CONDITIONS)
+
+    def cov(x):
+        su2, sv2, t2 = np.exp(x)
+        return latent_covariance(gamma, R_z, math.sqrt(su2), math.sqrt(sv2), np.full(k, math.sqrt(t2)), item_var)
+
+    def resid(x):
+        S = cov(x)
+        return [ms_error_of(S) / t["ms_error"] - 1.0, gg_epsilon_of(S) / t["epsilon"] - 1.0,
+                float(np.mean(np.diag(S))) / float(np.mean(t["var"])) - 1.0]
+
+    v0 = float(t["var"].mean())
+    r = least_squares(resid, np.log([0.3 * v0, 0.2 * v0, 0.3 * v0]), bounds=(np.log(1e-12 * v0), np.log(10 * v0)),
+                      xtol=1e-14, ftol=1e-14, gtol=1e-14)
+    S = cov(r.x)
+    su2, sv2, t2 = np.exp(r.x)
+    return {"sigma_u": float(math.sqrt(su2)), "sigma_v": float(math.sqrt(sv2)),
+            "tau": dict.fromkeys(CONDITIONS, float(math.sqrt(t2))),
+            "fit": {"ms_error": ms_error_of(S), "epsilon": gg_epsilon_of(S),
+                    "var": dict(zip(CONDITIONS, map(float, np.diag(S))))}}
+
+
+def calibrate(study_features: pd.DataFrame, paper: dict | None = None, share: float = SHARE_EXPERIENCE,
+              refine: int = 6, seed: int = 12345) -> dict:
+    """Fit the pooled response model to the paper's Section VI-B numbers (the shipped model).
+
+    Per instrument the latent score of participant i in condition c is
+        eta = b0 + b_D display + b_F faces + gamma z_ic + u_i + v_i g_c + tau e_ic,
+    z the experience index standardised on the *pooled* table (one set of fixed feature weights,
+    ``EXPERIENCE``, across all conditions), so what a controller does to the trials moves the
+    condition means. gamma^2 = ``share`` x the paper's mean within-condition variance (chosen, not
+    fitted). Fitted: (b0, b_D, b_F) to the four condition means by least squares (three
+    coefficients for four means, so C1 against C2 is a test of the lived experience), and
+    (sd u, sd v, tau) to MS_error = MS_condition / F, epsilon and the mean spread
+    (``fit_pooled_variances``): six coefficients for seven targets. ``refine`` passes of simulated
+    answers correct the mean targets for rounding and clipping. Each instrument's ``mean_fit``
+    holds the model's condition means (simulated) beside the paper's.
+    """
+    paper = load_paper() if paper is None else paper
+    if not 0 <= share < 1:
+        raise ValueError(f"share = {share!r} is invalid: must lie in [0, 1)")
+    feat = features(study_features)
+    part = study_features["participant"].to_numpy()
+    cond = study_features["condition"].astype(str).to_numpy()
+    counts = pd.crosstab(part, cond)
+    if list(counts.columns) != list(CONDITIONS) or not (counts.to_numpy() == 1).all():
+        raise ValueError("calibrate needs a balanced table: every participant once in each of C1..C4")
+    scaling = pooled_scaling(feat)
+    flags = np.array([[float(c in FLAG_CONDITIONS[f]) for f in POOLED_FLAGS] for c in CONDITIONS])
+    Xbar = np.column_stack([np.ones(len(CONDITIONS)), flags])
+    model = {"kind": "pooled", "command": REFIT_COMMAND, "share_experience": share, "slope_flag": SLOPE_FLAG,
+             "flags": list(POOLED_FLAGS), "scaling": scaling, "experience_weights": EXPERIENCE,
+             "item_noise": ITEM_NOISE, "tlx_offsets": list(TLX_OFFSETS), "instruments": {}}
+    for name, ins in QUESTIONNAIRES.items():
+        t = paper_targets(paper, name)
+        raw = _pooled_raw(feat, name, scaling)
+        z_sd = float(raw.std(ddof=0))
+        Zw = _wide(raw / z_sd if z_sd > 0 else np.zeros(len(feat)), part, cond)
+        R_z, zbar = np.cov(Zw, rowvar=False, ddof=0), Zw.mean(axis=0)
+        gamma = math.sqrt(share * t["var"].mean())
+        item_var = (ITEM_NOISE[name] ** 2 + ins.step ** 2 / 12) / ins.n_items
+        spec = {"gamma": gamma, "z_sd": z_sd, **fit_pooled_variances(t, gamma, R_z, item_var)}
+        target = t["mean"].copy()
+        for it in range(refine + 1):
+            beta = np.linalg.lstsq(Xbar, target - gamma * zbar, rcond=None)[0]
+            spec["beta"] = dict(zip(("intercept",) + POOLED_FLAGS, map(float, beta)))
+            trial_model = {**model, "instruments": {name: spec}}
+            sims = np.stack([_answer_scores(name, trial_model, feat, part, cond, np.random.default_rng([seed, it, r]))[0]
+                             for r in range(40)])
+            got = np.array([sims[:, cond == c].mean() for c in CONDITIONS])
+            if it == refine:
+                break
+            target = target + (t["mean"] - got)
+        spec["mean_fit"] = {"paper": dict(zip(CONDITIONS, map(float, t["mean"]))),
+                            "model": dict(zip(CONDITIONS, map(float, got))),
+                            "experience": dict(zip(CONDITIONS, map(float, gamma * zbar)))}
+        model["instruments"][name] = spec
+    return model
+
+
+def effect_decomposition(model: dict, study_df: pd.DataFrame) -> pd.DataFrame:
+    """Each condition's effect against C1 in a pooled model, split into lived experience (one
+    column per feature: gamma / z_sd * w_f * (mean_f,c - mean_f,C1) / sd_f) and the flags
+    (b_f * change of flag f), beside the paper's effect. Latent scale, before rounding."""
+    if model.get("kind") != "pooled":
+        raise ValueError("effect_decomposition needs a pooled model (hrc.study.calibrate)")
+    feat = features(study_df)
+    cond = study_df["condition"].astype(str).to_numpy()
+    means = pd.DataFrame({f: feat[f].to_numpy(float) for f in feat.columns}).groupby(cond).mean()
+    paper = load_paper()
+    rows = []
+    for name, spec in model["instruments"].items():
+        pm = paper["measures"][name]["mean"]
+        for c in CONDITIONS[1:]:
+            row = {"instrument": name, "condition": c, "paper": pm[c] - pm[CONDITIONS[0]]}
+            exp_total = 0.0
+            for f in sorted({g for ws in EXPERIENCE.values() for g in ws}):
+                w = EXPERIENCE[name].get(f, 0.0)
+                mu, sd = model["scaling"][f]
+                part = (spec["gamma"] / spec["z_sd"] * w * (means.loc[c, f] - means.loc[CONDITIONS[0], f]) / sd
+                        if sd > 0 and spec["z_sd"] > 0 else 0.0)
+                row[f"exp: {f}"] = float(part)
+                exp_total += part
+            fl = sum(spec["beta"][f] * (float(c in FLAG_CONDITIONS[f]) - float(CONDITIONS[0] in FLAG_CONDITIONS[f]))
+                     for f in model["flags"])
+            row.update({"experience": float(exp_total), "flags": float(fl), "model": float(exp_total + fl)})
+            rows.append(row)
+    return pd.DataFrame(rows)
 
 
 def load_default_study(path: str | Path | None = None) -> pd.DataFrame:
@@ -408,8 +563,7 @@ def answer_questionnaires(study_df: pd.DataFrame, model: dict, seed) -> tuple[pd
     streams = ss.spawn(len(QUESTIONNAIRES))
     scores, items = {}, []
     for (name, ins), s in zip(QUESTIONNAIRES.items(), streams):
-        sc, ans = _answer_scores(name, model["instruments"][name], feat, part, cond, np.random.default_rng(s),
-                                 model["scaling"])
+        sc, ans = _answer_scores(name, model, feat, part, cond, np.random.default_rng(s))
         scores[ins.column] = sc
         items.append(pd.DataFrame({"row": np.repeat(np.arange(len(feat)), ins.n_items), "instrument": name,
                                    "item": np.tile(np.arange(1, ins.n_items + 1), len(feat)),
@@ -426,25 +580,25 @@ def _default_trial_fn():
 
 def _run_one(task: tuple) -> dict:
     """One trial in a worker: returns the measures (the per-tick log stays in the worker)."""
-    trial_fn, participant, condition, seed, params, coeffs = task
-    res = trial_fn(participant, condition, seed=seed, params=params, trust_coeffs=coeffs)
+    trial_fn, participant, condition, seed, params, coeffs, before = task
+    res = trial_fn(participant, condition, seed=seed, params=params, trust_coeffs=coeffs, products_before=before)
     return dict(res.measures)
 
 
 def training(participant, ss: np.random.SeedSequence, params: Params = DEFAULT) -> tuple[tuple[float, float, float], float]:
-    """Training block of ``N_TRAINING`` products: simulated per-product trust reports from the
+    """Training block of ``params.task.n_training`` products: simulated per-product trust reports from the
     participant's true eq. (20), then (a, b, c) identified inside the model's domain and the
     participant's T_min (``hrc.trust.identify``, ``hrc.trust.individual_T_min``)."""
     from . import trust
 
-    rep = trust.simulate_reports(participant, N_TRAINING, np.random.default_rng(ss), params=params)
+    rep = trust.simulate_reports(participant, params.task.n_training, np.random.default_rng(ss), params=params)
     abc = trust.identify(rep["T_report"], rep["P_R"], rep["P_H"], method="constrained").abc
     return abc, trust.individual_T_min(abc, rep["P_R"], rep["P_H"], params)
 
 
 def run_study(n_participants: int = 20, seed: int = 0, executor: cf.Executor | None = None, workers: int = 2,
               params: Params = DEFAULT, progress: bool = True, trial_fn: Callable | None = None,
-              model: dict | None = None, return_items: bool = False):
+              model: dict | None = None, return_items: bool = False, order: str = "williams"):
     """Run the synthetic study: one row per participant x condition (tidy), sorted.
 
     Participants come from ``hrc.human.population(n, seed)``; every random stream (training,
@@ -453,7 +607,10 @@ def run_study(n_participants: int = 20, seed: int = 0, executor: cf.Executor | N
     Trials run in ``executor`` (any ``concurrent.futures.Executor``, e.g. a dask.distributed
     ``Client.get_executor()``); when None, a ``ProcessPoolExecutor(workers)``, or in this
     process when ``workers == 1``. ``trial_fn`` defaults to ``hrc.trial.run_trial``; ``model`` to
-    the shipped response model. Returns the DataFrame (and the item answers if ``return_items``).
+    the shipped response model. ``order`` is ``"williams"`` (the paper's counterbalancing) or
+    ``"fixed"`` (C1..C4 for all). The worker practises across the session: a trial in position j
+    (1-based) follows the training block and j - 1 trials of ``N_p`` products (``products_before``).
+    Returns the DataFrame (and the item answers if ``return_items``).
     """
     from . import human
 
@@ -477,21 +634,26 @@ def run_study(n_participants: int = 20, seed: int = 0, executor: cf.Executor | N
         raise ValueError(f"model is invalid: must be a response model (hrc.study.load_model() or calibrate(...)) "
                          f"with 'scaling' and 'instruments' for {', '.join(QUESTIONNAIRES)}")
 
+    if order not in ORDERS:
+        raise ValueError(f"order = {order!r} is invalid: must be one of {', '.join(ORDERS)}")
     people = human.population(int(n_participants), int(seed))
-    orders = condition_orders(int(n_participants))
+    orders = condition_orders(int(n_participants)) if order == "williams" else [CONDITIONS] * int(n_participants)
     root = np.random.SeedSequence(int(seed))
     ss_people = root.spawn(int(n_participants))
     ss_answers = np.random.SeedSequence([int(seed), 0xA115])
     tasks, meta = [], []
-    for i, (p, order, ss) in enumerate(zip(people, orders, ss_people)):
+    for i, (p, sequence, ss) in enumerate(zip(people, orders, ss_people)):
         s_train, s_trials = ss.spawn(2)
         coeffs, T_min = training(p, s_train, params)
         p_params = dataclasses.replace(params, mpc=dataclasses.replace(params.mpc, T_min=T_min))
-        trial_seeds = [int(x) for x in s_trials.generate_state(len(CONDITIONS))]
-        for pos, c in enumerate(order):
-            tasks.append((trial_fn, p, c, trial_seeds[pos], p_params, coeffs))
-            meta.append({"participant": i, "condition": c, "order": pos + 1, "sequence": "-".join(order),
-                         "trial_seed": trial_seeds[pos], "a_hat": coeffs[0], "b_hat": coeffs[1], "c_hat": coeffs[2],
+        # one seed per participant and condition (not per position): the same trial draws under
+        # either order, so a Williams and a fixed-order run differ only by the practice before each
+        trial_seeds = dict(zip(CONDITIONS, (int(x) for x in s_trials.generate_state(len(CONDITIONS)))))
+        for pos, c in enumerate(sequence):
+            before = params.task.n_training + pos * params.task.N_p
+            tasks.append((trial_fn, p, c, trial_seeds[c], p_params, coeffs, before))
+            meta.append({"participant": i, "condition": c, "order": pos + 1, "sequence": "-".join(sequence),
+                         "trial_seed": trial_seeds[c], "a_hat": coeffs[0], "b_hat": coeffs[1], "c_hat": coeffs[2],
                          "T_min": T_min,
                          "wheel_style": getattr(p, "wheel_style", "")})
 
@@ -536,6 +698,75 @@ def rescore(study_df: pd.DataFrame, model: dict, seed: int = 0) -> pd.DataFrame:
     return out
 
 
+# --------------------------------------------------------------------------- practice and order
+def load_fixed_order_study(path: str | Path | None = None) -> pd.DataFrame:
+    """The default participants run in the fixed order C1, C2, C3, C4 (written by ``REFIT_COMMAND``)."""
+    return load_default_study(FIXED_PATH if path is None else path)
+
+
+def practice_by_block(study_df: pd.DataFrame, columns=("assembly_time_s",)) -> pd.DataFrame:
+    """Mean of ``columns`` by position in the session (block 1..4), whatever the condition."""
+    return study_df.groupby("order")[list(columns)].mean().rename_axis("block")
+
+
+def practice_effect(study_df: pd.DataFrame, column: str = "assembly_time_s") -> dict:
+    """Change of ``column`` per block (position in the session) with participant and condition held
+    fixed: OLS ``column ~ C(participant) + C(condition) + block`` (statsmodels); slope, its 95 % CI,
+    and the slope as a share of the mean."""
+    import statsmodels.formula.api as smf
+
+    if (study_df.groupby("condition")["order"].nunique() < 2).any():
+        raise ValueError("practice_effect needs a counterbalanced table: with a fixed order the block "
+                         "is confounded with the condition")
+    d = study_df.assign(block=study_df["order"].astype(float))
+    fit = smf.ols(f"{column} ~ C(participant) + C(condition) + block", data=d).fit()
+    lo, hi = fit.conf_int().loc["block"]
+    mean = float(d[column].mean())
+    return {"per_block": float(fit.params["block"]), "ci95": (float(lo), float(hi)),
+            "per_block_share": float(fit.params["block"]) / mean}
+
+
+def expected_practice(participants, params: Params = DEFAULT) -> pd.DataFrame:
+    """The learning curve's own prediction, no noise: the mean task-time factor of each block's
+    products, (n / (n_training + 1))^log2(learning rate), averaged over ``participants``."""
+    import math as _m
+
+    N_p, n0 = params.task.N_p, params.task.n_training
+    rows = []
+    for b in range(len(CONDITIONS)):
+        ns = [n0 + b * N_p + j + 1 for j in range(N_p)]
+        f = [np.mean([(n / (n0 + 1)) ** _m.log2(p.learning_rate) for n in ns]) for p in participants]
+        rows.append({"block": b + 1, "task_time_factor": float(np.mean(f))})
+    return pd.DataFrame(rows).set_index("block")
+
+
+def order_bias(williams_df: pd.DataFrame, fixed_df: pd.DataFrame, columns) -> pd.DataFrame:
+    """Condition means under the Williams square and under the fixed order C1..C4 (same
+    participants), and their difference: the bias that counterbalancing keeps out of the means."""
+    out = {}
+    for col in columns:
+        w, f = williams_df.groupby("condition")[col].mean(), fixed_df.groupby("condition")[col].mean()
+        out[(col, "Williams")], out[(col, "fixed order")], out[(col, "fixed - Williams")] = w, f, f - w
+    return pd.DataFrame(out)
+
+
+def population_robustness(seeds, n_participants: int = 20, workers: int = 2, executor: cf.Executor | None = None,
+                          model: dict | None = None, paper: dict | None = None) -> pd.DataFrame:
+    """The whole study (physics and answers, shipped response model) for fresh populations: one row
+    per decision and seed, whether it agrees with the paper, and its group (calibrated / emergent).
+    A few minutes per seed on two cores."""
+    from .stats import reproduction_table
+
+    model = load_model() if model is None else model
+    out = []
+    for s in seeds:
+        df = run_study(n_participants, int(s), executor=executor, workers=workers, model=model, progress=False)
+        t = reproduction_table(df, paper)
+        t = t[t["test"]].assign(seed=int(s))
+        out.append(t[["seed", "measure", "quantity", "group", "agree"]])
+    return pd.concat(out, ignore_index=True)
+
+
 # --------------------------------------------------------------------------- power beyond the paper
 def fast_decision(Y: np.ndarray, alpha: float = 0.05) -> bool:
     """The paper's omnibus decision with the numpy statistics (tested equal to pingouin): Mauchly
@@ -574,7 +805,7 @@ def agreement_rates(study_df: pd.DataFrame, model: dict, n_draws: int = 200, see
         hits, all_agree = dict.fromkeys(want, 0), 0
         rngs = np.random.SeedSequence([int(seed), 0xD1CE]).spawn(int(n_draws))
         for ss in rngs:
-            sc = _answer_scores(name, spec, feat, part, cond, np.random.default_rng(ss), model["scaling"])[0]
+            sc = _answer_scores(name, model, feat, part, cond, np.random.default_rng(ss))[0]
             dec = decisions_numpy(sc.reshape(P, len(CONDITIONS)))
             got = {"omnibus significant": dec["significant"], "sphericity violated": dec["sphericity_violated"],
                    **{f"Bonferroni {a}-{b} significant": v for (a, b), v in dec["pairs"].items()}}
@@ -605,7 +836,7 @@ def _power_task(task: tuple) -> dict:
         for name, col in measures.items():
             if col in by_col:             # fresh answers from the response model
                 q = by_col[col]
-                Y = _answer_scores(q, model["instruments"][q], f, part, c, rng, model["scaling"])[0].reshape(n, k)
+                Y = _answer_scores(q, model, f, part, c, rng)[0].reshape(n, k)
             else:                         # objective measure: the simulated trials, resampled
                 Y = d[col].to_numpy(float)[rows].reshape(n, k)
             hits[name] += fast_decision(Y)
@@ -650,8 +881,11 @@ def main(argv=None) -> int:
     c.add_argument("--workers", type=int, default=2)
     c.add_argument("--out", type=Path, default=MODEL_PATH)
     c.add_argument("--save-study", type=Path, default=None, help="also write the trial table (CSV)")
+    c.add_argument("--save-fixed", type=Path, default=None,
+                   help="also run the same participants in the fixed order C1..C4 and write that table (CSV)")
     args = ap.parse_args(argv)
-    targets = [Path(args.out)] + ([Path(args.save_study)] if args.save_study is not None else [])
+    extra = [p for p in (args.save_study, args.save_fixed) if p is not None]
+    targets = [Path(args.out)] + [Path(p) for p in extra]
     try:
         for path in targets:                        # before minutes of physics, not after
             if path.is_dir() or not path.parent.is_dir():
@@ -660,10 +894,16 @@ def main(argv=None) -> int:
         model = calibrate(df, load_paper())        # reads the trial measures only, not the scores
         model["fitted_on"] = {"n_participants": args.participants, "seed": args.seed}
         staged = [save_model(model, targets[0].with_name(f".{targets[0].name}.tmp"))]
+        tables = []
         if args.save_study is not None:             # scored by the fitted model, as `hrc study` would
-            staged.append(targets[1].with_name(f".{targets[1].name}.tmp"))
-            rescore(df, model, args.seed).to_csv(staged[1], index=False)
-        for tmp, path in zip(staged, targets):      # moved into place only once both are written
+            tables.append(df)
+        if args.save_fixed is not None:
+            tables.append(run_study(args.participants, args.seed, workers=args.workers, model=model,
+                                    progress=True, order="fixed"))
+        for table, path in zip(tables, targets[1:]):
+            staged.append(path.with_name(f".{path.name}.tmp"))
+            rescore(table, model, args.seed).to_csv(staged[-1], index=False)
+        for tmp, path in zip(staged, targets):      # moved into place only once all are written
             os.replace(tmp, path)
             print(f"wrote {path}")
     except (ValueError, OSError) as err:

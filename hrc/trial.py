@@ -332,7 +332,7 @@ def _measures(rows: pd.DataFrame, ev: pd.DataFrame, params: Params, condition: s
 
 def run_trial(participant, condition: str, seed: int, params: Params = DEFAULT, *,
               trust_coeffs: tuple | None = None, faults: Faults | None = None,
-              max_time: float = 600.0, human_model=None) -> TrialResult:
+              max_time: float = 600.0, human_model=None, products_before: int | None = None) -> TrialResult:
     """Run one closed-loop trial; return its per-tick log, its measures and its events.
 
     ``trust_coeffs`` are the (a, b, c) the controller uses (identified in training; default:
@@ -340,7 +340,8 @@ def run_trial(participant, condition: str, seed: int, params: Params = DEFAULT, 
     only their reports. ``faults`` injects faults for reliability tests. ``human_model``
     replaces the synthetic hand by any object with the interface of ``hrc.human.Human``
     (``step(dt, ctx)``, ``line``, ``c_h``, ``phase``, ``done``, ``products_done``), e.g. a
-    scripted hand trajectory.
+    scripted hand trajectory. ``products_before`` is how many products the worker has assembled
+    before this trial (practice, ``hrc.human.Human.practice``; default: the training block).
     """
     from . import cell as cellmod
     from . import human
@@ -367,7 +368,7 @@ def run_trial(participant, condition: str, seed: int, params: Params = DEFAULT, 
     events = _Events()
     cell = cellmod.CellSim(params, seed=int(seed))
     cell.reset(_initial_q(params))
-    hand = human.Human(participant, params, rng_h) if human_model is None else human_model
+    hand = human.Human(participant, params, rng_h, products_before) if human_model is None else human_model
     tracker = _HandTracker(params, rng_m, faults, events)
     robot = _Robot(cell, params, condition, events)
     a, b, cc = trust_coeffs if trust_coeffs is not None else (params.trust.a, params.trust.b, params.trust.c)

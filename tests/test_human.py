@@ -218,3 +218,36 @@ def test_using_the_wheel_costs_task_time():
     ta = _run(a, parts=99)[-1][0]
     tb = _run(b, parts=99)[-1][0]
     assert tb - ta == pytest.approx(2 * DEFAULT.human.wheel_time, abs=0.02)
+
+
+def test_practice_follows_wrights_curve_by_hand():
+    import dataclasses
+    import math
+
+    p = dataclasses.replace(population(1, seed=0)[0], learning_rate=0.8)
+    h = Human(p, DEFAULT, np.random.default_rng(0), products_before=DEFAULT.task.n_training)
+    assert h.practice == pytest.approx(1.0)                 # the first product after training
+    h2 = Human(p, DEFAULT, np.random.default_rng(0), products_before=2 * (DEFAULT.task.n_training + 1) - 1)
+    assert h2.practice == pytest.approx(0.8)                # twice the products: times x 0.8
+    n = 74 + 1
+    h3 = Human(p, DEFAULT, np.random.default_rng(0), products_before=74)
+    assert h3.practice == pytest.approx((n / 65) ** math.log2(0.8))
+    with pytest.raises(ValueError, match="products_before"):
+        Human(p, DEFAULT, np.random.default_rng(0), products_before=-1)
+
+
+def test_practised_worker_finishes_the_task_sooner():
+    import dataclasses
+
+    p = dataclasses.replace(population(1, seed=0)[0], learning_rate=0.85)
+    ctx = HumanContext(0.0, 10 ** 9, np.array(DEFAULT.cell.shared_ws), "happy")
+
+    def duration(before):
+        h = Human(p, DEFAULT, np.random.default_rng(5), products_before=before)
+        while not h.done:
+            h.step(0.01, ctx)
+        return h.t
+
+    fresh, practised = duration(DEFAULT.task.n_training), duration(10 * DEFAULT.task.n_training)
+    # 10x the products: task times x 0.85^log2(~10) = 0.58; the same draws, so the task is shorter
+    assert practised < 0.75 * fresh

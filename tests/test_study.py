@@ -19,7 +19,7 @@ class FakeResult:
     measures: dict
 
 
-def fake_trial(participant, condition, seed, params=None, trust_coeffs=None):
+def fake_trial(participant, condition, seed, params=None, trust_coeffs=None, products_before=None):
     """Measures that depend on the participant, the condition and the seed only (no physics)."""
     rng = np.random.default_rng([seed, 7])
     j = int(condition[1]) - 1
@@ -42,6 +42,11 @@ def fake_trial(participant, condition, seed, params=None, trust_coeffs=None):
 def model():
     # calibrated on the fake table here, so the tests do not depend on the shipped asset
     return study.calibrate(fake_study_table(), stats.load_paper(), refine=1)
+
+
+@pytest.fixture(scope="module")
+def within_model():
+    return study.calibrate_within(fake_study_table(), stats.load_paper(), refine=1)
 
 
 # ------------------------------------------------------------------ design
@@ -116,7 +121,8 @@ def _z_by_hand(df, name):
 
 
 def test_calibration_recovers_known_coefficients():
-    """Paper numbers generated forward (numpy, by hand) from known coefficients; calibrate inverts them."""
+    """Paper numbers generated forward (numpy, by hand) from known coefficients; the within-condition
+    ("by construction") calibration inverts them."""
     df = fake_study_table()
     n, k, share = 20, 4, 0.3
     g = np.array([0, 0, 1, 1.0])                          # the display slope (C3, C4)
@@ -146,7 +152,7 @@ def test_calibration_recovers_known_coefficients():
         F = n * ((mu - mu.mean()) ** 2).sum() / (k - 1) / ms_err
         paper["measures"][name] = {"mean": dict(zip(stats.CONDITIONS, mu)), "F": F, "gg_epsilon": eps,
                                    "spread_printed_as_SD": dict(zip(stats.CONDITIONS, np.sqrt(np.diag(S) / n)))}
-    model = study.calibrate(df, paper, share=share, refine=0)
+    model = study.calibrate_within(df, paper, share=share, refine=0)
     for name, (beta, su, sv, tau) in truth.items():
         spec = model["instruments"][name]
         got = [spec["beta"][q] for q in ("intercept", "autonomy", "display", "faces")]
@@ -161,6 +167,8 @@ def test_calibration_rejects_an_unbalanced_table():
     df = fake_study_table().iloc[:-1]
     with pytest.raises(ValueError, match="balanced"):
         study.calibrate(df, stats.load_paper(), refine=0)
+    with pytest.raises(ValueError, match="balanced"):
+        study.calibrate_within(df, stats.load_paper(), refine=0)
 
 
 def test_shipped_model_is_the_calibration_of_the_shipped_study():
@@ -188,9 +196,10 @@ def test_shipped_scores_are_the_shipped_model_answers():
 
 
 def test_calibrated_model_reproduces_paper_means_on_average():
+    # the within-condition model meets the four means by construction (four coefficients)
     df = fake_study_table()
     paper = stats.load_paper()
-    model = study.calibrate(df, paper, refine=6)
+    model = study.calibrate_within(df, paper, refine=6)
     draws = [study.rescore(df, model, seed=s) for s in range(30)]
     allr = pd.concat(draws)
     for name in study.QUESTIONNAIRES:
@@ -330,3 +339,88 @@ def test_agreement_rates(model):
         study.agreement_rates(df, model, n_draws=0)
     with pytest.raises(ValueError, match="every condition"):
         study.agreement_rates(df.iloc[:-1], model, n_draws=2)
+
+
+# ------------------------------------------------------------------ the pooled response model
+def _pooled_z_by_hand(df, name):
+    """Pooled experience index: each feature standardised over the whole table, weighted, re-standardised."""
+    feat = study.features(df)
+    z = np.zeros(len(df))
+    for f, w in study.EXPERIENCE[name].items():
+        x = feat[f].to_numpy(float)
+        if x.std() > 0:
+            z += w * (x - x.mean()) / x.std()
+    return z / z.std()
+
+
+def test_pooled_calibration_recovers_known_coefficients():
+    """Paper numbers generated forward by hand from known (b0, b_D, b_F, sd u, sd v, tau) and the
+    pooled experience index: the pooled calibration recovers them, and its mean misfit is ~0."""
+    df = fake_study_table()
+    n, k, share = 20, 4, 0.3
+    g = np.array([0, 0, 1, 1.0])
+    flags = np.array([[1, 0, 0], [1, 0, 0], [1, 1, 0], [1, 1, 1]], float)
+    truth = {"workload": ([30.0, -3.0, -1.5], 6.0, 5.0, 7.0), "trust": ([4.5, 0.8, 0.2], 0.3, 0.35, 0.5),
+             "usability": ([4.5, 0.4, 1.0], 0.4, 0.3, 0.5)}
+    C = np.eye(k) - 1 / k
+    paper = {"n_participants": n, "measures": {}}
+    for name, (beta, su, sv, tau) in truth.items():
+        Z = pd.DataFrame({"p": df.participant, "c": df.condition, "z": _pooled_z_by_hand(df, name)}).pivot(
+            index="p", columns="c", values="z").to_numpy()
+        R, zbar = np.cov(Z, rowvar=False, ddof=0), Z.mean(axis=0)
+        ins = study.QUESTIONNAIRES[name]
+        item_var = (study.ITEM_NOISE[name] ** 2 + ins.step ** 2 / 12) / ins.n_items
+        rest = su ** 2 + sv ** 2 * g.mean() + tau ** 2 + item_var
+        gamma = math.sqrt(share * rest / (1 - share * np.mean(np.diag(R))))   # share * mean(diag S) = gamma^2
+        S = gamma ** 2 * R + su ** 2 + sv ** 2 * np.outer(g, g) + (tau ** 2 + item_var) * np.eye(k)
+        Sc = C @ S @ C
+        ms_err, eps = np.trace(Sc) / (k - 1), np.trace(Sc) ** 2 / ((k - 1) * np.trace(Sc @ Sc))
+        mu = flags @ np.array(beta) + gamma * zbar
+        F = n * ((mu - mu.mean()) ** 2).sum() / (k - 1) / ms_err
+        paper["measures"][name] = {"mean": dict(zip(stats.CONDITIONS, mu)), "F": F, "gg_epsilon": eps,
+                                   "spread_printed_as_SD": dict(zip(stats.CONDITIONS, np.sqrt(np.diag(S) / n)))}
+    model = study.calibrate(df, paper, share=share, refine=0)
+    assert model["kind"] == "pooled" and model["flags"] == ["display", "faces"]
+    for name, (beta, su, sv, tau) in truth.items():
+        spec = model["instruments"][name]
+        got = [spec["beta"][q] for q in ("intercept", "display", "faces")]
+        np.testing.assert_allclose(got, beta, rtol=1e-8, atol=1e-8)
+        assert spec["sigma_u"] == pytest.approx(su, rel=1e-4)
+        assert spec["sigma_v"] == pytest.approx(sv, rel=1e-4)
+        assert spec["tau"]["C1"] == pytest.approx(tau, rel=1e-4)
+
+
+def test_pooled_model_moves_with_lived_experience():
+    """Calibrated on a table whose C2 trials were 0.2 product less in sync, the pooled model credits
+    less of C2's workload relief to synchronisation; the within model credits none in either case
+    (its experience index has mean 0 in every condition of its calibration table)."""
+    df = fake_study_table()
+    more = df.copy()
+    more.loc[more.condition == "C2", "rms_sync"] += 0.2
+    exp = {}
+    for name, table in (("base", df), ("more", more)):
+        m = study.calibrate(table, stats.load_paper(), refine=0)
+        dec = study.effect_decomposition(m, table)
+        exp[name] = float(dec.query("instrument == 'workload' and condition == 'C2'")["exp: rms_sync"].iloc[0])
+        w = study.calibrate_within(table, stats.load_paper(), refine=0)
+        feat, cond = study.features(table), table.condition.to_numpy()
+        z = study.experience_index(feat, "workload", cond, w["scaling"], w["instruments"]["workload"]["z_sd"])
+        assert max(abs(z[cond == c].mean()) for c in stats.CONDITIONS) < 1e-12
+    assert exp["base"] < 0 < exp["more"]          # C2 in better sync than C1 (base), worse (more)
+
+
+def test_effect_decomposition_adds_up(model):
+    df = fake_study_table()
+    dec = study.effect_decomposition(model, df)
+    assert list(dec.condition) == ["C2", "C3", "C4"] * 3
+    parts = dec.filter(like="exp: ").fillna(0.0).sum(axis=1)
+    np.testing.assert_allclose(parts, dec["experience"], atol=1e-12)
+    np.testing.assert_allclose(dec["experience"] + dec["flags"], dec["model"], atol=1e-12)
+    # C2 has no flag of its own: its effect is all experience
+    assert (dec.loc[dec.condition == "C2", "flags"] == 0).all()
+
+
+def test_scoreboard_groups():
+    assert stats.decision_group("trust", "omnibus significant") == "calibrated"
+    assert stats.decision_group("trust", "Bonferroni C1-C2 significant") == "emergent"
+    assert stats.decision_group("velocity", "omnibus significant") == "emergent"

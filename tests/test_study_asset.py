@@ -29,3 +29,19 @@ def test_shipped_study_matches_a_fresh_cli_run(tmp_path):
     report = (out / "reproduction.md").read_text()
     assert "Bonferroni C1-C2 significant" in report and "How robust is each questionnaire decision?" in report
     assert "all of the above" in report
+
+
+def test_shipped_fixed_order_table_is_current():
+    """The fixed-order comparison table (participants 0 and 1 re-run in the order C1..C4) is what
+    the code produces now, and it shares the Williams table's trial seeds per participant and
+    condition (only the practice before each trial differs)."""
+    fresh = study.run_study(n_participants=2, seed=0, workers=2, order="fixed", progress=False)
+    shipped = study.load_fixed_order_study()
+    assert len(shipped) == 20 * 4 and (shipped["sequence"] == "C1-C2-C3-C4").all()
+    cols = [c for c in OBJECTIVE if c in fresh.columns]
+    pd.testing.assert_frame_equal(fresh[cols], shipped[shipped["participant"] < 2][cols].reset_index(drop=True),
+                                  check_exact=False, rtol=1e-9)
+    williams = study.load_default_study()
+    key = ["participant", "condition"]
+    both = williams[key + ["trial_seed"]].merge(shipped[key + ["trial_seed"]], on=key)
+    assert (both.trial_seed_x == both.trial_seed_y).all()
