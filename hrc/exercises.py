@@ -172,8 +172,8 @@ def _check(title: str, reference: str, fn, cases: Sequence[Case], compare: Calla
 
 
 def _not_done(title: str, name: str, why: str) -> Result:
-    msg = (f"{title}: not done yet ({why}). Fill in `{name}` above, run its cell, then run "
-           "this check again.")
+    msg = (f"{title}: not done yet ({why}).\n"
+           f"Fill in `{name}` above, run its cell, then run this check again.")
     print(msg)
     return Result(title, "not done", msg, 0)
 
