@@ -10,13 +10,13 @@ robot bin out of the worker's reach.
 from __future__ import annotations
 
 import functools
-import math
-import numbers
 import os
 import site
 from pathlib import Path
 
 import numpy as np
+
+from . import _checks
 
 ARM = "left"
 """The working arm of the experiment."""
@@ -99,21 +99,15 @@ def limits(arm: str = ARM) -> dict[str, np.ndarray]:
 
 
 def check_vector(x, size: int, name: str, what: str) -> np.ndarray:
-    """``x`` as a finite float vector of ``size`` values; ValueError naming ``name`` and ``what`` otherwise."""
-    arr = np.asarray(x, dtype=float)
-    if arr.shape != (size,):
-        raise ValueError(f"{name} has shape {arr.shape}: expected {what}")
-    if not np.isfinite(arr).all():
-        raise ValueError(f"{name} = {arr} is invalid: must be finite (no NaN or inf)")
-    return arr
+    """``x`` as a finite float vector of ``size`` values; ValueError naming ``name`` and ``what`` otherwise
+    (strings and bools refused; :func:`hrc._checks.vector`)."""
+    return _checks.vector(x, size, name, what)
 
 
 def check_number(value, name: str, rule: str = "must be finite", ok=lambda x: True) -> float:
-    """``value`` as a float if it is a finite real number (not a bool) for which ``ok`` holds;
-    otherwise ValueError "``name`` = value is invalid: ``rule``"."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value) or not ok(value):
-        raise ValueError(f"{name} = {value!r} is invalid: {rule}")
-    return float(value)
+    """``value`` as a float if it is a finite real number (not a bool, not a string) for which ``ok``
+    holds; otherwise ValueError "``name`` = value is invalid: ``rule``" (:func:`hrc._checks.number`)."""
+    return _checks.number(value, name, rule, ok)
 
 
 def check_q(q, name: str = "q") -> np.ndarray:

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import baxter
+from . import _checks, baxter
 from .params import DEFAULT, Params
 
 _H = math.sqrt(0.5)
@@ -89,23 +89,18 @@ def _fk_jac(q: np.ndarray):
 
 # ---------------------------------------------------------------------------- eqs. (3)–(10)
 def _check_damping(damping) -> float:
-    if not (isinstance(damping, (int, float, np.floating)) and math.isfinite(damping) and damping > 0):
-        raise ValueError(f"damping = {damping!r} is invalid: lambda must be a finite number > 0")
-    return float(damping)
+    return _checks.number(damping, "damping", "lambda must be a finite number > 0", lambda x: x > 0)
 
 
 def _check_rho(rho1, rho2) -> None:
     for name, r in (("rho1", rho1), ("rho2", rho2)):
-        if not (math.isfinite(r) and 0.0 <= r <= 1.0):
-            raise ValueError(f"{name} = {r!r} is invalid: must lie in [0, 1]")
+        _checks.number(r, name, "must lie in [0, 1]", lambda x: 0.0 <= x <= 1.0)
     if abs(rho1 + rho2 - 1.0) > 1e-9:
         raise ValueError(f"rho1 + rho2 = {rho1 + rho2!r} is invalid: must equal 1")
 
 
 def _check_v(v) -> float:
-    if not (math.isfinite(v) and 0.0 <= v <= 1.0):
-        raise ValueError(f"v = {v!r} is invalid: the normalised path velocity must lie in [0, 1]")
-    return float(v)
+    return _checks.number(v, "v", "the normalised path velocity must lie in [0, 1]", lambda x: 0.0 <= x <= 1.0)
 
 
 def _check_J(J) -> np.ndarray:
@@ -113,10 +108,6 @@ def _check_J(J) -> np.ndarray:
     if J.ndim != 2 or not np.isfinite(J).all():
         raise ValueError("J is invalid: must be a finite 2-D matrix")
     return J
-
-
-def _check_positive(name: str, value) -> float:
-    return baxter.check_number(value, name, "must be a finite number > 0", lambda x: x > 0)
 
 
 def pinv_qdot(J, xdot, qdot0=None) -> np.ndarray:
@@ -137,12 +128,12 @@ def pose_direction(path, s: float) -> np.ndarray:
 
 def path_qdot(J, path, s: float, v: float, v_phys: float, qdot0=None) -> np.ndarray:
     """Eq. (5): q̇ = v J† t(s) + (I − J† J) q̇0 (v normalised, so ẋ = v v_phys t)."""
-    return pinv_qdot(J, _check_v(v) * _check_positive("v_phys", v_phys) * pose_direction(path, s), qdot0)
+    return pinv_qdot(J, _check_v(v) * _checks.positive(v_phys, "v_phys") * pose_direction(path, s), qdot0)
 
 
 def lookahead_s(path, s: float, v: float, v_phys: float, Ts: float) -> float:
     """s(t + T_s) = s + v v_phys T_s, clamped to l (the next reference point of eq. (6))."""
-    return min(s + _check_v(v) * _check_positive("v_phys", v_phys) * _check_positive("Ts", Ts), path.length)
+    return min(s + _check_v(v) * _checks.positive(v_phys, "v_phys") * _checks.positive(Ts, "Ts"), path.length)
 
 
 def drift_direction(p_a, path, s: float, v: float, v_phys: float, Ts: float) -> np.ndarray:
@@ -159,7 +150,7 @@ def compensated_velocity(t, tau, v: float, rho1: float, rho2: float, v_phys: flo
     """ẋ_c = v (ρ1 t + ρ2 τ), times v_phys for physical units (Section III-B, below eq. (6))."""
     _check_rho(rho1, rho2)
     t, tau = baxter.check_vector(t, 6, "t", "a 6-vector"), baxter.check_vector(tau, 6, "tau", "a 6-vector")
-    return _check_v(v) * _check_positive("v_phys", v_phys) * (rho1 * t + rho2 * tau)
+    return _check_v(v) * _checks.positive(v_phys, "v_phys") * (rho1 * t + rho2 * tau)
 
 
 def damped_pinv(J, damping: float) -> np.ndarray:
@@ -430,7 +421,7 @@ class KinematicCell:
         return fk(self.q)[:3, 3]
 
     def step(self, qdot_cmd, duration: float | None = None) -> np.ndarray:
-        dt = self.params.control.Ts_clik if duration is None else _check_positive("duration", duration)
+        dt = self.params.control.Ts_clik if duration is None else _checks.positive(duration, "duration")
         v = self._lim["velocity"]
         qd = np.clip(baxter.check_q(qdot_cmd, "qdot_cmd"), -v, v)
         q_new = np.clip(self.q + dt * qd, self._lim["lower"], self._lim["upper"])

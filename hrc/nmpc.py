@@ -44,6 +44,7 @@ from typing import Callable
 import cvxpy as cp
 import numpy as np
 
+from hrc import _checks
 from hrc.params import DEFAULT, Params
 
 __all__ = [
@@ -79,34 +80,17 @@ class ForcedFailure(RuntimeError):
     """Raised inside a solve when ``fail_next`` is set (a test hook)."""
 
 
-def _scalar(x, name: str) -> float:
-    try:
-        val = float(x)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a real number, got {x!r}") from None
-    if not math.isfinite(val):
-        raise ValueError(f"{name} must be finite, got {val}")
-    return val
+_number = _checks.number
 
 
-def _vector(x, n: int, name: str, nonneg: bool = False) -> np.ndarray:
-    arr = np.asarray(x, dtype=float)
-    if arr.ndim == 0:
-        arr = np.full(n, float(arr))
-    if arr.shape != (n,):
-        raise ValueError(f"{name} must have length N = {n}, got shape {arr.shape}")
-    if not np.isfinite(arr).all():
-        raise ValueError(f"{name} must be finite (no NaN or inf)")
-    if nonneg and np.any(arr < 0):
-        raise ValueError(f"{name} must be >= 0 elementwise")
-    return arr
+def _horizon(x, N: int, name: str, nonneg: bool = False) -> np.ndarray:
+    """A per-step input over the horizon: N finite values (one number fills all N)."""
+    return _checks.vector(x, N, name, f"N = {N} values (one per step of the horizon)", nonneg=nonneg, broadcast=True)
 
 
 def progress_gain(length: float, params: Params = DEFAULT) -> float:
     """The gain of eq. (13) on a path of ``length`` metres: Ts v_phys / (2 r l_i)."""
-    length = _scalar(length, "length")
-    if length <= 0:
-        raise ValueError(f"length must be > 0, got {length}")
+    length = _checks.positive(length, "length", "m")
     return params.control.Ts_mpc * params.control.v_phys / (2 * params.task.r * length)
 
 
@@ -125,10 +109,9 @@ def gain_vector(length: float, remaining: float, params: Params = DEFAULT, *,
     """
     c, m = params.control, params.mpc
     N = m.N if N is None else int(N)
-    remaining, pause_left = _scalar(remaining, "remaining"), _scalar(pause_left, "pause_left")
-    if remaining < 0 or pause_left < 0:
-        raise ValueError("remaining and pause_left must be >= 0")
-    pause = params.task.t_pick if pause is None else _scalar(pause, "pause")
+    remaining = _checks.nonnegative(remaining, "remaining", "m")
+    pause_left = _checks.nonnegative(pause_left, "pause_left", "s")
+    pause = params.task.t_pick if pause is None else _checks.number(pause, "pause")
     g_now, g_next = progress_gain(length, params), progress_gain(next_length or length, params)
     step = c.Ts_mpc * c.v_phys * m.v_bar_R              # metres per step at full speed
     n_pause0 = int(math.ceil(pause_left / c.Ts_mpc - 1e-9))
@@ -363,7 +346,7 @@ class PHRIMPC(_FallbackAPI):
         return _polish_box_qp(P, q, np.asarray(res.x, dtype=float), self.v_bar), status
 
     def _inputs(self, S_R0, S_H, g):
-        return (_scalar(S_R0, "S_R0"), _vector(S_H, self.N, "S_H"), _vector(g, self.N, "g", nonneg=True))
+        return (_number(S_R0, "S_R0"), _horizon(S_H, self.N, "S_H"), _horizon(g, self.N, "g", nonneg=True))
 
     def solve(self, S_R0: float, S_H, g) -> MPCResult:
         """Solve eq. (15) from robot progress ``S_R0`` for the human forecast ``S_H`` =
@@ -774,10 +757,10 @@ class TrustMPC(_FallbackAPI):
 
     def _inputs(self, S_R0, S_H0, S_H, vh, T0, P_R0, P_H0, a, b, c, g):
         N = self.N
-        out = dict(S_R0=_scalar(S_R0, "S_R0"), S_H0=_scalar(S_H0, "S_H0"), S_H=_vector(S_H, N, "S_H"),
-                   vh=_vector(vh, N, "vh"), T0=_scalar(T0, "T0"), P_R0=_scalar(P_R0, "P_R0"),
-                   P_H0=_scalar(P_H0, "P_H0"), a=_scalar(a, "a"), b=_scalar(b, "b"), c=_scalar(c, "c"),
-                   g=_vector(g, N, "g", nonneg=True))
+        out = dict(S_R0=_number(S_R0, "S_R0"), S_H0=_number(S_H0, "S_H0"), S_H=_horizon(S_H, N, "S_H"),
+                   vh=_horizon(vh, N, "vh"), T0=_number(T0, "T0"), P_R0=_number(P_R0, "P_R0"),
+                   P_H0=_number(P_H0, "P_H0"), a=_number(a, "a"), b=_number(b, "b"), c=_number(c, "c"),
+                   g=_horizon(g, N, "g", nonneg=True))
         for n in ("a", "b", "c"):
             if out[n] < 0:
                 raise ValueError(f"{n} must be >= 0 for the convexified trust constraint, got {out[n]}")

@@ -6,23 +6,9 @@ the human ``h`` (one reach out to the human bin and one back each).
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-
-def _check_count(name: str, value, minimum: int) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
-        raise ValueError(f"{name} = {value!r} is invalid: must be an integer >= {minimum}")
-
-
-def _check_finite(name: str, value: float, positive: bool = False) -> float:
-    value = float(value)
-    if not math.isfinite(value):
-        raise ValueError(f"{name} = {value!r} is invalid: must be finite")
-    if positive and value <= 0:
-        raise ValueError(f"{name} = {value!r} is invalid: must be > 0")
-    return value
+from . import _checks
 
 
 def robot_progress(s: float, length: float, c_r: int, r: int) -> float:
@@ -32,12 +18,12 @@ def robot_progress(s: float, length: float, c_r: int, r: int) -> float:
     number of paths already completed (workspace → bin or bin → workspace), ``r`` the robot's parts
     per product. ``s`` must lie in [0, length].
     """
-    length = _check_finite("length", length, positive=True)
-    s = _check_finite("s", s)
+    length = _checks.positive(length, "length")
+    s = _checks.number(s, "s")
     if not -1e-9 * length <= s <= length * (1 + 1e-9):
         raise ValueError(f"s = {s!r} is invalid: must lie in [0, length = {length}]")
-    _check_count("c_r", c_r, 0)
-    _check_count("r", r, 1)
+    _checks.integer(c_r, "c_r", 0)
+    _checks.integer(r, "r", 1)
     return min(max(s, 0.0), length) / (2 * r * length) + c_r / (2 * r)
 
 
@@ -48,14 +34,14 @@ def robot_progress_step(S_R: float, v: float, Ts: float, length: float, r: int, 
     (in [0, 1]) moves the gripper at ``v * v_phys`` m/s: ds = v v_phys T_s. ``v_phys`` is
     ``params.control.v_phys``; it carries the metres that the paper folds into v̄_R = 1.
     """
-    S_R = _check_finite("S_R", S_R)
-    v = _check_finite("v", v)
+    S_R = _checks.number(S_R, "S_R")
+    v = _checks.number(v, "v")
     if v < 0:
         raise ValueError(f"v = {v!r} is invalid: must be >= 0 (eq. 13: S_R never decreases)")
-    Ts = _check_finite("Ts", Ts, positive=True)
-    length = _check_finite("length", length, positive=True)
-    v_phys = _check_finite("v_phys", v_phys, positive=True)
-    _check_count("r", r, 1)
+    Ts = _checks.positive(Ts, "Ts")
+    length = _checks.positive(length, "length")
+    v_phys = _checks.positive(v_phys, "v_phys")
+    _checks.integer(r, "r", 1)
     return S_R + v * v_phys * Ts / (2 * r * length)
 
 
@@ -88,8 +74,8 @@ def human_progress(p_h, p_start, p_end, c_h: int, h: int) -> float:
     product. The projection ratio î_h·(p_h − p_0)/l_h is clipped to [0, 1] (see
     :func:`line_fraction`).
     """
-    _check_count("c_h", c_h, 0)
-    _check_count("h", h, 1)
+    _checks.integer(c_h, "c_h", 0)
+    _checks.integer(h, "h", 1)
     return line_fraction(p_h, p_start, p_end) / (2 * h) + c_h / (2 * h)
 
 
@@ -102,12 +88,10 @@ def human_progress_forecast(P, p_start, p_end, c_h: int, h: int) -> np.ndarray:
     P = np.asarray(P, dtype=float)
     if P.ndim != 2 or P.shape[1] != 3 or not np.isfinite(P).all():
         raise ValueError(f"P has shape {P.shape}: must be a finite N x 3 array of positions")
-    _check_count("c_h", c_h, 0)
-    _check_count("h", h, 1)
-    from .baxter import check_vector
-
-    p0 = check_vector(p_start, 3, "p_start", "a 3-D point")
-    i_h = check_vector(p_end, 3, "p_end", "a 3-D point") - p0
+    _checks.integer(c_h, "c_h", 0)
+    _checks.integer(h, "h", 1)
+    p0 = _checks.vector(p_start, 3, "p_start", "a 3-D point")
+    i_h = _checks.vector(p_end, 3, "p_end", "a 3-D point") - p0
     l_h2 = float(i_h @ i_h)
     if l_h2 <= 1e-18:
         raise ValueError("p_start, p_end are invalid: the reference line must have non-zero length")
@@ -122,9 +106,9 @@ def fig6_profile(r: int = 2, n_products: int = 1, n: int = 50, length_fwd: float
     Returns ``(x, S_R, marks)``: ``x`` is the number of paths travelled (continuous, one unit per
     path), ``S_R`` from eq. (12), ``marks`` the (x, S_R) pairs at each arrival.
     """
-    _check_count("r", r, 1)
-    _check_count("n_products", n_products, 1)
-    _check_count("n", n, 2)
+    _checks.integer(r, "r", 1)
+    _checks.integer(n_products, "n_products", 1)
+    _checks.integer(n, "n", 2)
     xs, S, marks = [], [], [(0.0, 0.0)]
     for c_r in range(2 * r * n_products):
         length = length_fwd if c_r % 2 == 0 else length_bwd

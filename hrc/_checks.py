@@ -1,0 +1,112 @@
+"""Input checks shared by the library: one set of rules, one style of message.
+
+Every check returns the value converted (``float``, ``int``, a float array) or raises
+``ValueError("<name> = <value> is invalid: <rule>")``. Numbers are real numbers: a ``bool`` is
+refused (``True`` is not 1.0 m), and so is a string (``"0.8"`` is text read from somewhere, not a
+number; convert it where it is read). NaN and infinities are refused everywhere.
+
+Private: modules call these and keep their own public messages' wording in ``rule``.
+"""
+from __future__ import annotations
+
+import math
+import numbers
+from typing import Callable, Iterable
+
+import numpy as np
+
+FINITE = "must be finite"
+"""The default rule of :func:`number`."""
+
+
+def _what(value) -> str:
+    """'a str', 'a bool', 'None', ... for the message about a value of the wrong type."""
+    if value is None:
+        return "None"
+    name = type(value).__name__
+    return f"an {name}" if name[:1] in "aeiou" else f"a {name}"
+
+
+def _real(value) -> float | None:
+    """``value`` as a float when it is a real number (a 0-d numeric array included); None when it
+    is not one (bools and strings are not)."""
+    if isinstance(value, (bool, np.bool_)):
+        return None
+    if isinstance(value, numbers.Real):
+        return float(value)
+    if isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype.kind in "iuf":
+        return float(value)
+    return None
+
+
+def number(value, name: str, rule: str = FINITE, ok: Callable[[float], bool] | None = None) -> float:
+    """``value`` as a float if it is a finite real number (not a bool, not a string) for which
+    ``ok`` holds; otherwise ValueError "``name`` = value is invalid: ``rule``" (for a value that
+    is no number at all the message says so first)."""
+    x = _real(value)
+    if x is None:
+        extra = "" if rule == FINITE else f"; {rule}"
+        raise ValueError(f"{name} = {value!r} is invalid: must be a real number, not {_what(value)}{extra}")
+    if not math.isfinite(x) or (ok is not None and not ok(x)):
+        raise ValueError(f"{name} = {value!r} is invalid: {rule}")
+    return x
+
+
+def positive(value, name: str, unit: str = "") -> float:
+    """A finite real number > 0 (``unit`` is named in the message, e.g. "m")."""
+    return number(value, name, f"must be a finite number > 0{f' ({unit})' if unit else ''}", lambda x: x > 0)
+
+
+def nonnegative(value, name: str, unit: str = "") -> float:
+    """A finite real number >= 0."""
+    return number(value, name, f"must be a finite number >= 0{f' ({unit})' if unit else ''}", lambda x: x >= 0)
+
+
+def in_range(value, name: str, lo: float, hi: float, what: str = "") -> float:
+    """A finite real number in [lo, hi]."""
+    return number(value, name, f"must lie in [{lo}, {hi}]{f' ({what})' if what else ''}", lambda x: lo <= x <= hi)
+
+
+def integer(value, name: str, minimum: int | None = None) -> int:
+    """``value`` as an int if it is an integer (Python or numpy, not a bool, not a float such as
+    2.0) and >= ``minimum`` when given."""
+    rule = "must be an integer" + ("" if minimum is None else f" >= {minimum}")
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral) or (
+            minimum is not None and value < minimum):
+        raise ValueError(f"{name} = {value!r} is invalid: {rule}")
+    return int(value)
+
+
+def vector(x, size: int, name: str, what: str | None = None, *, nonneg: bool = False,
+           broadcast: bool = False) -> np.ndarray:
+    """``x`` as a finite float vector of ``size`` values (``what`` describes them in the message,
+    e.g. "a 3-D point"); with ``broadcast`` a single number fills all ``size`` entries; with
+    ``nonneg`` every entry must be >= 0. Strings and bools are refused."""
+    raw = np.asarray(x)
+    if raw.dtype.kind not in "iuf":
+        if raw.dtype.kind == "O":        # e.g. a list holding numbers and None: let numpy say
+            try:
+                raw = np.asarray(x, dtype=float)
+            except (TypeError, ValueError):
+                raise ValueError(f"{name} = {x!r} is invalid: must be {what or f'{size} real numbers'}") from None
+        else:
+            got = "bools" if raw.dtype.kind == "b" else "text" if raw.dtype.kind in "US" else str(raw.dtype)
+            raise ValueError(f"{name} = {x!r} is invalid: must be {what or f'{size} real numbers'}, not {got}")
+    arr = np.asarray(raw, dtype=float)
+    if broadcast and arr.ndim == 0:
+        arr = np.full(size, float(arr))
+    if arr.shape != (size,):
+        raise ValueError(f"{name} has shape {arr.shape}: expected {what or f'{size} values'}")
+    if not np.isfinite(arr).all():
+        raise ValueError(f"{name} = {arr} is invalid: must be finite (no NaN or inf)")
+    if nonneg and np.any(arr < 0):
+        raise ValueError(f"{name} = {arr} is invalid: must be >= 0 in every entry")
+    return arr
+
+
+def choice(value, name: str, options: Iterable) -> object:
+    """``value`` if it is one of ``options``; ValueError listing them otherwise."""
+    options = tuple(options)
+    if isinstance(value, (bool, np.bool_)) or value not in options:
+        raise ValueError(f"{name} = {value!r} is invalid: must be one of {', '.join(map(str, options))}")
+    return value
