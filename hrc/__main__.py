@@ -1,7 +1,11 @@
-"""Command line of hrc: ``python -m hrc trial | study | calibrate | figures`` (``--help`` on each).
+"""The one command line of hrc: ``python -m hrc trial | study | calibrate | figures | fit-vref``
+(``--help`` on each); installed as the ``hrc`` console script too.
 
 Outputs are written atomically: every file goes to a temporary folder beside ``--out`` first and
 is moved into place only when all of them are complete, so a failed run leaves no half-written file.
+A trial's folder is its record: ``params.json`` (``hrc.params.Params.to_json``) and ``run.json``
+(participant, population, condition, seeds, the command that re-runs it) are all that
+``hrc trial --params`` needs to write the same ``log.csv`` again, byte for byte.
 """
 from __future__ import annotations
 
@@ -15,7 +19,7 @@ import tempfile
 import textwrap
 from pathlib import Path
 
-CONDITIONS = ("C1", "C2", "C3", "C4")
+from .conditions import CONDITIONS
 
 
 def _int_at_least(name: str, lo: int = 0, why: str = ""):
@@ -29,6 +33,42 @@ def _int_at_least(name: str, lo: int = 0, why: str = ""):
             raise argparse.ArgumentTypeError(f"{name} must be >= {lo}{why}, got {val}")
         return val
     return parse
+
+
+def _seconds(name: str):
+    """An argparse type: a finite number of seconds > 0 (the message names the option)."""
+    def parse(text: str) -> float:
+        try:
+            val = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be a number of seconds, got {text!r}") from None
+        if not (val > 0 and val < float("inf")):
+            raise argparse.ArgumentTypeError(f"{name} must be a finite number > 0, got {text!r}")
+        return val
+    return parse
+
+
+def _check_file(path: Path, option: str, out: Path | None = None) -> None:
+    """Fail before any work unless ``path`` can become a file: in an existing folder (or in ``out``,
+    the command's --out folder, which is created)."""
+    path = Path(path)
+    in_out = out is not None and path.parent.resolve() == Path(out).resolve()
+    if path.is_dir() or not (path.parent.is_dir() or in_out):
+        raise ValueError(f"{option} {path} is invalid: must be a file in an existing folder"
+                         + (" or in --out" if out is not None else ""))
+
+
+def _versions() -> dict:
+    """Versions of hrc and of the packages the numbers of a trial depend on (for run.json)."""
+    from importlib import metadata
+
+    out = {"python": sys.version.split()[0]}
+    for name in ("hrc", "numpy", "scipy", "mujoco", "dm-control", "placo", "cvxpy", "clarabel", "osqp", "filterpy"):
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = None
+    return out
 
 
 def _check_out(out: Path) -> None:
@@ -72,20 +112,70 @@ def _jsonable(x):
 
 
 def cmd_trial(args) -> int:
+    import hashlib
+    import shlex
+
     from hrc import human, trial
-    from hrc.params import DEFAULT
+    from hrc.params import DEFAULT, Params
 
     if args.participant >= args.population:
         raise ValueError(f"--participant {args.participant} is invalid: the population has --population "
                          f"{args.population} participants (0 .. {args.population - 1})")
-    people = human.population(args.population, seed=args.population_seed)
-    result = trial.run_trial(people[args.participant], args.condition, seed=args.seed, params=DEFAULT)
-    with atomic_dir(args.out) as stage:
-        result.log.to_csv(stage / "log.csv", index=False)
-        _json(result.measures, stage / "measures.json")
-        _json(DEFAULT.to_dict(), stage / "params.json")
+    params = DEFAULT
+    if args.params is not None:
+        params = Params.from_json(Path(args.params).read_text(), source=f"--params {args.params}")
+    if args.max_time < params.control.Ts_clik:
+        raise ValueError(f"--max-time {args.max_time} is invalid: must be >= Ts_clik = {params.control.Ts_clik} s "
+                         "(one control tick)")
+    if args.html is not None:
+        _check_file(args.html, "--html", args.out)
+        if Path(args.html).parent.resolve() == Path(args.out).resolve() and Path(args.html).name in TRIAL_FILES:
+            raise ValueError(f"--html {args.html} is invalid: {Path(args.html).name} is one of the trial's own files")
+    people = human.population(args.population, seed=args.population_seed, params=params)
+    result = trial.run_trial(people[args.participant], args.condition, seed=args.seed, params=params,
+                             max_time=args.max_time)
+    log_csv = result.log.to_csv(index=False)
+    rerun = ["python", "-m", "hrc", "trial", "--participant", str(args.participant), "--condition", args.condition,
+             "--seed", str(args.seed), "--population", str(args.population),
+             "--population-seed", str(args.population_seed), "--max-time", repr(args.max_time),
+             "--params", str(Path(args.out) / "params.json"),
+             "--out", os.path.normpath(str(args.out)) + "-rerun"]
+    run = {"what": "one closed-loop trial of hrc (python -m hrc trial); params.json holds every parameter; "
+                   "rerun (from the folder the trial was run in) writes the same log.csv, byte for byte",
+           "participant": args.participant, "population": args.population,
+           "population_seed": args.population_seed, "condition": args.condition, "seed": args.seed,
+           "max_time_s": args.max_time, "params": "params.json",
+           "rerun": shlex.join(rerun), "log_csv_sha256": hashlib.sha256(log_csv.encode()).hexdigest(),
+           "versions": _versions()}
+    html = None if args.html is None else Path(args.html)
+    into_out = html is not None and html.parent.resolve() == Path(args.out).resolve()
+    if html is not None:
+        from hrc import scene
+    with contextlib.ExitStack() as cleanup:
+        html_tmp = None
+        if html is not None and not into_out:   # the replay first: a failed export leaves nothing written
+            fd, name = tempfile.mkstemp(prefix=f".{html.name}.", suffix=".tmp", dir=html.parent)
+            os.close(fd)
+            html_tmp = Path(name)
+            cleanup.callback(html_tmp.unlink, missing_ok=True)
+            scene.export_trial_html(result.log, html_tmp, params=params)
+        with atomic_dir(args.out) as stage:
+            (stage / "log.csv").write_bytes(log_csv.encode("utf-8"))   # what DataFrame.to_csv(path) writes
+            _json(result.measures, stage / "measures.json")
+            (stage / "params.json").write_text(params.to_json())
+            _json(run, stage / "run.json")
+            if into_out:                        # the page goes into --out with the rest
+                scene.export_trial_html(result.log, stage / html.name, params=params)
+        if html_tmp is not None:
+            os.replace(html_tmp, html)
     print(json.dumps(result.measures, indent=2, default=_jsonable))
+    if args.html is not None:
+        print(f"3D replay written to {args.html}", file=sys.stderr)
     return 0
+
+
+TRIAL_FILES = ("log.csv", "measures.json", "params.json", "run.json")
+"""What ``hrc trial`` writes into --out."""
 
 
 def cmd_study(args) -> int:
@@ -120,16 +210,55 @@ def cmd_study(args) -> int:
 def cmd_calibrate(args) -> int:
     """Refit the questionnaire response model (and the shipped default study table)."""
     from hrc import study
+    from hrc.stats import load_paper
 
-    argv = ["calibrate", "--participants", str(args.participants), "--seed", str(args.seed),
-            "--workers", str(args.workers)]
-    if args.model is not None:
-        argv += ["--out", str(args.model)]
-    if args.save_study is not None:
-        argv += ["--save-study", str(args.save_study)]
-    if args.save_fixed is not None:
-        argv += ["--save-fixed", str(args.save_fixed)]
-    return study.main(argv)
+    targets = [Path(args.model) if args.model is not None else study.MODEL_PATH]
+    targets += [Path(p) for p in (args.save_study, args.save_fixed) if p is not None]
+    for path in targets:                            # before minutes of physics, not after
+        if path.is_dir() or not path.parent.is_dir():
+            raise ValueError(f"{path} is invalid: must be a file in an existing folder")
+    df = study.run_study(args.participants, args.seed, workers=args.workers, model=study._identity_model(),
+                         progress=True)
+    model = study.calibrate(df, load_paper())       # reads the trial measures only, not the scores
+    model["fitted_on"] = {"n_participants": args.participants, "seed": args.seed}
+    staged = []
+    try:
+        staged.append(study.save_model(model, targets[0].with_name(f".{targets[0].name}.tmp")))
+        tables = []
+        if args.save_study is not None:             # scored by the fitted model, as `hrc study` would
+            tables.append(df)
+        if args.save_fixed is not None:
+            tables.append(study.run_study(args.participants, args.seed, workers=args.workers, model=model,
+                                          progress=True, order="fixed"))
+        for table, path in zip(tables, targets[1:]):
+            staged.append(path.with_name(f".{path.name}.tmp"))
+            study.rescore(table, model, args.seed).to_csv(staged[-1], index=False)
+        for tmp, path in zip(staged, targets):      # moved into place only once all are written
+            os.replace(tmp, path)
+            print(f"wrote {path}")
+    finally:
+        for tmp in staged:
+            tmp.unlink(missing_ok=True)
+    return 0
+
+
+def cmd_fit_vref(args) -> int:
+    """Refit the reference working speed v_ref(S) from the synthetic experts and write its JSON."""
+    from hrc import trust
+
+    path = Path(args.v_ref) if args.v_ref is not None else trust.V_REF_PATH
+    _check_file(path, "--v-ref")
+    tmp = path.with_name(f".{path.name}.tmp")
+    try:
+        info = trust.refit_v_ref_asset(tmp, seed=args.seed, n_products=args.products,
+                                       n_harmonics=args.harmonics)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+        trust.load_v_ref.cache_clear()
+    print(f"wrote {path}: {info['n_samples']} samples, rmse {info['rmse_in_progress']:.4f} "
+          f"(floor {info['rmse_floor_binned']:.4f})")
+    return 0
 
 
 def cmd_figures(args) -> int:
@@ -166,7 +295,8 @@ def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="python -m hrc", formatter_class=HelpFormatter,
         description="Command line of hrc: run one trial, the synthetic study, the response-model calibration,\n"
-                    "or draw the figures. Each subcommand has its own --help.\n\n"
+                    "draw the figures or refit v_ref. Each subcommand has its own --help; the installed\n"
+                    "console script hrc is the same command.\n\n"
                     "Outputs are written atomically: a failed run leaves no half-written file in --out.",
         epilog=_example("python -m hrc trial --participant 3 --condition C4 --seed 0 --out out/trial"))
     sub = p.add_subparsers(dest="command", required=True)
@@ -189,8 +319,20 @@ def parser() -> argparse.ArgumentParser:
                    help="size of the seeded population, in participants: integer >= 1; the study has 20")
     t.add_argument("--population-seed", type=_int_at_least("--population-seed"), default=0, metavar="S",
                    help=f"seed that draws the population's participants: {SEED_HELP}")
+    t.add_argument("--max-time", type=_seconds("--max-time"), default=600.0, metavar="SECONDS",
+                   help="longest trial, in simulated seconds: number >= Ts_clik (0.01 s); a trial not done by "
+                        "then stops there and its measures say finished: false")
+    t.add_argument("--params", type=Path, default=None, metavar="FILE",
+                   help="parameters as JSON, e.g. the params.json of an earlier trial (nested by group, "
+                        "checked on load; a field left out keeps its default); with that trial's --participant, "
+                        "--condition, seeds and --max-time (its run.json) the log.csv is the same, byte for byte "
+                        "(default: the package's parameters, hrc.params.DEFAULT)")
+    t.add_argument("--html", type=Path, default=None, metavar="FILE",
+                   help="also write the trial's 3D replay (meshcat: the arm, the hand, the faces) as one "
+                        "self-contained HTML page, about 3-4.5 MB, in an existing folder or in --out "
+                        "(default: not written)")
     t.add_argument("--out", type=Path, required=True, metavar="DIR",
-                   help="folder for log.csv, measures.json, params.json (created); required")
+                   help="folder for log.csv, measures.json, params.json, run.json (created); required")
     t.set_defaults(func=cmd_trial)
 
     s = add("study", "run the synthetic within-subject study and its statistics",
@@ -208,7 +350,8 @@ def parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_study)
 
     k = add("calibrate", "run the study's physics and refit the questionnaire response model to the paper "
-            "(writes assets/response_model.json unless --model says otherwise)",
+            "(writes the package's hrc/assets/response_model.json unless --model says otherwise; in a "
+            "checkout assets/ is a link to hrc/assets/)",
             "python -m hrc calibrate --save-study assets/study_default.csv --save-fixed assets/study_fixed_order.csv")
     k.add_argument("--participants", type=_int_at_least("--participants", 2, " (an RM-ANOVA needs two)"), default=20,
                    metavar="N", help="number of synthetic participants to fit on: integer >= 2 "
@@ -219,13 +362,13 @@ def parser() -> argparse.ArgumentParser:
                    help="parallel worker processes for the trials: integer >= 1 (1: all in this process)")
     k.add_argument("--model", type=Path, default=None, metavar="FILE",
                    help="JSON file for the fitted model, in an existing folder "
-                        "(default: the shipped assets/response_model.json)")
+                        "(default: the shipped hrc/assets/response_model.json)")
     k.add_argument("--save-study", type=Path, default=None, metavar="FILE",
                    help="also write the study's trial table as CSV, in an existing folder; "
-                        "assets/study_default.csv is the shipped one (default: not written)")
+                        "hrc/assets/study_default.csv is the shipped one (default: not written)")
     k.add_argument("--save-fixed", type=Path, default=None, metavar="FILE",
                    help="also run the same participants in the fixed order C1, C2, C3, C4 (no counterbalancing) "
-                        "and write that table as CSV; assets/study_fixed_order.csv is the shipped one "
+                        "and write that table as CSV; hrc/assets/study_fixed_order.csv is the shipped one "
                         "(default: not run)")
     k.set_defaults(func=cmd_calibrate)
 
@@ -234,6 +377,21 @@ def parser() -> argparse.ArgumentParser:
     f.add_argument("--out", type=Path, default=Path("out/figures"), metavar="DIR",
                    help="folder for fig8_control_framework.png (created)")
     f.set_defaults(func=cmd_figures)
+
+    v = add("fit-vref", "refit the reference working speed v_ref(S) of eqs. (21)-(22) from two synthetic expert "
+            "workers and write its Fourier series as JSON (the package's hrc/assets/v_ref.json unless --v-ref "
+            "says otherwise)",
+            "python -m hrc fit-vref --v-ref out/v_ref.json --seed 0")
+    v.add_argument("--v-ref", type=Path, default=None, metavar="FILE",
+                   help="JSON file for the fitted series, in an existing folder "
+                        "(default: the shipped hrc/assets/v_ref.json)")
+    v.add_argument("--seed", type=_int_at_least("--seed"), default=0, metavar="S",
+                   help=f"seed of the experts' hand motion: {SEED_HELP}")
+    v.add_argument("--products", type=_int_at_least("--products", 1), default=6, metavar="N",
+                   help="products each expert assembles for the samples: integer >= 1")
+    v.add_argument("--harmonics", type=_int_at_least("--harmonics", 1), default=6, metavar="H",
+                   help="harmonics of the Fourier series in progress S (period 1 product): integer >= 1")
+    v.set_defaults(func=cmd_fit_vref)
     return p
 
 

@@ -6,11 +6,13 @@ gives it, ``chosen: <why>`` when the paper leaves it open. Units are SI; the pat
 
 All dataclasses are frozen and validate themselves: a bad value raises ``ValueError``
 naming the field and the rule it breaks. ``Params()`` bundles the defaults;
-``dataclasses.replace`` makes variants.
+``dataclasses.replace`` makes variants. ``Params.to_json`` / ``Params.from_json`` round-trip all
+of it (nested by group, typed, validated on load): the ``params.json`` of a trial.
 """
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import numbers
 from dataclasses import dataclass, field
@@ -452,8 +454,8 @@ class Params:
 
         return pd.DataFrame(list(self.rows()))
 
-    def to_dict(self) -> dict:
-        """Flat ``{symbol or group.name: value}`` mapping, for ``params.json`` of a trial."""
+    def by_symbol(self) -> dict:
+        """Flat ``{symbol or group.name: value}`` mapping, for reading values by their paper symbol."""
         out = {}
         for row in self.rows():
             key = row["symbol"] or f"{row['group']}.{row['name']}"
@@ -461,6 +463,109 @@ class Params:
                 key = f"{row['group']}.{row['name']}"
             out[key] = row["value"]
         return out
+
+    # -- JSON: the record of a trial (``params.json`` of ``python -m hrc trial``)
+    def to_dict(self) -> dict:
+        """Every parameter as ``{group: {field: value}}`` with JSON types (tuples become lists).
+
+        The inverse of :meth:`from_dict`: ``Params.from_dict(p.to_dict()) == p``, and through
+        JSON as well (:meth:`to_json`, :meth:`from_json`; floats keep every bit).
+        """
+        return {g.name: {f.name: _to_json_value(getattr(getattr(self, g.name), f.name))
+                         for f in dataclasses.fields(getattr(self, g.name))}
+                for g in dataclasses.fields(self)}
+
+    def to_json(self) -> str:
+        """:meth:`to_dict` as indented JSON text (groups and fields in declaration order)."""
+        return json.dumps(self.to_dict(), indent=2, allow_nan=False) + "\n"
+
+    @classmethod
+    def from_dict(cls, data: Any, source: str = "params") -> "Params":
+        """Parameters from ``{group: {field: value}}`` (as :meth:`to_dict` writes), validated.
+
+        Refused with a ``ValueError`` that names ``source`` and the field: a group or field that
+        does not exist, a value of the wrong JSON type (an ``int`` field takes an integer, a
+        ``float`` field a number (an integer is converted), a ``str`` field a string, a ``tuple``
+        field a list; no bool for a number), and then every rule of the groups' ``__post_init__``.
+        A group or field left out keeps its default.
+        """
+        if not isinstance(data, dict):
+            raise ValueError(f"{source}: must be a JSON object {{group: {{field: value}}}}, "
+                             f"got {type(data).__name__}")
+        groups = {g.name: g.default_factory for g in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - set(groups))
+        if unknown:
+            raise ValueError(f"{source}: unknown parameter group(s) {unknown}; the groups are {sorted(groups)}")
+        built = {}
+        for name, values in data.items():
+            kind = groups[name]
+            if not isinstance(values, dict):
+                raise ValueError(f"{source}: {name} must be a JSON object {{field: value}}, "
+                                 f"got {type(values).__name__}")
+            fields = {f.name: f for f in dataclasses.fields(kind)}
+            unknown = sorted(set(values) - set(fields))
+            if unknown:
+                raise ValueError(f"{source}: unknown field(s) {[f'{name}.{u}' for u in unknown]}; "
+                                 f"{name} has {sorted(fields)}")
+            kw = {key: _from_json_value(val, fields[key].type, f"{source}: {name}.{key}")
+                  for key, val in values.items()}
+            try:
+                built[name] = kind(**kw)
+            except ValueError as err:
+                raise ValueError(f"{source}: {err}") from None
+        return cls(**built)
+
+    @classmethod
+    def from_json(cls, text: str, source: str = "params") -> "Params":
+        """:meth:`from_dict` of JSON text (``source`` names it in errors, e.g. the file's path)."""
+        if not isinstance(text, (str, bytes, bytearray)):
+            raise ValueError(f"{source}: JSON text must be a str, got {type(text).__name__}")
+        try:
+            data = json.loads(text, parse_constant=_no_constant)
+        except ValueError as err:  # a syntax error, or NaN / Infinity
+            raise ValueError(f"{source}: not valid JSON ({err})") from None
+        return cls.from_dict(data, source)
+
+
+def _to_json_value(v: Any) -> Any:
+    return [_to_json_value(x) for x in v] if isinstance(v, tuple) else v
+
+
+def _no_constant(name: str):
+    raise ValueError(f"{name} is not a finite number")
+
+
+_JSON_TYPES = {"int": "an integer", "float": "a number", "str": "a string", "tuple": "a list",
+               "tuple | None": "a list or null"}
+
+
+def _from_json_value(v: Any, annotation: str, where: str) -> Any:
+    """A JSON value checked against a field's annotation, lists turned (recursively) into tuples."""
+    def bad():
+        return ValueError(f"{where} = {v!r} is invalid: must be {_JSON_TYPES[annotation]}")
+
+    if annotation not in _JSON_TYPES:  # pragma: no cover - a new kind of field needs a rule here
+        raise TypeError(f"{where}: no JSON rule for a field of type {annotation!r}")
+    if annotation == "int":
+        if not isinstance(v, int) or isinstance(v, bool):
+            raise bad()
+        return v
+    if annotation == "float":
+        if not _is_number(v):
+            raise bad()
+        return float(v)
+    if annotation == "str":
+        if not isinstance(v, str):
+            raise bad()
+        return v
+    if v is None and annotation == "tuple | None":
+        return None
+    if not isinstance(v, (list, tuple)):
+        raise bad()
+
+    def tup(x):
+        return tuple(tup(y) for y in x) if isinstance(x, (list, tuple)) else x
+    return tup(v)
 
 
 DEFAULT = Params()

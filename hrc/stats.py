@@ -12,6 +12,7 @@ front: a bad table raises ``ValueError`` naming the rule, never a traceback from
 """
 from __future__ import annotations
 
+import importlib.resources
 import itertools
 import json
 import math
@@ -22,8 +23,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats as _sps
 
-CONDITIONS = ("C1", "C2", "C3", "C4")
-"""C1 manual, C2 pHRI, C3 pHRI + trust, C4 pHRI + trust + emotion (Section V-A)."""
+from .conditions import CONDITIONS  # C1 manual, C2 pHRI, C3 pHRI + trust, C4 + emotion (hrc.conditions)
 
 MEASURES = {
     "workload": "workload_tlx",
@@ -42,7 +42,9 @@ CALIBRATED_DECISIONS = ("omnibus significant", "sphericity violated")
 decision (all of the objective measures', and the questionnaires' post-hoc pairs) is emergent."""
 
 ALPHA = 0.05
-ASSETS = Path(__file__).resolve().parent.parent / "assets"
+ASSETS = Path(str(importlib.resources.files("hrc") / "assets"))
+"""The data the package ships (``hrc/assets/``, package data of the wheel; the checkout's top-level
+``assets`` links to it). Read and written as a plain folder: pip installs packages unzipped."""
 SUBJECT, WITHIN = "participant", "condition"
 
 
@@ -323,7 +325,7 @@ def anova_table(study_df: pd.DataFrame, measures: dict | None = None, alpha: flo
 
 # --------------------------------------------------------------------------- against the paper
 def load_paper(path: str | Path | None = None) -> dict:
-    """The paper's Section VI-B numbers (``assets/paper_results.json``)."""
+    """The paper's Section VI-B numbers (``hrc/assets/paper_results.json``)."""
     path = ASSETS / "paper_results.json" if path is None else Path(path)
     with open(path) as fh:
         return json.load(fh)

@@ -20,14 +20,11 @@ square (or a fixed order, for comparison), practising along the way (``hrc.human
 """
 from __future__ import annotations
 
-import argparse
 import concurrent.futures as cf
 import dataclasses
 import itertools
 import json
 import math
-import os
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
@@ -35,8 +32,10 @@ from typing import Callable
 import numpy as np
 import pandas as pd
 
+from . import conditions
+from .conditions import CONDITIONS
 from .params import DEFAULT, Params
-from .stats import ASSETS, CONDITIONS, load_paper
+from .stats import ASSETS, load_paper
 
 MODEL_PATH = ASSETS / "response_model.json"
 STUDY_PATH = ASSETS / "study_default.csv"
@@ -131,7 +130,9 @@ QUESTIONNAIRES = {
 
 
 # --------------------------------------------------------------------------- response model
-FLAG_CONDITIONS = {"autonomy": ("C2", "C3", "C4"), "display": ("C3", "C4"), "faces": ("C4",)}
+FLAG_CONDITIONS = {"autonomy": conditions.where(lambda c: c.autonomous),
+                   "display": conditions.where(lambda c: c.shows_trust),
+                   "faces": conditions.where(lambda c: c.faces)}
 FLAGS = tuple(FLAG_CONDITIONS)
 """What the participant saw: the robot sets its own speed (C2-C4), the performance/trust display
 (C3, C4), the robot's faces (C4)."""
@@ -170,7 +171,8 @@ def features(measures: pd.DataFrame) -> pd.DataFrame:
         "wait_robot": m["wait_robot_s"].astype(float) / T,
         "rms_sync": m["rms_sync"].astype(float),
         "safety_stops": m["safety_stops"].astype(float),
-        "worried_seen": np.where(c == "C4", (m["time_worried_s"].astype(float) + m["time_bored_s"].astype(float)) / T, 0.0),
+        "worried_seen": np.where(c.isin(FLAG_CONDITIONS["faces"]),
+                                 (m["time_worried_s"].astype(float) + m["time_bored_s"].astype(float)) / T, 0.0),
         "mean_trust": m["mean_trust"].astype(float),
         **{f: c.isin(FLAG_CONDITIONS[f]).astype(float) for f in FLAGS},
     }, index=m.index)
@@ -869,56 +871,10 @@ def power_curve(study_df: pd.DataFrame, ns=range(8, 41, 4), n_rep: int = 100, se
     return pd.DataFrame(out).sort_values("n").reset_index(drop=True)
 
 
-# --------------------------------------------------------------------------- command line
-def main(argv=None) -> int:
-    """``python -m hrc.study calibrate [--participants N --seed S --workers W]``: run the study's
-    physics, refit the response model to the paper and write assets/response_model.json."""
-    ap = argparse.ArgumentParser(prog="python -m hrc.study")
-    sub = ap.add_subparsers(dest="cmd", required=True)
-    c = sub.add_parser("calibrate", help="refit the response model to the paper's condition means")
-    c.add_argument("--participants", type=int, default=20)
-    c.add_argument("--seed", type=int, default=0)
-    c.add_argument("--workers", type=int, default=2)
-    c.add_argument("--out", type=Path, default=MODEL_PATH)
-    c.add_argument("--save-study", type=Path, default=None, help="also write the trial table (CSV)")
-    c.add_argument("--save-fixed", type=Path, default=None,
-                   help="also run the same participants in the fixed order C1..C4 and write that table (CSV)")
-    args = ap.parse_args(argv)
-    extra = [p for p in (args.save_study, args.save_fixed) if p is not None]
-    targets = [Path(args.out)] + [Path(p) for p in extra]
-    try:
-        for path in targets:                        # before minutes of physics, not after
-            if path.is_dir() or not path.parent.is_dir():
-                raise ValueError(f"{path} is invalid: must be a file in an existing folder")
-        df = run_study(args.participants, args.seed, workers=args.workers, model=_identity_model(), progress=True)
-        model = calibrate(df, load_paper())        # reads the trial measures only, not the scores
-        model["fitted_on"] = {"n_participants": args.participants, "seed": args.seed}
-        staged = [save_model(model, targets[0].with_name(f".{targets[0].name}.tmp"))]
-        tables = []
-        if args.save_study is not None:             # scored by the fitted model, as `hrc study` would
-            tables.append(df)
-        if args.save_fixed is not None:
-            tables.append(run_study(args.participants, args.seed, workers=args.workers, model=model,
-                                    progress=True, order="fixed"))
-        for table, path in zip(tables, targets[1:]):
-            staged.append(path.with_name(f".{path.name}.tmp"))
-            rescore(table, model, args.seed).to_csv(staged[-1], index=False)
-        for tmp, path in zip(staged, targets):      # moved into place only once all are written
-            os.replace(tmp, path)
-            print(f"wrote {path}")
-    except (ValueError, OSError) as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
-    return 0
-
-
+# --------------------------------------------------------------------------- calibration run
 def _identity_model() -> dict:
-    """A neutral model used only to run the physics before the first calibration."""
+    """A neutral model used only to run the physics before the first calibration (``hrc calibrate``)."""
     inst = {name: {"beta": {"intercept": (q.lo + q.hi) / 2, **dict.fromkeys(FLAGS, 0.0)}, "gamma": 0.0,
                    "sigma_u": 0.0, "sigma_v": 0.0, "tau": dict.fromkeys(CONDITIONS, 0.0)}
             for name, q in QUESTIONNAIRES.items()}
     return {"scaling": {}, "instruments": inst}
-
-
-if __name__ == "__main__":  # pragma: no cover
-    raise SystemExit(main())

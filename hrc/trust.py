@@ -3,8 +3,8 @@
 Progress ``S`` (``S_R`` of eq. (12) or ``S_H`` of eq. (14)) is counted in products: it grows by
 exactly 1 per assembled product. Every product repeats the same motions, so the reference
 working speed ``v_ref(S)`` is **periodic with period 1 in S**; it is stored as a short Fourier
-series in ``assets/v_ref.json`` (loaded once) and refitted from two synthetic expert workers with
-``python -m hrc.trust fit-vref``.
+series in ``hrc/assets/v_ref.json`` (loaded once) and refitted from two synthetic expert workers with
+``python -m hrc fit-vref``.
 
 Time indexing follows the paper: quantities measured at tick ``k`` give the performances
 ``P(k+1)`` (eqs. (21), (22)), and ``T(k+1) = a T(k) + b P_R(k) + c P_H(k)`` (eq. (20)).
@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import collections
 import functools
+import importlib.resources
 import json
 import math
 from dataclasses import dataclass
@@ -22,8 +23,8 @@ import numpy as np
 
 from .params import DEFAULT, Params, TrustParams
 
-V_REF_PATH = Path(__file__).resolve().parent.parent / "assets" / "v_ref.json"
-"""The shipped Fourier coefficients of v_ref(S)."""
+V_REF_PATH = Path(str(importlib.resources.files("hrc") / "assets" / "v_ref.json"))
+"""The shipped Fourier coefficients of v_ref(S) (package data, ``hrc/assets/v_ref.json``)."""
 
 
 # --------------------------------------------------------------------------- helpers
@@ -91,7 +92,7 @@ def _check_range(f: Fourier, source: str) -> Fourier:
 
 @functools.lru_cache(maxsize=4)
 def load_v_ref(path: str | None = None) -> Fourier:
-    """The Fourier series of v_ref from ``assets/v_ref.json`` (cached; the default if absent)."""
+    """The Fourier series of v_ref from ``hrc/assets/v_ref.json`` (cached; the default if absent)."""
     p = Path(path) if path is not None else V_REF_PATH
     if not p.exists():
         return DEFAULT_V_REF
@@ -180,7 +181,7 @@ def fit_v_ref(S, v, weights=None, n_harmonics: int = 6, margin: float = 0.0) -> 
 
 def refit_v_ref_asset(path: str | Path | None = None, params: Params = DEFAULT, seed: int = 0,
                       n_products: int = 6, n_harmonics: int = 6) -> dict:
-    """Refit v_ref from the experts and write ``assets/v_ref.json`` (``python -m hrc.trust fit-vref``)."""
+    """Refit v_ref from the experts and write ``hrc/assets/v_ref.json`` (``python -m hrc fit-vref``)."""
     d = expert_samples(params, seed, n_products)
     x, y = d.S_H.to_numpy(), d.v_along.to_numpy() / params.trust.v_H_bar
     f = fit_v_ref(x, y, d.dS.to_numpy(), n_harmonics, margin=1e-3)
@@ -514,12 +515,3 @@ def identification_error(participant, n_trials_list, n_rep: int, rng: np.random.
                      "err_c": err[:, 2].mean(), "err_max_median": float(np.median(err.max(axis=1)))})
     return pd.DataFrame(rows)
 
-
-if __name__ == "__main__":
-    import sys
-
-    if sys.argv[1:2] == ["fit-vref"]:
-        info = refit_v_ref_asset()
-        print(f"wrote {V_REF_PATH}: {info['n_samples']} samples, rmse {info['rmse_in_progress']:.4f}")
-    else:
-        print("usage: python -m hrc.trust fit-vref")

@@ -303,7 +303,7 @@ def test_cli_trial_success_writes_all_files(tmp_path, monkeypatch):
     monkeypatch.setattr(trial, "run_trial", lambda *a, **k: real(*a, **{**k, "max_time": 0.3}))
     out = tmp_path / "run"
     run_cli(["trial", "--participant", 0, "--condition", "C2", "--out", out])
-    assert sorted(p.name for p in out.iterdir()) == ["log.csv", "measures.json", "params.json"]
+    assert sorted(p.name for p in out.iterdir()) == ["log.csv", "measures.json", "params.json", "run.json"]
     assert len(pd.read_csv(out / "log.csv")) == 30
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
 

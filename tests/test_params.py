@@ -71,8 +71,8 @@ def test_params_group_type_checked():
         P.Params(mpc=P.TrustParams())
 
 
-def test_to_dict_uses_paper_symbols():
-    d = P.DEFAULT.to_dict()
+def test_by_symbol_uses_paper_symbols():
+    d = P.DEFAULT.by_symbol()
     for key in ("Ts", "N", "Q", "R", "L_S", "L_E", "rho_1", "K", "T_min"):
         assert key in d
     assert d["Ts"] == P.DEFAULT.control.Ts_mpc

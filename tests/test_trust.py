@@ -254,7 +254,7 @@ def test_shipped_v_ref_matches_a_refit_from_the_experts(tmp_path):
     from hrc.trust import load_v_ref, refit_v_ref_asset
     info = refit_v_ref_asset(tmp_path / "v.json")
     g = np.linspace(0, 1, 201)
-    # a stale asset (the human model changed) shows up here: rerun `python -m hrc.trust fit-vref`
+    # a stale asset (the human model changed) shows up here: rerun `python -m hrc fit-vref`
     assert np.max(np.abs(load_v_ref(str(tmp_path / "v.json"))(g) - v_ref(g))) < 0.05
     assert info["rmse_in_progress"] < 0.15
     assert info["rmse_floor_binned"] <= info["rmse_in_progress"]
