@@ -36,6 +36,13 @@ book: $(STAMP)
 	$(BIN)/python -m hrc.booktools check _build/html
 	@echo "book: _build/html/index.html"
 
+# The student edition: the chapters without their solutions (_build/student/chapters) and a book of
+# them (_build/student/html, sphinx-exercise's hide_solutions), checked like the book and for solution text.
+.PHONY: student
+student: $(STAMP)
+	$(BIN)/python -m hrc.booktools student _build/student
+	@echo "student: _build/student/chapters/*.ipynb, _build/student/html/index.html"
+
 # JupyterLab on chapters/, on 127.0.0.1 only; --allow-root is added when run as root; prints the URL with its token.
 LAB_PORT ?= 8888
 lab: $(STAMP)
