@@ -42,21 +42,23 @@ def _run(cmd, cwd, env=None, timeout=600) -> subprocess.CompletedProcess:
 
 @pytest.fixture(scope="module")
 def installed(tmp_path_factory):
-    """(venv, env, wheel): hrc's wheel installed into a fresh venv in a temporary folder."""
+    """(venv, env, wheel, run): hrc's wheel installed into a fresh venv in a temporary folder; run: a
+    working folder there, outside the checkout."""
     tmp = tmp_path_factory.mktemp("packaging")
     src = tmp / "src"                               # a copy, so the build leaves nothing in the checkout
     src.mkdir()
     for name in ("pyproject.toml", "README.md"):
         shutil.copy2(ROOT / name, src / name)
     shutil.copytree(ROOT / "hrc", src / "hrc", ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
-    _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "--no-index", "-q",
-          "-w", tmp / "dist", "./src"], cwd=tmp)
+    _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "--no-index", "--no-cache-dir",
+          "-q", "-w", tmp / "dist", "./src"], cwd=tmp)
     (wheel,) = (tmp / "dist").glob("hrc-*.whl")
 
     venv = tmp / "venv"
     _run([sys.executable, "-m", "venv", "--without-pip", venv], cwd=tmp)
     python = venv / "bin" / "python"
-    _run([sys.executable, "-m", "pip", "--python", python, "install", "--no-deps", "--no-index", "-q", wheel],
+    _run([sys.executable, "-m", "pip", "--python", python, "install", "--no-deps", "--no-index", "--no-cache-dir",
+          "-q", wheel],
          cwd=tmp)
     # the dependencies: this environment's site-packages as a plain path (its .pth files, among them
     # the editable hrc's finder, are not run), then cmeel's own path hook (placo, pinocchio)
