@@ -4,7 +4,8 @@ Every function returns a pandas DataFrame of wall-clock timings (milliseconds un
 says otherwise).  Nothing here asserts a time: the numbers depend on the machine and its load.
 
 * :func:`record_mpc_inputs` — the solver inputs of every MPC tick of a real closed-loop trial
-  (``hrc.trial.run_trial``), recorded by wrapping the controller the trial builds;
+  (``hrc.trial.run_trial``), recorded by the controller handed to it (``mpc_factory``,
+  :func:`recording_mpc_factory`);
 * :func:`mpc_timings` — eq. (15) and eq. (23) at several horizons, cvxpy + Clarabel, cvxpy + OSQP,
   the direct backends of :mod:`hrc.nmpc` and do-mpc (CasADi + IPOPT, eq. (15)), on the same
   recorded inputs, each solution compared with the reference (cvxpy + Clarabel);
@@ -14,7 +15,6 @@ says otherwise).  Nothing here asserts a time: the numbers depend on the machine
 """
 from __future__ import annotations
 
-import contextlib
 import cProfile
 import dataclasses
 import functools
@@ -27,8 +27,8 @@ import pandas as pd
 from hrc import nmpc
 from hrc.params import DEFAULT, Params
 
-__all__ = ["sizes", "record_mpc_inputs", "phri_inputs", "trust_inputs", "DoMPCPHRI", "mpc_timings",
-           "clik_timings", "trial_profile", "study_timings", "summarize", "quick_tables"]
+__all__ = ["sizes", "record_mpc_inputs", "recording_mpc_factory", "phri_inputs", "trust_inputs", "DoMPCPHRI",
+           "mpc_timings", "clik_timings", "trial_profile", "study_timings", "summarize", "quick_tables"]
 
 _TRUST_KEYS = ("S_R0", "S_H0", "S_H", "vh", "T0", "P_R0", "P_H0", "a", "b", "c", "g")
 
@@ -63,27 +63,38 @@ def summarize(times_s) -> dict:
 
 # --------------------------------------------------------------------------- recorded inputs
 
-@contextlib.contextmanager
-def _recording(calls: list):
-    """Replace the MPC classes the trial builds by subclasses that log each solve's inputs."""
-    orig = nmpc.PHRIMPC, nmpc.TrustMPC
+class _RecordingPHRI(nmpc.PHRIMPC):
+    """eq. (15) as the trial builds it, logging each solve's inputs in ``calls``."""
 
-    class RecPHRI(orig[0]):
-        def solve(self, S_R0, S_H, g):
-            calls.append(("phri", (float(S_R0), np.array(S_H, float), np.array(g, float))))
-            return super().solve(S_R0, S_H, g)
+    def __init__(self, params: Params, calls: list) -> None:
+        super().__init__(params)
+        self.calls = calls
 
-    class RecTrust(orig[1]):
-        def solve(self, *args, **kw):
-            st = dict(zip(_TRUST_KEYS, args), **kw)
-            calls.append(("trust", {k: (np.array(v, float) if np.ndim(v) else float(v)) for k, v in st.items()}))
-            return super().solve(*args, **kw)
+    def solve(self, S_R0, S_H, g):
+        self.calls.append(("phri", (float(S_R0), np.array(S_H, float), np.array(g, float))))
+        return super().solve(S_R0, S_H, g)
 
-    nmpc.PHRIMPC, nmpc.TrustMPC = RecPHRI, RecTrust
-    try:
-        yield calls
-    finally:
-        nmpc.PHRIMPC, nmpc.TrustMPC = orig
+
+class _RecordingTrust(nmpc.TrustMPC):
+    """eq. (23) as the trial builds it, logging each solve's inputs (as keywords) in ``calls``."""
+
+    def __init__(self, params: Params, calls: list) -> None:
+        super().__init__(params)
+        self.calls = calls
+
+    def solve(self, *args, **kw):
+        st = dict(zip(_TRUST_KEYS, args), **kw)
+        self.calls.append(("trust", {k: (np.array(v, float) if np.ndim(v) else float(v)) for k, v in st.items()}))
+        return super().solve(*args, **kw)
+
+
+def recording_mpc_factory(calls: list):
+    """An ``mpc_factory`` for :func:`hrc.trial.run_trial` that builds the MPC the trial would build
+    (:func:`hrc.trial.make_mpc`) and appends each solve's inputs to ``calls``."""
+    def factory(condition, params: Params):
+        return (_RecordingTrust if condition.uses_trust else _RecordingPHRI)(params, calls)
+
+    return factory
 
 
 @functools.lru_cache(maxsize=8)
@@ -93,14 +104,14 @@ def record_mpc_inputs(condition: str = "C3", N: int = 20, participant: int = 0, 
     ``hrc.human.population(3, 0)``, ``condition`` "C2" (eq. 15, tuples (S_R0, S_H, g)) or
     "C3"/"C4" (eq. 23, dicts of :meth:`hrc.nmpc.TrustMPC.solve` keywords), run with horizon
     ``N`` (the longest horizon benchmarked: shorter ones use the first entries).  Cached."""
-    from hrc import human, trial
+    from hrc import conditions, human, trial
 
-    if condition not in ("C2", "C3", "C4"):
-        raise ValueError(f"condition must be 'C2', 'C3' or 'C4' (an MPC condition), got {condition!r}")
+    if not conditions.get(condition).autonomous:
+        mpc = ", ".join(conditions.where(lambda c: c.autonomous))
+        raise ValueError(f"condition = {condition!r} is invalid: must be an MPC condition ({mpc})")
     calls: list = []
-    with _recording(calls):
-        trial.run_trial(human.population(3, 0)[participant], condition, seed=seed,
-                        params=_with_N(DEFAULT, N), max_time=max_time)
+    trial.run_trial(human.population(3, 0)[participant], condition, seed=seed, params=_with_N(DEFAULT, N),
+                    max_time=max_time, mpc_factory=recording_mpc_factory(calls))
     return tuple(c for _, c in calls)
 
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
@@ -167,6 +168,41 @@ class HumanContext:
     parts_delivered: int
     robot_ee: np.ndarray | None = None
     emotion: str = "happy"
+
+
+@runtime_checkable
+class HandModel(Protocol):
+    """What the trial loop needs of a hand (``human_model`` of :func:`hrc.trial.run_trial`):
+    :class:`Human` is one, a scripted trajectory in a test is another.
+
+    ``step(dt, ctx)`` advances the hand by ``dt`` s and returns its true position (m, base frame);
+    ``line`` is (p_0, p_f) of the current reference line of eq. (14) and ``c_h`` the lines travelled;
+    ``phase`` is logged; ``done`` and ``products_done`` end the trial and report it."""
+
+    @property
+    def line(self) -> tuple[np.ndarray, np.ndarray]: ...
+
+    @property
+    def c_h(self) -> int: ...
+
+    @property
+    def phase(self) -> str: ...
+
+    @property
+    def done(self) -> bool: ...
+
+    @property
+    def products_done(self) -> int: ...
+
+    def step(self, dt: float, ctx: HumanContext) -> np.ndarray: ...
+
+
+@runtime_checkable
+class WheelHand(HandModel, Protocol):
+    """A hand that loses task time when its worker turns the speed wheel (C1): :meth:`Human.use_wheel`.
+    A :class:`HandModel` without ``use_wheel`` simply does not pay that time."""
+
+    def use_wheel(self) -> None: ...
 
 
 def min_jerk(tau):

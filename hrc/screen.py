@@ -31,13 +31,12 @@ import os
 
 import numpy as np
 
-from . import faces
+from . import conditions, faces
+from .conditions import CONDITIONS  # noqa: F401  (screen.CONDITIONS, re-exported)
+from .conditions import SCREEN_PROGRESS as QUANTITIES_PROGRESS, SCREEN_TRUST as QUANTITIES
 from .emotion import EXPRESSIONS
 from .params import DEFAULT, Params
 
-CONDITIONS = ("C1", "C2", "C3", "C4")
-QUANTITIES_PROGRESS = ("v", "S_H", "S_R")
-QUANTITIES = ("v", "S_H", "S_R", "T", "P_R", "P_H")
 LABELS = {"v": "robot velocity v", "S_H": "human progress S_H", "S_R": "robot progress S_R", "T": "trust T",
           "P_R": "robot performance P_R", "P_H": "human performance P_H"}
 COLORS = {"v": "#3182bd", "S_H": "#e6550d", "S_R": "#31a354", "T": "#756bb1", "P_R": "#74c476", "P_H": "#fd8d3c"}
@@ -62,21 +61,14 @@ def running_as_notebook() -> bool:
     return ip is not None and type(ip).__name__ == "ZMQInteractiveShell"
 
 
-def _check_condition(condition: str) -> None:
-    if condition not in CONDITIONS:
-        raise ValueError(f"condition = {condition!r} is invalid: must be one of {CONDITIONS}")
-
-
 def quantities(condition: str) -> tuple[str, ...]:
-    """What the screen shows under ``condition`` (Section IV-F)."""
-    _check_condition(condition)
-    return QUANTITIES if condition in ("C3", "C4") else QUANTITIES_PROGRESS
+    """What the screen shows under ``condition`` (Section IV-F): ``Condition.screen``."""
+    return conditions.get(condition).screen
 
 
 def shows_face(condition: str) -> bool:
-    """Only the emotion condition C4 shows a face."""
-    _check_condition(condition)
-    return condition == "C4"
+    """Whether the screen shows the robot's face (C4 only): ``Condition.faces``."""
+    return conditions.get(condition).faces
 
 
 def row_at(log, k: int | None = None, t: float | None = None):
@@ -163,7 +155,7 @@ def info_screen(log, k: int | None = None, t: float | None = None, condition: st
     """
     import matplotlib.pyplot as plt
 
-    _check_condition(condition)
+    condition = conditions.get(condition).name
     row = row_at(log, k, t)
     names = quantities(condition)
     vals = _shown(row, names)
@@ -204,8 +196,7 @@ class LiveScreen:
     def __init__(self, condition: str = "C4", params: Params = DEFAULT):
         import ipywidgets as w
 
-        _check_condition(condition)
-        self.condition = condition
+        self.condition = conditions.get(condition).name
         self.params = params
         self.bars = {n: w.FloatProgress(min=0.0, max=1.0, description=n, bar_style="info") for n in quantities(condition)}
         self.labels = {n: w.Label("") for n in self.bars}

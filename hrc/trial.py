@@ -1,32 +1,39 @@
 """One closed-loop trial of one participant under one condition (Algorithm 2, Section V).
 
-This is the only module that knows every block of Fig. 8. One tick of the loop (100 Hz):
+This is the only module that knows every block of Fig. 8. One tick of the loop (100 Hz,
+:class:`TrialLoop`):
 
-    hand (human) -> motion capture -> RLS -> S_H ;  q -> FK -> S_R
-    every 10th tick: trust (P_R, P_H, T), MPC or speed wheel -> v
-    every tick: safety index -> stop ; CLIK(path, v or 0) -> qdot -> physics (5 steps of 2 ms)
+    sense:  hand (human) -> motion capture -> RLS -> S_H ;  q -> FK -> S_R ;  I_S, I_E -> face, stop
+    decide: every Ts_mpc (10 Hz): the speed source -> v, then the trust simulator (P_R, P_H, T)
+    act:    CLIK(path, v or 0 when stopped) -> qdot -> physics (5 steps of 2 ms) -> one log row
 
-The conditions (Section V-A): C1 manual speed wheel; C2 pHRI MPC, eq. (15); C3 trust MPC,
-eq. (23), with trust-based path selection; C4 as C3 with the faces displayed and the worker
-reacting to them. The safety stop (I_S <= L_S -> zero joint velocity) is active in every
-condition: a collaborative robot's protective stop is not a feature one switches off; the
-face that explains it is shown in C4 only.
+What a condition means (Section V-A) is data, :mod:`hrc.conditions`: the speed source (the
+worker's wheel in C1, the pHRI MPC of eq. (15) in C2, the trust MPC of eq. (23) in C3 and C4),
+trust-based path selection (C3, C4), the faces the worker sees and reacts to (C4). The safety stop
+(I_S <= L_S -> zero joint velocity) is active in every condition: a collaborative robot's
+protective stop is not a feature one switches off; the face that explains it is shown in C4 only.
+
+The log's columns, with their units, are declared once in :data:`LOG_COLUMNS`.
 """
 from __future__ import annotations
 
 import logging
 import time
 from dataclasses import dataclass, field
+from typing import Callable, NamedTuple
 
 import numpy as np
 import pandas as pd
 
-from . import baxter, emotion, path_selection, paths, progress, trust
+from . import baxter, conditions, emotion, path_selection, paths, progress, trust
+from .conditions import CONDITIONS, Condition
 from .params import DEFAULT, Params
 
 log = logging.getLogger(__name__)
 
-CONDITIONS = ("C1", "C2", "C3", "C4")
+__all__ = ["CONDITIONS", "TRACKING_LOST_FRAMES", "Faults", "TrialResult", "Column", "LOG_COLUMNS", "COLUMN_NAMES",
+           "make_mpc", "TrialLoop", "run_trial"]
+
 TRACKING_LOST_FRAMES = 3
 """Frames without a valid motion-capture sample after which the hand counts as unknown (unsafe)."""
 
@@ -72,12 +79,6 @@ class TrialResult:
     condition: str
     seed: int
     participant: object = field(repr=False, default=None)
-
-
-def _check_condition(condition: str) -> str:
-    if condition not in CONDITIONS:
-        raise ValueError(f"condition = {condition!r} is invalid: must be one of {', '.join(CONDITIONS)}")
-    return condition
 
 
 class _Events:
@@ -171,12 +172,12 @@ class _HandTracker:
 class _Robot:
     """Algorithm 2's sequence: paths chosen at each end, picks and places, c_r counted."""
 
-    def __init__(self, cell, params: Params, condition: str, events: _Events):
+    def __init__(self, cell, params: Params, trust_paths: bool, events: _Events):
         from . import kinematics
 
         self.cell, self.params, self.events = cell, params, events
         self.library = paths.library(params)
-        self.trust_paths = condition in ("C3", "C4")
+        self.trust_paths = bool(trust_paths)  # Algorithm 2's trust-based path selection (Condition.trust_paths)
         self.clik = kinematics.Clik(params)
         self.c_r = 0
         self.parts_delivered = 0
@@ -279,17 +280,164 @@ class _Robot:
             self.events.add(t, "robot_done", f"{self.parts_delivered} parts delivered")
 
 
-def _controller(condition: str, params: Params, participant, rng):
-    """The speed source of a condition: the wheel (C1), the pHRI MPC (C2) or the trust MPC (C3, C4)."""
-    from . import human, nmpc
+# --------------------------------------------------------------------------- the speed decision
+def make_mpc(condition: Condition, params: Params):
+    """The MPC of an autonomous condition: :class:`hrc.nmpc.PHRIMPC` (eq. 15) or :class:`hrc.nmpc.TrustMPC`
+    (eq. 23). The default ``mpc_factory`` of :func:`run_trial`; a replacement takes the same two
+    arguments and returns an object with that class's ``solve`` and ``fail_next``."""
+    from . import nmpc
 
-    if condition == "C1":
-        return human.SpeedWheel(participant, rng, params)
-    if condition == "C2":
-        return nmpc.PHRIMPC(params)
-    return nmpc.TrustMPC(params)
+    return nmpc.TrustMPC(params) if conditions.get(condition).uses_trust else nmpc.PHRIMPC(params)
 
 
+class _WheelSpeed:
+    """C1: the participant sets v on Baxter's wrist wheel (:class:`hrc.human.SpeedWheel`)."""
+
+    solve_times: tuple = ()
+    fallbacks = slack_ticks = 0
+
+    def __init__(self, loop: TrialLoop, rng: np.random.Generator, mpc_factory=None):
+        from . import human
+
+        self.wheel = human.SpeedWheel(loop.participant, rng, loop.params)
+        self.hand_pays = isinstance(loop.hand, human.WheelHand)  # a wheel turn costs the worker task time
+
+    def first(self) -> float:
+        return self.wheel.update(0.0, 0.0, 0.0, 0.0)
+
+    def decide(self, L: TrialLoop, line: np.ndarray) -> float:
+        n_changes = len(self.wheel.changes)
+        v = self.wheel.update(L.t, L.S_R, L.S_H, L.v)
+        if len(self.wheel.changes) > n_changes and self.hand_pays:
+            L.hand.use_wheel()
+        return v
+
+
+class _MPCSpeed:
+    """C2-C4: the S_H forecast and the gains the MPC needs, injected failures, the solve's bookkeeping."""
+
+    wheel = None
+
+    def __init__(self, loop: TrialLoop, rng: np.random.Generator, mpc_factory=None):
+        self.ctrl = (mpc_factory or make_mpc)(loop.cond, loop.params)
+        self.solve_times: list[float] = []
+        self.fallbacks = self.slack_ticks = 0
+
+    def first(self) -> float:
+        return 0.0
+
+    def decide(self, L: TrialLoop, line: np.ndarray) -> float:
+        N, h = L.params.mpc.N, L.params.task.h
+        if L.tracker.last is None:  # no valid frame yet: hold S_H, no hand motion predicted
+            fc = np.tile(L.p0, (N, 1))
+            S_H_fc = np.full(N, L.S_H)
+        else:
+            fc = L.tracker.rls.forecast(N, every=L.per_mpc)
+            S_H_fc = progress.human_progress_forecast(fc, L.p0, L.pf, L.hand.c_h, h)
+        if L.p_hat is None:
+            S_H_fc[:] = L.S_H
+        g = L.robot.gains(N, L.tstate.T_avg)
+        rate = L.faults.mpc_fail_rate
+        if rate and L.rng_f.random() < rate:
+            self.ctrl.fail_next = True
+        res = self._solve(L, S_H_fc, fc, line, g)
+        L.status = res.status
+        self.solve_times.append(res.solve_time)
+        if res.fallback:
+            self.fallbacks += 1
+            L.events.add(L.t, "mpc_fallback", res.status)
+        return float(res.v)
+
+
+class _PHRISpeed(_MPCSpeed):
+    """C2: eq. (15), progress synchronisation only."""
+
+    def _solve(self, L: TrialLoop, S_H_fc, fc, line, g):
+        return self.ctrl.solve(L.S_R, S_H_fc, g)
+
+
+class _TrustSpeed(_MPCSpeed):
+    """C3, C4: eq. (23), synchronisation under the trust constraint T >= T_min (soft, with slack)."""
+
+    _slack_prev = False
+
+    def _solve(self, L: TrialLoop, S_H_fc, fc, line, g):
+        # v_h(k) measured, then the forecast's mean speed over each later step
+        N, Ts = L.params.mpc.N, L.params.control.Ts_mpc
+        vh_fc = np.zeros(N) if L.p_hat is None else np.r_[L.v_h, np.diff(fc, axis=0) @ line / Ts]
+        ts, (a, b, c) = L.tstate, L.coeffs
+        res = self.ctrl.solve(L.S_R, L.S_H, S_H_fc, vh_fc, ts.T, ts.P_R, ts.P_H, a, b, c, g)
+        if res.slack > 1e-6 and not self._slack_prev:
+            L.events.add(L.t, "trust_slack", f"T >= T_min relaxed by {res.slack:.3f}")
+        self._slack_prev = res.slack > 1e-6
+        self.slack_ticks += int(self._slack_prev)
+        return res
+
+
+SPEED_SOURCES = {"wheel": _WheelSpeed, "phri_mpc": _PHRISpeed, "trust_mpc": _TrustSpeed}
+"""The speed decision of each :attr:`hrc.conditions.Condition.speed`."""
+
+
+# --------------------------------------------------------------------------- the log, declared once
+class Column(NamedTuple):
+    """One column of the trial log: its name, unit ("1": dimensionless, "-": a label), meaning,
+    and how the loop fills it at the end of a tick (``get(loop)``)."""
+
+    name: str
+    unit: str
+    description: str
+    get: Callable
+
+
+def _xyz(prefix: str, what: str, vec: Callable) -> tuple[Column, ...]:
+    return tuple(Column(f"{prefix}_{a}", "m", f"{what}, {a} (base frame)", lambda L, i=i: vec(L)[i])
+                 for i, a in enumerate("xyz"))
+
+
+def _hand_est(L: TrialLoop) -> np.ndarray:
+    return L.p_hat if L.p_hat is not None else L.p_true
+
+
+LOG_COLUMNS: tuple[Column, ...] = (
+    Column("t", "s", "time of the tick", lambda L: L.t),
+    Column("robot_phase", "-", "move | pick | place | done (after the tick)", lambda L: L.robot.phase),
+    Column("path", "-", "key of the current path in hrc.paths.library", lambda L: L.robot.key),
+    Column("s", "m", "arc length travelled on the current path", lambda L: L.robot.s),
+    Column("S_R", "product", "robot progress, eq. (12), at the start of the tick", lambda L: L.S_R),
+    Column("S_H", "product", "human progress, eq. (14) (held while the hand is unknown)", lambda L: L.S_H),
+    Column("v", "1", "normalised path velocity last decided (v = 1 is v_phys m/s)", lambda L: L.v),
+    Column("qdot_norm", "rad/s", "norm of the joint velocity sent to the cell", lambda L: float(np.linalg.norm(L.sent))),
+    *_xyz("ee", "gripper position", lambda L: L.ee),
+    *_xyz("hand", "true hand position", lambda L: L.p_true),
+    *_xyz("hand_est", "hand estimate (true position while untracked)", _hand_est),
+    Column("tracking", "bool", "the hand estimate is valid", lambda L: L.p_hat is not None),
+    Column("T", "1", "computed trust, eq. (20)", lambda L: L.tstate.T),
+    Column("P_R", "1", "robot performance, eq. (21)", lambda L: L.tstate.P_R),
+    Column("P_H", "1", "human performance, eq. (22)", lambda L: L.tstate.P_H),
+    Column("T_avg", "1", "running mean of T (Algorithm 2)", lambda L: L.tstate.T_avg),
+    Column("v_h", "m/s", "measured hand velocity along the reference line (eq. 21)", lambda L: L.v_h),
+    Column("I_S", "m", "safety index |x - p_h| (0 while the hand is unknown)",
+           lambda L: float(L.I_S) if L.p_hat is not None else 0.0),
+    Column("I_E", "product", "efficiency index S_R - S_H", lambda L: L.I_E),
+    Column("expression", "-", "happy | worried | bored, from I_S and I_E", lambda L: L.expr),
+    Column("emotion", "-", "the face shown to the worker ('' where no face is shown)",
+           lambda L: L.expr if L.cond.faces else ""),
+    Column("stop", "bool", "safety stop (worried): zero joint velocity", lambda L: L.stop),
+    Column("distance", "m", "true gripper-hand distance", lambda L: float(np.linalg.norm(L.ee - L.p_true))),
+    Column("c_r", "paths", "robot paths completed (eq. 12)", lambda L: L.robot.c_r),
+    Column("c_h", "lines", "human reference lines travelled (eq. 14)", lambda L: L.hand.c_h),
+    Column("parts_delivered", "parts", "robot parts placed in the shared workspace", lambda L: L.robot.parts_delivered),
+    Column("human_phase", "-", "phase of the hand model", lambda L: L.hand.phase),
+    Column("mpc_status", "-", "status of the last MPC solve ('none' before any, and in C1)", lambda L: L.status),
+    *(Column(f"q_{j}", "rad", f"joint {j} before the tick's command", lambda L, i=i: L.q[i])
+      for i, j in enumerate(baxter.JOINT_SUFFIXES)),
+)
+"""The trial log, column by column, in order."""
+COLUMN_NAMES: tuple[str, ...] = tuple(c.name for c in LOG_COLUMNS)
+_GETTERS = tuple(c.get for c in LOG_COLUMNS)
+
+
+# --------------------------------------------------------------------------- the loop
 def _initial_q(params: Params):
     """Algorithm 2, line 1: move to the shared workspace (IK to the start of the forward path)."""
     from . import kinematics
@@ -299,6 +447,121 @@ def _initial_q(params: Params):
     if err > 1e-4:
         raise RuntimeError(f"the start of the forward path is not reachable (IK error {err:.2e})")
     return q
+
+
+class TrialLoop:
+    """The closed loop of one trial: its blocks, and the values that flow between them in one tick.
+
+    :meth:`tick` runs :meth:`sense`, :meth:`decide` (every ``Ts_mpc``) and :meth:`act`, then
+    appends one log row (:data:`LOG_COLUMNS`). Built by :func:`run_trial` after it checked the
+    arguments; ``mpc_factory(condition, params)`` builds the MPC (default :func:`make_mpc`)."""
+
+    def __init__(self, participant, cond: Condition, seed: int, params: Params, trust_coeffs=None,
+                 faults: Faults | None = None, human_model=None, products_before: int | None = None,
+                 mpc_factory: Callable | None = None):
+        from . import cell as cellmod
+        from . import human
+
+        self.participant, self.cond, self.params, self.seed = participant, cond, params, int(seed)
+        self.faults = faults = faults or Faults()
+        c = params.control
+        self.per_mpc = int(round(c.Ts_mpc / c.Ts_clik))
+        streams = np.random.SeedSequence([int(seed), int(participant.index), conditions.index(cond)]).spawn(5)
+        rng_h, rng_m, rng_w, self.rng_f, _rng_c = (np.random.default_rng(s) for s in streams)
+        self.events = _Events()
+        self.cell = cellmod.CellSim(params, seed=int(seed))
+        self.cell.reset(_initial_q(params))
+        self.hand = human.Human(participant, params, rng_h, products_before) if human_model is None else human_model
+        self.tracker = _HandTracker(params, rng_m, faults, self.events)
+        self.robot = _Robot(self.cell, params, cond.trust_paths, self.events)
+        a, b, cc = trust_coeffs if trust_coeffs is not None else (params.trust.a, params.trust.b, params.trust.c)
+        self.coeffs = (a, b, cc)
+        self.tstate = trust.TrustState(params, a, b, cc, T0=faults.T0)
+        self.speed = SPEED_SOURCES[cond.speed](self, rng_w, mpc_factory)
+        self.lim_v = baxter.limits()["velocity"]
+        self.robot.start_path(self.tstate.T_avg, self.cell.arm_q())
+        self.v = self.speed.first()
+        self.t, self.expr, self.stop = 0.0, "happy", False
+        self.S_H = self.v_h = 0.0
+        self.status = "none"
+        self.human_done_t = self.robot_done_t = None
+        self.rows: list[tuple] = []
+
+    def sense(self) -> None:
+        """Hand, motion capture and progress; the safety and efficiency indices (Section IV-D), every
+        tick, an unknown hand counting as unsafe."""
+        from . import human
+
+        t, params, robot, hand = self.t, self.params, self.robot, self.hand
+        self.ee = ee = self.cell.ee_pos()
+        ctx = human.HumanContext(t=t, parts_delivered=robot.parts_delivered, robot_ee=ee,
+                                 emotion=self.expr if self.cond.faces else "none")
+        self.p_true = hand.step(params.control.Ts_clik, ctx)
+        self.cell.set_hand(self.p_true)
+        self.p_hat = p_hat = self.tracker.tick(t, self.p_true)
+        self.p0, self.pf = hand.line
+        if p_hat is not None:
+            self.S_H = progress.human_progress(p_hat, self.p0, self.pf, hand.c_h, params.task.h)
+        self.S_R = robot.S_R
+        self.I_S = emotion.safety_index(ee, p_hat)
+        self.I_E = emotion.efficiency_index(self.S_R, self.S_H)
+        self.expr = emotion.expression(self.I_S, self.I_E, params.emotion.L_S, params.emotion.L_E)
+        stop = self.expr == "worried" and robot.phase != "done"
+        if stop and not self.stop:
+            self.events.add(t, "safety_stop", "tracking lost" if p_hat is None else f"I_S = {self.I_S:.3f} m")
+        self.stop = stop
+
+    def decide(self) -> None:
+        """v from the condition's speed source, then the trust simulator: P(k+1) from the tick-k
+        quantities and the v(k) just decided."""
+        line = (self.pf - self.p0) / max(np.linalg.norm(self.pf - self.p0), 1e-9)
+        self.v_h = self.tracker.velocity_along(line)       # v_h(k) of eq. (21), measured (filtered)
+        self.v = self.speed.decide(self, line)
+        self.tstate.update(self.S_R, self.S_H, self.v, self.v_h, hold_P_R=self.robot.phase != "move")
+
+    def act(self) -> None:
+        """CLIK at v (zero joint velocity while stopped), the physics, and who has finished."""
+        t, robot, events = self.t, self.robot, self.events
+        self.q = self.cell.arm_q()
+        qdot = robot.tick(self.q, self.v, self.stop, self.tstate.T_avg, t) * self.faults.qdot_scale
+        if np.any(np.abs(qdot) > self.lim_v):
+            events.add(t, "qdot_clipped", f"max |qdot|/limit = {np.max(np.abs(qdot) / self.lim_v):.2f}")
+        self.sent = self.cell.step(qdot)
+        if robot.phase == "done" and self.robot_done_t is None:
+            self.robot_done_t = t
+        if self.hand.done and self.human_done_t is None:
+            self.human_done_t = t
+            events.add(t, "human_done", f"{self.hand.products_done} products assembled")
+
+    @property
+    def finished(self) -> bool:
+        return self.human_done_t is not None and self.robot_done_t is not None
+
+    def tick(self, k: int) -> bool:
+        """Tick ``k`` (t = k Ts_clik); returns whether the trial is over (robot and worker done)."""
+        self.t = k * self.params.control.Ts_clik
+        self.sense()
+        if k % self.per_mpc == 0:
+            self.decide()
+        self.act()
+        self.rows.append(tuple(get(self) for get in _GETTERS))
+        return self.finished
+
+    def run(self, max_time: float) -> TrialResult:
+        """Tick until both are done or ``max_time`` s have passed; the log, measures and events."""
+        wall0 = time.perf_counter()
+        for k in range(int(round(max_time / self.params.control.Ts_clik))):
+            if self.tick(k):
+                break
+        if not self.finished:
+            self.events.add(self.t, "timeout", f"trial stopped at max_time = {max_time} s")
+        frame = pd.DataFrame(self.rows, columns=list(COLUMN_NAMES))
+        ev, sp = self.events.frame(), self.speed
+        measures = _measures(frame, ev, self.params, self.cond.name, sp.wheel, self.human_done_t, self.robot_done_t,
+                             self.finished, list(sp.solve_times), sp.fallbacks, sp.slack_ticks, self.tracker.dropped)
+        measures["wall_time_s"] = time.perf_counter() - wall0
+        return TrialResult(log=frame, measures=measures, events=ev, condition=self.cond.name, seed=self.seed,
+                           participant=self.participant)
 
 
 def _measures(rows: pd.DataFrame, ev: pd.DataFrame, params: Params, condition: str, wheel,
@@ -330,23 +593,10 @@ def _measures(rows: pd.DataFrame, ev: pd.DataFrame, params: Params, condition: s
     }
 
 
-def run_trial(participant, condition: str, seed: int, params: Params = DEFAULT, *,
-              trust_coeffs: tuple | None = None, faults: Faults | None = None,
-              max_time: float = 600.0, human_model=None, products_before: int | None = None) -> TrialResult:
-    """Run one closed-loop trial; return its per-tick log, its measures and its events.
-
-    ``trust_coeffs`` are the (a, b, c) the controller uses (identified in training; default:
-    the population values of ``params.trust``). The participant's own true coefficients drive
-    only their reports. ``faults`` injects faults for reliability tests. ``human_model``
-    replaces the synthetic hand by any object with the interface of ``hrc.human.Human``
-    (``step(dt, ctx)``, ``line``, ``c_h``, ``phase``, ``done``, ``products_done``), e.g. a
-    scripted hand trajectory. ``products_before`` is how many products the worker has assembled
-    before this trial (practice, ``hrc.human.Human.practice``; default: the training block).
-    """
-    from . import cell as cellmod
+def _check_args(participant, condition, seed, params, max_time, human_model, faults) -> Condition:
     from . import human
 
-    _check_condition(condition)
+    cond = conditions.get(condition)
     if not isinstance(params, Params):
         raise ValueError(f"params = {params!r} is invalid: must be an hrc.params.Params")
     if not (isinstance(seed, (int, np.integer)) and seed >= 0):
@@ -356,129 +606,32 @@ def run_trial(participant, condition: str, seed: int, params: Params = DEFAULT, 
     if human_model is None and not isinstance(participant, human.Participant):
         raise ValueError(f"participant = {participant!r} is invalid: must be an hrc.human.Participant "
                          "(or pass human_model)")
+    if human_model is not None and not isinstance(human_model, human.HandModel):
+        raise ValueError(f"human_model = {human_model!r} is invalid: must implement hrc.human.HandModel "
+                         "(step(dt, ctx), line, c_h, phase, done, products_done)")
     if faults is not None and not isinstance(faults, Faults):
         raise ValueError(f"faults = {faults!r} is invalid: must be an hrc.trial.Faults (or None)")
-    faults = faults or Faults()
-    c = params.control
-    N = params.mpc.N
-    per_mpc = int(round(c.Ts_mpc / c.Ts_clik))
-    streams = np.random.SeedSequence([int(seed), int(participant.index), CONDITIONS.index(condition)]).spawn(5)
-    rng_h, rng_m, rng_w, rng_f, rng_c = (np.random.default_rng(s) for s in streams)
+    return cond
 
-    events = _Events()
-    cell = cellmod.CellSim(params, seed=int(seed))
-    cell.reset(_initial_q(params))
-    hand = human.Human(participant, params, rng_h, products_before) if human_model is None else human_model
-    tracker = _HandTracker(params, rng_m, faults, events)
-    robot = _Robot(cell, params, condition, events)
-    a, b, cc = trust_coeffs if trust_coeffs is not None else (params.trust.a, params.trust.b, params.trust.c)
-    tstate = trust.TrustState(params, a, b, cc, T0=faults.T0)
-    ctrl = _controller(condition, params, participant, rng_w)
-    wheel = ctrl if condition == "C1" else None
-    lim_v = baxter.limits()["velocity"]
-    L_S, L_E = params.emotion.L_S, params.emotion.L_E
 
-    robot.start_path(tstate.T_avg, cell.arm_q())
-    v = 0.0 if condition != "C1" else wheel.update(0.0, 0.0, 0.0, 0.0)
-    expr, stop_prev = "happy", False
-    solve_times, fallbacks, slack_ticks, slack_ticks_prev = [], 0, 0, False
-    human_done_t = robot_done_t = None
-    rows = []
-    n_max = int(round(max_time / c.Ts_clik))
-    wall0 = time.perf_counter()
-    S_H = v_h = 0.0
-    status = "none"
-    for k in range(n_max):
-        t = k * c.Ts_clik
-        ee = cell.ee_pos()
-        ctx = human.HumanContext(t=t, parts_delivered=robot.parts_delivered, robot_ee=ee,
-                                 emotion=expr if condition == "C4" else "none")
-        p_true = hand.step(c.Ts_clik, ctx)
-        cell.set_hand(p_true)
-        p_hat = tracker.tick(t, p_true)
-        p0, pf = hand.line
-        if p_hat is not None:
-            S_H = progress.human_progress(p_hat, p0, pf, hand.c_h, params.task.h)
-        S_R = robot.S_R
+def run_trial(participant, condition: str, seed: int, params: Params = DEFAULT, *,
+              trust_coeffs: tuple | None = None, faults: Faults | None = None,
+              max_time: float = 600.0, human_model=None, products_before: int | None = None,
+              mpc_factory: Callable | None = None) -> TrialResult:
+    """Run one closed-loop trial; return its per-tick log, its measures and its events.
 
-        # Safety and efficiency indices (Section IV-D), every tick; unknown hand -> unsafe.
-        I_S = emotion.safety_index(ee, p_hat)
-        I_E = emotion.efficiency_index(S_R, S_H)
-        expr = emotion.expression(I_S, I_E, L_S, L_E)
-        stop = expr == "worried" and robot.phase != "done"
-        if stop and not stop_prev:
-            events.add(t, "safety_stop", "tracking lost" if p_hat is None else f"I_S = {I_S:.3f} m")
-        stop_prev = stop
-
-        if k % per_mpc == 0:
-            line = (pf - p0) / max(np.linalg.norm(pf - p0), 1e-9)
-            v_h = tracker.velocity_along(line)       # v_h(k) of eq. (21), measured (filtered)
-            if condition == "C1":
-                n_changes = len(wheel.changes)
-                v = wheel.update(t, S_R, S_H, v)
-                if len(wheel.changes) > n_changes and hasattr(hand, "use_wheel"):
-                    hand.use_wheel()
-            else:
-                if tracker.last is None:  # no valid frame yet: hold S_H, no hand motion predicted
-                    fc = np.tile(p0, (N, 1))
-                    S_H_fc = np.full(N, S_H)
-                else:
-                    fc = tracker.rls.forecast(N, every=per_mpc)
-                    S_H_fc = progress.human_progress_forecast(fc, p0, pf, hand.c_h, params.task.h)
-                if p_hat is None:
-                    S_H_fc[:] = S_H
-                g = robot.gains(N, tstate.T_avg)
-                if faults.mpc_fail_rate and rng_f.random() < faults.mpc_fail_rate:
-                    ctrl.fail_next = True
-                if condition == "C2":
-                    res = ctrl.solve(S_R, S_H_fc, g)
-                else:
-                    # v_h(k) measured, then the forecast's mean speed over each later step
-                    vh_fc = np.zeros(N) if p_hat is None else np.r_[v_h, np.diff(fc, axis=0) @ line / c.Ts_mpc]
-                    res = ctrl.solve(S_R, S_H, S_H_fc, vh_fc, tstate.T, tstate.P_R, tstate.P_H, a, b, cc, g)
-                    if res.slack > 1e-6 and not slack_ticks_prev:
-                        events.add(t, "trust_slack", f"T >= T_min relaxed by {res.slack:.3f}")
-                    slack_ticks_prev = res.slack > 1e-6
-                    slack_ticks += int(slack_ticks_prev)
-                v, status = float(res.v), res.status
-                solve_times.append(res.solve_time)
-                if res.fallback:
-                    fallbacks += 1
-                    events.add(t, "mpc_fallback", res.status)
-            # the trust simulator: P(k+1) from the tick-k quantities and the v(k) just decided
-            tstate.update(S_R, S_H, v, v_h, hold_P_R=robot.phase != "move")
-
-        q = cell.arm_q()
-        qdot = robot.tick(q, v, stop, tstate.T_avg, t) * faults.qdot_scale  # zero while stopped
-        if np.any(np.abs(qdot) > lim_v):
-            events.add(t, "qdot_clipped", f"max |qdot|/limit = {np.max(np.abs(qdot) / lim_v):.2f}")
-        sent = cell.step(qdot)
-        if robot.phase == "done" and robot_done_t is None:
-            robot_done_t = t
-        if hand.done and human_done_t is None:
-            human_done_t = t
-            events.add(t, "human_done", f"{hand.products_done} products assembled")
-        dist = float(np.linalg.norm(ee - p_true))
-        rows.append((t, robot.phase, robot.key, robot.s, S_R, S_H, v, float(np.linalg.norm(sent)),
-                     *ee, *p_true, *(p_hat if p_hat is not None else p_true), p_hat is not None,
-                     tstate.T, tstate.P_R, tstate.P_H, tstate.T_avg, v_h,
-                     float(I_S) if p_hat is not None else 0.0, I_E, expr,
-                     expr if condition == "C4" else "", stop, dist, robot.c_r, hand.c_h,
-                     robot.parts_delivered, hand.phase, status, *q))
-        if human_done_t is not None and robot_done_t is not None:
-            break
-    finished = human_done_t is not None and robot_done_t is not None
-    if not finished:
-        events.add(t, "timeout", f"trial stopped at max_time = {max_time} s")
-    cols = ["t", "robot_phase", "path", "s", "S_R", "S_H", "v", "qdot_norm", "ee_x", "ee_y", "ee_z",
-            "hand_x", "hand_y", "hand_z", "hand_est_x", "hand_est_y", "hand_est_z", "tracking",
-            "T", "P_R", "P_H", "T_avg", "v_h", "I_S", "I_E", "expression", "emotion", "stop", "distance",
-            "c_r", "c_h", "parts_delivered", "human_phase", "mpc_status",
-            *[f"q_{j}" for j in baxter.JOINT_SUFFIXES]]
-    frame = pd.DataFrame(rows, columns=cols)
-    ev = events.frame()
-    measures = _measures(frame, ev, params, condition, wheel, human_done_t, robot_done_t, finished,
-                         solve_times, fallbacks, slack_ticks, tracker.dropped)
-    measures["wall_time_s"] = time.perf_counter() - wall0
-    return TrialResult(log=frame, measures=measures, events=ev, condition=condition, seed=int(seed),
-                       participant=participant)
+    ``condition`` is a name, "C1".."C4", or an :class:`hrc.conditions.Condition`. ``trust_coeffs``
+    are the (a, b, c) the controller uses (identified in training; default: the population values
+    of ``params.trust``). The participant's own true coefficients drive only their reports.
+    ``faults`` injects faults for reliability tests. ``human_model`` replaces the synthetic hand by
+    any :class:`hrc.human.HandModel` (``step(dt, ctx)``, ``line``, ``c_h``, ``phase``, ``done``,
+    ``products_done``; optionally ``use_wheel``), e.g. a scripted hand trajectory.
+    ``products_before`` is how many products the worker has assembled before this trial
+    (practice, ``hrc.human.Human.practice``; default: the training block). ``mpc_factory(condition,
+    params)`` builds the MPC of C2-C4 (default :func:`make_mpc`): a hook for measuring or
+    instrumenting the controller (``hrc.bench``) without touching :mod:`hrc.nmpc`.
+    """
+    cond = _check_args(participant, condition, seed, params, max_time, human_model, faults)
+    loop = TrialLoop(participant, cond, seed, params, trust_coeffs=trust_coeffs, faults=faults,
+                     human_model=human_model, products_before=products_before, mpc_factory=mpc_factory)
+    return loop.run(max_time)

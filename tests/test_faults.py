@@ -31,30 +31,25 @@ def _participant():
 
 
 def _forced_status(status: str):
-    """A hook that makes every convex solve of the trust MPC report ``status`` (the solver's
-    answer is kept: only its status word is forced), on either backend of ``hrc.nmpc``."""
+    """An ``mpc_factory`` that makes every convex solve of the trust MPC report ``status`` (the
+    solver's answer is kept: only its status word is forced), on either backend of ``hrc.nmpc``."""
 
-    def hook(monkeypatch):
-        real = trial._controller
+    def hook(condition, params):
+        ctrl = trial.make_mpc(condition, params)
+        conic = getattr(ctrl, "_conic", None)
+        if conic is not None:                       # backend "direct": Clarabel's own API
+            solve = conic.solve
+            conic.solve = lambda: (status, solve()[1])
+        else:                                       # backend "cvxpy"
+            prob, solve = ctrl.problem, ctrl.problem.solve
 
-        def controller(*args, **kw):
-            ctrl = real(*args, **kw)
-            conic = getattr(ctrl, "_conic", None)
-            if conic is not None:                       # backend "direct": Clarabel's own API
-                solve = conic.solve
-                conic.solve = lambda: (status, solve()[1])
-            else:                                       # backend "cvxpy"
-                prob, solve = ctrl.problem, ctrl.problem.solve
+            def forced(*a, **k):
+                out = solve(*a, **k)
+                prob._status = status
+                return out
 
-                def forced(*a, **k):
-                    out = solve(*a, **k)
-                    prob._status = status
-                    return out
-
-                prob.solve = forced
-            return ctrl
-
-        monkeypatch.setattr(trial, "_controller", controller)
+            prob.solve = forced
+        return ctrl
 
     return hook
 
@@ -111,15 +106,9 @@ def fault_table(runs: dict) -> pd.DataFrame:
 @pytest.fixture(scope="module")
 def runs():
     out = {}
-    mp = pytest.MonkeyPatch()
-    try:
-        for name, cond, faults, _, _, hook in FAULTS:
-            if hook is not None:
-                hook(mp)
-            out[name] = trial.run_trial(_participant(), cond, seed=SEED, params=P, faults=faults, max_time=MAX_TIME)
-            mp.undo()
-    finally:
-        mp.undo()
+    for name, cond, faults, _, _, hook in FAULTS:
+        out[name] = trial.run_trial(_participant(), cond, seed=SEED, params=P, faults=faults, max_time=MAX_TIME,
+                                    mpc_factory=hook)
     table = fault_table(out)
     with pd.option_context("display.width", 250, "display.max_colwidth", 120):
         print("\n" + table.to_string(index=False))

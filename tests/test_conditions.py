@@ -1,0 +1,137 @@
+"""The conditions as data (``hrc.conditions``) and the trial loop built from them (``hrc.trial``):
+what C1..C4 mean is written once, the log's columns are declared once, the speed decision is one
+object per kind of condition, and an MPC can be handed to a trial (``mpc_factory``)."""
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hrc import __main__ as cli
+from hrc import bench, conditions, human, screen, stats, study, trial
+from hrc.params import DEFAULT
+
+HRC = Path(__file__).resolve().parent.parent / "hrc"
+
+
+def test_the_four_conditions_of_section_v_a():
+    # Section V-A: C1 manual wheel; C2 pHRI MPC; C3 adds trust; C4 adds the robot's emotion (faces).
+    got = {c.name: (c.speed, c.trust_paths, c.shows_trust, c.faces) for c in conditions.ALL}
+    assert got == {"C1": ("wheel", False, False, False), "C2": ("phri_mpc", False, False, False),
+                   "C3": ("trust_mpc", True, True, False), "C4": ("trust_mpc", True, True, True)}
+    assert conditions.CONDITIONS == ("C1", "C2", "C3", "C4")
+    assert [c.autonomous for c in conditions.ALL] == [False, True, True, True]
+    assert conditions.get("C3").screen == ("v", "S_H", "S_R", "T", "P_R", "P_H")
+    assert conditions.get("C2").screen == ("v", "S_H", "S_R")
+
+
+def test_get_and_index():
+    assert conditions.get("C4") is conditions.C4
+    assert conditions.get(conditions.C2) is conditions.C2
+    assert [conditions.index(c) for c in conditions.CONDITIONS] == [0, 1, 2, 3]
+    assert conditions.where(lambda c: c.faces) == ("C4",)
+    for bad in ("C5", "c1", "", None, 1, ("C1",)):
+        with pytest.raises(ValueError, match=r"condition = .* is invalid: must be one of C1, C2, C3, C4"):
+            conditions.get(bad)
+    with pytest.raises(ValueError, match="speed"):
+        conditions.Condition("C9", "x", "joystick", False, (), False)
+    with pytest.raises(AttributeError):
+        conditions.C1.faces = True          # frozen
+
+
+def test_one_definition_of_the_names():
+    for mod in (trial, stats, study, screen, cli):
+        assert mod.CONDITIONS is conditions.CONDITIONS, mod.__name__
+
+
+def test_what_other_modules_derive_from_the_conditions():
+    assert study.FLAG_CONDITIONS == {"autonomy": ("C2", "C3", "C4"), "display": ("C3", "C4"), "faces": ("C4",)}
+    assert [screen.shows_face(c) for c in conditions.CONDITIONS] == [False, False, False, True]
+    assert [len(screen.quantities(c)) for c in conditions.CONDITIONS] == [3, 3, 6, 6]
+    assert set(trial.SPEED_SOURCES) == set(conditions.SPEED_SOURCES)
+
+
+_COMPARISON = re.compile(r"""(==|!=|\bin|\bnot in)\s*\(?\s*["']C[1-4]["']""")
+
+
+def test_no_module_compares_condition_names_outside_conditions_py():
+    """Meaning lives in hrc/conditions.py: elsewhere a condition name may be passed or printed,
+    never compared ('== "C4"', 'in ("C3", "C4")')."""
+    offenders = []
+    for path in sorted(HRC.rglob("*.py")):
+        if path.name == "conditions.py":
+            continue
+        for i, line in enumerate(path.read_text().splitlines(), 1):
+            code = line.split("#", 1)[0]
+            if _COMPARISON.search(code):
+                offenders.append(f"{path.relative_to(HRC)}:{i}: {line.strip()}")
+    assert not offenders, "\n".join(offenders)
+
+
+def test_one_tuple_of_conditions_in_the_sources():
+    hits = [str(p.relative_to(HRC)) for p in sorted(HRC.rglob("*.py")) if p.name != "conditions.py"
+            and re.search(r"""\(\s*["']C1["'],\s*["']C2["'],\s*["']C3["'],\s*["']C4["']\s*\)""", p.read_text())]
+    assert hits == [], hits
+
+
+# --------------------------------------------------------------------------- the log, declared once
+def test_log_columns_are_declared_with_units():
+    names = trial.COLUMN_NAMES
+    assert len(set(names)) == len(names) == len(trial.LOG_COLUMNS) == 41
+    assert all(c.unit and c.description for c in trial.LOG_COLUMNS)
+    units = {c.name: c.unit for c in trial.LOG_COLUMNS}
+    assert units["t"] == "s" and units["ee_x"] == units["distance"] == units["I_S"] == "m"
+    assert units["q_s0"] == "rad" and units["v"] == "1" and units["v_h"] == "m/s"
+
+
+@pytest.fixture(scope="module")
+def short_c3():
+    calls: list = []
+    res = trial.run_trial(human.population(2, 0)[1], "C3", 5, max_time=1.0,
+                          mpc_factory=bench.recording_mpc_factory(calls))
+    return res, calls
+
+
+def test_the_log_has_the_declared_columns(short_c3):
+    res, _ = short_c3
+    assert tuple(res.log.columns) == trial.COLUMN_NAMES
+    assert len(res.log) == 100                                  # 1 s of 10 ms ticks
+    assert res.log["tracking"].dtype == bool and res.log["stop"].dtype == bool
+    np.testing.assert_allclose(res.log["t"], np.arange(100) * DEFAULT.control.Ts_clik)
+    # the columns computed from others, recomputed here
+    ee, hand = res.log[["ee_x", "ee_y", "ee_z"]].to_numpy(), res.log[["hand_x", "hand_y", "hand_z"]].to_numpy()
+    np.testing.assert_allclose(res.log["distance"], np.linalg.norm(ee - hand, axis=1), atol=1e-15)
+    np.testing.assert_allclose(res.log["I_E"], res.log["S_R"] - res.log["S_H"], atol=1e-15)
+    assert res.log["emotion"].eq("").all()                      # C3 shows no face
+
+
+def test_mpc_factory_receives_every_solve(short_c3):
+    res, calls = short_c3
+    # one solve per MPC tick: ticks 0, 10, ..., 90 of the 100 ticks
+    assert len(calls) == 10 and all(kind == "trust" for kind, _ in calls)
+    assert res.measures["mpc_solve_ms_median"] > 0
+    S_R0 = [c["S_R0"] for _, c in calls]
+    np.testing.assert_allclose(S_R0, res.log["S_R"].to_numpy()[::10], atol=0)
+
+
+def test_mpc_factory_builds_what_the_condition_says():
+    assert type(trial.make_mpc(conditions.C2, DEFAULT)).__name__ == "PHRIMPC"
+    assert type(trial.make_mpc("C4", DEFAULT)).__name__ == "TrustMPC"
+    built = []
+
+    def factory(cond, params):
+        built.append(cond.name)
+        return trial.make_mpc(cond, params)
+
+    res = trial.run_trial(human.population(1, 0)[0], "C2", 0, max_time=0.3, mpc_factory=factory)
+    assert built == ["C2"] and (res.log["mpc_status"] != "none").all()
+    trial.run_trial(human.population(1, 0)[0], "C1", 0, max_time=0.1, mpc_factory=factory)
+    assert built == ["C2"]                                      # the wheel needs no MPC
+
+
+def test_human_model_must_be_a_hand_model():
+    assert isinstance(human.Human(human.population(1, 0)[0], rng=np.random.default_rng(0)), human.WheelHand)
+    with pytest.raises(ValueError, match=r"human_model = .*HandModel"):
+        trial.run_trial(human.population(1, 0)[0], "C2", 0, max_time=0.1, human_model=object())
