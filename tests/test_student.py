@@ -135,8 +135,8 @@ def test_the_student_notebook_keeps_the_exercises_and_no_solution(path):
     assert _exercise_labels(snb) == _exercise_labels(nb)
     kept = {c["source"] for c in snb["cells"]}
     sol = set(booktools.solution_cells(nb, path.name))
-    assert all(c["source"] in kept for i, c in enumerate(nb["cells"]) if i not in sol and "## Exercises" not in c["source"]
-               and not booktools.LEGACY_SOLUTION.search(c["source"]))
+    assert all(c["source"] in kept for i, c in enumerate(nb["cells"])
+               if i not in sol and not booktools.LEGACY_SOLUTION.search(c["source"]))
 
 
 def _names(src: str) -> tuple[set[str], set[str]]:
