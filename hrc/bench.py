@@ -28,7 +28,7 @@ from hrc import nmpc
 from hrc.params import DEFAULT, Params
 
 __all__ = ["sizes", "record_mpc_inputs", "recording_mpc_factory", "phri_inputs", "trust_inputs", "DoMPCPHRI",
-           "mpc_timings", "clik_timings", "trial_profile", "study_timings", "summarize", "quick_tables"]
+           "mpc_controller", "mpc_timings", "clik_timings", "trial_profile", "study_timings", "summarize", "quick_tables"]
 
 _TRUST_KEYS = ("S_R0", "S_H0", "S_H", "vh", "T0", "P_R0", "P_H0", "a", "b", "c", "g")
 
@@ -197,10 +197,18 @@ class DoMPCPHRI:
 
 # --------------------------------------------------------------------------- MPC timings
 
-def _cvx_osqp(mpc):
-    mpc.solver = "OSQP"
-    mpc._kw = nmpc._solve_kwargs("OSQP")
-    return mpc
+def mpc_controller(problem: str, params: Params, method: str):
+    """The :mod:`hrc.nmpc` controller a benchmark method stands for, built through its public
+    arguments: ``problem`` "eq15" (:class:`~hrc.nmpc.PHRIMPC`) or "eq23" (:class:`~hrc.nmpc.TrustMPC`);
+    ``method`` "cvxpy+clarabel", "cvxpy+osqp" (``backend="cvxpy"``, ``solver=None`` / "OSQP") or
+    "direct" (``backend="direct"``)."""
+    if problem not in ("eq15", "eq23"):
+        raise ValueError(f"problem = {problem!r} is invalid: must be 'eq15' or 'eq23'")
+    kw = {"cvxpy+clarabel": {"backend": "cvxpy"}, "cvxpy+osqp": {"backend": "cvxpy", "solver": "OSQP"},
+          "direct": {"backend": "direct"}}
+    if method not in kw:
+        raise ValueError(f"method = {method!r} is invalid: must be one of {', '.join(kw)}")
+    return (nmpc.PHRIMPC if problem == "eq15" else nmpc.TrustMPC)(params, **kw[method])
 
 
 def mpc_timings(horizons=(10, 15, 20), n_states: int | None = 100, methods=None, repeat: int = 1) -> pd.DataFrame:
@@ -240,10 +248,7 @@ def mpc_timings(horizons=(10, 15, 20), n_states: int | None = 100, methods=None,
                             plan, t = ctl.solve(*x)
                             plans.append(plan), times.append(t)
                 else:
-                    be = "direct" if meth == "direct" else "cvxpy"
-                    ctl = nmpc.PHRIMPC(p, backend=be) if problem == "eq15" else nmpc.TrustMPC(p, backend=be)
-                    if meth == "cvxpy+osqp":
-                        _cvx_osqp(ctl)
+                    ctl = mpc_controller(problem, p, meth)
                     call = (lambda x: ctl.solve(*x)) if problem == "eq15" else (lambda x: ctl.solve(**x))
                     call(inputs[0])
                     for _ in range(repeat):

@@ -15,7 +15,7 @@ import itertools
 
 import numpy as np
 import pytest
-from hrc import bench, nmpc
+from hrc import bench
 from hrc.params import DEFAULT
 
 HORIZONS = [10, 15, 20]
@@ -32,10 +32,7 @@ def _controller(problem, N, method):
     if method == "do-mpc":
         ctl = bench.DoMPCPHRI(p)
         return lambda x: ctl.solve(*x)[0], ctl
-    be = "direct" if method == "direct" else "cvxpy"
-    ctl = nmpc.PHRIMPC(p, backend=be) if problem == "eq15" else nmpc.TrustMPC(p, backend=be)
-    if method == "cvxpy+osqp":
-        bench._cvx_osqp(ctl)
+    ctl = bench.mpc_controller(problem, p, method)
     if problem == "eq15":
         return lambda x: ctl.solve(*x), ctl
     return lambda x: ctl.solve(**x), ctl
