@@ -295,7 +295,8 @@ class HandRLS:
                 out = constant_velocity_forecast(self._p, self._v, N, self.Ts * every)
         d = np.diff(np.vstack([self._p, out]), axis=0)
         cap = self.params.v_max * self.Ts * every
-        norms = np.linalg.norm(d, axis=1)
+        with np.errstate(over="ignore", invalid="ignore"):
+            norms = np.linalg.norm(d, axis=1)
         if np.any(norms > cap):
             d *= np.minimum(1.0, cap / np.maximum(norms, 1e-300))[:, None]
             out = self._p + np.cumsum(d, axis=0)

@@ -17,11 +17,11 @@ import pytest
 from hrc import booktools, exercises
 
 CHAPTERS = sorted((Path(__file__).resolve().parents[1] / "chapters").glob("*.ipynb"))
-LEGACY = {"09_four_conditions.ipynb", "10_user_study.ipynb"}
+LEGACY: set[str] = set()
 """Chapters whose solutions are still ``:::{admonition} Solution`` dropdowns in markdown (being
 rewritten; drop a chapter from here once its exercises use the directives)."""
 CONVERTED = [p for p in CHAPTERS if p.name not in LEGACY]
-WRITE_IT_YOURSELF = ("02", "03", "04", "05", "06", "07")
+WRITE_IT_YOURSELF = ("02", "03", "04", "05", "06", "07", "10")
 
 
 def test_there_are_chapters():
