@@ -628,8 +628,9 @@ def run_trial(participant, condition: str, seed: int, params: Params = DEFAULT, 
     ``products_done``; optionally ``use_wheel``), e.g. a scripted hand trajectory.
     ``products_before`` is how many products the worker has assembled before this trial
     (practice, ``hrc.human.Human.practice``; default: the training block). ``mpc_factory(condition,
-    params)`` builds the MPC of C2-C4 (default :func:`make_mpc`): a hook for measuring or
-    instrumenting the controller (``hrc.bench``) without touching :mod:`hrc.nmpc`.
+    params)``, called with the :class:`~hrc.conditions.Condition` and ``params``, builds the MPC of
+    C2-C4 (default :func:`make_mpc`): a hook for measuring or instrumenting the controller
+    (``hrc.bench.recording_mpc_factory``) without touching :mod:`hrc.nmpc`.
     """
     cond = _check_args(participant, condition, seed, params, max_time, human_model, faults)
     loop = TrialLoop(participant, cond, seed, params, trust_coeffs=trust_coeffs, faults=faults,
