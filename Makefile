@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed
 JOBS   ?= 2
 export PYTHONHASHSEED := 0
 
-.PHONY: test book lab study bench clean install chromium
+.PHONY: test book lab study bench clean install chromium lint
 
 install: $(STAMP)
 
@@ -28,7 +28,12 @@ chromium:
 	  echo "installing Debian's chromium for the browser tests"; \
 	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; }
 
-test: $(STAMP) chromium
+# Lint: ruff (rules in pyproject.toml) over the library and the tests, and notebooks stored without outputs.
+lint: $(STAMP)
+	$(BIN)/ruff check hrc tests
+	$(BIN)/python -m pytest -q -p no:cacheprovider tests/test_notebooks.py -k clean
+
+test: $(STAMP) chromium lint
 	$(BIN)/python -m pytest -q -p no:cacheprovider tests --nbmake chapters -n $(JOBS) --dist loadfile --ignore=tests/benchmarks
 
 book: $(STAMP)

@@ -249,7 +249,7 @@ def mpc_timings(horizons=(10, 15, 20), n_states: int | None = 100, methods=None,
                             plans.append(plan), times.append(t)
                 else:
                     ctl = mpc_controller(problem, p, meth)
-                    call = (lambda x: ctl.solve(*x)) if problem == "eq15" else (lambda x: ctl.solve(**x))
+                    call = (lambda x, c=ctl: c.solve(*x)) if problem == "eq15" else (lambda x, c=ctl: c.solve(**x))
                     call(inputs[0])
                     for _ in range(repeat):
                         ctl.reset()

@@ -539,7 +539,7 @@ def make_env(seed: int = 0, params: Params = DEFAULT, arm: str = baxter.ARM):
 
 
 def _entity_class():
-    from dm_control import composer, mjcf
+    from dm_control import composer
 
     class Cell(composer.Entity):
         """The whole cell as one composer entity (its MJCF is ``cell_xml``)."""

@@ -24,8 +24,8 @@ off); that is why it is no field here.
 """
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 SPEED_SOURCES = ("wheel", "phri_mpc", "trust_mpc")
 """Where v comes from: the speed wheel (C1), the MPC of eq. (15), the MPC of eq. (23)."""

@@ -137,7 +137,7 @@ class EmotionState:
     stops: int = 0
 
     @classmethod
-    def from_params(cls, params=None) -> "EmotionState":
+    def from_params(cls, params=None) -> EmotionState:
         from .params import DEFAULT
 
         p = (params or DEFAULT).emotion

@@ -29,9 +29,10 @@ import copy
 import dataclasses
 import math
 import traceback
-from dataclasses import dataclass, field
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -339,7 +340,8 @@ def check_arc_length(fn) -> Result:
 def check_damped_pinv(fn) -> Result:
     """Chapter 03: ``fn(J, lam)`` returns the damped least-squares inverse J* of eq. (9),
     n x m for an m x n J. Reference: :func:`hrc.kinematics.damped_pinv`."""
-    from . import baxter, kinematics as kin
+    from . import baxter
+    from . import kinematics as kin
 
     rng = np.random.default_rng(2003)
     J0 = kin.jacobian(baxter.NEUTRAL)
@@ -369,7 +371,8 @@ def check_clik_tick(fn) -> Result:
     Reference: :func:`hrc.kinematics.clik_qdot`."""
     import pinocchio as pin
 
-    from . import kinematics as kin, paths
+    from . import kinematics as kin
+    from . import paths
     from .params import DEFAULT
 
     rng = np.random.default_rng(2011)

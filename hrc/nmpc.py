@@ -38,8 +38,8 @@ from __future__ import annotations
 import math
 import time
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 import cvxpy as cp
 import numpy as np
@@ -589,7 +589,7 @@ class _TrustConic:
 
     def set_tick(self, S_R0, S_Hf, g, T1, a, b, c, hum, P_R0) -> None:
         """The numbers fixed for the whole tick (all SCP passes)."""
-        N, n1 = self.N, max(self.N - 1, 0)
+        n1 = max(self.N - 1, 0)
         A, sl, bb, bs = self._Adata, self._slot, self._b, self._bslot
         A[sl["g"]] = -g
         if n1:
@@ -904,7 +904,7 @@ def compare_with_nonlinear(n_states: int = 100, seed: int = 0, params: Params = 
         res = mpc.solve(**st)
         nl = nonlinear_trust_solve(st, params, v_ref, delta, x0s=[np.full(mpc.N, mpc.v_bar), res.plan])
         row = {"state": i, "T0": st["T0"], "gap_S0": st["S_R0"] - st["S_H0"]}
-        for tag, v, s_rep, t in (("cvx", res.plan, res.slack, res.solve_time), ("nlp", nl["v"], nl["slack"], nl["time"])):
+        for tag, v, _slack, t in (("cvx", res.plan, res.slack, res.solve_time), ("nlp", nl["v"], nl["slack"], nl["time"])):
             r = trust_rollout(v, *[st[k] for k in keys], params=params, v_ref=v_ref)
             viol = float(max(0.0, np.max(params.mpc.T_min - r["T"][1:])))
             row[f"J_{tag}"] = trust_cost(v, r, params, slack=viol)
@@ -924,7 +924,7 @@ def compare_with_nonlinear(n_states: int = 100, seed: int = 0, params: Params = 
 def human_progress_toy(n_steps: int, rate: float = 0.006, pause: int = 20) -> np.ndarray:
     """A scripted human progress S_H(k), k = 0..n_steps: reach at ``rate`` per step for half a
     product (0.5), pause ``pause`` steps (assembly / fetching), and repeat."""
-    S, k, out, moving, left = 0.0, 0, [0.0], True, int(round(0.5 / rate))
+    S, out, moving, left = 0.0, [0.0], True, int(round(0.5 / rate))
     while len(out) <= n_steps:
         if moving:
             S += rate

@@ -15,8 +15,9 @@ import dataclasses
 import json
 import math
 import numbers
+from collections.abc import Iterator
 from dataclasses import dataclass, field
-from typing import Any, Iterator
+from typing import Any
 
 
 def _f(default: Any, source: str, symbol: str | None = None, unit: str = "") -> Any:
@@ -480,7 +481,7 @@ class Params:
         return json.dumps(self.to_dict(), indent=2, allow_nan=False) + "\n"
 
     @classmethod
-    def from_dict(cls, data: Any, source: str = "params") -> "Params":
+    def from_dict(cls, data: Any, source: str = "params") -> Params:
         """Parameters from ``{group: {field: value}}`` (as :meth:`to_dict` writes), validated.
 
         Refused with a ``ValueError`` that names ``source`` and the field: a group or field that
@@ -516,7 +517,7 @@ class Params:
         return cls(**built)
 
     @classmethod
-    def from_json(cls, text: str, source: str = "params") -> "Params":
+    def from_json(cls, text: str, source: str = "params") -> Params:
         """:meth:`from_dict` of JSON text (``source`` names it in errors, e.g. the file's path)."""
         if not isinstance(text, (str, bytes, bytearray)):
             raise ValueError(f"{source}: JSON text must be a str, got {type(text).__name__}")

@@ -103,8 +103,10 @@ class CubicPath:
         pts = base(u_k)
         poi_idx = np.searchsorted(s_k, s_poi)
         pts[poi_idx] = self.pois  # exact through the POIs
-        t0 = dbase(u_poi[0]); t0 /= np.linalg.norm(t0)
-        t1 = dbase(u_poi[-1]); t1 /= np.linalg.norm(t1)
+        t0 = dbase(u_poi[0])
+        t0 /= np.linalg.norm(t0)
+        t1 = dbase(u_poi[-1])
+        t1 /= np.linalg.norm(t1)
         spl = CubicSpline(s_k, pts, bc_type=((1, t0), (1, t1)))
         self._spline = spl
         self._d1 = spl.derivative()
@@ -220,7 +222,7 @@ class CubicPath:
         """``n`` points evenly spaced in arc length, shape (n, 3)."""
         return self.position(np.linspace(0.0, self.length, int(n)))
 
-    def reversed(self) -> "CubicPath":
+    def reversed(self) -> CubicPath:
         """The same POIs in the opposite order (the path back)."""
         return CubicPath(self.pois[::-1])
 

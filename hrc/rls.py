@@ -29,11 +29,15 @@ In both, the velocity that carries p̂(k+m−1) to p̂(k+m) in (19) is v̂_h(k+m
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 from filterpy.kalman import KalmanFilter
 
 from .params import DEFAULT, Params, RLSParams
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 
 def regressor(positions, i: int, j: int, Ts: float) -> np.ndarray:
@@ -398,7 +402,7 @@ def s_h_forecast_errors(run: dict, params: Params = DEFAULT, N: int | None = Non
     return {"err": {k: np.array(v) for k, v in err.items()}, "reach": np.array(reach)}
 
 
-def forecast_rmse(participants, params: Params = DEFAULT, seed: int = 0) -> "pd.DataFrame":
+def forecast_rmse(participants, params: Params = DEFAULT, seed: int = 0) -> pd.DataFrame:
     """RMSE of the three S_H forecasts of :func:`s_h_forecast_errors` per participant, during
     reaches and overall (products, over all horizon steps), one :func:`hand_run` each."""
     import pandas as pd

@@ -551,7 +551,7 @@ class CellScene:
         self._face_pose = np.array(faces.display_pose())
         face = self._root("face")
         face.set_transform(self._face_pose)
-        for k, expr in enumerate(EXPRESSIONS):
+        for expr in EXPRESSIONS:
             tex = g.ImageTexture(image=g.PngImage(faces.face_png(expr, pupils=False)))
             node = face[expr]
             node.set_object(g.Box([FACE_WIDTH, h, 0.002]), g.MeshBasicMaterial(map=tex))

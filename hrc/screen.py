@@ -33,7 +33,6 @@ import numpy as np
 
 from . import conditions, faces
 from .conditions import CONDITIONS  # noqa: F401  (screen.CONDITIONS, re-exported)
-from .conditions import SCREEN_PROGRESS as QUANTITIES_PROGRESS, SCREEN_TRUST as QUANTITIES
 from .emotion import EXPRESSIONS
 from .params import DEFAULT, Params
 

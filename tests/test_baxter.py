@@ -7,7 +7,6 @@ import pytest
 
 from hrc import baxter
 
-
 # ---------------------------------------------------------------- an independent URDF chain
 
 def _rpy(r, p, y):

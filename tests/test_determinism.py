@@ -49,15 +49,15 @@ def test_same_seed_same_log(people, cond):
     assert log_digest(c.log) != log_digest(a.log), "another seed gives the same log: the seed is ignored"
 
 
-_CHILD = """
+_CHILD = f"""
 import sys, hashlib, pandas as pd
 from hrc import human, trial
 p = human.population(3, seed=11)[2]
-res = trial.run_trial(p, "C4", seed=8, max_time=%r)
+res = trial.run_trial(p, "C4", seed=8, max_time={MAX_TIME!r})
 h = hashlib.sha256(pd.util.hash_pandas_object(res.log, index=True).to_numpy().tobytes())
 h.update("|".join(res.log.columns).encode())
 print(h.hexdigest())
-""" % MAX_TIME
+"""
 
 
 def test_same_log_in_a_fresh_process(people):

@@ -15,7 +15,8 @@ import pinocchio as pin
 import pytest
 from scipy.interpolate import CubicSpline
 
-from hrc import exercises, kinematics as kin
+from hrc import exercises
+from hrc import kinematics as kin
 from hrc.exercises import WrongAnswer
 from hrc.trust import v_ref
 

@@ -4,8 +4,18 @@ import dataclasses
 import numpy as np
 import pytest
 
-from hrc.human import (Human, HumanContext, Mocap, SpeedWheel, experts, mean_participant,
-                       min_jerk, pilot_hand_samples, population, sample_participant)
+from hrc.human import (
+    Human,
+    HumanContext,
+    Mocap,
+    SpeedWheel,
+    experts,
+    mean_participant,
+    min_jerk,
+    pilot_hand_samples,
+    population,
+    sample_participant,
+)
 from hrc.params import DEFAULT, MocapParams
 from hrc.progress import human_progress
 
@@ -102,7 +112,7 @@ def test_task_cycle_phases_and_progress():
 def test_waits_for_robot_parts():
     p = dataclasses.replace(mean_participant(), intrusion_rate=0.0)
     h = Human(p, DEFAULT, np.random.default_rng(1))
-    log = _run(h, parts=1, t_max=30.0)      # only one of r = 2 parts delivered:
+    _run(h, parts=1, t_max=30.0)            # only one of r = 2 parts delivered:
     assert h.phase == "wait" and h.products_done == 0 and h.stage == 1   # first stage done, waits
     assert h.parts_needed == 2
     ctx = HumanContext(h.t, 2, WS, "happy")

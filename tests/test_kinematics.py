@@ -5,9 +5,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from hrc import baxter
+from hrc import baxter, paths
 from hrc import kinematics as kin
-from hrc import paths
 from hrc.params import DEFAULT
 
 RNG_SEED = 7

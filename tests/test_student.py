@@ -58,7 +58,8 @@ def _demo():
         new_markdown_cell(":::{exercise} Write it\n:label: ex-04-write\nWrite `double`.\n:::"),
         new_code_cell("def double(x):\n    raise NotImplementedError"),
         new_code_cell("print(double)"),
-        new_markdown_cell("```{solution-start} ex-04-write\n:class: dropdown\n```\nThe reference multiplies its argument by two, nothing more."),
+        new_markdown_cell("```{solution-start} ex-04-write\n:class: dropdown\n```\n"
+                          "The reference multiplies its argument by two, nothing more."),
         new_code_cell("def double(x):\n    return 2 * x  # the reference answer\n\nprint(double)"),
         new_markdown_cell("Which prints the function, now defined properly by the instructor."),
         new_markdown_cell("```{solution-end}\n```"),
@@ -192,7 +193,7 @@ def test_the_student_notebooks_with_stubs_run_top_to_bottom(tmp_path):
     assert {p.name[:2] for p in STUBBED} >= {"02", "03", "04", "05", "06", "07"}
     with ThreadPoolExecutor(max_workers=2) as pool:
         results = list(pool.map(lambda p: _execute(p, tmp_path), STUBBED))
-    for name, nb, error, seconds in results:
+    for name, nb, error, _seconds in results:
         assert error is None, f"{name} (student edition) stopped: {error}"
         checks = [c for c in nb.cells if c.cell_type == "code" and "exercises.check_" in c.source]
         assert checks, name

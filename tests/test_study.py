@@ -330,7 +330,7 @@ def test_agreement_rates(model):
     assert r.equals(study.agreement_rates(df, model, n_draws=30, seed=1))
     assert r.agree_share.between(0, 1).all() and len(r) == 3 * 9
     # "all of the above" cannot agree more often than its least robust decision
-    for name, g in r.groupby("measure"):
+    for _, g in r.groupby("measure"):
         assert g.loc[g.decision == "all of the above", "agree_share"].item() <= g.agree_share.min() + 1e-12
     # the paper's decision on a pair the paper calls significant, e.g. workload C1-C2
     row = r[(r.measure == "workload") & (r.decision == "Bonferroni C1-C2 significant")]

@@ -8,8 +8,7 @@ from hypothesis import strategies as st
 
 from hrc import trust
 from hrc.params import DEFAULT, TrustParams
-from hrc.trust import (TrustState, human_performance, robot_performance, trust_step, v_ref,
-                       v_ref_slope)
+from hrc.trust import TrustState, human_performance, robot_performance, trust_step, v_ref, v_ref_slope
 
 TP = DEFAULT.trust  # w1 = w2 = w3 = w4 = 0.5, P_bar = 1, v_H_bar = 1 m/s
 
@@ -210,7 +209,7 @@ def test_individual_T_min_by_hand():
     steady = (0.1 * PR + 0.1 * PH) / 0.2                        # a = 0.8, b = c = 0.1
     assert individual_T_min((0.8, 0.1, 0.1), PR, PH) == pytest.approx(np.quantile(steady, 0.1))
     assert individual_T_min((0.8, 0.1, 0.1), PR + 0.6, PH + 0.6) == DEFAULT.mpc.T_min   # capped
-    with pytest.raises(ValueError, match="a \+ b \+ c"):
+    with pytest.raises(ValueError, match=r"a \+ b \+ c"):
         individual_T_min((0.8, 0.2, 0.1), PR, PH)
 
 

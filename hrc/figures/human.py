@@ -5,7 +5,6 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 
-
 def _ax(ax, figsize=(7, 3.2)):
     if ax is None:
         _, ax = plt.subplots(figsize=figsize)

@@ -151,10 +151,13 @@ def tracking_summary(log, length: float | None = None, t_start: float = 0.1, s_e
 
     Values in mm; ``length`` defaults to the largest s the run reached."""
     t, s, e = np.asarray(log.t), np.asarray(log.s), 1e3 * np.asarray(log.error)
-    l = float(s.max()) if length is None else float(length)
-    start, end = t < t_start, s >= l - s_end
+    total = float(s.max()) if length is None else float(length)
+    start, end = t < t_start, s >= total - s_end
     mid = ~start & ~end
-    pick = lambda m, f: float(f(e[m])) if m.any() else float("nan")
+
+    def pick(m, f):
+        return float(f(e[m])) if m.any() else float("nan")
+
     return {"duration_s": float(t[-1]), "start_max_mm": pick(start, np.max), "steady_max_mm": pick(mid, np.max),
             "steady_rms_mm": pick(mid, lambda x: np.sqrt(np.mean(x ** 2))), "end_max_mm": pick(end, np.max),
             "done": bool(log.done)}

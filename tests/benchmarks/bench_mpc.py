@@ -15,6 +15,7 @@ import itertools
 
 import numpy as np
 import pytest
+
 from hrc import bench
 from hrc.params import DEFAULT
 
@@ -38,7 +39,7 @@ def _controller(problem, N, method):
     return lambda x: ctl.solve(**x), ctl
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _reference(problem, N):
     call, _ = _controller(problem, N, "cvxpy+clarabel")
     return np.array([call(x).plan for x in _inputs(problem, N)])

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pytest
+
 from hrc import bench, study
 
 STUDY_N = bench.sizes()["study_n"]
