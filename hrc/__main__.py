@@ -71,12 +71,25 @@ def _versions() -> dict:
     return out
 
 
+def _out_dir(text: str) -> Path:
+    """An argparse type for ``--out``: a folder path, not empty (``''`` is not "here")."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError(f"--out must name a folder, got {text!r} (use --out . for this folder)")
+    return Path(text)
+
+
 def _check_out(out: Path) -> None:
-    """Fail before any work when ``--out`` cannot become a folder."""
+    """Fail before any work when ``--out`` cannot become a folder: a file in the way, or the
+    nearest existing folder above it not writable (tried by making and removing a probe folder)."""
     for p in (out, *out.parents):
         if p.exists():
             if not p.is_dir():
                 raise ValueError(f"--out {out} is invalid: {p} exists and is not a folder")
+            try:
+                shutil.rmtree(tempfile.mkdtemp(prefix=".hrc-probe.", dir=p))
+            except OSError as err:
+                raise ValueError(f"--out {out} is invalid: cannot write in {p} "
+                                 f"({err.strerror or type(err).__name__})") from None
             return
 
 
@@ -121,6 +134,8 @@ def cmd_trial(args) -> int:
     if args.participant >= args.population:
         raise ValueError(f"--participant {args.participant} is invalid: the population has --population "
                          f"{args.population} participants (0 .. {args.population - 1})")
+    if args.population > human.MAX_POPULATION:
+        raise ValueError(f"--population {args.population} is invalid: must be <= {human.MAX_POPULATION}")
     params = DEFAULT
     if args.params is not None:
         params = Params.from_json(Path(args.params).read_text(), source=f"--params {args.params}")
@@ -131,8 +146,8 @@ def cmd_trial(args) -> int:
         _check_file(args.html, "--html", args.out)
         if Path(args.html).parent.resolve() == Path(args.out).resolve() and Path(args.html).name in TRIAL_FILES:
             raise ValueError(f"--html {args.html} is invalid: {Path(args.html).name} is one of the trial's own files")
-    people = human.population(args.population, seed=args.population_seed, params=params)
-    result = trial.run_trial(people[args.participant], args.condition, seed=args.seed, params=params,
+    person = human.population_member(args.participant, args.population, args.population_seed, params)  # only this one
+    result = trial.run_trial(person, args.condition, seed=args.seed, params=params,
                              max_time=args.max_time)
     log_csv = result.log.to_csv(index=False)
     rerun = ["python", "-m", "hrc", "trial", "--participant", str(args.participant), "--condition", args.condition,
@@ -316,7 +331,8 @@ def parser() -> argparse.ArgumentParser:
     t.add_argument("--seed", type=_int_at_least("--seed"), default=0, metavar="S",
                    help=f"seed of the trial's random streams (hand, motion capture, wheel, physics): {SEED_HELP}")
     t.add_argument("--population", type=_int_at_least("--population", 1), default=20, metavar="N",
-                   help="size of the seeded population, in participants: integer >= 1; the study has 20")
+                   help="size of the seeded population, in participants: integer 1 .. 1000000 "
+                        "(hrc.human.MAX_POPULATION); the study has 20; only --participant is drawn")
     t.add_argument("--population-seed", type=_int_at_least("--population-seed"), default=0, metavar="S",
                    help=f"seed that draws the population's participants: {SEED_HELP}")
     t.add_argument("--max-time", type=_seconds("--max-time"), default=600.0, metavar="SECONDS",
@@ -331,13 +347,13 @@ def parser() -> argparse.ArgumentParser:
                    help="also write the trial's 3D replay (meshcat: the arm, the hand, the faces) as one "
                         "self-contained HTML page, about 3-4.5 MB, in an existing folder or in --out "
                         "(default: not written)")
-    t.add_argument("--out", type=Path, required=True, metavar="DIR",
+    t.add_argument("--out", type=_out_dir, required=True, metavar="DIR",
                    help="folder for log.csv, measures.json, params.json, run.json (created); required")
     t.set_defaults(func=cmd_trial)
 
     s = add("study", "run the synthetic within-subject study and its statistics",
             "python -m hrc study --out out/study --participants 20 --seed 0 --workers 2")
-    s.add_argument("--out", type=Path, required=True, metavar="DIR",
+    s.add_argument("--out", type=_out_dir, required=True, metavar="DIR",
                    help="folder for study.csv, anova.csv, reproduction.md, fig12.png (created); required")
     s.add_argument("--participants", type=_int_at_least("--participants", 2, " (an RM-ANOVA needs two)"), default=20,
                    metavar="N", help="number of synthetic participants, each in all four conditions: "
@@ -374,7 +390,7 @@ def parser() -> argparse.ArgumentParser:
 
     f = add("figures", "write the control-framework diagram (Fig. 8) as PNG",
             "python -m hrc figures --out out/figures")
-    f.add_argument("--out", type=Path, default=Path("out/figures"), metavar="DIR",
+    f.add_argument("--out", type=_out_dir, default=Path("out/figures"), metavar="DIR",
                    help="folder for fig8_control_framework.png (created)")
     f.set_defaults(func=cmd_figures)
 

@@ -110,3 +110,45 @@ def choice(value, name: str, options: Iterable) -> object:
     if isinstance(value, (bool, np.bool_)) or value not in options:
         raise ValueError(f"{name} = {value!r} is invalid: must be one of {', '.join(map(str, options))}")
     return value
+
+
+def seed(value, name: str = "seed") -> int:
+    """A seed: an integer >= 0 (Python or numpy; not a bool, not a float, not a string)."""
+    return integer(value, name, 0)
+
+
+def probability(value, name: str) -> float:
+    """A finite real number strictly inside (0, 1), e.g. a significance level ``alpha`` (numpy
+    floats such as ``np.float32(0.05)`` accepted; bools and strings refused)."""
+    return number(value, name, "must lie strictly between 0 and 1", lambda x: 0 < x < 1)
+
+
+MIN_WORKER_CAP = 2
+"""The cap on local worker processes is ``max(MIN_WORKER_CAP, os.cpu_count())``: the default of
+two workers is never clamped, a thousand are."""
+
+
+def workers(value, name: str = "workers") -> int:
+    """A local worker-process count: an integer >= 1, capped at ``max(2, os.cpu_count())`` (a larger
+    request is clamped, with a logged warning, instead of forking that many processes)."""
+    import logging
+    import os
+
+    n = integer(value, name, 1)
+    cap = max(MIN_WORKER_CAP, os.cpu_count() or 1)
+    if n > cap:
+        logging.getLogger("hrc").warning("%s = %d clamped to %d (max(2, os.cpu_count())): more processes than cores "
+                                         "would not run faster", name, n, cap)
+        return cap
+    return n
+
+
+def params(value, name: str = "params"):
+    """``value`` if it is an ``hrc.params.Params``; anything else (a dict included) is refused
+    naming ``name`` (a dict ``{group: {field: value}}`` is turned into one by ``Params.from_dict``)."""
+    from .params import Params
+
+    if isinstance(value, Params):
+        return value
+    hint = "; build one from a dict with hrc.params.Params.from_dict(d)" if isinstance(value, dict) else ""
+    raise ValueError(f"{name} = {value!r:.80} is invalid: must be an hrc.params.Params, not {_what(value)}{hint}")

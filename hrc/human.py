@@ -18,6 +18,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from . import _checks
 from .params import DEFAULT, HumanParams, MocapParams, Params
 
 WHEEL_STYLES = ("competitive", "distracted", "careful")
@@ -99,6 +100,8 @@ def sample_participant(rng: np.random.Generator, index: int, params: Params = DE
     _check_rng(rng)
     if isinstance(index, bool) or not isinstance(index, (int, np.integer)) or index < 0:
         raise ValueError(f"index = {index!r} is invalid: must be an integer >= 0")
+    if not isinstance(params, Params):
+        raise ValueError(f"params = {params!r:.80} is invalid: must be an hrc.params.Params")
     hp, tp = params.human, params.trust
     peak = max(hp.peak_speed_min, rng.normal(hp.peak_speed_mean, hp.peak_speed_sd))
     cv = float(np.clip(rng.normal(hp.speed_cv_mean, hp.speed_cv_sd), 0.0, 0.3))
@@ -126,14 +129,39 @@ def sample_participant(rng: np.random.Generator, index: int, params: Params = DE
                        float(start), a, float(b), float(c), float(noise), lr)
 
 
+MAX_POPULATION = 1_000_000
+"""The largest population :func:`population` builds (a list of that many participants is ~0.5 GB)."""
+
+
+def _check_population(n, seed) -> tuple[int, int]:
+    n = _checks.integer(n, "n", 1)
+    if n > MAX_POPULATION:
+        raise ValueError(f"n = {n!r} is invalid: must be <= MAX_POPULATION = {MAX_POPULATION} participants")
+    return n, _checks.seed(seed, "seed")
+
+
 def population(n: int, seed: int, params: Params = DEFAULT) -> list[Participant]:
     """``n`` participants, each from its own stream ``SeedSequence(seed).spawn(n)[i]``."""
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-        raise ValueError(f"n = {n!r} is invalid: must be an integer >= 1")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed = {seed!r} is invalid: must be an integer >= 0")
+    n, seed = _check_population(n, seed)
+    if not isinstance(params, Params):
+        raise ValueError(f"params = {params!r:.80} is invalid: must be an hrc.params.Params")
     children = np.random.SeedSequence(seed).spawn(int(n))
     return [sample_participant(np.random.default_rng(ch), i, params) for i, ch in enumerate(children)]
+
+
+def population_member(index: int, n: int, seed: int, params: Params = DEFAULT) -> Participant:
+    """Participant ``index`` of ``population(n, seed, params)``, bit-identical, drawn alone: its
+    stream is the ``index``-th child of ``SeedSequence(seed)``, ``SeedSequence(seed, spawn_key=(index,))``,
+    so nothing else of the population is built (``n`` only bounds ``index``)."""
+    n, seed = _check_population(n, seed)
+    index = _checks.integer(index, "index", 0)
+    if index >= n:
+        raise ValueError(f"index = {index} is invalid: the population has n = {n} participants (0 .. {n - 1})")
+    if not isinstance(params, Params):
+        raise ValueError(f"params = {params!r:.80} is invalid: must be an hrc.params.Params")
+    root = np.random.SeedSequence(seed)
+    child = np.random.SeedSequence(root.entropy, spawn_key=(*root.spawn_key, index), pool_size=root.pool_size)
+    return sample_participant(np.random.default_rng(child), index, params)
 
 
 def experts(params: Params = DEFAULT) -> tuple[Participant, Participant]:

@@ -107,11 +107,13 @@ def gain_vector(length: float, remaining: float, params: Params = DEFAULT, *,
     simplifications remain (chapter 04): a partial last step keeps the full gain, and the
     arrival is timed at full speed, so at lower v the predicted stop comes a little early.
     """
+    if not isinstance(params, Params):
+        raise ValueError(f"params = {params!r:.80} is invalid: must be an hrc.params.Params")
     c, m = params.control, params.mpc
-    N = m.N if N is None else int(N)
+    N = m.N if N is None else _checks.integer(N, "N", 1)
     remaining = _checks.nonnegative(remaining, "remaining", "m")
     pause_left = _checks.nonnegative(pause_left, "pause_left", "s")
-    pause = params.task.t_pick if pause is None else _checks.number(pause, "pause")
+    pause = params.task.t_pick if pause is None else _checks.nonnegative(pause, "pause", "s")
     g_now, g_next = progress_gain(length, params), progress_gain(next_length or length, params)
     step = c.Ts_mpc * c.v_phys * m.v_bar_R              # metres per step at full speed
     n_pause0 = int(math.ceil(pause_left / c.Ts_mpc - 1e-9))

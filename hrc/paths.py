@@ -20,9 +20,14 @@ import math
 import numpy as np
 from scipy.interpolate import CubicSpline
 
+from . import _checks
 from .params import DEFAULT, Params
 
 _GL_X, _GL_W = np.polynomial.legendre.leggauss(8)
+
+MAX_KNOTS = 200_000
+"""The most knots a :class:`CubicPath` re-fits on (the cell's paths take ~10^3 at the default
+``knot_spacing``): a tiny spacing is refused instead of allocating gigabytes."""
 
 
 def _check_pois(pois) -> np.ndarray:
@@ -56,8 +61,7 @@ class CubicPath:
     def __init__(self, pois, knot_spacing: float = 0.002):
         self.pois = _check_pois(pois)
         self.pois.setflags(write=False)
-        if not (knot_spacing > 0 and math.isfinite(knot_spacing)):
-            raise ValueError(f"knot_spacing = {knot_spacing!r} is invalid: must be a finite number > 0")
+        knot_spacing = _checks.positive(knot_spacing, "knot_spacing", "m")
         chords = np.linalg.norm(np.diff(self.pois, axis=0), axis=1)
         u_poi = np.r_[0.0, np.cumsum(chords)]
         base = CubicSpline(u_poi, self.pois, bc_type="natural")
@@ -82,6 +86,11 @@ class CubicPath:
         # knots evenly spaced in the measure s/knot_spacing + turning/0.01 rad
         theta = np.r_[0.0, np.cumsum(0.5 * (dd[:-1] + dd[1:]) * np.diff(u_tab))]
         w_tab = s_tab / knot_spacing + theta / 0.01
+        n_knots = sum(max(4.0, math.ceil(d)) for d in np.diff(w_tab[::n_dense]))
+        if n_knots > MAX_KNOTS:
+            raise ValueError(f"knot_spacing = {knot_spacing!r} is invalid: a path of {s_tab[-1]:.3g} m would need "
+                             f"{n_knots:.3g} knots (at most MAX_KNOTS = {MAX_KNOTS}); use knot_spacing >= "
+                             f"{s_tab[-1] / MAX_KNOTS:.2g} m")
         knots = [s_poi[:1]]
         for j in range(len(s_poi) - 1):
             sl = slice(j * n_dense, (j + 1) * n_dense + 1)

@@ -23,6 +23,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats as _sps
 
+from . import _checks
 from .conditions import CONDITIONS  # C1 manual, C2 pHRI, C3 pHRI + trust, C4 + emotion (hrc.conditions)
 
 MEASURES = {
@@ -171,11 +172,17 @@ def _mauchly(Y: np.ndarray) -> dict:
     return {"W": W, "chi2": chi2, "dof": dof, "p": p1, "p_second_order": p2}
 
 
+def _alpha(alpha) -> float:
+    """A significance level: a real number in (0, 1) (numpy floats accepted; bools, strings refused)."""
+    return _checks.number(alpha, "alpha", "a significance level must lie in (0, 1)", lambda x: 0 < x < 1)
+
+
 def decisions_numpy(Y: np.ndarray, alpha: float = ALPHA, conditions=CONDITIONS) -> dict:
     """The paper's decisions from a participants x conditions array, in numpy (tested equal to
     :func:`rm_anova` / :func:`posthoc`): ``sphericity_violated`` (Mauchly p, second order, < alpha),
     ``significant`` (GG-corrected p when violated or untestable, else uncorrected, < alpha) and ``pairs``:
     {(A, B): Bonferroni-adjusted paired t-test p < alpha} in :func:`all_pairs` order."""
+    alpha = _alpha(alpha)
     Y = check_Y(Y)                                 # once; the pieces below take it as checked
     n, k = Y.shape
     r = _rm_anova(Y)
@@ -207,8 +214,7 @@ def rm_anova(df: pd.DataFrame, dv: str, alpha: float = ALPHA) -> dict:
     """
     import pingouin as pg
 
-    if isinstance(alpha, bool) or not isinstance(alpha, (int, float)) or not 0 < alpha < 1:
-        raise ValueError(f"alpha = {alpha!r} is invalid: a significance level must lie in (0, 1)")
+    alpha = _alpha(alpha)
 
     w = wide(df, dv)
     n, k = w.shape
@@ -274,6 +280,7 @@ def posthoc(df: pd.DataFrame, dv: str, alpha: float = ALPHA) -> pd.DataFrame:
 
     Columns A, B, mean_A, mean_B, T, dof, p_unc, p_bonf, significant (p_bonf < alpha).
     """
+    alpha = _alpha(alpha)
     import pingouin as pg
 
     w = wide(df, dv)
@@ -315,6 +322,7 @@ def anova_rm_statsmodels(df: pd.DataFrame, dv: str) -> dict:
 
 def anova_table(study_df: pd.DataFrame, measures: dict | None = None, alpha: float = ALPHA) -> pd.DataFrame:
     """``rm_anova`` for every measure, one row each (written as ``anova.csv``)."""
+    alpha = _alpha(alpha)
     measures = MEASURES if measures is None else measures
     rows = []
     for name, col in measures.items():
@@ -347,6 +355,7 @@ def reproduction_table(study_df: pd.DataFrame, paper: dict | None = None, alpha:
     decision, see :func:`decision_group`). The paper's 'SD' is set beside the package's SE
     (see the notes in the JSON); the paper's Mauchly df is the printed 2, the package's is 5.
     """
+    alpha = _alpha(alpha)
     paper = load_paper() if paper is None else paper
     rows: list[dict] = []
 

@@ -25,14 +25,14 @@ import dataclasses
 import itertools
 import json
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 import pandas as pd
 
-from . import conditions
+from . import _checks, conditions
 from .conditions import CONDITIONS
 from .params import DEFAULT, Params
 from .stats import ASSETS, load_paper
@@ -268,7 +268,8 @@ def fit_variances(t: dict, gamma: float, R_z: np.ndarray, item_var: float) -> di
     MS_error(S) = target and epsilon(S) = target in least squares (relative residuals; scipy
     ``least_squares`` on log-variances). So the per-condition variances match wherever tau_c > 0;
     where tau_c = 0 the model varies more than the paper in that condition, because F and epsilon
-    come first (and where both cannot be met, the fit is a compromise between them). ``fit`` holds the moments reached (``var``: the model's variance per condition).
+    come first (and where both cannot be met, the fit is a compromise between them). ``fit`` holds
+    the moments reached (``var``: the model's variance per condition).
     """
     from scipy.optimize import least_squares
 
@@ -598,6 +599,24 @@ def training(participant, ss: np.random.SeedSequence, params: Params = DEFAULT) 
     return abc, trust.individual_T_min(abc, rep["P_R"], rep["P_H"], params)
 
 
+_MODEL_SPEC_KEYS = ("beta", "gamma", "sigma_u", "sigma_v", "tau")
+"""What every instrument of a response model holds (``z_sd`` too, possibly None)."""
+
+
+def _check_model(model, name: str = "model") -> None:
+    """Refuse what is not a whole response model (``load_model()`` or ``calibrate(...)``)."""
+    what = (f"must be a response model (hrc.study.load_model() or calibrate(...)) with 'scaling' and "
+            f"'instruments' for {', '.join(QUESTIONNAIRES)}")
+    if not (isinstance(model, dict) and isinstance(model.get("scaling"), dict)
+            and isinstance(model.get("instruments"), dict) and set(QUESTIONNAIRES) <= set(model["instruments"])):
+        raise ValueError(f"{name} is invalid: {what}")
+    for ins in QUESTIONNAIRES:
+        spec = model["instruments"][ins]
+        missing = [k for k in (*_MODEL_SPEC_KEYS, "z_sd") if not isinstance(spec, dict) or k not in spec]
+        if missing:
+            raise ValueError(f"{name} is invalid: instrument {ins!r} lacks {', '.join(missing)}; {what}")
+
+
 def run_study(n_participants: int = 20, seed: int = 0, executor: cf.Executor | None = None, workers: int = 2,
               params: Params = DEFAULT, progress: bool = True, trial_fn: Callable | None = None,
               model: dict | None = None, return_items: bool = False, order: str = "williams"):
@@ -621,20 +640,15 @@ def run_study(n_participants: int = 20, seed: int = 0, executor: cf.Executor | N
                          "(a repeated-measures ANOVA needs at least two participants)")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise ValueError(f"seed = {seed!r} is invalid: must be an integer >= 0")
-    if not (isinstance(workers, (int, np.integer)) and workers >= 1):
-        raise ValueError(f"workers = {workers!r} is invalid: must be an integer >= 1")
+    workers = _checks.workers(workers, "workers")   # capped at max(2, os.cpu_count()), never a fork bomb
     if executor is not None and not hasattr(executor, "submit"):
         raise ValueError("executor must be a concurrent.futures.Executor (an object with .submit)")
-    if not isinstance(params, Params):
-        raise ValueError("params must be an hrc.params.Params")
+    params = _checks.params(params, "params")
     trial_fn = _default_trial_fn() if trial_fn is None else trial_fn
     if not callable(trial_fn):
         raise ValueError(f"trial_fn = {trial_fn!r} is invalid: must be a function like hrc.trial.run_trial")
     model = load_model() if model is None else model
-    if not (isinstance(model, dict) and "scaling" in model and isinstance(model.get("instruments"), dict)
-            and set(QUESTIONNAIRES) <= set(model["instruments"])):
-        raise ValueError(f"model is invalid: must be a response model (hrc.study.load_model() or calibrate(...)) "
-                         f"with 'scaling' and 'instruments' for {', '.join(QUESTIONNAIRES)}")
+    _check_model(model)
 
     if order not in ORDERS:
         raise ValueError(f"order = {order!r} is invalid: must be one of {', '.join(ORDERS)}")
@@ -693,6 +707,8 @@ def run_study(n_participants: int = 20, seed: int = 0, executor: cf.Executor | N
 
 def rescore(study_df: pd.DataFrame, model: dict, seed: int = 0) -> pd.DataFrame:
     """The same trials with questionnaire answers redrawn from ``model`` (e.g. a fresh calibration)."""
+    _check_model(model)
+    seed = _checks.seed(seed, "seed")
     scores, _ = answer_questionnaires(study_df, model, np.random.SeedSequence([int(seed), 0xA115]))
     out = study_df.copy()
     for col in scores.columns:
@@ -791,6 +807,8 @@ def agreement_rates(study_df: pd.DataFrame, model: dict, n_draws: int = 200, see
     from .stats import _pair, decisions_numpy
 
     paper = load_paper() if paper is None else paper
+    _check_model(model)
+    seed = _checks.seed(seed, "seed")
     if not (isinstance(n_draws, (int, np.integer)) and n_draws >= 1):
         raise ValueError(f"n_draws = {n_draws!r} is invalid: must be an integer >= 1")
     d = study_df.sort_values(["participant", "condition"], kind="stable").reset_index(drop=True)
@@ -800,7 +818,7 @@ def agreement_rates(study_df: pd.DataFrame, model: dict, n_draws: int = 200, see
     feat, part, cond = features(d), d["participant"].to_numpy(), d["condition"].astype(str).to_numpy()
     rows = []
     for name in QUESTIONNAIRES:
-        spec, pm = model["instruments"][name], paper["measures"][name]
+        pm = paper["measures"][name]
         sig = {_pair(*q) for q in pm["bonferroni_pairs"]}
         want = {"omnibus significant": bool(pm["significant"]), "sphericity violated": bool(pm["sphericity_violated"]),
                 **{f"Bonferroni {a}-{b} significant": (a, b) in sig for a, b in itertools.combinations(CONDITIONS, 2)}}

@@ -26,7 +26,7 @@ from typing import NamedTuple
 import numpy as np
 import pandas as pd
 
-from . import baxter, conditions, emotion, path_selection, paths, progress, trust
+from . import _checks, baxter, conditions, emotion, path_selection, paths, progress, trust
 from .conditions import CONDITIONS, Condition
 from .params import DEFAULT, Params
 
@@ -54,7 +54,7 @@ class Faults:
 
     def __post_init__(self) -> None:
         def number(name, val, ok, rule):
-            baxter.check_number(val, f"Faults.{name}", rule, ok)
+            return baxter.check_number(val, f"Faults.{name}", rule, ok)
 
         for name in ("dropout", "outlier_rate", "nan_rate", "mpc_fail_rate"):
             number(name, getattr(self, name), lambda x: 0.0 <= x <= 1.0, "must lie in [0, 1]")
@@ -64,10 +64,12 @@ class Faults:
             number("T0", self.T0, lambda x: 0.0 <= x <= 1.0, "must lie in [0, 1] (a trust value) or be None")
         if self.blackout is not None:
             b = self.blackout
-            if not (isinstance(b, tuple) and len(b) == 2):
+            if isinstance(b, (str, bytes, dict)) or not (hasattr(b, "__len__") and len(b) == 2):
                 raise ValueError(f"Faults.blackout = {b!r} is invalid: must be (t_start, duration >= 0)")
-            number("blackout", b[0], lambda x: x >= 0, "must be (t_start >= 0, duration >= 0)")
-            number("blackout", b[1], lambda x: x >= 0, "must be (t_start >= 0, duration >= 0)")
+            b = (number("blackout", b[0], lambda x: x >= 0, "must be (t_start >= 0, duration >= 0)"),
+                 number("blackout", b[1], lambda x: x >= 0, "must be (t_start >= 0, duration >= 0)"))
+            if not isinstance(self.blackout, tuple):      # a list or array: kept as the tuple it means
+                object.__setattr__(self, "blackout", b)
 
 
 @dataclass
@@ -600,8 +602,7 @@ def _check_args(participant, condition, seed, params, max_time, human_model, fau
     cond = conditions.get(condition)
     if not isinstance(params, Params):
         raise ValueError(f"params = {params!r} is invalid: must be an hrc.params.Params")
-    if not (isinstance(seed, (int, np.integer)) and seed >= 0):
-        raise ValueError(f"seed = {seed!r} is invalid: must be an integer >= 0")
+    _checks.seed(seed, "seed")     # an integer >= 0, not a bool
     baxter.check_number(max_time, "max_time", f"must be a finite number >= Ts_clik = {params.control.Ts_clik} s "
                         "(one control tick)", lambda x: x >= params.control.Ts_clik)
     if human_model is None and not isinstance(participant, human.Participant):
@@ -634,6 +635,8 @@ def run_trial(participant, condition: str, seed: int, params: Params = DEFAULT, 
     (``hrc.bench.recording_mpc_factory``) without touching :mod:`hrc.nmpc`.
     """
     cond = _check_args(participant, condition, seed, params, max_time, human_model, faults)
+    if trust_coeffs is not None:
+        trust.check_coeffs(trust_coeffs, "trust_coeffs")    # three numbers (a, b, c) in TrustState's domain
     loop = TrialLoop(participant, cond, seed, params, trust_coeffs=trust_coeffs, faults=faults,
                      human_model=human_model, products_before=products_before, mpc_factory=mpc_factory)
     return loop.run(max_time)

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import _checks
 from .params import DEFAULT, Params, TrustParams
 
 V_REF_PATH = Path(str(importlib.resources.files("hrc") / "assets" / "v_ref.json"))
@@ -236,10 +237,24 @@ def robot_performance(S_R, S_H, v, v_ref_R, trust: TrustParams = DEFAULT.trust, 
 def trust_step(T_prev, P_R_prev, P_H_prev, a, b, c):
     """Trust dynamics of eq. (20): ``T(k) = a T(k-1) + b P_R(k-1) + c P_H(k-1)`` (vectorised)."""
     T, PR, PH = _arr(T_prev, "T_prev"), _arr(P_R_prev, "P_R_prev"), _arr(P_H_prev, "P_H_prev")
-    for name, val in (("a", a), ("b", b), ("c", c)):
-        if not (isinstance(val, (int, float, np.floating, np.integer)) and math.isfinite(val)):
-            raise ValueError(f"{name} = {val!r} is invalid: must be a finite number")
+    a, b, c = check_abc(a, b, c)
     return _out(a * T + b * PR + c * PH)
+
+
+def check_abc(a, b, c) -> tuple[float, float, float]:
+    """The trust coefficients of eq. (20) as floats, in the domain ``TrustState`` accepts:
+    finite real numbers (not bools or strings) with a, b, c >= 0 and a < 1."""
+    a = _checks.number(a, "a", "must be a finite number with 0 <= a < 1", lambda x: 0 <= x < 1)
+    b = _checks.nonnegative(b, "b")
+    c = _checks.nonnegative(c, "c")
+    return a, b, c
+
+
+def check_coeffs(coeffs, name: str = "trust_coeffs") -> tuple[float, float, float]:
+    """Three trust coefficients ``(a, b, c)`` (a tuple, list or array of exactly three), checked by :func:`check_abc`."""
+    if isinstance(coeffs, (str, bytes, dict)) or not hasattr(coeffs, "__len__") or len(coeffs) != 3:
+        raise ValueError(f"{name} = {coeffs!r} is invalid: must be three numbers (a, b, c)")
+    return check_abc(*coeffs)
 
 
 class TrustState:
@@ -254,14 +269,16 @@ class TrustState:
 
     def __init__(self, params: Params = DEFAULT, a: float | None = None, b: float | None = None,
                  c: float | None = None, T0: float | None = None) -> None:
+        if not isinstance(params, Params):
+            raise ValueError(f"params = {params!r:.80} is invalid: must be an hrc.params.Params")
         tp = params.trust
         self.params = params
-        self.a = tp.a if a is None else float(a)
-        self.b = tp.b if b is None else float(b)
-        self.c = tp.c if c is None else float(c)
+        self.a = tp.a if a is None else _checks.number(a, "a")
+        self.b = tp.b if b is None else _checks.number(b, "b")
+        self.c = tp.c if c is None else _checks.number(c, "c")
         if min(self.a, self.b, self.c) < 0 or not self.a < 1:
             raise ValueError(f"(a, b, c) = {(self.a, self.b, self.c)} is invalid: need a, b, c >= 0 and a < 1")
-        self.T = tp.T0 if T0 is None else float(T0)
+        self.T = tp.T0 if T0 is None else _checks.number(T0, "T0")
         self.P_R = tp.P_R_bar
         self.P_H = tp.P_H_bar
         self.k = 0
@@ -321,9 +338,8 @@ def unit_to_report(T, scale: tuple = REPORT_SCALE):
 
 def _abc(participant) -> tuple[float, float, float]:
     if all(hasattr(participant, k) for k in "abc"):
-        return float(participant.a), float(participant.b), float(participant.c)
-    a, b, c = (float(x) for x in participant)
-    return a, b, c
+        return check_abc(participant.a, participant.b, participant.c)
+    return check_coeffs(participant, "participant")
 
 
 def simulate_reports(participant, n_trials: int, rng: np.random.Generator, P_R_mean=None, P_H_mean=None,
@@ -357,7 +373,7 @@ def simulate_reports(participant, n_trials: int, rng: np.random.Generator, P_R_m
         raise ValueError(f"P_R_mean and P_H_mean must have shape ({n_trials},)")
     w = rng.normal(0.0, noise, n_trials)
     T = np.empty(n_trials)
-    T[0] = (params.trust.T0 if T0 is None else float(T0)) + w[0]
+    T[0] = (params.trust.T0 if T0 is None else _checks.number(T0, "T0")) + w[0]
     for j in range(1, n_trials):
         T[j] = trust_step(T[j - 1], PR[j - 1], PH[j - 1], a, b, c) + w[j]
     rep = unit_to_report(T, scale)
@@ -407,6 +423,11 @@ def _domain_least_squares(X: np.ndarray, y: np.ndarray) -> np.ndarray:
     return theta / total if total > 1.0 else theta
 
 
+REPORT_SLACK = 0.5
+""":func:`identify` takes trust in [0, 1] with this much room either side (a latent trust with
+noise strays a little outside); anything beyond is a report on its own scale, e.g. 0-100."""
+
+
 def identify(reports, P_R_mean, P_H_mean, method: str = "ols") -> TrustFit:
     """Fit a, b, c of eq. (20) to per-product reports (in [0, 1]) and mean performances.
 
@@ -421,6 +442,10 @@ def identify(reports, P_R_mean, P_H_mean, method: str = "ols") -> TrustFit:
       and is stable and monotone in them. A convex QP, solved with cvxpy and Clarabel.
     """
     T, PR, PH, X, y = _design(reports, P_R_mean, P_H_mean)
+    if T.max() > 1 + REPORT_SLACK or T.min() < -REPORT_SLACK:
+        raise ValueError(f"reports are invalid: they span [{T.min():g}, {T.max():g}], not trust in [0, 1] "
+                         f"(give or take {REPORT_SLACK} of noise); reports on a slider or a Likert scale "
+                         "must be mapped first: hrc.trust.report_to_unit(report, scale=(0, 100))")
     if method in ("ols", "arx", "constrained") and np.linalg.matrix_rank(X) < 3:
         raise ValueError("a, b, c are not identifiable from these data: the lagged reports and performances "
                          "are collinear (constant, or one a multiple of another); the training block needs "
