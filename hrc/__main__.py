@@ -289,6 +289,107 @@ def cmd_figures(args) -> int:
     return 0
 
 
+def _int_list(name: str, lo: int, why: str = ""):
+    """An argparse type: comma-separated distinct integers >= ``lo``, e.g. 8,12,16."""
+    def parse(text: str) -> list[int]:
+        parts = [s.strip() for s in text.split(",")]
+        try:
+            vals = [int(s) for s in parts]
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{name} must be comma-separated integers, e.g. 8,12, got {text!r}") \
+                from None
+        if any(v < lo for v in vals):
+            raise argparse.ArgumentTypeError(f"{name} must all be >= {lo}{why}, got {text!r}")
+        if len(set(vals)) != len(vals):
+            raise argparse.ArgumentTypeError(f"{name} must be distinct, got {text!r}")
+        return vals
+    return parse
+
+
+def _scheduler_address(text: str) -> str:
+    """An argparse type: a dask scheduler address, [tcp|tls|ws|wss|ucx://]host:port."""
+    import re
+
+    m = re.fullmatch(r"(?:(?:tcp|tls|ws|wss|ucx)://)?(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+):(\d{1,5})", text.strip())
+    if m is None or not 1 <= int(m.group(2)) <= 65535:
+        raise argparse.ArgumentTypeError(f"--scheduler must be a dask scheduler address such as "
+                                         f"tcp://10.0.0.5:8786 (host:port, port 1-65535), got {text!r}")
+    return text.strip()
+
+
+POWER_FILES = ("power.csv", "trials.csv", "power.png")
+"""What ``hrc power`` writes into --out."""
+
+
+def cmd_power(args) -> int:
+    """Power curve from new participants: every replicate a fresh population through the whole study."""
+    import concurrent.futures as cf
+    import functools
+    import time
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from hrc import study, trial
+    from hrc.figures import study as fstudy
+    from hrc.params import DEFAULT
+
+    if args.scheduler is not None and args.workers is not None:
+        raise ValueError("--workers is invalid with --scheduler: the cluster's own workers run the trials")
+    if args.max_time < DEFAULT.control.Ts_clik:
+        raise ValueError(f"--max-time {args.max_time} is invalid: must be >= Ts_clik = {DEFAULT.control.Ts_clik} s "
+                         "(one control tick)")
+    workers = 2 if args.workers is None else args.workers
+    trial_fn = functools.partial(trial.run_trial, max_time=args.max_time)
+    with contextlib.ExitStack() as stack:
+        if args.scheduler is not None or workers > 1:
+            try:
+                import distributed
+            except ImportError:
+                distributed = None
+                if args.scheduler is not None:
+                    raise ValueError("--scheduler needs dask.distributed (pip install distributed)") from None
+        if args.scheduler is not None:
+            client = stack.enter_context(distributed.Client(args.scheduler, timeout="30s"))
+            client.wait_for_workers(1, timeout=60)
+            executor = client.get_executor()
+            threads = sum(client.nthreads().values())
+            where = f"the dask cluster at {args.scheduler} ({threads} worker threads)"
+        elif workers == 1:
+            executor, where = None, "this process"
+        elif distributed is not None:
+            cluster = stack.enter_context(distributed.LocalCluster(
+                n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None))
+            executor = stack.enter_context(distributed.Client(cluster)).get_executor()
+            where = f"a dask LocalCluster of {workers} workers"
+        else:
+            executor = stack.enter_context(cf.ProcessPoolExecutor(max_workers=workers))
+            where = f"{workers} local worker processes"
+        if args.scheduler is None:
+            threads = workers
+        # enough replicates at once to keep two trials per worker thread queued (the smallest n has 4 n)
+        in_flight = max(study.REPLICATES_IN_FLIGHT, -(-2 * threads // (4 * min(args.ns))))
+        t0 = time.perf_counter()
+        pc, trials = study.power_curve(None, ns=args.ns, n_rep=args.reps, seed=args.participants_seed,
+                                       executor=executor, resimulate=True, trial_fn=trial_fn, progress=True,
+                                       in_flight=in_flight, return_trials=True)
+        wall = time.perf_counter() - t0
+    with atomic_dir(args.out) as stage:
+        pc.to_csv(stage / "power.csv", index=False)
+        timing = [c for c in ("wall_time_s", "mpc_solve_ms_median") if c in trials.columns]
+        trials.drop(columns=timing).to_csv(stage / "trials.csv", index=False)   # byte-reproducible
+        ax = fstudy.power_plot(pc)
+        ax.set_title(f"fresh populations, physics re-run: {args.reps} replicates per n", fontsize=10)
+        ax.figure.savefig(stage / "power.png", dpi=120, bbox_inches="tight")
+        plt.close(ax.figure)
+    print(pc.to_string(index=False))
+    print(f"{len(trials)} trials ({len(pc) * args.reps} replicates) in {wall:.0f} s on {where}; "
+          f"written to {args.out}", file=sys.stderr)
+    return 0
+
+
 class HelpFormatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter):
     """Descriptions and epilogs as written (line breaks kept); each option's default appended to its
     help, except for required options and for those whose None default the help text explains."""
@@ -408,6 +509,34 @@ def parser() -> argparse.ArgumentParser:
     v.add_argument("--harmonics", type=_int_at_least("--harmonics", 1), default=6, metavar="H",
                    help="harmonics of the Fourier series in progress S (period 1 product): integer >= 1")
     v.set_defaults(func=cmd_fit_vref)
+
+    w = add("power", "estimate the power of each omnibus test against the number of participants from new "
+            "participants: every replicate is a fresh seeded population run through the whole study (training, "
+            "4 n closed-loop trials, questionnaire answers from the shipped response model), on a local pool or "
+            "a dask cluster; the same seed gives the same curve wherever it runs",
+            "python -m hrc power --ns 8,12 --reps 4 --participants-seed 0 --workers 2 --out out/power")
+    w.add_argument("--ns", type=_int_list("--ns", 2, " (an RM-ANOVA needs two participants)"),
+                   default="8,12,16,20,24", metavar="N,N,...",
+                   help="sample sizes of the curve, in participants: comma-separated distinct integers >= 2")
+    w.add_argument("--reps", type=_int_at_least("--reps", 1), default=20, metavar="R",
+                   help="replicates per sample size, each a fresh population and 4 n trials: integer >= 1 "
+                        "(the Monte Carlo error of a power p is about sqrt(p (1 - p) / R))")
+    w.add_argument("--participants-seed", type=_int_at_least("--participants-seed"), default=0, metavar="S",
+                   help="seed from which every replicate's population seed is derived (and so its training, "
+                        f"trials and answers; hrc.study.power_seeds): {SEED_HELP}")
+    w.add_argument("--scheduler", type=_scheduler_address, default=None, metavar="ADDRESS",
+                   help="address of a running dask.distributed scheduler, e.g. tcp://10.0.0.5:8786, whose workers "
+                        "(with this hrc installed) run the trials (default: none, a local pool of --workers)")
+    w.add_argument("--workers", type=_int_at_least("--workers", 1), default=None, metavar="W",
+                   help="local worker processes when there is no --scheduler: integer >= 1 (1: all in this process; "
+                        "more: a dask LocalCluster on 127.0.0.1); the results do not depend on it (default: 2)")
+    w.add_argument("--max-time", type=_seconds("--max-time"), default=600.0, metavar="SECONDS",
+                   help="longest trial, in simulated seconds: number >= Ts_clik (0.01 s); shorter trials make a "
+                        "quick check, not a power estimate (assembly time is then the cut)")
+    w.add_argument("--out", type=Path, required=True, metavar="DIR",
+                   help="folder for power.csv (the curve), trials.csv (every replicate's study table) and "
+                        "power.png (created); required")
+    w.set_defaults(func=cmd_power)
     return p
 
 
