@@ -52,7 +52,7 @@ class Participant:
         for name in ("peak_speed", "speed_cv", "assembly_time", "reach_dev", "attention",
                      "intrusion_rate", "wheel_start", "a", "b", "c", "trust_noise"):
             v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            if _checks._real(v) is None or not math.isfinite(v):      # numpy scalars too; no bools, strings
                 bad(name, "must be a finite number")
         if isinstance(self.index, bool) or not isinstance(self.index, (int, np.integer)):
             bad("index", "must be an integer")
@@ -70,8 +70,7 @@ class Participant:
             bad("wheel_start", "must lie in (0, 1]")
         if self.a >= 1:
             bad("a", "must be < 1 (stable trust dynamics, eq. 20)")
-        if isinstance(self.learning_rate, bool) or not isinstance(self.learning_rate, (int, float)) \
-                or not 0.5 <= self.learning_rate <= 1.0:
+        if _checks._real(self.learning_rate) is None or not 0.5 <= self.learning_rate <= 1.0:
             bad("learning_rate", "must lie in [0.5, 1] (1 = no practice effect)")
         if self.wheel_style not in WHEEL_STYLES:
             bad("wheel_style", f"must be one of {WHEEL_STYLES}")

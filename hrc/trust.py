@@ -506,6 +506,7 @@ def population_recovery(participants, n_trials_list, seed: int = 0, method: str 
 
     people = list(participants)
     rows = []
+    seed = _checks.seed(seed, "seed")
     for n, ss_n in zip(n_trials_list, np.random.SeedSequence(seed).spawn(len(n_trials_list))):
         err, zero = [], 0
         for p, ss in zip(people, ss_n.spawn(len(people))):

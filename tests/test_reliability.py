@@ -219,3 +219,19 @@ def test_faults_take_numpy_scalars_and_sequences():
     for bad in ({"dropout": True}, {"dropout": "0.1"}, {"blackout": "ab"}, {"blackout": (1.0, True)}):
         with pytest.raises(ValueError, match="Faults"):
             trial.Faults(**bad)
+
+
+def test_participant_takes_numpy_scalars_and_refuses_bools():
+    import dataclasses as dc
+
+    p = dc.replace(PERSON, peak_speed=np.float32(PERSON.peak_speed), learning_rate=np.float32(0.9),
+                   a=np.float32(0.5))
+    assert p.learning_rate == np.float32(0.9)
+    for bad in ({"peak_speed": True}, {"learning_rate": True}, {"a": "0.5"}, {"learning_rate": "0.9"}):
+        with pytest.raises(ValueError, match="Participant"):
+            dc.replace(PERSON, **bad)
+
+
+def test_population_recovery_refuses_bool_seed():
+    with pytest.raises(ValueError, match="seed"):
+        trust.population_recovery([PERSON], [5], seed=True)
