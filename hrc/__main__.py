@@ -341,7 +341,9 @@ def cmd_power(args) -> int:
     if args.max_time < DEFAULT.control.Ts_clik:
         raise ValueError(f"--max-time {args.max_time} is invalid: must be >= Ts_clik = {DEFAULT.control.Ts_clik} s "
                          "(one control tick)")
-    workers = 2 if args.workers is None else args.workers
+    from hrc import _checks
+
+    workers = _checks.workers(2 if args.workers is None else args.workers, "--workers")   # clamped to the cores
     trial_fn = functools.partial(trial.run_trial, max_time=args.max_time)
     with contextlib.ExitStack() as stack:
         if args.scheduler is not None or workers > 1:
@@ -533,7 +535,7 @@ def parser() -> argparse.ArgumentParser:
     w.add_argument("--max-time", type=_seconds("--max-time"), default=600.0, metavar="SECONDS",
                    help="longest trial, in simulated seconds: number >= Ts_clik (0.01 s); shorter trials make a "
                         "quick check, not a power estimate (assembly time is then the cut)")
-    w.add_argument("--out", type=Path, required=True, metavar="DIR",
+    w.add_argument("--out", type=_out_dir, required=True, metavar="DIR",
                    help="folder for power.csv (the curve), trials.csv (every replicate's study table) and "
                         "power.png (created); required")
     w.set_defaults(func=cmd_power)

@@ -795,6 +795,10 @@ def fast_decision(Y: np.ndarray, alpha: float = 0.05) -> bool:
     return decisions_numpy(Y, alpha)["significant"]
 
 
+MAX_DRAWS = 100_000
+"""The most answer draws :func:`agreement_rates` takes (the book uses 200)."""
+
+
 def agreement_rates(study_df: pd.DataFrame, model: dict, n_draws: int = 200, seed: int = 0,
                     paper: dict | None = None) -> pd.DataFrame:
     """How robust each questionnaire decision is: the share of ``n_draws`` fresh answer draws
@@ -809,8 +813,9 @@ def agreement_rates(study_df: pd.DataFrame, model: dict, n_draws: int = 200, see
     paper = load_paper() if paper is None else paper
     _check_model(model)
     seed = _checks.seed(seed, "seed")
-    if not (isinstance(n_draws, (int, np.integer)) and n_draws >= 1):
-        raise ValueError(f"n_draws = {n_draws!r} is invalid: must be an integer >= 1")
+    n_draws = _checks.integer(n_draws, "n_draws", 1)       # not a bool; bounded (a draw is ~1 ms per instrument)
+    if n_draws > MAX_DRAWS:
+        raise ValueError(f"n_draws = {n_draws} is invalid: must be <= MAX_DRAWS = {MAX_DRAWS}")
     d = study_df.sort_values(["participant", "condition"], kind="stable").reset_index(drop=True)
     P = d["participant"].nunique()
     if len(d) != P * len(CONDITIONS) or (d.groupby("participant")["condition"].nunique() != len(CONDITIONS)).any():
@@ -999,15 +1004,17 @@ def power_curve(study_df: pd.DataFrame | None, ns=range(8, 41, 4), n_rep: int = 
     model = load_model() if model is None else model
     if not isinstance(resimulate, bool):
         raise ValueError(f"resimulate = {resimulate!r} is invalid: must be True or False")
-    if resimulate:
-        from ._checks import integer
-
-        ns = [integer(n, "each of ns", 2) for n in ns]
+    if resimulate:                                      # every check before minutes of physics
+        ns = [_checks.integer(n, "each of ns", 2) for n in ns]
         if not ns or len(set(ns)) != len(ns):
             raise ValueError(f"ns = {ns!r} is invalid: must be distinct sample sizes, at least one")
-        n_rep = integer(n_rep, "n_rep", 1)
-        seed = integer(seed, "seed", 0)
-        in_flight = integer(in_flight, "in_flight", 1)
+        n_rep = _checks.integer(n_rep, "n_rep", 1)
+        seed = _checks.seed(seed, "seed")
+        in_flight = _checks.integer(in_flight, "in_flight", 1)
+        params = _checks.params(params, "params")
+        _check_model(model)
+        if trial_fn is not None and not callable(trial_fn):
+            raise ValueError(f"trial_fn = {trial_fn!r} is invalid: must be a function like hrc.trial.run_trial")
         if not (isinstance(measures, dict) and measures and all(isinstance(c, str) for c in measures.values())):
             raise ValueError("measures must be a non-empty dict: name -> column of the study table")
         if executor is not None and hasattr(executor, "get_executor") and not isinstance(executor, cf.Executor):

@@ -182,6 +182,7 @@ def test_cli_local_cluster_writes_the_same_point(serial, tmp_path):
     (["--max-time", "0"], "--max-time must be a finite number > 0"),
     (["--scheduler", "not an address"], "--scheduler must be a dask scheduler address"),
     (["--scheduler", "tcp://127.0.0.1:99999"], "--scheduler must be a dask scheduler address"),
+    (["--out", ""], "--out must name a folder"),
 ])
 def test_cli_refuses_bad_options(argv, message, tmp_path, capsys):
     with pytest.raises(SystemExit) as exc:
@@ -206,7 +207,9 @@ def test_bad_power_arguments():
     for bad, match in [(dict(ns=[1, 4]), "each of ns"), (dict(ns=[4, 4]), "distinct"), (dict(ns=[]), "distinct"),
                        (dict(ns=[2.0]), "each of ns"), (dict(ns=[2], n_rep=0), "n_rep"),
                        (dict(ns=[2], seed=-1), "seed"), (dict(ns=[2], in_flight=0), "in_flight"),
-                       (dict(ns=[2], executor=object()), "executor"), (dict(ns=[2], measures={}), "measures")]:
+                       (dict(ns=[2], executor=object()), "executor"), (dict(ns=[2], measures={}), "measures"),
+                       (dict(ns=[2], params={}), "params"), (dict(ns=[2], model={"scaling": {}}), "model"),
+                       (dict(ns=[2], trial_fn=3), "trial_fn"), (dict(ns=[2], seed=True), "seed")]:
         with pytest.raises(ValueError, match=match):
             study.power_curve(None, **{**kw, **bad})
     with pytest.raises(ValueError, match="resimulate"):
