@@ -235,3 +235,9 @@ def test_participant_takes_numpy_scalars_and_refuses_bools():
 def test_population_recovery_refuses_bool_seed():
     with pytest.raises(ValueError, match="seed"):
         trust.population_recovery([PERSON], [5], seed=True)
+
+
+@pytest.mark.parametrize("n_draws", [10 ** 9, True, 2.0])
+def test_agreement_rates_draws_bounded(n_draws):
+    with pytest.raises(ValueError, match="n_draws"):
+        study.agreement_rates(study.load_default_study(), study.load_model(), n_draws=n_draws)
