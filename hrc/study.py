@@ -795,6 +795,10 @@ def fast_decision(Y: np.ndarray, alpha: float = 0.05) -> bool:
     return decisions_numpy(Y, alpha)["significant"]
 
 
+MAX_DRAWS = 100_000
+"""The most answer draws :func:`agreement_rates` takes (the book uses 200)."""
+
+
 def agreement_rates(study_df: pd.DataFrame, model: dict, n_draws: int = 200, seed: int = 0,
                     paper: dict | None = None) -> pd.DataFrame:
     """How robust each questionnaire decision is: the share of ``n_draws`` fresh answer draws
@@ -809,8 +813,9 @@ def agreement_rates(study_df: pd.DataFrame, model: dict, n_draws: int = 200, see
     paper = load_paper() if paper is None else paper
     _check_model(model)
     seed = _checks.seed(seed, "seed")
-    if not (isinstance(n_draws, (int, np.integer)) and n_draws >= 1):
-        raise ValueError(f"n_draws = {n_draws!r} is invalid: must be an integer >= 1")
+    n_draws = _checks.integer(n_draws, "n_draws", 1)       # not a bool; bounded (a draw is ~1 ms per instrument)
+    if n_draws > MAX_DRAWS:
+        raise ValueError(f"n_draws = {n_draws} is invalid: must be <= MAX_DRAWS = {MAX_DRAWS}")
     d = study_df.sort_values(["participant", "condition"], kind="stable").reset_index(drop=True)
     P = d["participant"].nunique()
     if len(d) != P * len(CONDITIONS) or (d.groupby("participant")["condition"].nunique() != len(CONDITIONS)).any():
