@@ -1,4 +1,4 @@
-"""The one command line of hrc: ``python -m hrc trial | study | calibrate | figures | fit-vref``
+"""The one command line of hrc: ``python -m hrc trial | study | calibrate | figures | fit-vref | power``
 (``--help`` on each); installed as the ``hrc`` console script too.
 
 Outputs are written atomically: every file goes to a temporary folder beside ``--out`` first and

@@ -106,7 +106,8 @@ def check_Y(Y, what: str = "Y") -> np.ndarray:
     if not np.isfinite(Y).all():
         raise ValueError(f"{what} has NaN or infinite values")
     resid = Y - Y.mean(axis=1, keepdims=True) - Y.mean(axis=0, keepdims=True) + Y.mean()
-    if not (resid ** 2).sum() > 1e-24 * max(float(((Y - Y.mean()) ** 2).sum()), 1e-300):
+    scale = max(float(((Y - Y.mean()) ** 2).sum()), float(np.abs(Y).max()) ** 2 * Y.size, 1e-300)
+    if not (resid ** 2).sum() > 1e-24 * scale:          # relative to the data's size: round-off is not variance
         raise ValueError(f"{what} has no error variance (participants x conditions is additive, or "
                          "constant): the repeated-measures F test is undefined")
     return Y

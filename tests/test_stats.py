@@ -253,3 +253,9 @@ def test_reproduction_table_verdicts_consistent():
     assert md.count("\n") == len(t) + 2 and ("same" in md)
     v = stats.verdicts(t)
     assert v["tests"].sum() == len(tests)
+
+
+def test_constant_table_refused_despite_round_off():
+    # an all-constant table: the residuals are round-off (~1e-32), not error variance
+    with pytest.raises(ValueError, match="no error variance"):
+        stats.check_Y(np.full((3, 4), 0.37))
