@@ -294,6 +294,19 @@ def fit_variances(t: dict, gamma: float, R_z: np.ndarray, item_var: float) -> di
                     "var": dict(zip(CONDITIONS, map(float, np.diag(S))))}}
 
 
+def _calibration_table(study_features: pd.DataFrame, share: float):
+    """(features, participant, condition) of a balanced study table, for either calibration."""
+    if not 0 <= share < 1:
+        raise ValueError(f"share = {share!r} is invalid: must lie in [0, 1)")
+    feat = features(study_features)
+    part = study_features["participant"].to_numpy()
+    cond = study_features["condition"].astype(str).to_numpy()
+    counts = pd.crosstab(part, cond)
+    if list(counts.columns) != list(CONDITIONS) or not (counts.to_numpy() == 1).all():
+        raise ValueError("calibrate needs a balanced table: every participant once in each of C1..C4")
+    return feat, part, cond
+
+
 def calibrate_within(study_features: pd.DataFrame, paper: dict | None = None, share: float = SHARE_EXPERIENCE,
                      refine: int = 6, seed: int = 12345) -> dict:
     """The "by construction" response model (kept for comparison with :func:`calibrate`).
@@ -313,14 +326,7 @@ def calibrate_within(study_features: pd.DataFrame, paper: dict | None = None, sh
     for rounding and clipping at the scale ends.
     """
     paper = load_paper() if paper is None else paper
-    if not 0 <= share < 1:
-        raise ValueError(f"share = {share!r} is invalid: must lie in [0, 1)")
-    feat = features(study_features)
-    part = study_features["participant"].to_numpy()
-    cond = study_features["condition"].astype(str).to_numpy()
-    counts = pd.crosstab(part, cond)
-    if list(counts.columns) != list(CONDITIONS) or not (counts.to_numpy() == 1).all():
-        raise ValueError("calibrate needs a balanced table: every participant once in each of C1..C4")
+    feat, part, cond = _calibration_table(study_features, share)
     scaling = feature_scaling(feat, cond)
     X = _design(feat)
     ci = np.array([CONDITIONS.index(c) for c in cond])
@@ -450,14 +456,7 @@ def calibrate(study_features: pd.DataFrame, paper: dict | None = None, share: fl
     holds the model's condition means (simulated) beside the paper's.
     """
     paper = load_paper() if paper is None else paper
-    if not 0 <= share < 1:
-        raise ValueError(f"share = {share!r} is invalid: must lie in [0, 1)")
-    feat = features(study_features)
-    part = study_features["participant"].to_numpy()
-    cond = study_features["condition"].astype(str).to_numpy()
-    counts = pd.crosstab(part, cond)
-    if list(counts.columns) != list(CONDITIONS) or not (counts.to_numpy() == 1).all():
-        raise ValueError("calibrate needs a balanced table: every participant once in each of C1..C4")
+    feat, part, cond = _calibration_table(study_features, share)
     scaling = pooled_scaling(feat)
     flags = np.array([[float(c in FLAG_CONDITIONS[f]) for f in POOLED_FLAGS] for c in CONDITIONS])
     Xbar = np.column_stack([np.ones(len(CONDITIONS)), flags])
