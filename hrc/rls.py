@@ -135,7 +135,10 @@ class HandRLS:
     """On-line RLS estimate of the hand velocity and its N-step forecast (eqs. (16)–(19)).
 
     ``update(p)`` once per mocap frame (``None`` for a dropped frame); ``forecast(N, every)``
-    gives the positions ``every``, ``2·every``, … ``N·every`` frames ahead.
+    gives the positions ``every``, ``2·every``, … ``N·every`` frames ahead. The velocity v_h(k)
+    that RLS learns from (``measured_velocity``) is the Kalman filter's (``RLSParams.velocity =
+    "kalman"``, its hand and tracker taken from ``params`` when a full ``Params`` is given) or the
+    backward difference (``"difference"``); ``predicted_velocity`` is the model's v̂_h(k+1).
     """
 
     def __init__(self, params: RLSParams | Params = DEFAULT.rls, Ts: float | None = None):
