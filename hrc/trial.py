@@ -294,7 +294,9 @@ def make_mpc(condition: Condition, params: Params):
 
 
 class _WheelSpeed:
-    """C1: the participant sets v on Baxter's wrist wheel (:class:`hrc.human.SpeedWheel`)."""
+    """C1: the participant sets v on Baxter's wrist wheel (:class:`hrc.human.SpeedWheel`), or, when
+    the hand model has a ``wheel_speed()`` method (a person playing, :mod:`hrc.play`), v is what
+    that returns (a wheel turned by a real hand: each change is logged in ``wheel.changes``)."""
 
     solve_times: tuple = ()
     fallbacks = slack_ticks = 0
@@ -304,11 +306,24 @@ class _WheelSpeed:
 
         self.wheel = human.SpeedWheel(loop.participant, rng, loop.params)
         self.hand_pays = isinstance(loop.hand, human.WheelHand)  # a wheel turn costs the worker task time
+        self.player = getattr(loop.hand, "wheel_speed", None)   # a real hand on the wheel (hrc.play)
+        if not callable(self.player):
+            self.player = None
+
+    def _played(self, t: float, v_prev: float | None) -> float:
+        v = _checks.in_range(self.player(), "wheel_speed()", 0.0, 1.0, "normalised path velocity")
+        if v_prev is None or abs(v - v_prev) > 1e-12:
+            self.wheel.changes.append((float(t), v))
+        return v
 
     def first(self) -> float:
+        if self.player is not None:
+            return self._played(0.0, None)
         return self.wheel.update(0.0, 0.0, 0.0, 0.0)
 
     def decide(self, L: TrialLoop, line: np.ndarray) -> float:
+        if self.player is not None:
+            return self._played(L.t, L.v)
         n_changes = len(self.wheel.changes)
         v = self.wheel.update(L.t, L.S_R, L.S_H, L.v)
         if len(self.wheel.changes) > n_changes and self.hand_pays:
@@ -556,13 +571,18 @@ class TrialLoop:
         for k in range(int(round(max_time / self.params.control.Ts_clik))):
             if self.tick(k):
                 break
+        return self.result(max_time, time.perf_counter() - wall0)
+
+    def result(self, max_time: float, wall_time: float) -> TrialResult:
+        """The :class:`TrialResult` of the ticks run so far (a ``timeout`` event unless finished);
+        :meth:`run` calls it, and so does a caller that paces the ticks itself (:mod:`hrc.play`)."""
         if not self.finished:
             self.events.add(self.t, "timeout", f"trial stopped at max_time = {max_time} s")
         frame = pd.DataFrame(self.rows, columns=list(COLUMN_NAMES))
         ev, sp = self.events.frame(), self.speed
         measures = _measures(frame, ev, self.params, self.cond.name, sp.wheel, self.human_done_t, self.robot_done_t,
                              self.finished, list(sp.solve_times), sp.fallbacks, sp.slack_ticks, self.tracker.dropped)
-        measures["wall_time_s"] = time.perf_counter() - wall0
+        measures["wall_time_s"] = float(wall_time)
         return TrialResult(log=frame, measures=measures, events=ev, condition=self.cond.name, seed=self.seed,
                            participant=self.participant)
 

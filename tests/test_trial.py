@@ -238,3 +238,40 @@ def test_eq21_velocity_tracks_the_true_hand_velocity():
         at = (np.arange(len(log)) % 10 == 0) & log["human_phase"].isin(["reach_out", "reach_back"]).to_numpy()
         assert at.sum() > 20
         assert np.corrcoef(log["v_h"].to_numpy()[at], v_true[at])[0, 1] >= 0.9, p.index
+
+
+class _WheelPlayer:
+    """A hand that stays at the worker's spot and turns the wheel by a schedule: v = 0.4, then 0.8 from t = 1 s."""
+
+    c_h, phase, done, products_done = 0, "wait", False, 0
+
+    def __init__(self):
+        self.t = 0.0
+        self.line = (np.array(DEFAULT.cell.human_ws), np.array(DEFAULT.cell.human_bin))
+
+    def step(self, dt, ctx):
+        self.t += dt
+        return np.array(DEFAULT.cell.human_ws, dtype=float)
+
+    def wheel_speed(self):
+        return 0.4 if self.t < 1.0 - 1e-9 else 0.8
+
+
+def test_c1_wheel_from_the_hand_model_sets_v():
+    """The play hook: a hand model with wheel_speed() sets C1's v (decided every Ts_mpc), and every
+    change is counted; the synthetic SpeedWheel is not consulted."""
+    res = trial.run_trial(human.mean_participant(), "C1", seed=0, max_time=2.0, human_model=_WheelPlayer())
+    lg = res.log
+    # v is decided at t = 0, 0.1, ..., and held in between: the turn at t = 1 s shows from the tick at 1.0 s
+    assert set(np.round(lg.loc[lg["t"] < 1.0 - 1e-9, "v"], 12)) == {0.4}
+    assert set(np.round(lg.loc[lg["t"] >= 1.0 - 1e-9, "v"], 12)) == {0.8}
+    assert res.measures["wheel_changes"] == 2    # the first setting (0.4) and the turn to 0.8
+
+
+def test_c1_wheel_speed_out_of_range_is_refused():
+    class Bad(_WheelPlayer):
+        def wheel_speed(self):
+            return 1.5
+
+    with pytest.raises(ValueError, match=r"wheel_speed\(\) = 1.5 is invalid: must lie in \[0.0, 1.0\]"):
+        trial.run_trial(human.mean_participant(), "C1", seed=0, max_time=0.5, human_model=Bad())
