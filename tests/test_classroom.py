@@ -4,6 +4,7 @@ import csv
 import math
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from hrc import classroom, study
@@ -163,3 +164,174 @@ def test_class_orders_follow_the_williams_square():
     with pytest.raises(ValueError, match="names\\[\\] = 'a b'"):
         classroom.class_orders(["a b", "c"])
     assert np.all([len(set(o)) == 4 for o in orders.values()])
+
+
+# --------------------------------------------------------------------------- a class's table and hrc analyze
+def _class_rows(n_players=6, instruments=True):
+    """A synthetic class: the first n participants of the shipped synthetic study turned into rows
+    through make_row (their measures, orders, seeds and identification), ratings drawn from a seeded
+    generator so that they vary by condition and player."""
+    df = study.load_default_study()
+    rng = np.random.default_rng(12)
+    rows = []
+    for i in range(n_players):
+        for r in df[df["participant"] == i].to_dict("records"):
+            bump = {"C1": 1, "C2": 0, "C3": -1, "C4": -2}[r["condition"]]
+            ratings = {k: int(np.clip(rng.integers(2, 6) + (bump if k == "effort" else 0), 1, 7)) for k in classroom.RATINGS}
+            rows.append(classroom.make_row(
+                {k: r[k] for k in classroom.MEASURE_COLUMNS}, player=f"p{i}", condition=r["condition"], order=r["order"],
+                sequence=r["sequence"], trial_seed=r["trial_seed"], ratings=ratings,
+                instruments={c: r[c] for c in classroom.INSTRUMENTS} if instruments else None,
+                a_hat=r["a_hat"], b_hat=r["b_hat"], c_hat=r["c_hat"], T_min=r["T_min"]))
+    return rows
+
+
+@pytest.fixture(scope="module")
+def class_dir(tmp_path_factory):
+    d = tmp_path_factory.mktemp("class")
+    for row in _class_rows():
+        classroom.write_row(d, row)
+    return d
+
+
+def test_analyze_equals_pingouin_and_statsmodels_directly(class_dir, tmp_path):
+    """F, p (uncorrected and GG), eta2p and Mauchly of every measure equal pingouin.rm_anova on the raw
+    long table, F equals statsmodels AnovaRM, and each Bonferroni p equals scipy's paired t-test x 6."""
+    import pingouin as pg
+    from scipy import stats as sps
+    from statsmodels.stats.anova import AnovaRM
+
+    table = classroom.read_rows(class_dir)
+    assert len(table) == 24 and table["player"].nunique() == 6
+    res = classroom.analyze(table, tmp_path / "a")
+    assert sorted(p.name for p in (tmp_path / "a").iterdir()) == ["anova.csv", "fig12.png", "posthoc.csv",
+                                                                  "ratings.png", "report.md"]
+    anova = res["anova"].set_index("name")
+    cols = {"velocity": "v_avg", "assembly_time": "assembly_time_s", "workload": "workload_tlx", "trust": "trust_jian",
+            "usability": "usability_ibm", "rating_effort": "rating_effort", "rating_rushed": "rating_rushed",
+            "rating_trust": "rating_trust", "rating_ease": "rating_ease"}
+    assert list(anova.index) == list(cols)
+    raw = pd.DataFrame(_class_rows())
+    for name, col in cols.items():
+        long = raw[["player", "condition", col]].astype({col: float})
+        ref = pg.rm_anova(data=long, dv=col, within="condition", subject="player", correction=True).iloc[0]
+        sm = AnovaRM(long, depvar=col, subject="player", within=["condition"]).fit().anova_table.iloc[0]
+        a = anova.loc[name]
+        assert a["F"] == pytest.approx(ref["F"], rel=1e-9) == pytest.approx(sm["F Value"], rel=1e-9)
+        assert a["p_unc"] == pytest.approx(ref["p_unc"], rel=1e-9) == pytest.approx(sm["Pr > F"], rel=1e-9)
+        assert a["p_gg"] == pytest.approx(ref["p_GG_corr"], rel=1e-9)
+        assert a["gg_epsilon"] == pytest.approx(ref["eps"], rel=1e-9)
+        assert a["mauchly_p"] == pytest.approx(ref["p_spher"], rel=1e-9)
+        ss_eff = a["F"] * 3 / (a["F"] * 3 + 15)                   # eta2p = F df1 / (F df1 + df2), df = 3, 15
+        assert a["eta2p"] == pytest.approx(ss_eff, rel=1e-9)
+        assert a["p"] == (a["p_gg"] if a["sphericity_violated"] else a["p_unc"])
+        w = long.pivot(index="player", columns="condition", values=col)
+        ph = res["posthoc"][res["posthoc"]["name"] == name]
+        for r in ph.itertuples():
+            p = sps.ttest_rel(w[r.A], w[r.B]).pvalue
+            assert r.p_bonf == pytest.approx(min(1.0, 6 * p), rel=1e-9)
+    # the effort rating was built to fall from C1 to C4: the one rating whose F stands out
+    assert anova.loc["rating_effort", "F"] > max(anova.loc[["rating_rushed", "rating_trust", "rating_ease"], "F"])
+    # beside the synthetic study: its F is the shipped study's own (20 participants)
+    from hrc import stats
+
+    syn = res["synthetic"].set_index(["measure", "quantity"])
+    full = study.load_default_study()
+    assert syn.loc[("velocity", "F"), "synthetic"] == pytest.approx(stats.rm_anova(full, "v_avg")["F"], rel=1e-12)
+    assert syn.loc[("velocity", "F"), "class"] == pytest.approx(anova.loc["velocity", "F"], rel=1e-12)
+    assert syn.loc[("velocity", "mean C1"), "paper"] == stats.load_paper()["measures"]["velocity"]["mean"]["C1"]
+    assert syn.loc[("velocity", "mean C1"), "class"] == pytest.approx(w_mean(raw, "v_avg", "C1"))
+    assert set(res["paper"]["measure"]) == {"workload", "trust", "usability", "velocity", "assembly_time"}
+    report = (tmp_path / "a" / "report.md").read_text()
+    assert "6 players x 4 conditions" in report and "rating_effort" in report and "Beside the paper" in report
+    assert pd.read_csv(tmp_path / "a" / "anova.csv")["F"].tolist() == pytest.approx(anova["F"].tolist(), rel=1e-12)
+
+
+def w_mean(raw, col, cond):
+    return float(raw.loc[raw["condition"] == cond, col].astype(float).mean())
+
+
+def test_analyze_without_the_paper_questionnaires(tmp_path):
+    """Nobody filled the paper forms: the objective measures and the ratings are analysed, the
+    instruments left out (and said so), Fig. 12 has the two objective panels."""
+    rows = _class_rows(n_players=3, instruments=False)
+    res = classroom.analyze(pd.DataFrame(rows), tmp_path / "b")
+    assert list(res["anova"]["name"]) == ["velocity", "assembly_time", "rating_effort", "rating_rushed",
+                                          "rating_trust", "rating_ease"]
+    assert set(res["synthetic"]["measure"]) == {"velocity", "assembly_time"}
+    assert "Not analysed, nobody filled them" in res["report"]
+    assert (tmp_path / "b" / "fig12.png").stat().st_size > 10_000
+    assert "A '-' p: the two conditions gave every player the same score" in res["report"]
+    # n = 3 <= k - 1: Mauchly untestable, the GG p applies
+    a = res["anova"].iloc[0]
+    assert a["n"] == 3 and a["correction"] == "greenhouse-geisser" and a["p"] == a["p_gg"]
+
+
+def test_a_rating_without_variance_is_left_out_and_said(tmp_path):
+    """Everybody gave every condition the same ease: its F is 0/0, so it is skipped with the reason."""
+    rows = [{**r, "rating_ease": 4} for r in _class_rows(n_players=4)]
+    res = classroom.analyze(pd.DataFrame(rows), tmp_path / "e")
+    assert "rating_ease" not in set(res["anova"]["name"]) and "rating_effort" in set(res["anova"]["name"])
+    assert "Not analysed: rating_ease (measure 'rating_ease' has no error variance" in res["report"]
+
+
+def _table():
+    return pd.DataFrame(_class_rows(n_players=3))
+
+
+@pytest.mark.parametrize("edit, words", [
+    (lambda t: t.drop(columns="rating_ease"), "missing column(s) rating_ease"),
+    (lambda t: t[~((t.player == "p1") & (t.condition == "C3"))], "p1 lacks C3"),
+    (lambda t: pd.concat([t, t.iloc[[0]]]), "player/condition given more than once: p0/C1"),
+    (lambda t: t[t.player == "p0"], "needs at least 2 players"),
+    (lambda t: t.assign(v_avg=t.v_avg.where(t.index != 5, np.nan)), "measure v_avg must be a finite number"),
+    (lambda t: t.assign(rating_trust=t.rating_trust.where(t.index != 2, 9)), "rating rating_trust must be an integer 1..7"),
+    (lambda t: t.assign(trust_jian=t.trust_jian.where(t.index != 2, np.nan)),
+     "trust_jian (Trust in automation (Jian et al. 2000)) is filled for some rows and not others"),
+    (lambda t: t.assign(workload_tlx=t.workload_tlx.where(t.index != 2, 101.0)), "instrument workload_tlx must lie in [0, 100]"),
+    (lambda t: t.assign(order=t.order.where(t.index != 0, 4)), "player p0, condition C1: order = 4 is invalid"),
+    (lambda t: t.assign(sequence=t.sequence.where(t.index != 0, "C4-C3-C2-C1")), "player p0's rows disagree on the sequence"),
+    (lambda t: t.assign(condition=t.condition.where(t.index != 0, "C9")), "unknown value(s) ['C9']"),
+    (lambda t: t.iloc[0:0], "the class table is empty"),
+])
+def test_check_class_table_names_the_problem(edit, words):
+    with pytest.raises(ValueError) as e:
+        classroom.check_class_table(edit(_table()))
+    assert words in str(e.value)
+
+
+def test_check_class_table_passes_a_good_table_and_refuses_a_non_table():
+    t = _table()
+    out = classroom.check_class_table(t.sample(frac=1.0, random_state=0))
+    assert list(out["player"]) == sorted(t["player"]) and list(out["condition"][:4]) == ["C1", "C2", "C3", "C4"]
+    with pytest.raises(ValueError, match="must be a pandas DataFrame"):
+        classroom.check_class_table([1, 2])
+
+
+def _cli(argv):
+    import argparse
+
+    p = argparse.ArgumentParser(prog="hrc")
+    classroom.add_parser(p.add_subparsers(dest="command", required=True))
+    args = p.parse_args(argv)
+    return args.func(args)
+
+
+def test_cli_analyze(class_dir, tmp_path, capsys):
+    assert _cli(["analyze", str(class_dir), "--out", str(tmp_path / "c")]) == 0
+    printed = capsys.readouterr().out
+    assert "| velocity | 6 |" in printed and "written to" in printed
+    assert (tmp_path / "c" / "fig12.png").is_file()
+    # one player only: exit 2, one line naming the rule, nothing written
+    one = tmp_path / "one"
+    for row in _class_rows(n_players=1):
+        classroom.write_row(one, row)
+    assert _cli(["analyze", str(one), "--out", str(tmp_path / "d")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "at least 2 players" in err and not (tmp_path / "d").exists()
+    assert _cli(["analyze", str(tmp_path / "nope"), "--out", str(tmp_path / "d")]) == 2
+    assert "no such file or folder" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        _cli(["analyze", "--help"])
+    helptext = capsys.readouterr().out
+    assert "Example:" in helptext and "python -m hrc analyze" in helptext and "(default: out/analyze)" in helptext
