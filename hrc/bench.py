@@ -7,7 +7,8 @@ says otherwise).  Nothing here asserts a time: the numbers depend on the machine
   (``hrc.trial.run_trial``), recorded by the controller handed to it (``mpc_factory``,
   :func:`recording_mpc_factory`);
 * :func:`mpc_timings` — eq. (15) and eq. (23) at several horizons, cvxpy + Clarabel, cvxpy + OSQP,
-  the direct backends of :mod:`hrc.nmpc` and do-mpc (CasADi + IPOPT, eq. (15)), on the same
+  the direct backends of :mod:`hrc.nmpc` and do-mpc (CasADi + IPOPT, eq. (15),
+  :class:`hrc.peers.DoMPCPHRI`), on the same
   recorded inputs, each solution compared with the reference (cvxpy + Clarabel);
 * :func:`clik_timings` — one 100 Hz CLIK step, numpy vs placo;
 * :func:`trial_profile` — one trial's real-time factor and where its time goes (cProfile);
@@ -26,6 +27,7 @@ import pandas as pd
 
 from hrc import nmpc
 from hrc.params import DEFAULT, Params
+from hrc.peers import DoMPCPHRI  # lives beside DoMPCTrust; still importable from here
 
 __all__ = ["sizes", "record_mpc_inputs", "recording_mpc_factory", "phri_inputs", "trust_inputs", "DoMPCPHRI",
            "mpc_controller", "mpc_timings", "clik_timings", "trial_profile", "study_timings", "summarize", "quick_tables"]
@@ -136,65 +138,6 @@ def trust_inputs(N: int, n: int | None = None, N_rec: int = 20) -> list:
     return out
 
 
-# --------------------------------------------------------------------------- do-mpc peer
-
-class DoMPCPHRI:
-    """Eq. (15) set up in do-mpc (CasADi + IPOPT), the tool a reader would pick instead.
-
-    Discrete model S_R(k+1) = S_R(k) + g(k) v(k) with time-varying parameters g and S_H; stage
-    cost qS (S_R - S_H)^2 + R (v - v_bar)^2 (the k = 0 gap is a constant), terminal cost
-    qS (S_R(N) - S_H(N))^2, no input-rate penalty, 0 <= v <= v_bar.  ``solve`` has the
-    signature of :meth:`hrc.nmpc.PHRIMPC.solve` and returns (plan, wall time in s)."""
-
-    def __init__(self, params: Params = DEFAULT, tol: float = 1e-10) -> None:
-        import do_mpc
-
-        m = params.mpc
-        self.N, self.v_bar = N, vb = m.N, m.v_bar_R
-        qS = m.Q / m.S_scale ** 2
-        model = do_mpc.model.Model("discrete")
-        S = model.set_variable("_x", "S_R")
-        v = model.set_variable("_u", "v")
-        g = model.set_variable("_tvp", "g")
-        SH = model.set_variable("_tvp", "S_H")
-        model.set_rhs("S_R", S + g * v)
-        model.setup()
-        mpc = do_mpc.controller.MPC(model)
-        mpc.settings.n_horizon = N
-        mpc.settings.t_step = params.control.Ts_mpc
-        mpc.settings.store_full_solution = True
-        mpc.settings.nlpsol_opts = {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": 0,
-                                    "ipopt.tol": tol, "ipopt.acceptable_tol": tol}
-        mpc.set_objective(lterm=qS * (S - SH) ** 2 + m.R * (v - vb) ** 2, mterm=qS * (S - SH) ** 2)
-        mpc.set_rterm(v=0.0)
-        mpc.bounds["lower", "_u", "v"] = 0.0
-        mpc.bounds["upper", "_u", "v"] = vb
-        tmpl = mpc.get_tvp_template()
-        self._data = {"g": np.zeros(N), "S_H": np.zeros(N + 1)}
-
-        def tvp(_t):
-            for k in range(N + 1):
-                tmpl["_tvp", k, "g"] = self._data["g"][min(k, N - 1)]
-                tmpl["_tvp", k, "S_H"] = self._data["S_H"][k]
-            return tmpl
-
-        mpc.set_tvp_fun(tvp)
-        mpc.setup()
-        self.mpc = mpc
-
-    def solve(self, S_R0: float, S_H, g):
-        self._data["g"] = np.asarray(g, dtype=float)
-        self._data["S_H"] = np.concatenate([[S_R0], np.asarray(S_H, dtype=float)])
-        x0 = np.array([[float(S_R0)]])
-        self.mpc.x0 = x0
-        self.mpc.set_initial_guess()
-        t0 = time.perf_counter()
-        self.mpc.make_step(x0)
-        wall = time.perf_counter() - t0
-        plan = np.array([float(self.mpc.opt_x_num["_u", k, 0]) for k in range(self.N)])
-        return plan, wall
-
-
 # --------------------------------------------------------------------------- MPC timings
 
 def mpc_controller(problem: str, params: Params, method: str):
@@ -298,7 +241,7 @@ def clik_timings(n_steps: int = 300, backends=("numpy", "placo")) -> pd.DataFram
 # --------------------------------------------------------------------------- one trial
 
 _GROUPS = (  # (group, substrings of the code's file name), first match wins
-    ("MPC", ("hrc/nmpc.py", "cvxpy", "clarabel", "osqp", "scipy/sparse")),
+    ("MPC", ("hrc/nmpc.py", "hrc/mpc_", "cvxpy", "clarabel", "osqp", "scipy/sparse")),
     ("CLIK", ("hrc/kinematics.py", "placo", "pinocchio", "hrc/paths.py")),
     ("physics", ("hrc/cell.py", "dm_control", "mujoco")),
     ("RLS", ("hrc/rls.py", "filterpy")),

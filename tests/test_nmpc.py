@@ -351,19 +351,3 @@ def test_trust_direct_matrices_state_independent_pattern():
     np.testing.assert_allclose(S, st["S_R0"] + np.r_[0.0, np.cumsum(st["g"] * v)], atol=1e-9)
     assert T[0] == pytest.approx(0.8 * 0.8 + 0.1 * 0.9 + 0.1 * 0.9, abs=1e-9)
     assert np.all(T <= res.predicted["T"][1:] + 1e-7)
-
-
-def test_do_mpc_peer_agrees_with_both_backends():
-    """Eq. (15) set up independently in do-mpc (CasADi + IPOPT, ``hrc.bench.DoMPCPHRI``) gives
-    the plan of both backends to 1e-4 (IPOPT's interior point at tol 1e-10)."""
-    pytest.importorskip("do_mpc")
-    from hrc import bench
-
-    peer = bench.DoMPCPHRI(DEFAULT)
-    a, b = nmpc.PHRIMPC(DEFAULT, backend="cvxpy"), nmpc.PHRIMPC(DEFAULT, backend="direct")
-    rng = np.random.default_rng(21)
-    for _ in range(8):
-        case = _random_case(rng)
-        plan, _ = peer.solve(*case)
-        np.testing.assert_allclose(plan, a.solve(*case).plan, atol=1e-4, rtol=0)
-        np.testing.assert_allclose(plan, b.solve(*case).plan, atol=1e-4, rtol=0)

@@ -1,10 +1,33 @@
-"""The do-mpc peer of eq. (23) solves the same problem as hrc.nmpc.TrustMPC (a second method)."""
+"""The do-mpc peers (CasADi + IPOPT) solve the same problems as hrc.nmpc (a second method)."""
 import warnings
 
 import numpy as np
+import pytest
 
-from hrc import nmpc, peers
+from hrc import bench, nmpc, peers
 from hrc.params import DEFAULT
+
+
+def test_dompc_phri_peer_agrees_with_both_backends():
+    """Eq. (15) set up independently in do-mpc gives the plan of both backends of
+    ``nmpc.PHRIMPC`` to 1e-4 (IPOPT's interior point at tol 1e-10)."""
+    pytest.importorskip("do_mpc")
+    peer = peers.DoMPCPHRI(DEFAULT)
+    a, b = nmpc.PHRIMPC(DEFAULT, backend="cvxpy"), nmpc.PHRIMPC(DEFAULT, backend="direct")
+    rng = np.random.default_rng(21)
+    N = DEFAULT.mpc.N
+    for _ in range(8):
+        S0 = rng.uniform(0, 2)
+        S_H = S0 + rng.uniform(-0.2, 0.2) + rng.uniform(0, 0.03) * np.arange(1, N + 1)
+        g = nmpc.gain_vector(0.8, rng.uniform(0, 0.8), DEFAULT, pause_left=rng.choice([0.0, 0.3]))
+        plan, _ = peer.solve(S0, S_H, g)
+        np.testing.assert_allclose(plan, a.solve(S0, S_H, g).plan, atol=1e-4, rtol=0)
+        np.testing.assert_allclose(plan, b.solve(S0, S_H, g).plan, atol=1e-4, rtol=0)
+
+
+def test_dompc_phri_still_importable_from_bench():
+    """Its old home keeps working for the benchmarks and chapter 11."""
+    assert bench.DoMPCPHRI is peers.DoMPCPHRI and "DoMPCPHRI" in bench.__all__
 
 
 def test_dompc_trust_peer_agrees_with_the_convexified_mpc():

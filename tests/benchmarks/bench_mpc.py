@@ -16,7 +16,7 @@ import itertools
 import numpy as np
 import pytest
 
-from hrc import bench
+from hrc import bench, peers
 from hrc.params import DEFAULT
 
 HORIZONS = [10, 15, 20]
@@ -31,7 +31,7 @@ def _inputs(problem, N):
 def _controller(problem, N, method):
     p = bench._with_N(DEFAULT, N)
     if method == "do-mpc":
-        ctl = bench.DoMPCPHRI(p)
+        ctl = peers.DoMPCPHRI(p)
         return lambda x: ctl.solve(*x)[0], ctl
     ctl = bench.mpc_controller(problem, p, method)
     if problem == "eq15":
