@@ -1,7 +1,11 @@
 """Baxter, from example-robot-data's ``baxter_description`` URDF (BSD): one source of truth.
 
-placo (pinocchio) loads the URDF as it is; ``hrc.cell`` builds the MuJoCo model from the same
-file. The experiment uses one arm, ``ARM``; the other stays at ``NEUTRAL``.
+placo (pinocchio) loads the URDF as it is. This module is the one reader of the file's XML: it is
+parsed once (:func:`urdf_root`, cached) and what the other modules need is read from that tree here:
+the joint :func:`limits`, the link :func:`visuals` the meshcat scene draws (``hrc.scene``), the
+collision radii and the mesh-free URDF text MuJoCo compiles (:func:`collision_radii`,
+:func:`mujoco_urdf`, for ``hrc.cell_mjcf``). The experiment uses one arm, ``ARM``; the other stays
+at ``NEUTRAL``.
 
 ``ARM = "left"``: in our cell (Fig. 3) the robot bin sits on Baxter's left and the worker
 stands across the table; either arm would do (they mirror each other), the left one keeps the
@@ -9,9 +13,13 @@ robot bin out of the worker's reach.
 """
 from __future__ import annotations
 
+import copy
 import functools
+import math
 import os
 import site
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -76,26 +84,142 @@ def load_robot():
     return robot
 
 
-@functools.lru_cache(maxsize=1)
+@functools.cache
 def _shared_robot():
     return load_robot()
 
 
-@functools.lru_cache(maxsize=2)
+@functools.cache
+def urdf_root() -> ET.Element:
+    """The parsed Baxter URDF (``<robot>`` element), read once. Shared: do not mutate it."""
+    return ET.parse(urdf_path()).getroot()
+
+
+@functools.cache
 def limits(arm: str = ARM) -> dict[str, np.ndarray]:
     """Joint limits of ``arm`` from the URDF: ``lower``, ``upper`` (rad), ``velocity`` (rad/s).
 
     Read from the URDF's ``<limit>`` tags (no placo load, so ``hrc.cell`` builds fast); the
     tests check they equal the limits placo/pinocchio read from the same file."""
-    import xml.etree.ElementTree as ET
-
     _check_arm(arm)
-    root = ET.parse(urdf_path()).getroot()
-    tags = {j.get("name"): j.find("limit") for j in root.findall("joint")}
+    tags = {j.get("name"): j.find("limit") for j in urdf_root().findall("joint")}
     out = {k: np.array([float(tags[n].get(k)) for n in joints(arm)]) for k in ("lower", "upper", "velocity")}
     for v in out.values():
         v.setflags(write=False)
     return out
+
+
+@functools.cache
+def collision_radii() -> tuple[tuple[str, float], ...]:
+    """``(link, radius)`` of each link's first collision cylinder in the URDF (the link's own
+    thickness), sorted by link name."""
+    out = {}
+    for link in urdf_root().findall("link"):
+        for col in link.findall("collision"):
+            cyl = col.find("geometry/cylinder")
+            if cyl is not None:
+                out[link.get("name")] = float(cyl.get("radius"))
+                break
+    return tuple(sorted(out.items()))
+
+
+@functools.cache
+def mujoco_urdf() -> bytes:
+    """The URDF as MuJoCo's importer should read it (bytes, us-ascii): the ``<visual>`` and
+    ``<collision>`` elements that point at COLLADA meshes removed (MuJoCo cannot read them) and a
+    ``<mujoco><compiler fusestatic="false" discardvisual="false"/></mujoco>`` block added, so that
+    the fixed links (``base``, ``left_gripper`` ...) stay bodies."""
+    root = copy.deepcopy(urdf_root())
+    for link in root.findall("link"):
+        for tag in ("visual", "collision"):
+            for el in link.findall(tag):
+                if el.find("geometry/mesh") is not None:
+                    link.remove(el)
+    mj = ET.SubElement(root, "mujoco")
+    ET.SubElement(mj, "compiler", fusestatic="false", discardvisual="false")
+    return ET.tostring(root)
+
+
+# ----------------------------------------------------------------------------- visuals
+
+def rpy_matrix(r: float, p: float, y: float) -> np.ndarray:
+    """URDF roll-pitch-yaw as a rotation matrix: ``Rz(y) @ Ry(p) @ Rx(r)``."""
+    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+    Rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
+    Ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
+    Rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
+    return Rz @ Ry @ Rx
+
+
+def _origin(el) -> np.ndarray:
+    """4x4 transform of a URDF ``<origin xyz rpy>`` element (identity if absent), read-only."""
+    T = np.eye(4)
+    if el is not None:
+        xyz = [float(v) for v in el.get("xyz", "0 0 0").split()]
+        rpy = [float(v) for v in el.get("rpy", "0 0 0").split()]
+        T[:3, :3] = rpy_matrix(*rpy)
+        T[:3, 3] = xyz
+    T.setflags(write=False)
+    return T
+
+
+@dataclass(frozen=True)
+class Visual:
+    """One ``<visual>`` of the URDF: the link it hangs on, its origin in the link frame, its shape.
+
+    ``kind`` is ``"mesh"`` (``filename``, ``size`` = the mesh scale), ``"box"`` (``size`` = edge
+    lengths), ``"cylinder"`` (``size`` = (radius, length)) or ``"sphere"`` (``size`` = (radius,))."""
+
+    link: str
+    index: int
+    origin: np.ndarray
+    kind: str
+    size: tuple
+    filename: Path | None
+    rgba: tuple
+
+
+def _rgba(text: str) -> tuple:
+    return tuple(float(v) for v in text.split())
+
+
+def _shape(g: ET.Element, share: Path) -> tuple[Path | None, tuple] | None:
+    """``(filename, size)`` of a ``<geometry>`` child, or None for a shape the scene cannot draw."""
+    if g.tag == "mesh":
+        uri = g.get("filename")
+        fname = share / uri.replace("package://", "") if uri.startswith("package://") else Path(uri)
+        return fname, tuple(float(v) for v in g.get("scale", "1 1 1").split())
+    if g.tag == "box":
+        return None, tuple(float(v) for v in g.get("size").split())
+    if g.tag == "cylinder":
+        return None, (float(g.get("radius")), float(g.get("length")))
+    if g.tag == "sphere":
+        return None, (float(g.get("radius")),)
+    return None
+
+
+@functools.cache
+def visuals() -> tuple[Visual, ...]:
+    """All visuals of the URDF, ``package://`` mesh paths resolved against :func:`share_dir`;
+    colours from the visual's own ``<material><color>`` or the URDF's named materials (grey if none)."""
+    root = urdf_root()
+    colors = {m.get("name"): _rgba(m.find("color").get("rgba"))
+              for m in root.findall("material") if m.find("color") is not None}
+    share = share_dir()
+    out = []
+    for link in root.findall("link"):
+        for i, vis in enumerate(link.findall("visual")):
+            geom = vis.find("geometry")
+            shape = None if geom is None or len(geom) == 0 else _shape(geom[0], share)
+            if shape is None:
+                continue
+            mat = vis.find("material")
+            rgba = (0.6, 0.6, 0.6, 1.0)
+            if mat is not None:
+                c = mat.find("color")
+                rgba = _rgba(c.get("rgba")) if c is not None else colors.get(mat.get("name"), rgba)
+            out.append(Visual(link.get("name"), i, _origin(vis.find("origin")), geom[0].tag, shape[1], shape[0], rgba))
+    return tuple(out)
 
 
 def check_vector(x, size: int, name: str, what: str) -> np.ndarray:

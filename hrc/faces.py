@@ -21,6 +21,7 @@ import io
 import numpy as np
 from PIL import Image, ImageDraw
 
+from . import baxter
 from .emotion import EXPRESSIONS
 
 SIZE = (1024, 600)
@@ -122,17 +123,15 @@ def face_png(expression: str, look=(0.0, 0.0), pupils: bool = True) -> bytes:
     return _png_cached(expression, look, bool(pupils))
 
 
-@functools.lru_cache(maxsize=1)
+@functools.cache
 def display_pose() -> np.ndarray:
     """4x4 pose in Baxter's ``base`` frame of the head display panel (``head_pan`` = 0).
 
     The URDF's ``display`` link pose (via ``screen`` on the head) composed with the origin of the
     link's own visual (the drawn panel, tilted 15 degrees further down).
     """
-    from . import baxter, scene
-
     T = baxter.fk(baxter.NEUTRAL, "display")
-    vis = [v for v in scene.urdf_visuals() if v.link == "display"]
+    vis = [v for v in baxter.visuals() if v.link == "display"]
     out = T @ vis[0].origin if vis else T
     out.setflags(write=False)
     return out

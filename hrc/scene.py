@@ -2,8 +2,9 @@
 
 What is drawn, all in Baxter's ``base`` frame (x ahead, y left, z up, metres):
 
-* Baxter from example-robot-data's URDF: each link's visuals (COLLADA meshes, boxes, cylinders)
-  placed by placo/pinocchio forward kinematics of the link frame times the visual's origin;
+* Baxter from example-robot-data's URDF: each link's visuals (:func:`hrc.baxter.visuals`: COLLADA
+  meshes, boxes, cylinders) placed by placo/pinocchio forward kinematics of the link frame times the
+  visual's origin;
 * the table, the robot bin, the human bin and the shared workspace of ``params.cell``;
 * the worker's hand (a sphere), parts (small boxes), candidate paths (polylines);
 * the face (:mod:`hrc.faces`) as a texture on a thin box at Baxter's head display, one box per
@@ -12,425 +13,37 @@ What is drawn, all in Baxter's ``base`` frame (x ahead, y left, z up, metres):
 
 Two ways to show it:
 
-* **offline** (default, no server): every meshcat command is recorded; :meth:`CellScene.static_html`
-  writes one self-contained HTML page (meshcat's bundled ``main.min.js`` inlined, the commands
-  embedded as base64 msgpack and replayed synchronously). Book builds and tests need no server.
-* **live**: :func:`start_server` runs meshcat's ZMQ/websocket bridge bound to 127.0.0.1 only
-  (meshcat's own server binds its HTTP port on all interfaces); pass its ``zmq_url`` to
-  :class:`CellScene`. The offline record is kept too, so the live scene exports the same way.
+* **offline** (default, no server): every meshcat command is recorded by an
+  :class:`hrc.viewer.OfflineWindow`; :meth:`CellScene.static_html` writes one self-contained HTML
+  page (:meth:`hrc.viewer.OfflineWindow.html`). Book builds and tests need no server.
+* **live**: :func:`hrc.viewer.start_server` runs meshcat's ZMQ/websocket bridge bound to 127.0.0.1
+  only; pass its ``zmq_url`` to :class:`CellScene`. The offline record is kept too, so the live
+  scene exports the same way.
 
 Meshes: the COLLADA files of the URDF total ~25 MB of text. By default (``mesh="decimated"``) they
-are read into triangle lists and simplified by vertex clustering on a ``decimate`` grid (8 mm),
+are read into triangle lists and simplified by vertex clustering on a ``decimate`` grid (8 mm,
+:func:`hrc.meshes.mesh_parts`),
 which keeps Baxter recognisable and the exported page a few MB. ``mesh="dae"`` sends the original
 files to meshcat's COLLADA loader (``DaeMeshGeometry``), full detail, large pages.
 """
 from __future__ import annotations
 
-import base64
-import functools
 import math
-import os
 import re
-import socket
-import subprocess
-import sys
-import xml.etree.ElementTree as ET
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from . import baxter
+from . import baxter, emotion, faces
+from .emotion import EXPRESSIONS
+from .meshes import mesh_parts
 from .params import DEFAULT, Params
+from .viewer import LocalServer, OfflineWindow, hex_color, start_server
 
-# ----------------------------------------------------------------------------- URDF visuals
-
-
-def _rpy(r: float, p: float, y: float) -> np.ndarray:
-    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
-    Rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
-    Ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
-    Rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
-    return Rz @ Ry @ Rx
-
-
-def _origin(el) -> np.ndarray:
-    T = np.eye(4)
-    if el is not None:
-        xyz = [float(v) for v in el.get("xyz", "0 0 0").split()]
-        rpy = [float(v) for v in el.get("rpy", "0 0 0").split()]
-        T[:3, :3] = _rpy(*rpy)
-        T[:3, 3] = xyz
-    return T
-
-
-@dataclass(frozen=True)
-class Visual:
-    """One ``<visual>`` of the URDF: the link it hangs on, its origin in the link frame, its shape."""
-
-    link: str
-    index: int
-    origin: np.ndarray
-    kind: str  # "mesh" | "box" | "cylinder" | "sphere"
-    size: tuple
-    filename: Path | None
-    rgba: tuple
-
-
-@functools.lru_cache(maxsize=1)
-def urdf_visuals() -> tuple[Visual, ...]:
-    """All visuals of Baxter's URDF, ``package://`` mesh paths resolved against ``baxter.share_dir()``."""
-    root = ET.parse(baxter.urdf_path()).getroot()
-    colors = {}
-    for m in root.findall("material"):
-        c = m.find("color")
-        if c is not None:
-            colors[m.get("name")] = tuple(float(v) for v in c.get("rgba").split())
-    share = baxter.share_dir()
-    out = []
-    for link in root.findall("link"):
-        for i, vis in enumerate(link.findall("visual")):
-            geom = vis.find("geometry")
-            if geom is None or len(geom) == 0:
-                continue
-            g = geom[0]
-            mat = vis.find("material")
-            rgba = (0.6, 0.6, 0.6, 1.0)
-            if mat is not None:
-                c = mat.find("color")
-                rgba = tuple(float(v) for v in c.get("rgba").split()) if c is not None else colors.get(mat.get("name"), rgba)
-            fname, size = None, ()
-            if g.tag == "mesh":
-                uri = g.get("filename")
-                fname = share / uri.replace("package://", "") if uri.startswith("package://") else Path(uri)
-                size = tuple(float(v) for v in g.get("scale", "1 1 1").split())
-            elif g.tag == "box":
-                size = tuple(float(v) for v in g.get("size").split())
-            elif g.tag == "cylinder":
-                size = (float(g.get("radius")), float(g.get("length")))
-            elif g.tag == "sphere":
-                size = (float(g.get("radius")),)
-            else:
-                continue
-            origin = _origin(vis.find("origin"))
-            origin.setflags(write=False)
-            out.append(Visual(link.get("name"), i, origin, g.tag, size, fname, rgba))
-    return tuple(out)
-
-
-# ----------------------------------------------------------------------------- COLLADA reading
-
-_NS = {"c": "http://www.collada.org/2005/11/COLLADASchema"}
-
-
-def _node_matrix(node) -> np.ndarray:
-    T = np.eye(4)
-    for child in node:
-        tag = child.tag.split("}")[-1]
-        vals = [float(v) for v in (child.text or "").split()]
-        if tag == "matrix":
-            T = T @ np.array(vals).reshape(4, 4)
-        elif tag == "translate":
-            M = np.eye(4)
-            M[:3, 3] = vals
-            T = T @ M
-        elif tag == "rotate":
-            ax, ang = np.array(vals[:3]), math.radians(vals[3])
-            ax = ax / (np.linalg.norm(ax) or 1.0)
-            K = np.array([[0, -ax[2], ax[1]], [ax[2], 0, -ax[0]], [-ax[1], ax[0], 0]])
-            M = np.eye(4)
-            M[:3, :3] = np.eye(3) + math.sin(ang) * K + (1 - math.cos(ang)) * K @ K
-            T = T @ M
-        elif tag == "scale":
-            T = T @ np.diag([*vals, 1.0])
-    return T
-
-
-@functools.lru_cache(maxsize=64)
-def read_dae(path: str) -> tuple:
-    """Triangles of a COLLADA file: a tuple of ``(vertices (n,3) float, faces (m,3) int, rgb)``.
-
-    Handles ``<triangles>`` and ``<polylist>`` (fan-triangulated), node transforms and the unit.
-    Enough for the Baxter meshes.
-    """
-    root = ET.parse(path).getroot()
-    unit = root.find(".//c:asset/c:unit", _NS)
-    scale = float(unit.get("meter")) if unit is not None and unit.get("meter") else 1.0
-    # The up_axis tag is ignored on purpose: Baxter's base_link.DAE says Y_UP but its vertices are
-    # already z-up in the link frame (its height runs along z), as ROS's own loaders treat it.
-    fix = np.eye(4)
-    effects = {}
-    for eff in root.findall(".//c:library_effects/c:effect", _NS):
-        col = eff.find(".//c:diffuse/c:color", _NS)
-        effects[eff.get("id")] = tuple(float(v) for v in col.text.split()[:3]) if col is not None else (0.5, 0.5, 0.5)
-    materials = {}
-    for m in root.findall(".//c:library_materials/c:material", _NS):
-        ie = m.find("c:instance_effect", _NS)
-        materials[m.get("id")] = effects.get(ie.get("url", "#")[1:], (0.5, 0.5, 0.5)) if ie is not None else (0.5, 0.5, 0.5)
-    geoms = {}
-    for g in root.findall(".//c:library_geometries/c:geometry", _NS):
-        mesh = g.find("c:mesh", _NS)
-        if mesh is None:
-            continue
-        sources = {}
-        for s in mesh.findall("c:source", _NS):
-            fa = s.find("c:float_array", _NS)
-            acc = s.find(".//c:accessor", _NS)
-            stride = int(acc.get("stride", 3)) if acc is not None else 3
-            sources[s.get("id")] = np.array(fa.text.split(), dtype=float).reshape(-1, stride)[:, :3]
-        verts_el = mesh.find("c:vertices", _NS)
-        pos_src = verts_el.find("c:input[@semantic='POSITION']", _NS).get("source")[1:]
-        positions = sources[pos_src]
-        prims = []
-        for prim in mesh:
-            tag = prim.tag.split("}")[-1]
-            if tag not in ("triangles", "polylist"):
-                continue
-            inputs = prim.findall("c:input", _NS)
-            stride = max(int(i.get("offset", 0)) for i in inputs) + 1
-            voff = int(next(i for i in inputs if i.get("semantic") == "VERTEX").get("offset", 0))
-            p = prim.find("c:p", _NS)
-            if p is None or not p.text:
-                continue
-            idx = np.array(p.text.split(), dtype=np.int64).reshape(-1, stride)[:, voff]
-            if tag == "triangles":
-                faces = idx.reshape(-1, 3)
-            else:
-                vcount = np.array(prim.find("c:vcount", _NS).text.split(), dtype=np.int64)
-                if np.all(vcount == 3):
-                    faces = idx.reshape(-1, 3)
-                else:
-                    tris, k = [], 0
-                    for n in vcount:
-                        poly = idx[k:k + n]
-                        tris.extend((poly[0], poly[j], poly[j + 1]) for j in range(1, n - 1))
-                        k += n
-                    faces = np.array(tris, dtype=np.int64).reshape(-1, 3)
-            prims.append((prim.get("material"), faces))
-        geoms[g.get("id")] = (positions, prims)
-
-    out = []
-
-    def walk(node, T):
-        T = T @ _node_matrix(node)
-        for ig in node.findall("c:instance_geometry", _NS):
-            gid = ig.get("url", "#")[1:]
-            if gid not in geoms:
-                continue
-            binds = {im.get("symbol"): im.get("target", "#")[1:] for im in ig.findall(".//c:instance_material", _NS)}
-            positions, prims = geoms[gid]
-            M = fix @ T
-            V = (positions * scale) @ M[:3, :3].T + M[:3, 3] * scale
-            for sym, faces in prims:
-                rgb = materials.get(binds.get(sym, sym), (0.5, 0.5, 0.5))
-                out.append((V, faces, rgb))
-        for child in node.findall("c:node", _NS):
-            walk(child, T)
-
-    for vs in root.findall(".//c:library_visual_scenes/c:visual_scene", _NS):
-        for node in vs.findall("c:node", _NS):
-            walk(node, np.eye(4))
-    return tuple(out)
-
-
-def cluster_decimate(V: np.ndarray, F: np.ndarray, cell: float) -> tuple[np.ndarray, np.ndarray]:
-    """Vertex-clustering simplification: merge vertices in the same ``cell``-sized grid box.
-
-    Returns the used cluster means (float32) and the surviving, non-degenerate, unique faces.
-    """
-    V = np.asarray(V, dtype=float)
-    F = np.asarray(F, dtype=np.int64)
-    if cell <= 0:
-        raise ValueError(f"cell = {cell!r} is invalid: the grid size must be > 0")
-    used = np.unique(F)
-    key = np.floor(V[used] / cell).astype(np.int64)
-    _, inv = np.unique(key, axis=0, return_inverse=True)
-    inv = inv.ravel()
-    n = int(inv.max()) + 1
-    sums = np.zeros((n, 3))
-    np.add.at(sums, inv, V[used])
-    counts = np.bincount(inv, minlength=n)[:, None]
-    means = sums / counts
-    remap = np.full(len(V), -1, dtype=np.int64)
-    remap[used] = inv
-    G = remap[F]
-    ok = (G[:, 0] != G[:, 1]) & (G[:, 1] != G[:, 2]) & (G[:, 0] != G[:, 2])
-    G = G[ok]
-    _, first = np.unique(np.sort(G, axis=1), axis=0, return_index=True)
-    G = G[np.sort(first)]
-    keep = np.unique(G)
-    re2 = np.full(n, -1, dtype=np.int64)
-    re2[keep] = np.arange(len(keep))
-    return means[keep].astype(np.float32), re2[G].astype(np.uint32)
-
-
-@functools.lru_cache(maxsize=64)
-def mesh_parts(path: str, decimate: float | None) -> tuple:
-    """``read_dae`` grouped by colour and optionally decimated: tuple of ``(V float32, F uint32, rgb)``."""
-    parts = {}
-    for V, F, rgb in read_dae(path):
-        base = 0
-        if rgb in parts:
-            Vs, Fs = parts[rgb]
-            base = sum(len(v) for v in Vs)
-            Vs.append(V)
-            Fs.append(F + base)
-        else:
-            parts[rgb] = ([V], [F])
-    out = []
-    for rgb, (Vs, Fs) in parts.items():
-        V, F = np.vstack(Vs), np.vstack(Fs)
-        if decimate:
-            V, F = cluster_decimate(V, F, decimate)
-        else:
-            V, F = V.astype(np.float32), F.astype(np.uint32)
-        if len(F):
-            out.append((V, F, rgb))
-    return tuple(out)
-
-
-# ----------------------------------------------------------------------------- meshcat plumbing
-
-
-def _hex(rgb) -> int:
-    r, g, b = (int(round(255 * min(max(float(c), 0.0), 1.0))) for c in rgb[:3])
-    return (r << 16) + (g << 8) + b
-
-
-class OfflineWindow:
-    """A stand-in for meshcat's ``ViewerWindow`` that records commands instead of sending them.
-
-    Like meshcat's server tree, a later ``set_object``/``set_transform``/``set_property`` on the same
-    path replaces the earlier one, so the export holds the final scene plus its animation.
-    """
-
-    def __init__(self, forward=None):
-        self.commands: dict[tuple, bytes] = {}
-        self.forward = forward
-
-    def send(self, command):
-        import umsgpack
-
-        data = command.lower()
-        kind = data["type"]
-        if kind == "delete":
-            prefix = data["path"]
-            self.commands = {k: v for k, v in self.commands.items() if not k[1].startswith(prefix)}
-        else:
-            key = (kind, data.get("path", ""), data.get("property", ""))
-            self.commands.pop(key, None)  # re-insert at the end: order of last change
-            self.commands[key] = umsgpack.packb(data)
-        if self.forward is not None:
-            self.forward.send(command)
-
-    def close(self):
-        pass
-
-    def html(self, title: str = "hrc cell") -> str:
-        """One self-contained HTML page: meshcat's viewer inlined, the commands replayed in order."""
-        import meshcat
-
-        js = (Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js").read_text(encoding="utf-8")
-        js = js.replace("</script", "<\\/script")
-        order = {"set_object": 0, "set_property": 1, "set_transform": 1, "set_animation": 2}
-        keys = sorted(self.commands, key=lambda k: order.get(k[0], 1))  # stable: keeps insertion order
-        blobs = ",\n".join('"' + base64.b64encode(self.commands[k]).decode("ascii") + '"' for k in keys)
-        return f"""<!DOCTYPE html>
-<html>
-<head><meta charset="utf-8"><title>{title}</title>
-<style>body {{margin: 0;}} #meshcat-pane {{width: 100vw; height: 100vh; overflow: hidden;}}</style>
-</head>
-<body>
-<div id="meshcat-pane"></div>
-<script>
-{js}
-</script>
-<script>
-var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
-var hrcCommands = [
-{blobs}
-];
-function hrcDecode(s) {{ var b = atob(s); var a = new Uint8Array(b.length);
-  for (var i = 0; i < b.length; i++) a[i] = b.charCodeAt(i); return a; }}
-for (var i = 0; i < hrcCommands.length; i++) viewer.handle_command_bytearray(hrcDecode(hrcCommands[i]));
-</script>
-</body>
-</html>
-"""
-
-
-def _free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-_SERVE = r"""
-import sys, tornado.web
-_listen = tornado.web.Application.listen
-def listen(self, port, address="127.0.0.1", **kw):
-    return _listen(self, port, address="127.0.0.1", **kw)
-tornado.web.Application.listen = listen
-from meshcat.servers import zmqserver
-sys.argv = ["meshcat-server", "--zmq-url", sys.argv[1]]
-zmqserver.main()
-"""
-
-
-class LocalServer:
-    """meshcat's ZMQ/websocket bridge in a subprocess, both of its sockets bound to 127.0.0.1.
-
-    meshcat's own ``meshcat-server`` binds ZMQ to 127.0.0.1 but its HTTP/websocket port on every
-    interface; here tornado's ``listen`` is pinned to 127.0.0.1. Use as a context manager or call
-    :meth:`close` (kills only this process).
-    """
-
-    def __init__(self, zmq_port: int | None = None, timeout: float = 20.0):
-        self.zmq_url = f"tcp://127.0.0.1:{zmq_port or _free_port()}"
-        self.proc = subprocess.Popen([sys.executable, "-u", "-c", _SERVE, self.zmq_url],
-                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
-        self.web_url = None
-        import select
-        import time
-
-        t_end = time.monotonic() + timeout
-        buf = b""
-        while self.web_url is None:
-            if self.proc.poll() is not None:
-                raise RuntimeError(f"meshcat server exited: {self.proc.stderr.read().decode(errors='replace')[-2000:]}")
-            if time.monotonic() > t_end:
-                self.close()
-                raise RuntimeError("meshcat server did not start in time")
-            r, _, _ = select.select([self.proc.stdout], [], [], 0.2)
-            if r:
-                buf += os.read(self.proc.stdout.fileno(), 4096)
-                m = re.search(rb"web_url=(\S+)", buf)
-                if m:
-                    self.web_url = m.group(1).decode()
-
-    def visualizer(self):
-        import meshcat
-
-        return meshcat.Visualizer(zmq_url=self.zmq_url)
-
-    def close(self):
-        if self.proc.poll() is None:
-            self.proc.kill()
-            self.proc.wait(timeout=10)
-        for f in (self.proc.stdout, self.proc.stderr):
-            if f:
-                f.close()
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
-
-
-def start_server(zmq_port: int | None = None) -> LocalServer:
-    """Start a meshcat server listening on 127.0.0.1 only; see :class:`LocalServer`."""
-    return LocalServer(zmq_port)
+__all__ = ["CellScene", "record_trial", "export_trial_html", "synthetic_log", "check_log", "decimate_log",
+           "Q_COLUMNS", "OfflineWindow", "LocalServer", "start_server"]
+"""``OfflineWindow``, ``LocalServer`` and ``start_server`` live in :mod:`hrc.viewer`; they are
+re-exported here for a transition only (import them from :mod:`hrc.viewer`)."""
 
 
 # ----------------------------------------------------------------------------- the scene
@@ -479,7 +92,7 @@ class CellScene:
         self.mesh, self.decimate = mesh, decimate
         self.robot = baxter.load_robot()
         self._q = baxter.NEUTRAL.copy()
-        self.link_names = sorted({v.link for v in urdf_visuals()})
+        self.link_names = sorted({v.link for v in baxter.visuals()})
         self._build_robot()
         self._build_cell()
         self._build_face()
@@ -500,26 +113,26 @@ class CellScene:
     def _build_robot(self):
         import meshcat.geometry as g
 
-        for vis in urdf_visuals():
+        for vis in baxter.visuals():
             node = self._root("robot", vis.link, f"v{vis.index}")
             if vis.kind == "mesh":
                 if self.mesh == "dae":
                     node.set_object(g.DaeMeshGeometry.from_file(str(vis.filename)),
-                                    g.MeshLambertMaterial(color=_hex(vis.rgba)))
+                                    g.MeshLambertMaterial(color=hex_color(vis.rgba)))
                 else:
                     for j, (V, F, rgb) in enumerate(mesh_parts(str(vis.filename), self.decimate)):
                         node[f"p{j}"].set_object(g.TriangularMeshGeometry(V * np.array(vis.size, dtype=np.float32), F),
-                                                 g.MeshLambertMaterial(color=_hex(rgb)))
+                                                 g.MeshLambertMaterial(color=hex_color(rgb)))
             elif vis.kind == "box":
-                node.set_object(g.Box(list(vis.size)), g.MeshLambertMaterial(color=_hex(vis.rgba)))
+                node.set_object(g.Box(list(vis.size)), g.MeshLambertMaterial(color=hex_color(vis.rgba)))
             elif vis.kind == "cylinder":
                 # three.js cylinders run along y, URDF cylinders along z
-                node["c"].set_object(g.Cylinder(vis.size[1], vis.size[0]), g.MeshLambertMaterial(color=_hex(vis.rgba)))
+                node["c"].set_object(g.Cylinder(vis.size[1], vis.size[0]), g.MeshLambertMaterial(color=hex_color(vis.rgba)))
                 Rx = np.eye(4)
-                Rx[:3, :3] = _rpy(math.pi / 2, 0, 0)
+                Rx[:3, :3] = baxter.rpy_matrix(math.pi / 2, 0, 0)
                 node["c"].set_transform(Rx)
             elif vis.kind == "sphere":
-                node.set_object(g.Sphere(vis.size[0]), g.MeshLambertMaterial(color=_hex(vis.rgba)))
+                node.set_object(g.Sphere(vis.size[0]), g.MeshLambertMaterial(color=hex_color(vis.rgba)))
             node.set_transform(np.array(vis.origin))
 
     def _build_cell(self):
@@ -543,9 +156,6 @@ class CellScene:
     def _build_face(self):
         import meshcat.geometry as g
 
-        from . import faces
-        from .emotion import EXPRESSIONS
-
         W, H = faces.SIZE
         h = FACE_WIDTH * H / W
         self._face_pose = np.array(faces.display_pose())
@@ -559,7 +169,7 @@ class CellScene:
         self.pupil_radius_m = faces.PUPIL_RADIUS * FACE_WIDTH / W
         for i in range(2):
             p = face[f"pupil{i}"]
-            p.set_object(g.Cylinder(0.002, self.pupil_radius_m), g.MeshBasicMaterial(color=_hex([c / 255 for c in faces.PUPIL_COLOR])))
+            p.set_object(g.Cylinder(0.002, self.pupil_radius_m), g.MeshBasicMaterial(color=hex_color([c / 255 for c in faces.PUPIL_COLOR])))
         self.set_face("happy")
 
     # -- state setters
@@ -597,11 +207,9 @@ class CellScene:
 
     def pupil_transforms(self, look) -> list[np.ndarray]:
         """Poses of the two pupil discs in the face frame for a pupil offset ``look``."""
-        from . import faces
-
         out = []
         R = np.eye(4)
-        R[:3, :3] = _rpy(math.pi / 2, 0, 0)  # cylinder axis (y) -> panel normal (z)
+        R[:3, :3] = baxter.rpy_matrix(math.pi / 2, 0, 0)  # cylinder axis (y) -> panel normal (z)
         for (u, v) in faces.pupil_centers(look):
             x, y = faces.pixel_to_panel(u, v, FACE_WIDTH)
             T = _translation([x, y, 0.007]) @ R
@@ -610,9 +218,6 @@ class CellScene:
 
     def set_face(self, expression: str, hand=None):
         """Show ``expression`` on the head display, pupils toward ``hand`` (base frame) if given."""
-        from . import faces
-        from .emotion import EXPRESSIONS
-
         if expression not in EXPRESSIONS:
             raise ValueError(f"expression = {expression!r} is invalid: must be one of {EXPRESSIONS}")
         for e in EXPRESSIONS:
@@ -691,6 +296,15 @@ def decimate_log(log, fps: float):
     return log.iloc[idx].reset_index(drop=True)
 
 
+def _check_record(log, max_frames) -> None:
+    check_log(log)
+    bad = set(log["emotion"]) - set(EXPRESSIONS)
+    if bad:
+        raise ValueError(f"log['emotion'] has values {sorted(bad)}: must be in {EXPRESSIONS}")
+    if not (isinstance(max_frames, int) and max_frames >= 2):
+        raise ValueError(f"max_frames = {max_frames!r} is invalid: must be an integer >= 2")
+
+
 def record_trial(log, params: Params = DEFAULT, paths: dict | None = None, fps: float = 10.0,
                  scene: CellScene | None = None, max_frames: int = 600, **scene_kw) -> CellScene:
     """A whole trial log as a meshcat animation (arm links, hand, parts, face switches, pupils).
@@ -702,59 +316,67 @@ def record_trial(log, params: Params = DEFAULT, paths: dict | None = None, fps: 
     """
     from meshcat.animation import Animation
 
-    from . import faces
-    from .emotion import EXPRESSIONS
-
-    check_log(log)
-    bad = set(log["emotion"]) - set(EXPRESSIONS)
-    if bad:
-        raise ValueError(f"log['emotion'] has values {sorted(bad)}: must be in {EXPRESSIONS}")
-    if not (isinstance(max_frames, int) and max_frames >= 2):
-        raise ValueError(f"max_frames = {max_frames!r} is invalid: must be an integer >= 2")
+    _check_record(log, max_frames)
     span = float(log["t"].iloc[-1] - log["t"].iloc[0])
     if span * fps > max_frames - 1:
         fps = (max_frames - 1) / span
     frames = decimate_log(log, fps)
     sc = scene or CellScene(params=params, paths=paths, **scene_kw)
-    parts = _log_parts(frames)
     first = frames.iloc[0]
-    for p in parts:
+    for p in _log_parts(frames):
         sc.set_part(p, [first[f"part_{p}_{a}"] for a in "xyz"])
     sc.set_arm(first[list(Q_COLUMNS)].to_numpy(float))
     anim = Animation(default_framerate=fps)
-    t0 = float(frames["t"].iloc[0])
-    moving = _moving_links(sc)
-    Q = frames[list(Q_COLUMNS)].to_numpy(float)
-    P = frames[["hand_x", "hand_y", "hand_z"]].to_numpy(float)
-    prev_face = None
-    prev_hand_ok = None
-    for k in range(len(frames)):
-        fk_ = int(round((float(frames["t"].iloc[k]) - t0) * fps))
-        with anim.at_frame(sc.vis, fk_) as fr:
-            poses = sc.link_poses(Q[k])
-            for n in moving:
-                fr[sc.ROOT]["robot"][n].set_transform(poses[n])
-            hand_ok = bool(np.isfinite(P[k]).all())
-            if hand_ok:
-                fr[sc.ROOT]["hand"].set_transform(_translation(P[k]))
-            if hand_ok != prev_hand_ok:
-                fr[sc.ROOT]["hand"].set_property("visible", "boolean", hand_ok)
-                prev_hand_ok = hand_ok
-            face = frames["emotion"].iloc[k]
-            if face != prev_face:
-                for e in EXPRESSIONS:
-                    fr[sc.ROOT]["face"][e].set_property("visible", "boolean", e == face)
-                prev_face = face
-            look = faces.pupil_offset(P[k] if hand_ok else None, sc._face_pose)
-            for i, T in enumerate(sc.pupil_transforms(look)):
-                fr[sc.ROOT]["face"][f"pupil{i}"].set_transform(T)
-            for p in parts:
-                xyz = [float(frames[f"part_{p}_{a}"].iloc[k]) for a in "xyz"]
-                if np.isfinite(xyz).all():
-                    fr[sc.ROOT]["parts"][p].set_transform(_translation(xyz))
-    sc.set_face(str(first["emotion"]), P[0] if np.isfinite(P[0]).all() else None)
+    _Recorder(sc, frames).record(anim, fps)
+    P0 = frames[["hand_x", "hand_y", "hand_z"]].to_numpy(float)[0]
+    sc.set_face(str(first["emotion"]), P0 if np.isfinite(P0).all() else None)
     sc.vis.set_animation(anim, play=True, repetitions=1)
     return sc
+
+
+class _Recorder:
+    """Writes the frames of a decimated log into a meshcat animation; only what changes is keyed
+    (the moving links, the hand and its visibility, a face switch, the pupils, the parts)."""
+
+    def __init__(self, sc: CellScene, frames):
+        self.sc, self.frames = sc, frames
+        self.parts = _log_parts(frames)
+        self.moving = _moving_links(sc)
+        self.Q = frames[list(Q_COLUMNS)].to_numpy(float)
+        self.P = frames[["hand_x", "hand_y", "hand_z"]].to_numpy(float)
+        self.prev_face = None
+        self.prev_hand_ok = None
+
+    def record(self, anim, fps: float) -> None:
+        sc, t = self.sc, self.frames["t"]
+        t0 = float(t.iloc[0])
+        for k in range(len(self.frames)):
+            with anim.at_frame(sc.vis, int(round((float(t.iloc[k]) - t0) * fps))) as fr:
+                self.frame(fr[sc.ROOT], k)
+
+    def frame(self, fr, k: int) -> None:
+        sc, P = self.sc, self.P
+        poses = sc.link_poses(self.Q[k])
+        for n in self.moving:
+            fr["robot"][n].set_transform(poses[n])
+        hand_ok = bool(np.isfinite(P[k]).all())
+        if hand_ok:
+            fr["hand"].set_transform(_translation(P[k]))
+        if hand_ok != self.prev_hand_ok:
+            fr["hand"].set_property("visible", "boolean", hand_ok)
+            self.prev_hand_ok = hand_ok
+        face = self.frames["emotion"].iloc[k]
+        if face != self.prev_face:
+            for e in EXPRESSIONS:
+                fr["face"][e].set_property("visible", "boolean", e == face)
+            self.prev_face = face
+        look = faces.pupil_offset(P[k] if hand_ok else None, sc._face_pose)
+        for i, T in enumerate(sc.pupil_transforms(look)):
+            fr["face"][f"pupil{i}"].set_transform(T)
+        for p in self.parts:
+            xyz = [float(self.frames[f"part_{p}_{a}"].iloc[k]) for a in "xyz"]
+            if np.isfinite(xyz).all():
+                fr["parts"][p].set_transform(_translation(xyz))
 
 
 def _moving_links(sc: CellScene) -> list[str]:
@@ -785,8 +407,6 @@ def synthetic_log(duration: float = 12.0, rate: float = 20.0, params: Params = D
     S_R, S_H from simple ramps. For figures and tests until ``hrc.trial.run_trial`` logs real trials.
     """
     import pandas as pd
-
-    from . import emotion
 
     if not duration > 0 or not rate > 0:
         raise ValueError("duration and rate must be > 0")

@@ -136,3 +136,75 @@ def test_wrong_arm_and_frame_raise():
         baxter.limits("Left")
     with pytest.raises(ValueError, match="frame"):
         baxter.fk(baxter.NEUTRAL, "no_such_frame")
+
+
+# ---------------------------------------------------------------- baxter.py is the one URDF reader
+
+def test_rpy_matrix_matches_the_independent_one():
+    rng = np.random.default_rng(11)
+    for r, p, y in rng.uniform(-np.pi, np.pi, (20, 3)):
+        assert np.allclose(baxter.rpy_matrix(r, p, y), _rpy(r, p, y), atol=1e-15)
+
+
+def test_urdf_parsed_once_and_shared():
+    assert baxter.urdf_root() is baxter.urdf_root()
+    assert baxter.urdf_root().tag == "robot"
+
+
+def test_visuals_by_an_independent_parse():
+    root = ET.parse(baxter.urdf_path()).getroot()
+    kinds = ("mesh", "box", "cylinder", "sphere")
+    want = [(link.get("name"), i, vis.find("geometry")[0].tag) for link in root.findall("link")
+            for i, vis in enumerate(link.findall("visual")) if vis.find("geometry")[0].tag in kinds]
+    got = baxter.visuals()
+    assert [(v.link, v.index, v.kind) for v in got] == want
+    for v in got:
+        assert v.origin.shape == (4, 4) and not v.origin.flags.writeable
+        assert np.allclose(v.origin[:3, :3].T @ v.origin[:3, :3], np.eye(3), atol=1e-12)
+        if v.kind == "mesh":
+            assert v.filename.is_file() and v.filename.suffix.lower() == ".dae"
+    # the head display is a 0.218 m x 0.16 m box (faces.py and scene.FACE_WIDTH rely on it)
+    display, = [v for v in got if v.link == "display"]
+    assert display.kind == "box" and display.size[:2] == pytest.approx((0.218, 0.16))
+
+
+def test_collision_radii_and_mujoco_urdf():
+    radii = dict(baxter.collision_radii())
+    # every link whose first collision shape is a cylinder, radius read by hand from the file
+    root = ET.parse(baxter.urdf_path()).getroot()
+    want = {}
+    for link in root.findall("link"):
+        cyl = [c.find("geometry/cylinder") for c in link.findall("collision")]
+        cyl = [c for c in cyl if c is not None]
+        if cyl:
+            want[link.get("name")] = float(cyl[0].get("radius"))
+    assert radii == want and len(radii) > 5
+    mj = ET.fromstring(baxter.mujoco_urdf())
+    assert mj.findall(".//mesh") == []                           # no COLLADA left for MuJoCo
+    assert mj.find("mujoco/compiler").get("fusestatic") == "false"
+    assert len(mj.findall("joint")) == len(root.findall("joint"))
+    assert baxter.urdf_root().find("mujoco") is None             # the shared tree is untouched
+    assert baxter.urdf_root().findall(".//mesh")
+
+
+def test_the_urdf_is_parsed_in_baxter_only():
+    # hrc's modules read the URDF's XML only through baxter (kinematics hands its path to pinocchio)
+    from pathlib import Path
+
+    import hrc
+
+    readers = []
+    for f in sorted(Path(hrc.__file__).parent.rglob("*.py")):
+        text = f.read_text(encoding="utf-8")
+        if "ET.parse(" in text or "ElementTree" in text or "minidom" in text:
+            readers.append(f.name)
+    assert readers == ["baxter.py", "meshes.py"]    # meshes.py reads the COLLADA files
+
+
+def test_importing_faces_does_not_import_the_scene():
+    import subprocess
+    import sys
+
+    code = "import sys, hrc.faces; print(sorted(m for m in sys.modules if m.startswith('hrc')))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert eval(out) == ["hrc", "hrc._checks", "hrc.baxter", "hrc.emotion", "hrc.faces"]

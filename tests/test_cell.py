@@ -296,6 +296,33 @@ def test_make_env_spec_and_observables():
         env.step(np.full(7, np.nan))
 
 
+
+def test_make_env_steps_cellsim_bit_for_bit():
+    # the composer task is a thin adaptor over the same MJCF: from the same start, the same actions
+    # give the same joint angles and gripper position as CellSim's, to the last bit
+    from hrc import cell_env
+
+    env = cell.make_env(seed=0)
+    assert type(env.task) is cell_env.CellTask and type(env.task.root_entity) is cell_env.Cell
+    assert env.task.root_entity.mjcf_model.to_xml_string(precision=17) == cell.cell_xml()
+    sim = cell.CellSim()
+    ts = env.reset()
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        a = rng.uniform(-2.0, 2.0, 7)       # partly out of spec: both clip it the same way
+        ts = env.step(a)
+        sent = sim.step(a)
+        assert np.array_equal(ts.observation["joint_pos"], sim.arm_q())
+        assert np.array_equal(ts.observation["gripper_pos"], sim._d.site_xpos[sim._site])
+    assert np.all(np.abs(sent) <= LIM["velocity"])
+    assert list(ts.observation) == ["joint_pos", "joint_vel", "gripper_pos", "gripper_xmat", "hand_pos",
+                                    "part_poses"]
+
+
+def test_make_env_refuses_a_wrong_arm():
+    with pytest.raises(ValueError, match="arm"):
+        cell.make_env(arm="middle")
+
 def test_params_change_the_model():
     c = dataclasses.replace(DEFAULT.cell, table_top_z=-0.25)
     p = dataclasses.replace(DEFAULT, cell=c)

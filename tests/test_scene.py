@@ -1,4 +1,5 @@
-"""meshcat scene: localhost-only server, self-contained export, recording, browser screenshot."""
+"""meshcat scene (hrc.scene, hrc.viewer, hrc.meshes): localhost-only server, self-contained export,
+recording, COLLADA reading by hand, browser screenshot."""
 import re
 
 import numpy as np
@@ -6,7 +7,7 @@ import psutil
 import pytest
 import umsgpack
 
-from hrc import baxter, browser, scene
+from hrc import baxter, browser, meshes, scene, viewer
 
 
 @pytest.fixture(scope="module")
@@ -22,7 +23,7 @@ def trial_html(tmp_path_factory, log):
 
 
 def test_server_binds_localhost_only():
-    with scene.start_server() as srv:
+    with viewer.start_server() as srv:
         assert srv.zmq_url.startswith("tcp://127.0.0.1:")
         conns = [c for c in psutil.Process(srv.proc.pid).net_connections(kind="inet") if c.status == psutil.CONN_LISTEN]
         assert len(conns) >= 2  # ZMQ and HTTP/websocket
@@ -75,14 +76,14 @@ def test_recording_switches_faces_when_the_log_does(log):
 def test_cluster_decimate_by_hand():
     V = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], float)
     F = np.array([[0, 1, 2], [0, 2, 3]])
-    V1, F1 = scene.cluster_decimate(V, F, 0.1)
+    V1, F1 = meshes.cluster_decimate(V, F, 0.1)
     assert len(V1) == 4 and len(F1) == 2
-    V2, F2 = scene.cluster_decimate(V, F, 10.0)  # everything in one cell: nothing left
+    V2, F2 = meshes.cluster_decimate(V, F, 10.0)  # everything in one cell: nothing left
     assert len(F2) == 0
     # a fan of three faces; vertices 0 and 1 (10 cm apart) share a 0.5 m cell and merge at their mean
     V = np.array([[0, 0, 0], [0.1, 0, 0], [1, 0, 0], [0, 1, 0]], float)
     F = np.array([[0, 2, 3], [1, 2, 3], [0, 1, 2]])
-    V3, F3 = scene.cluster_decimate(V, F, 0.5)
+    V3, F3 = meshes.cluster_decimate(V, F, 0.5)
     # [1, 2, 3] becomes a copy of [0, 2, 3] and [0, 1, 2] collapses to a segment: one face is left
     assert len(F3) == 1
     want = {(0.05, 0.0, 0.0), (1.0, 0.0, 0.0), (0.0, 1.0, 0.0)}
@@ -110,7 +111,7 @@ def _shot(html_path, png):
 def test_browser_shows_the_robot(tmp_path):
     sc = scene.CellScene()
     sc.save_html(tmp_path / "cell.html")
-    empty = scene.OfflineWindow()
+    empty = viewer.OfflineWindow()
     # same camera and floor grid, no robot: the background the viewer draws by itself
     import meshcat
 
@@ -138,3 +139,55 @@ def test_paths_drawn_as_lines():
     assert obj["object"]["type"] == "Line"
     with pytest.raises(ValueError, match="polyline"):
         sc.draw_paths({"bad": np.zeros((1, 3))})
+
+
+_DAE = """<?xml version="1.0" encoding="utf-8"?>
+<COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">
+  <asset><unit meter="0.001" name="millimeter"/><up_axis>Z_UP</up_axis></asset>
+  <library_effects>
+    <effect id="red-fx"><profile_COMMON><technique sid="t"><phong>
+      <diffuse><color>1 0 0 1</color></diffuse></phong></technique></profile_COMMON></effect>
+  </library_effects>
+  <library_materials><material id="red"><instance_effect url="#red-fx"/></material></library_materials>
+  <library_geometries>
+    <geometry id="quad"><mesh>
+      <source id="pos"><float_array id="pos-a" count="15">0 0 0 1000 0 0 1000 1000 0 0 1000 0 500 1500 0</float_array>
+        <technique_common><accessor source="#pos-a" count="5" stride="3"/></technique_common></source>
+      <vertices id="v"><input semantic="POSITION" source="#pos"/></vertices>
+      <polylist material="m" count="1"><input semantic="VERTEX" source="#v" offset="0"/>
+        <vcount>5</vcount><p>0 1 2 4 3</p></polylist>
+    </mesh></geometry>
+  </library_geometries>
+  <library_visual_scenes><visual_scene id="s">
+    <node id="n"><translate>0 0 2000</translate><rotate>0 0 1 90</rotate>
+      <instance_geometry url="#quad"><bind_material><technique_common>
+        <instance_material symbol="m" target="#red"/></technique_common></bind_material></instance_geometry>
+    </node>
+  </visual_scene></library_visual_scenes>
+</COLLADA>
+"""
+
+
+def test_read_dae_by_hand(tmp_path):
+    # one pentagon (a polylist of 5 vertices) in millimetres, in a node translated 2 m up and
+    # turned 90 degrees about z: a fan of 3 triangles from vertex 0, vertices (x, y) -> (-y, x) in metres
+    path = tmp_path / "pentagon.dae"
+    path.write_text(_DAE)
+    (V, F, rgb), = meshes.read_dae(str(path))
+    assert rgb == (1.0, 0.0, 0.0)
+    assert F.tolist() == [[0, 1, 2], [0, 2, 4], [0, 4, 3]]
+    want = [[0, 0, 2], [0, 1, 2], [-1, 1, 2], [-1, 0, 2], [-1.5, 0.5, 2]]
+    assert np.allclose(V, want, atol=1e-12)
+    (V2, F2, rgb2), = meshes.mesh_parts(str(path), None)   # one colour: one part, same triangles
+    assert rgb2 == rgb and F2.dtype == np.uint32 and F2.tolist() == F.tolist()
+    assert np.allclose(V2, want, atol=1e-6)
+
+
+def test_scene_reexports_the_viewer_for_a_transition():
+    assert scene.OfflineWindow is viewer.OfflineWindow
+    assert scene.LocalServer is viewer.LocalServer and scene.start_server is viewer.start_server
+
+
+def test_hex_color_by_hand():
+    assert viewer.hex_color((1.0, 0.5, 0.0)) == 0xFF8000        # round(127.5) = 128 = 0x80
+    assert viewer.hex_color((2.0, -1.0, 0.2, 0.3)) == 0xFF0033  # clipped; alpha ignored; 51 = 0x33
