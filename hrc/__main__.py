@@ -124,11 +124,9 @@ def _jsonable(x):
     raise TypeError(f"not JSON serialisable: {type(x).__name__}")
 
 
-def cmd_trial(args) -> int:
-    import hashlib
-    import shlex
-
-    from hrc import human, trial
+def _trial_params(args):
+    """``hrc trial``'s checks before any work, and the trial's parameters (``--params`` or the defaults)."""
+    from hrc import human
     from hrc.params import DEFAULT, Params
 
     if args.participant >= args.population:
@@ -146,22 +144,37 @@ def cmd_trial(args) -> int:
         _check_file(args.html, "--html", args.out)
         if Path(args.html).parent.resolve() == Path(args.out).resolve() and Path(args.html).name in TRIAL_FILES:
             raise ValueError(f"--html {args.html} is invalid: {Path(args.html).name} is one of the trial's own files")
-    person = human.population_member(args.participant, args.population, args.population_seed, params)  # only this one
-    result = trial.run_trial(person, args.condition, seed=args.seed, params=params,
-                             max_time=args.max_time)
-    log_csv = result.log.to_csv(index=False)
+    return params
+
+
+def _trial_record(args, log_csv: str) -> dict:
+    """``run.json`` of a trial: its arguments, the command that re-runs it, the log's hash, the versions."""
+    import hashlib
+    import shlex
+
     rerun = ["python", "-m", "hrc", "trial", "--participant", str(args.participant), "--condition", args.condition,
              "--seed", str(args.seed), "--population", str(args.population),
              "--population-seed", str(args.population_seed), "--max-time", repr(args.max_time),
              "--params", str(Path(args.out) / "params.json"),
              "--out", os.path.normpath(str(args.out)) + "-rerun"]
-    run = {"what": "one closed-loop trial of hrc (python -m hrc trial); params.json holds every parameter; "
-                   "rerun (from the folder the trial was run in) writes the same log.csv, byte for byte",
-           "participant": args.participant, "population": args.population,
-           "population_seed": args.population_seed, "condition": args.condition, "seed": args.seed,
-           "max_time_s": args.max_time, "params": "params.json",
-           "rerun": shlex.join(rerun), "log_csv_sha256": hashlib.sha256(log_csv.encode()).hexdigest(),
-           "versions": _versions()}
+    return {"what": "one closed-loop trial of hrc (python -m hrc trial); params.json holds every parameter; "
+                    "rerun (from the folder the trial was run in) writes the same log.csv, byte for byte",
+            "participant": args.participant, "population": args.population,
+            "population_seed": args.population_seed, "condition": args.condition, "seed": args.seed,
+            "max_time_s": args.max_time, "params": "params.json",
+            "rerun": shlex.join(rerun), "log_csv_sha256": hashlib.sha256(log_csv.encode()).hexdigest(),
+            "versions": _versions()}
+
+
+def cmd_trial(args) -> int:
+    from hrc import human, trial
+
+    params = _trial_params(args)
+    person = human.population_member(args.participant, args.population, args.population_seed, params)  # only this one
+    result = trial.run_trial(person, args.condition, seed=args.seed, params=params,
+                             max_time=args.max_time)
+    log_csv = result.log.to_csv(index=False)
+    run = _trial_record(args, log_csv)
     html = None if args.html is None else Path(args.html)
     into_out = html is not None and html.parent.resolve() == Path(args.out).resolve()
     if html is not None:
@@ -194,14 +207,14 @@ TRIAL_FILES = ("log.csv", "measures.json", "params.json", "run.json")
 
 
 def cmd_study(args) -> int:
-    from hrc import stats, study
+    from hrc import power, response, stats, study
     from hrc.figures import study as fstudy
 
     df = study.run_study(n_participants=args.participants, seed=args.seed, workers=args.workers)
     paper = stats.load_paper_results()
     anova = stats.anova_table(df)
     table = stats.reproduction_table(df, paper)
-    rates = (study.agreement_rates(df, study.load_model(), paper=paper)
+    rates = (power.agreement_rates(df, response.load_model(), paper=paper)
              .pivot(index="decision", columns="measure", values="agree_share").reset_index())
     board = stats.scoreboard(table)
     head = (f"# Paper and package\n\nEmergent decisions (not targeted by any calibration): "
@@ -210,7 +223,7 @@ def cmd_study(args) -> int:
             f"{board.loc['calibrated', 'agree']} of {board.loc['calibrated', 'decisions']}.\n\n")
     report = (head + stats.to_markdown(table) + "\n## How robust is each questionnaire decision?\n\n"
               "Share of 200 fresh draws of the answers (same trials) whose decision agrees with the paper "
-              "(`hrc.study.agreement_rates`).\n\n" + stats.to_markdown(rates))
+              "(`hrc.power.agreement_rates`).\n\n" + stats.to_markdown(rates))
     with atomic_dir(args.out) as stage:
         wall_clock = [c for c in ("wall_time_s", "mpc_solve_ms_median") if c in df.columns]
         df.drop(columns=wall_clock).to_csv(stage / "study.csv", index=False)  # byte-reproducible
@@ -224,21 +237,21 @@ def cmd_study(args) -> int:
 
 def cmd_calibrate(args) -> int:
     """Refit the questionnaire response model (and the shipped default study table)."""
-    from hrc import study
+    from hrc import calibration, response, study
     from hrc.stats import load_paper
 
-    targets = [Path(args.model) if args.model is not None else study.MODEL_PATH]
+    targets = [Path(args.model) if args.model is not None else response.MODEL_PATH]
     targets += [Path(p) for p in (args.save_study, args.save_fixed) if p is not None]
     for path in targets:                            # before minutes of physics, not after
         if path.is_dir() or not path.parent.is_dir():
             raise ValueError(f"{path} is invalid: must be a file in an existing folder")
-    df = study.run_study(args.participants, args.seed, workers=args.workers, model=study._identity_model(),
+    df = study.run_study(args.participants, args.seed, workers=args.workers, model=response._identity_model(),
                          progress=True)
-    model = study.calibrate(df, load_paper())       # reads the trial measures only, not the scores
+    model = calibration.calibrate(df, load_paper())       # reads the trial measures only, not the scores
     model["fitted_on"] = {"n_participants": args.participants, "seed": args.seed}
     staged = []
     try:
-        staged.append(study.save_model(model, targets[0].with_name(f".{targets[0].name}.tmp")))
+        staged.append(response.save_model(model, targets[0].with_name(f".{targets[0].name}.tmp")))
         tables = []
         if args.save_study is not None:             # scored by the fitted model, as `hrc study` would
             tables.append(df)
@@ -247,7 +260,7 @@ def cmd_calibrate(args) -> int:
                                           progress=True, order="fixed"))
         for table, path in zip(tables, targets[1:]):
             staged.append(path.with_name(f".{path.name}.tmp"))
-            study.rescore(table, model, args.seed).to_csv(staged[-1], index=False)
+            response.rescore(table, model, args.seed).to_csv(staged[-1], index=False)
         for tmp, path in zip(staged, targets):      # moved into place only once all are written
             os.replace(tmp, path)
             print(f"wrote {path}")
@@ -321,9 +334,36 @@ POWER_FILES = ("power.csv", "trials.csv", "power.png")
 """What ``hrc power`` writes into --out."""
 
 
+def _power_executor(stack: contextlib.ExitStack, scheduler: str | None, workers: int) -> tuple:
+    """Where ``hrc power`` runs its trials, closed by ``stack``: (executor or None, where in words, worker
+    threads): the dask cluster at ``scheduler``, this process (1 worker), a dask LocalCluster, or a
+    process pool when dask.distributed is not installed."""
+    import concurrent.futures as cf
+
+    distributed = None
+    if scheduler is not None or workers > 1:
+        try:
+            import distributed
+        except ImportError:
+            if scheduler is not None:
+                raise ValueError("--scheduler needs dask.distributed (pip install distributed)") from None
+    if scheduler is not None:
+        client = stack.enter_context(distributed.Client(scheduler, timeout="30s"))
+        client.wait_for_workers(1, timeout=60)
+        threads = sum(client.nthreads().values())
+        return client.get_executor(), f"the dask cluster at {scheduler} ({threads} worker threads)", threads
+    if workers == 1:
+        return None, "this process", 1
+    if distributed is not None:
+        cluster = stack.enter_context(distributed.LocalCluster(
+            n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None))
+        return stack.enter_context(distributed.Client(cluster)).get_executor(), \
+            f"a dask LocalCluster of {workers} workers", workers
+    return stack.enter_context(cf.ProcessPoolExecutor(max_workers=workers)), f"{workers} local worker processes", workers
+
+
 def cmd_power(args) -> int:
     """Power curve from new participants: every replicate a fresh population through the whole study."""
-    import concurrent.futures as cf
     import functools
     import time
 
@@ -332,7 +372,7 @@ def cmd_power(args) -> int:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from hrc import study, trial
+    from hrc import power, trial
     from hrc.figures import study as fstudy
     from hrc.params import DEFAULT
 
@@ -346,35 +386,11 @@ def cmd_power(args) -> int:
     workers = _checks.workers(2 if args.workers is None else args.workers, "--workers")   # clamped to the cores
     trial_fn = functools.partial(trial.run_trial, max_time=args.max_time)
     with contextlib.ExitStack() as stack:
-        if args.scheduler is not None or workers > 1:
-            try:
-                import distributed
-            except ImportError:
-                distributed = None
-                if args.scheduler is not None:
-                    raise ValueError("--scheduler needs dask.distributed (pip install distributed)") from None
-        if args.scheduler is not None:
-            client = stack.enter_context(distributed.Client(args.scheduler, timeout="30s"))
-            client.wait_for_workers(1, timeout=60)
-            executor = client.get_executor()
-            threads = sum(client.nthreads().values())
-            where = f"the dask cluster at {args.scheduler} ({threads} worker threads)"
-        elif workers == 1:
-            executor, where = None, "this process"
-        elif distributed is not None:
-            cluster = stack.enter_context(distributed.LocalCluster(
-                n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None))
-            executor = stack.enter_context(distributed.Client(cluster)).get_executor()
-            where = f"a dask LocalCluster of {workers} workers"
-        else:
-            executor = stack.enter_context(cf.ProcessPoolExecutor(max_workers=workers))
-            where = f"{workers} local worker processes"
-        if args.scheduler is None:
-            threads = workers
+        executor, where, threads = _power_executor(stack, args.scheduler, workers)
         # enough replicates at once to keep two trials per worker thread queued (the smallest n has 4 n)
-        in_flight = max(study.REPLICATES_IN_FLIGHT, -(-2 * threads // (4 * min(args.ns))))
+        in_flight = max(power.REPLICATES_IN_FLIGHT, -(-2 * threads // (4 * min(args.ns))))
         t0 = time.perf_counter()
-        pc, trials = study.power_curve(None, ns=args.ns, n_rep=args.reps, seed=args.participants_seed,
+        pc, trials = power.power_curve(None, ns=args.ns, n_rep=args.reps, seed=args.participants_seed,
                                        executor=executor, resimulate=True, trial_fn=trial_fn, progress=True,
                                        in_flight=in_flight, return_trials=True)
         wall = time.perf_counter() - t0
@@ -409,22 +425,16 @@ def _example(line: str) -> str:
 SEED_HELP = "integer >= 0, no unit"
 
 
-def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="python -m hrc", formatter_class=HelpFormatter,
-        description="Command line of hrc: run one trial, the synthetic study, the response-model calibration,\n"
-                    "draw the figures or refit v_ref. Each subcommand has its own --help; the installed\n"
-                    "console script hrc is the same command.\n\n"
-                    "Outputs are written atomically: a failed run leaves no half-written file in --out.",
-        epilog=_example("python -m hrc trial --participant 3 --condition C4 --seed 0 --out out/trial"))
-    sub = p.add_subparsers(dest="command", required=True)
+def _add(sub, name: str, help: str, example: str) -> argparse.ArgumentParser:
+    """A subcommand with its help as description and one example command line as epilog."""
+    return sub.add_parser(name, help=help, description=textwrap.fill(help[0].upper() + help[1:] + ".", 78),
+                          epilog=_example(example), formatter_class=HelpFormatter)
 
-    def add(name, help, example):
-        return sub.add_parser(name, help=help, description=textwrap.fill(help[0].upper() + help[1:] + ".", 78),
-                              epilog=_example(example), formatter_class=HelpFormatter)
 
-    t = add("trial", "run one closed-loop trial of one participant under one condition",
-            "python -m hrc trial --participant 3 --condition C4 --seed 0 --out out/trial")
+def _trial_parser(sub) -> None:
+    """The ``trial`` subcommand and its options."""
+    t = _add(sub, "trial", "run one closed-loop trial of one participant under one condition",
+             "python -m hrc trial --participant 3 --condition C4 --seed 0 --out out/trial")
     t.add_argument("--participant", type=_int_at_least("--participant"), required=True, metavar="I",
                    help="index of the synthetic participant in the seeded population: integer 0 .. N-1 "
                         "with N = --population; required")
@@ -454,8 +464,11 @@ def parser() -> argparse.ArgumentParser:
                    help="folder for log.csv, measures.json, params.json, run.json (created); required")
     t.set_defaults(func=cmd_trial)
 
-    s = add("study", "run the synthetic within-subject study and its statistics",
-            "python -m hrc study --out out/study --participants 20 --seed 0 --workers 2")
+
+def _study_parser(sub) -> None:
+    """The ``study`` subcommand and its options."""
+    s = _add(sub, "study", "run the synthetic within-subject study and its statistics",
+             "python -m hrc study --out out/study --participants 20 --seed 0 --workers 2")
     s.add_argument("--out", type=_out_dir, required=True, metavar="DIR",
                    help="folder for study.csv, anova.csv, reproduction.md, fig12.png (created); required")
     s.add_argument("--participants", type=_int_at_least("--participants", 2, " (an RM-ANOVA needs two)"), default=20,
@@ -468,10 +481,13 @@ def parser() -> argparse.ArgumentParser:
                         "the results do not depend on it")
     s.set_defaults(func=cmd_study)
 
-    k = add("calibrate", "run the study's physics and refit the questionnaire response model to the paper "
-            "(writes the package's hrc/assets/response_model.json unless --model says otherwise; in a "
-            "checkout assets/ is a link to hrc/assets/)",
-            "python -m hrc calibrate --save-study assets/study_default.csv --save-fixed assets/study_fixed_order.csv")
+
+def _calibrate_parser(sub) -> None:
+    """The ``calibrate`` subcommand and its options."""
+    k = _add(sub, "calibrate", "run the study's physics and refit the questionnaire response model to the paper "
+             "(writes the package's hrc/assets/response_model.json unless --model says otherwise; in a "
+             "checkout assets/ is a link to hrc/assets/)",
+             "python -m hrc calibrate --save-study assets/study_default.csv --save-fixed assets/study_fixed_order.csv")
     k.add_argument("--participants", type=_int_at_least("--participants", 2, " (an RM-ANOVA needs two)"), default=20,
                    metavar="N", help="number of synthetic participants to fit on: integer >= 2 "
                                      "(an RM-ANOVA needs two)")
@@ -491,16 +507,22 @@ def parser() -> argparse.ArgumentParser:
                         "(default: not run)")
     k.set_defaults(func=cmd_calibrate)
 
-    f = add("figures", "write the control-framework diagram (Fig. 8) as PNG",
-            "python -m hrc figures --out out/figures")
+
+def _figures_parser(sub) -> None:
+    """The ``figures`` subcommand and its options."""
+    f = _add(sub, "figures", "write the control-framework diagram (Fig. 8) as PNG",
+             "python -m hrc figures --out out/figures")
     f.add_argument("--out", type=_out_dir, default=Path("out/figures"), metavar="DIR",
                    help="folder for fig8_control_framework.png (created)")
     f.set_defaults(func=cmd_figures)
 
-    v = add("fit-vref", "refit the reference working speed v_ref(S) of eqs. (21)-(22) from two synthetic expert "
-            "workers and write its Fourier series as JSON (the package's hrc/assets/v_ref.json unless --v-ref "
-            "says otherwise)",
-            "python -m hrc fit-vref --v-ref out/v_ref.json --seed 0")
+
+def _fit_vref_parser(sub) -> None:
+    """The ``fit-vref`` subcommand and its options."""
+    v = _add(sub, "fit-vref", "refit the reference working speed v_ref(S) of eqs. (21)-(22) from two synthetic expert "
+             "workers and write its Fourier series as JSON (the package's hrc/assets/v_ref.json unless --v-ref "
+             "says otherwise)",
+             "python -m hrc fit-vref --v-ref out/v_ref.json --seed 0")
     v.add_argument("--v-ref", type=Path, default=None, metavar="FILE",
                    help="JSON file for the fitted series, in an existing folder "
                         "(default: the shipped hrc/assets/v_ref.json)")
@@ -512,11 +534,14 @@ def parser() -> argparse.ArgumentParser:
                    help="harmonics of the Fourier series in progress S (period 1 product): integer >= 1")
     v.set_defaults(func=cmd_fit_vref)
 
-    w = add("power", "estimate the power of each omnibus test against the number of participants from new "
-            "participants: every replicate is a fresh seeded population run through the whole study (training, "
-            "4 n closed-loop trials, questionnaire answers from the shipped response model), on a local pool or "
-            "a dask cluster; the same seed gives the same curve wherever it runs",
-            "python -m hrc power --ns 8,12 --reps 4 --participants-seed 0 --workers 2 --out out/power")
+
+def _power_parser(sub) -> None:
+    """The ``power`` subcommand and its options."""
+    w = _add(sub, "power", "estimate the power of each omnibus test against the number of participants from new "
+             "participants: every replicate is a fresh seeded population run through the whole study (training, "
+             "4 n closed-loop trials, questionnaire answers from the shipped response model), on a local pool or "
+             "a dask cluster; the same seed gives the same curve wherever it runs",
+             "python -m hrc power --ns 8,12 --reps 4 --participants-seed 0 --workers 2 --out out/power")
     w.add_argument("--ns", type=_int_list("--ns", 2, " (an RM-ANOVA needs two participants)"),
                    default="8,12,16,20,24", metavar="N,N,...",
                    help="sample sizes of the curve, in participants: comma-separated distinct integers >= 2")
@@ -525,7 +550,7 @@ def parser() -> argparse.ArgumentParser:
                         "(the Monte Carlo error of a power p is about sqrt(p (1 - p) / R))")
     w.add_argument("--participants-seed", type=_int_at_least("--participants-seed"), default=0, metavar="S",
                    help="seed from which every replicate's population seed is derived (and so its training, "
-                        f"trials and answers; hrc.study.power_seeds): {SEED_HELP}")
+                        f"trials and answers; hrc.power.power_seeds): {SEED_HELP}")
     w.add_argument("--scheduler", type=_scheduler_address, default=None, metavar="ADDRESS",
                    help="address of a running dask.distributed scheduler, e.g. tcp://10.0.0.5:8786, whose workers "
                         "(with this hrc installed) run the trials (default: none, a local pool of --workers)")
@@ -539,6 +564,24 @@ def parser() -> argparse.ArgumentParser:
                    help="folder for power.csv (the curve), trials.csv (every replicate's study table) and "
                         "power.png (created); required")
     w.set_defaults(func=cmd_power)
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="python -m hrc", formatter_class=HelpFormatter,
+        description="Command line of hrc: run one trial, the synthetic study, the response-model calibration,\n"
+                    "draw the figures or refit v_ref. Each subcommand has its own --help; the installed\n"
+                    "console script hrc is the same command.\n\n"
+                    "Outputs are written atomically: a failed run leaves no half-written file in --out.",
+        epilog=_example("python -m hrc trial --participant 3 --condition C4 --seed 0 --out out/trial"))
+    sub = p.add_subparsers(dest="command", required=True)
+
+    _trial_parser(sub)
+    _study_parser(sub)
+    _calibrate_parser(sub)
+    _figures_parser(sub)
+    _fit_vref_parser(sub)
+    _power_parser(sub)
     return p
 
 

@@ -1,4 +1,4 @@
-"""Power from new participants (``hrc.study.power_curve(..., resimulate=True)`` and ``hrc power``): every
+"""Power from new participants (``hrc.power.power_curve(..., resimulate=True)`` and ``hrc power``): every
 replicate is a fresh seeded population run through ``run_study``, so the objective measures come from
 the physics. A tiny real case: sample sizes 2 and 3, 2 replicates each (40 trials), each trial
 ``hrc.trial.run_trial`` cut at ``MAX_TIME``; the same curve and the same trial tables in this process,
@@ -16,7 +16,7 @@ import pandas as pd
 import pytest
 
 from hrc import __main__ as cli
-from hrc import stats, study, trial
+from hrc import power, stats, study, trial
 
 MAX_TIME = 1.0
 SHORT = functools.partial(trial.run_trial, max_time=MAX_TIME)
@@ -29,7 +29,7 @@ OBJECTIVE = {"velocity": "v_avg", "assembly_time": "assembly_time_s"}
 def _curve(ns=NS, n_rep=N_REP, **kw):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)   # assembly time is the cut in every 1 s trial
-        return study.power_curve(None, ns=ns, n_rep=n_rep, seed=SEED, resimulate=True, trial_fn=SHORT,
+        return power.power_curve(None, ns=ns, n_rep=n_rep, seed=SEED, resimulate=True, trial_fn=SHORT,
                                  return_trials=True, **kw)
 
 
@@ -45,13 +45,13 @@ def serial():
 
 
 def test_seeds_are_derived_up_front():
-    seeds = study.power_seeds(NS, N_REP, SEED)
+    seeds = power.power_seeds(NS, N_REP, SEED)
     for n in NS:
-        want = np.random.SeedSequence([SEED, study.POWER_SEED_KEY, n]).generate_state(N_REP)
+        want = np.random.SeedSequence([SEED, power.POWER_SEED_KEY, n]).generate_state(N_REP)
         assert seeds[n] == [int(s) for s in want]
-    assert study.power_seeds([3], 5, SEED)[3][:N_REP] == seeds[3]          # more replicates extend the list
-    assert study.power_seeds([3, 9], N_REP, SEED)[3] == seeds[3]           # a point ignores the other ns
-    assert study.power_seeds(NS, N_REP, SEED + 1) != seeds
+    assert power.power_seeds([3], 5, SEED)[3][:N_REP] == seeds[3]          # more replicates extend the list
+    assert power.power_seeds([3, 9], N_REP, SEED)[3] == seeds[3]           # a point ignores the other ns
+    assert power.power_seeds(NS, N_REP, SEED + 1) != seeds
     flat = [s for v in seeds.values() for s in v]
     assert len(set(flat)) == len(flat)
 
@@ -69,7 +69,7 @@ def test_curve_shape_and_rates(serial):
 
 def test_replicates_are_fresh_populations_from_the_physics(serial):
     _, trials = serial
-    seeds = study.power_seeds(NS, N_REP, SEED)
+    seeds = power.power_seeds(NS, N_REP, SEED)
     shipped = study.load_default_study()
     reps = {}
     for (n, r), g in trials.groupby(["n", "replicate"]):
@@ -100,7 +100,7 @@ def test_power_is_the_share_of_significant_replicates_by_pingouin(serial):
     curve is the share of significant replicates; an undefined test (every assembly time equal to the
     cut) counts as not significant."""
     curve, trials = serial
-    dec = study.replicate_decisions(trials)
+    dec = power.replicate_decisions(trials)
     assert len(dec) == N_REP * len(NS)
     for _, row in dec.iterrows():
         g = trials[(trials.n == row.n) & (trials.replicate == row.replicate)]
@@ -117,7 +117,7 @@ def test_power_is_the_share_of_significant_replicates_by_pingouin(serial):
 
 def test_undefined_tests_warn():
     with pytest.warns(RuntimeWarning, match="assembly_time"):
-        study.power_curve(None, ns=[2], n_rep=1, seed=SEED, resimulate=True, trial_fn=SHORT, measures=OBJECTIVE)
+        power.power_curve(None, ns=[2], n_rep=1, seed=SEED, resimulate=True, trial_fn=SHORT, measures=OBJECTIVE)
 
 
 def test_same_with_a_process_pool(serial):
@@ -127,7 +127,7 @@ def test_same_with_a_process_pool(serial):
     _, ref = serial
     ref = ref[(ref.n == 3) & (ref.replicate == 0)].reset_index(drop=True)
     pd.testing.assert_frame_equal(trials.drop(columns=TIMING), ref.drop(columns=TIMING), check_exact=True)
-    dec = study.replicate_decisions(ref)
+    dec = power.replicate_decisions(ref)
     assert curve.velocity.item() == float(dec.velocity.iloc[0] == True)  # noqa: E712
 
 
@@ -211,11 +211,11 @@ def test_bad_power_arguments():
                        (dict(ns=[2], params={}), "params"), (dict(ns=[2], model={"scaling": {}}), "model"),
                        (dict(ns=[2], trial_fn=3), "trial_fn"), (dict(ns=[2], seed=True), "seed")]:
         with pytest.raises(ValueError, match=match):
-            study.power_curve(None, **{**kw, **bad})
+            power.power_curve(None, **{**kw, **bad})
     with pytest.raises(ValueError, match="resimulate"):
-        study.power_curve(None, ns=[2], resimulate="yes")
+        power.power_curve(None, ns=[2], resimulate="yes")
     with pytest.raises(ValueError, match="return_trials needs resimulate"):
-        study.power_curve(study.load_default_study(), ns=[2], n_rep=1, return_trials=True)
+        power.power_curve(study.load_default_study(), ns=[2], n_rep=1, return_trials=True)
     with pytest.raises(ValueError, match="no_such_column"):
-        study.power_curve(None, ns=[2], n_rep=1, resimulate=True, measures={"x": "no_such_column"},
+        power.power_curve(None, ns=[2], n_rep=1, resimulate=True, measures={"x": "no_such_column"},
                           trial_fn=functools.partial(trial.run_trial, max_time=0.05))

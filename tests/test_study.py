@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from hrc import stats, study
+from hrc import calibration, power, questionnaires, response, stats, study
 
 # ------------------------------------------------------------------ a tiny fake trial (tests only)
 STYLE_CHANGES = {"competitive": 2, "distracted": 1, "careful": 8}
@@ -41,12 +41,12 @@ def fake_trial(participant, condition, seed, params=None, trust_coeffs=None, pro
 @pytest.fixture(scope="module")
 def model():
     # calibrated on the fake table here, so the tests do not depend on the shipped asset
-    return study.calibrate(fake_study_table(), stats.load_paper(), refine=1)
+    return calibration.calibrate(fake_study_table(), stats.load_paper(), refine=1)
 
 
 @pytest.fixture(scope="module")
 def within_model():
-    return study.calibrate_within(fake_study_table(), stats.load_paper(), refine=1)
+    return calibration.calibrate_within(fake_study_table(), stats.load_paper(), refine=1)
 
 
 # ------------------------------------------------------------------ design
@@ -75,7 +75,7 @@ def test_williams_k4_by_hand_and_orders():
 
 # ------------------------------------------------------------------ questionnaires
 def test_scoring_by_hand():
-    Q = study.QUESTIONNAIRES
+    Q = questionnaires.QUESTIONNAIRES
     # Jian: items 1-5 reversed (8 - x): 6, 5, 7, 4, 3 -> 25; the rest 6+6+7+5+6+7+4 = 41; 66/12 = 5.5
     assert Q["trust"].score([2, 3, 1, 4, 5, 6, 6, 7, 5, 6, 7, 4]) == pytest.approx(5.5)
     # full distrust answered consistently: distrust items 7, trust items 1 -> all 1 after reversal
@@ -108,10 +108,10 @@ def fake_study_table(n=20, seed=0):
 def _z_by_hand(df, name):
     """Experience index: each feature standardised within its condition, weighted, re-standardised."""
     z = np.zeros(len(df))
-    feat = study.features(df)
+    feat = response.features(df)
     for c in stats.CONDITIONS:
         m = (df.condition == c).to_numpy()
-        for f, w in study.EXPERIENCE[name].items():
+        for f, w in response.EXPERIENCE[name].items():
             x = feat[f].to_numpy(float)[m]
             if x.std() > 0:
                 z[m] += w * (x - x.mean()) / x.std()
@@ -126,7 +126,7 @@ def test_calibration_recovers_known_coefficients():
     df = fake_study_table()
     n, k, share = 20, 4, 0.3
     g = np.array([0, 0, 1, 1.0])                          # the display slope (C3, C4)
-    assert study.SLOPE_FLAG == "display"
+    assert response.SLOPE_FLAG == "display"
     truth = {"workload": ([30.0, -10.0, -2.0, -1.5], 6.0, 5.0, [9.0, 7.0, 6.0, 5.0]),
              "trust": ([4.0, 0.5, 0.8, 0.2], 0.3, 0.35, [0.6, 0.5, 0.4, 0.3]),
              "usability": ([4.0, 0.8, 0.4, 1.0], 0.4, 0.3, [0.7, 0.5, 0.45, 0.3])}
@@ -138,8 +138,8 @@ def test_calibration_recovers_known_coefficients():
         Z = pd.DataFrame({"p": df.participant, "c": df.condition, "z": _z_by_hand(df, name)}).pivot(
             index="p", columns="c", values="z").to_numpy()
         R = np.cov(Z, rowvar=False, ddof=0)
-        ins = study.QUESTIONNAIRES[name]
-        item_var = (study.ITEM_NOISE[name] ** 2 + ins.step ** 2 / 12) / ins.n_items
+        ins = questionnaires.QUESTIONNAIRES[name]
+        item_var = (response.ITEM_NOISE[name] ** 2 + ins.step ** 2 / 12) / ins.n_items
         # the mean within-condition variance fixes gamma: solve gamma^2 = share * mean(diag S)
         rest = su ** 2 + sv ** 2 * g.mean() + np.mean(np.square(tau)) + item_var
         gamma = math.sqrt(share * rest / (1 - share))
@@ -152,7 +152,7 @@ def test_calibration_recovers_known_coefficients():
         F = n * ((mu - mu.mean()) ** 2).sum() / (k - 1) / ms_err
         paper["measures"][name] = {"mean": dict(zip(stats.CONDITIONS, mu)), "F": F, "gg_epsilon": eps,
                                    "spread_printed_as_SD": dict(zip(stats.CONDITIONS, np.sqrt(np.diag(S) / n)))}
-    model = study.calibrate_within(df, paper, share=share, refine=0)
+    model = calibration.calibrate_within(df, paper, share=share, refine=0)
     for name, (beta, su, sv, tau) in truth.items():
         spec = model["instruments"][name]
         got = [spec["beta"][q] for q in ("intercept", "autonomy", "display", "faces")]
@@ -166,15 +166,15 @@ def test_calibration_recovers_known_coefficients():
 def test_calibration_rejects_an_unbalanced_table():
     df = fake_study_table().iloc[:-1]
     with pytest.raises(ValueError, match="balanced"):
-        study.calibrate(df, stats.load_paper(), refine=0)
+        calibration.calibrate(df, stats.load_paper(), refine=0)
     with pytest.raises(ValueError, match="balanced"):
-        study.calibrate_within(df, stats.load_paper(), refine=0)
+        calibration.calibrate_within(df, stats.load_paper(), refine=0)
 
 
 def test_shipped_model_is_the_calibration_of_the_shipped_study():
-    shipped = study.load_model()
-    fresh = study.calibrate(study.load_default_study(), stats.load_paper())
-    for name in study.QUESTIONNAIRES:
+    shipped = response.load_model()
+    fresh = calibration.calibrate(study.load_default_study(), stats.load_paper())
+    for name in questionnaires.QUESTIONNAIRES:
         a, b = shipped["instruments"][name], fresh["instruments"][name]
         for key in ("gamma", "sigma_u", "sigma_v"):
             assert a[key] == pytest.approx(b[key], rel=1e-9), (name, key)
@@ -187,7 +187,7 @@ def test_shipped_scores_are_the_shipped_model_answers():
     """The table's questionnaire columns are what ``hrc study`` writes with the shipped model: seed-0
     answers, scored; not left over from the neutral model that ran the physics."""
     shipped = study.load_default_study()
-    again = study.rescore(shipped.drop(columns=["workload_tlx", "trust_jian", "usability_ibm"]), study.load_model(), 0)
+    again = response.rescore(shipped.drop(columns=["workload_tlx", "trust_jian", "usability_ibm"]), response.load_model(), 0)
     cols = ["workload_tlx", "trust_jian", "usability_ibm"]
     pd.testing.assert_frame_equal(shipped[cols], again[cols], check_exact=False, rtol=1e-12)
     # and the paper's reading of them: C1 carries the most workload and the least trust and usability
@@ -199,21 +199,21 @@ def test_calibrated_model_reproduces_paper_means_on_average():
     # the within-condition model meets the four means by construction (four coefficients)
     df = fake_study_table()
     paper = stats.load_paper()
-    model = study.calibrate_within(df, paper, refine=6)
-    draws = [study.rescore(df, model, seed=s) for s in range(30)]
+    model = calibration.calibrate_within(df, paper, refine=6)
+    draws = [response.rescore(df, model, seed=s) for s in range(30)]
     allr = pd.concat(draws)
-    for name in study.QUESTIONNAIRES:
-        col = study.QUESTIONNAIRES[name].column
+    for name in questionnaires.QUESTIONNAIRES:
+        col = questionnaires.QUESTIONNAIRES[name].column
         got = allr.groupby("condition")[col].mean()
         want = pd.Series(paper["measures"][name]["mean"])
-        rng_ = study.QUESTIONNAIRES[name].hi - study.QUESTIONNAIRES[name].lo
+        rng_ = questionnaires.QUESTIONNAIRES[name].hi - questionnaires.QUESTIONNAIRES[name].lo
         assert (got - want).abs().max() < 0.02 * rng_, (name, got, want)
 
 
 def test_items_on_grid_and_reverse_items_answered_mirrored(model):
     df = fake_study_table(n=8)
-    scores, items = study.answer_questionnaires(df, model, 3)
-    for name, ins in study.QUESTIONNAIRES.items():
+    scores, items = response.answer_questionnaires(df, model, 3)
+    for name, ins in questionnaires.QUESTIONNAIRES.items():
         a = items[items.instrument == name]
         assert a.answer.between(ins.lo, ins.hi).all()
         assert np.allclose((a.answer - ins.lo) % ins.step, 0)
@@ -270,8 +270,8 @@ def test_bad_study_arguments(model):
 
 
 def test_power_curve_grows_with_n(model):
-    df = study.rescore(fake_study_table(n=12), model, seed=1)
-    pc = study.power_curve(df, ns=[4, 30], n_rep=10, seed=0, model=model,
+    df = response.rescore(fake_study_table(n=12), model, seed=1)
+    pc = power.power_curve(df, ns=[4, 30], n_rep=10, seed=0, model=model,
                            measures={"usability": "usability_ibm"})
     assert list(pc.n) == [4, 30]
     assert pc.usability.between(0, 1).all()
@@ -287,7 +287,7 @@ def test_power_curve_equals_a_bootstrap_by_hand_with_pingouin(model):
     effect = df.condition.map({"C1": 1.2, "C2": 0.0, "C3": 0.4, "C4": 0.6}).to_numpy()
     df["y"] = np.repeat(rng.normal(0, 1, 12), 4) + effect + rng.normal(0, 0.8, len(df))
     ns, n_rep = [5, 10], 25
-    pc = study.power_curve(df, ns=ns, n_rep=n_rep, seed=4, model=model, measures={"y": "y"})
+    pc = power.power_curve(df, ns=ns, n_rep=n_rep, seed=4, model=model, measures={"y": "y"})
     Y_all = df["y"].to_numpy().reshape(12, 4)
     for n, s in zip(ns, np.random.SeedSequence(4).generate_state(len(ns))):
         draws = np.random.default_rng(int(s))
@@ -307,7 +307,7 @@ def test_fast_decision_matches_pingouin_pipeline():
         Y = rng.normal(size=(15, 1)) + rng.normal(size=(15, 4)) * rng.uniform(0.2, 3, 4) + rng.normal(0, 0.6, 4)
         t = pd.DataFrame([(i, f"C{j + 1}", Y[i, j]) for i in range(15) for j in range(4)],
                          columns=["participant", "condition", "y"])
-        assert study.fast_decision(Y) == stats.rm_anova(t, "y")["significant"]
+        assert power.fast_decision(Y) == stats.rm_anova(t, "y")["significant"]
 
 
 def test_numpy_decisions_equal_the_pingouin_pipeline():
@@ -326,8 +326,8 @@ def test_numpy_decisions_equal_the_pingouin_pipeline():
 
 def test_agreement_rates(model):
     df = fake_study_table()
-    r = study.agreement_rates(df, model, n_draws=30, seed=1)
-    assert r.equals(study.agreement_rates(df, model, n_draws=30, seed=1))
+    r = power.agreement_rates(df, model, n_draws=30, seed=1)
+    assert r.equals(power.agreement_rates(df, model, n_draws=30, seed=1))
     assert r.agree_share.between(0, 1).all() and len(r) == 3 * 9
     # "all of the above" cannot agree more often than its least robust decision
     for _, g in r.groupby("measure"):
@@ -336,17 +336,17 @@ def test_agreement_rates(model):
     row = r[(r.measure == "workload") & (r.decision == "Bonferroni C1-C2 significant")]
     assert row.paper.item() is True
     with pytest.raises(ValueError, match="n_draws"):
-        study.agreement_rates(df, model, n_draws=0)
+        power.agreement_rates(df, model, n_draws=0)
     with pytest.raises(ValueError, match="every condition"):
-        study.agreement_rates(df.iloc[:-1], model, n_draws=2)
+        power.agreement_rates(df.iloc[:-1], model, n_draws=2)
 
 
 # ------------------------------------------------------------------ the pooled response model
 def _pooled_z_by_hand(df, name):
     """Pooled experience index: each feature standardised over the whole table, weighted, re-standardised."""
-    feat = study.features(df)
+    feat = response.features(df)
     z = np.zeros(len(df))
-    for f, w in study.EXPERIENCE[name].items():
+    for f, w in response.EXPERIENCE[name].items():
         x = feat[f].to_numpy(float)
         if x.std() > 0:
             z += w * (x - x.mean()) / x.std()
@@ -368,8 +368,8 @@ def test_pooled_calibration_recovers_known_coefficients():
         Z = pd.DataFrame({"p": df.participant, "c": df.condition, "z": _pooled_z_by_hand(df, name)}).pivot(
             index="p", columns="c", values="z").to_numpy()
         R, zbar = np.cov(Z, rowvar=False, ddof=0), Z.mean(axis=0)
-        ins = study.QUESTIONNAIRES[name]
-        item_var = (study.ITEM_NOISE[name] ** 2 + ins.step ** 2 / 12) / ins.n_items
+        ins = questionnaires.QUESTIONNAIRES[name]
+        item_var = (response.ITEM_NOISE[name] ** 2 + ins.step ** 2 / 12) / ins.n_items
         rest = su ** 2 + sv ** 2 * g.mean() + tau ** 2 + item_var
         gamma = math.sqrt(share * rest / (1 - share * np.mean(np.diag(R))))   # share * mean(diag S) = gamma^2
         S = gamma ** 2 * R + su ** 2 + sv ** 2 * np.outer(g, g) + (tau ** 2 + item_var) * np.eye(k)
@@ -379,7 +379,7 @@ def test_pooled_calibration_recovers_known_coefficients():
         F = n * ((mu - mu.mean()) ** 2).sum() / (k - 1) / ms_err
         paper["measures"][name] = {"mean": dict(zip(stats.CONDITIONS, mu)), "F": F, "gg_epsilon": eps,
                                    "spread_printed_as_SD": dict(zip(stats.CONDITIONS, np.sqrt(np.diag(S) / n)))}
-    model = study.calibrate(df, paper, share=share, refine=0)
+    model = calibration.calibrate(df, paper, share=share, refine=0)
     assert model["kind"] == "pooled" and model["flags"] == ["display", "faces"]
     for name, (beta, su, sv, tau) in truth.items():
         spec = model["instruments"][name]
@@ -399,19 +399,19 @@ def test_pooled_model_moves_with_lived_experience():
     more.loc[more.condition == "C2", "rms_sync"] += 0.2
     exp = {}
     for name, table in (("base", df), ("more", more)):
-        m = study.calibrate(table, stats.load_paper(), refine=0)
-        dec = study.effect_decomposition(m, table)
+        m = calibration.calibrate(table, stats.load_paper(), refine=0)
+        dec = calibration.effect_decomposition(m, table)
         exp[name] = float(dec.query("instrument == 'workload' and condition == 'C2'")["exp: rms_sync"].iloc[0])
-        w = study.calibrate_within(table, stats.load_paper(), refine=0)
-        feat, cond = study.features(table), table.condition.to_numpy()
-        z = study.experience_index(feat, "workload", cond, w["scaling"], w["instruments"]["workload"]["z_sd"])
+        w = calibration.calibrate_within(table, stats.load_paper(), refine=0)
+        feat, cond = response.features(table), table.condition.to_numpy()
+        z = response.experience_index(feat, "workload", cond, w["scaling"], w["instruments"]["workload"]["z_sd"])
         assert max(abs(z[cond == c].mean()) for c in stats.CONDITIONS) < 1e-12
     assert exp["base"] < 0 < exp["more"]          # C2 in better sync than C1 (base), worse (more)
 
 
 def test_effect_decomposition_adds_up(model):
     df = fake_study_table()
-    dec = study.effect_decomposition(model, df)
+    dec = calibration.effect_decomposition(model, df)
     assert list(dec.condition) == ["C2", "C3", "C4"] * 3
     parts = dec.filter(like="exp: ").fillna(0.0).sum(axis=1)
     np.testing.assert_allclose(parts, dec["experience"], atol=1e-12)

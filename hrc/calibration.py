@@ -1,0 +1,291 @@
+"""Fitting the questionnaire response model (``hrc.response``) to the paper's Section VI-B numbers.
+
+``calibrate`` fits the shipped pooled model: flags for what was shown to the condition means, the
+variances to MS_error = MS_condition / F, the Greenhouse-Geisser epsilon and the mean spread.
+``calibrate_within`` keeps the earlier "by construction" model; ``effect_decomposition`` splits each
+condition's effect into lived experience and flags. The covariance algebra (``latent_covariance``,
+``ms_error_of``, ``gg_epsilon_of``) says what a model implies before any answer is drawn.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+
+from .conditions import CONDITIONS
+from .questionnaires import QUESTIONNAIRES
+from .response import (
+    EXPERIENCE,
+    FLAG_CONDITIONS,
+    FLAGS,
+    ITEM_NOISE,
+    POOLED_FLAGS,
+    REFIT_COMMAND,
+    SHARE_EXPERIENCE,
+    SLOPE_FLAG,
+    TLX_OFFSETS,
+    ResponseModel,
+    _answer_scores,
+    _design,
+    _pooled_raw,
+    _raw_index,
+    experience_index,
+    feature_scaling,
+    features,
+    pooled_scaling,
+)
+from .stats import load_paper
+
+
+def _wide(values: np.ndarray, participant, condition) -> np.ndarray:
+    w = pd.DataFrame({"p": np.asarray(participant), "c": np.asarray(condition).astype(str), "v": values})
+    return w.pivot(index="p", columns="c", values="v")[list(CONDITIONS)].to_numpy(float)
+
+
+_CENTER = np.eye(len(CONDITIONS)) - 1.0 / len(CONDITIONS)
+
+
+def ms_error_of(S: np.ndarray) -> float:
+    """Expected error mean square of a one-way RM-ANOVA whose participants have covariance ``S``."""
+    return float(np.trace(_CENTER @ S @ _CENTER) / (len(S) - 1))
+
+
+def gg_epsilon_of(S: np.ndarray) -> float:
+    """Greenhouse-Geisser epsilon of a covariance matrix (double-centred; Box 1954)."""
+    D = _CENTER @ S @ _CENTER
+    return float(np.trace(D) ** 2 / ((len(S) - 1) * np.trace(D @ D)))
+
+
+def _slope_column() -> np.ndarray:
+    """g: 1 in the conditions where the ``SLOPE_FLAG`` is on, in ``CONDITIONS`` order."""
+    return np.array([float(c in FLAG_CONDITIONS[SLOPE_FLAG]) for c in CONDITIONS])
+
+
+def latent_covariance(gamma: float, R_z: np.ndarray, sigma_u: float, sigma_v: float, tau: np.ndarray,
+                      item_var: float) -> np.ndarray:
+    """Covariance over conditions of one participant's scores (before rounding and clipping):
+    gamma^2 R_z + sd(u)^2 J + sd(v)^2 g g^T + diag(tau^2) + item_var I, g the ``SLOPE_FLAG`` column."""
+    g, k = _slope_column(), len(CONDITIONS)
+    return (gamma ** 2 * R_z + sigma_u ** 2 * np.ones((k, k)) + sigma_v ** 2 * np.outer(g, g)
+            + np.diag(np.asarray(tau, float) ** 2) + item_var * np.eye(k))
+
+
+def paper_targets(paper: dict, name: str) -> dict:
+    """Targets of one instrument from the paper: condition means; within-condition variances from the
+    printed spread read as SE (SD^2 = n SE^2); MS_error = MS_condition / F; the GG epsilon."""
+    m = paper["measures"][name]
+    n, k = paper["n_participants"], len(CONDITIONS)
+    mu = np.array([m["mean"][c] for c in CONDITIONS], float)
+    se = np.array([m["spread_printed_as_SD"][c] for c in CONDITIONS], float)
+    ms_cond = n * ((mu - mu.mean()) ** 2).sum() / (k - 1)
+    return {"mean": mu, "var": n * se ** 2, "ms_error": ms_cond / m["F"], "epsilon": float(m["gg_epsilon"])}
+
+
+def fit_variances(t: dict, gamma: float, R_z: np.ndarray, item_var: float) -> dict:
+    """sd(u), sd(v) and the per-condition tau of ``latent_covariance`` from the paper's second moments.
+
+    tau_c^2 = var_c - (everything else on the diagonal), clipped at 0; (sd(u), sd(v)) solve
+    MS_error(S) = target and epsilon(S) = target in least squares (relative residuals; scipy
+    ``least_squares`` on log-variances). So the per-condition variances match wherever tau_c > 0;
+    where tau_c = 0 the model varies more than the paper in that condition, because F and epsilon
+    come first (and where both cannot be met, the fit is a compromise between them). ``fit`` holds
+    the moments reached (``var``: the model's variance per condition).
+    """
+    from scipy.optimize import least_squares
+
+    g = _slope_column()
+
+    def build(x):
+        su2, sv2 = np.exp(x)
+        tau2 = np.maximum(t["var"] - gamma ** 2 * np.diag(R_z) - su2 - sv2 * g - item_var, 0.0)
+        return latent_covariance(gamma, R_z, math.sqrt(su2), math.sqrt(sv2), np.sqrt(tau2), item_var), tau2
+
+    def resid(x):
+        S, _ = build(x)
+        return [ms_error_of(S) / t["ms_error"] - 1.0, gg_epsilon_of(S) / t["epsilon"] - 1.0]
+
+    v0 = float(t["var"].mean())
+    r = least_squares(resid, np.log([0.2 * v0, 0.2 * v0]), bounds=(np.log(1e-12 * v0), np.log(10 * v0)),
+                      xtol=1e-14, ftol=1e-14, gtol=1e-14)
+    S, tau2 = build(r.x)
+    return {"sigma_u": float(math.exp(r.x[0] / 2)), "sigma_v": float(math.exp(r.x[1] / 2)),
+            "tau": dict(zip(CONDITIONS, map(float, np.sqrt(tau2)))),
+            "fit": {"ms_error": ms_error_of(S), "epsilon": gg_epsilon_of(S),
+                    "var": dict(zip(CONDITIONS, map(float, np.diag(S))))}}
+
+
+def _calibration_table(study_features: pd.DataFrame, share: float):
+    """(features, participant, condition) of a balanced study table, for either calibration."""
+    if not 0 <= share < 1:
+        raise ValueError(f"share = {share!r} is invalid: must lie in [0, 1)")
+    feat = features(study_features)
+    part = study_features["participant"].to_numpy()
+    cond = study_features["condition"].astype(str).to_numpy()
+    counts = pd.crosstab(part, cond)
+    if list(counts.columns) != list(CONDITIONS) or not (counts.to_numpy() == 1).all():
+        raise ValueError("calibrate needs a balanced table: every participant once in each of C1..C4")
+    return feat, part, cond
+
+
+def calibrate_within(study_features: pd.DataFrame, paper: dict | None = None, share: float = SHARE_EXPERIENCE,
+                     refine: int = 6, seed: int = 12345) -> ResponseModel:
+    """The "by construction" response model (kept for comparison with :func:`calibrate`).
+
+    Experience is standardised *within* each condition, so nothing a controller does can move a
+    condition mean: the flags autonomy (C2-C4), display (C3, C4) and faces (C4) carry every
+    condition effect, and four coefficients meet the paper's four means exactly.
+
+    ``study_features`` holds ``participant``, ``condition`` and the trial measures (a balanced study
+    table). Per instrument the latent score of participant i in condition c is
+        eta = b0 + b_A autonomy + b_D display + b_F faces + gamma z_ic + u_i + v_i g_c + tau_c e_ic,
+    z the experience index (sd 1 within each condition), u a participant effect, v a participant
+    slope on the ``SLOPE_FLAG`` column g. gamma^2 = ``share`` x the paper's mean within-condition
+    variance; the variances (``fit_variances``) match the paper's MS_error = MS_condition / F and
+    its Greenhouse-Geisser epsilon, and its per-condition spreads as far as those leave room;
+    (b0, b_A, b_D, b_F) solve the four condition-mean equations (exact). ``refine`` passes of simulated answers correct the means
+    for rounding and clipping at the scale ends.
+    """
+    paper = load_paper() if paper is None else paper
+    feat, part, cond = _calibration_table(study_features, share)
+    scaling = feature_scaling(feat, cond)
+    X = _design(feat)
+    ci = np.array([CONDITIONS.index(c) for c in cond])
+    model = {"kind": "within", "command": REFIT_COMMAND, "share_experience": share, "slope_flag": SLOPE_FLAG,
+             "flags": list(FLAGS), "scaling": scaling,
+             "experience_weights": EXPERIENCE, "item_noise": ITEM_NOISE, "tlx_offsets": list(TLX_OFFSETS),
+             "instruments": {}}
+    for name, ins in QUESTIONNAIRES.items():
+        t = paper_targets(paper, name)
+        raw = _raw_index(feat, name, cond, scaling)
+        z_sd = {c: float(raw[cond == c].std(ddof=0)) for c in CONDITIONS}
+        z = experience_index(feat, name, cond, scaling, z_sd)
+        Zw = _wide(z, part, cond)
+        R_z = np.cov(Zw, rowvar=False, ddof=0)
+        gamma = math.sqrt(share * t["var"].mean())
+        item_var = (ITEM_NOISE[name] ** 2 + ins.step ** 2 / 12) / ins.n_items
+        spec = {"gamma": gamma, "z_sd": z_sd, **fit_variances(t, gamma, R_z, item_var)}
+        Xbar = np.array([X[ci == j].mean(0) for j in range(len(CONDITIONS))])
+        target = t["mean"].copy()
+        for it in range(refine + 1):
+            beta = np.linalg.lstsq(Xbar, target, rcond=None)[0]      # z has mean 0 in every condition
+            spec["beta"] = dict(zip(("intercept",) + FLAGS, map(float, beta)))
+            if it == refine:
+                break
+            # simulated means (many fresh draws on the same features) vs the paper: shift the targets
+            trial_model = {**model, "instruments": {name: spec}}
+            sims = np.stack([_answer_scores(name, trial_model, feat, part, cond, np.random.default_rng([seed, it, r]))[0]
+                             for r in range(40)])
+            got = np.array([sims[:, ci == j].mean() for j in range(len(CONDITIONS))])
+            target = target + (t["mean"] - got)
+        model["instruments"][name] = spec
+    return model
+
+
+def fit_pooled_variances(t: dict, gamma: float, R_z: np.ndarray, item_var: float) -> dict:
+    """sd(u), sd(v) and one common tau of ``latent_covariance`` from three of the paper's second
+    moments: MS_error (through F), the Greenhouse-Geisser epsilon and the mean within-condition
+    variance (scipy ``least_squares`` on log-variances, relative residuals)."""
+    from scipy.optimize import least_squares
+
+    k = len(CONDITIONS)
+
+    def cov(x):
+        su2, sv2, t2 = np.exp(x)
+        return latent_covariance(gamma, R_z, math.sqrt(su2), math.sqrt(sv2), np.full(k, math.sqrt(t2)), item_var)
+
+    def resid(x):
+        S = cov(x)
+        return [ms_error_of(S) / t["ms_error"] - 1.0, gg_epsilon_of(S) / t["epsilon"] - 1.0,
+                float(np.mean(np.diag(S))) / float(np.mean(t["var"])) - 1.0]
+
+    v0 = float(t["var"].mean())
+    r = least_squares(resid, np.log([0.3 * v0, 0.2 * v0, 0.3 * v0]), bounds=(np.log(1e-12 * v0), np.log(10 * v0)),
+                      xtol=1e-14, ftol=1e-14, gtol=1e-14)
+    S = cov(r.x)
+    su2, sv2, t2 = np.exp(r.x)
+    return {"sigma_u": float(math.sqrt(su2)), "sigma_v": float(math.sqrt(sv2)),
+            "tau": dict.fromkeys(CONDITIONS, float(math.sqrt(t2))),
+            "fit": {"ms_error": ms_error_of(S), "epsilon": gg_epsilon_of(S),
+                    "var": dict(zip(CONDITIONS, map(float, np.diag(S))))}}
+
+
+def calibrate(study_features: pd.DataFrame, paper: dict | None = None, share: float = SHARE_EXPERIENCE,
+              refine: int = 6, seed: int = 12345) -> ResponseModel:
+    """Fit the pooled response model to the paper's Section VI-B numbers (the shipped model).
+
+    Per instrument the latent score of participant i in condition c is
+        eta = b0 + b_D display + b_F faces + gamma z_ic + u_i + v_i g_c + tau e_ic,
+    z the experience index standardised on the *pooled* table (one set of fixed feature weights,
+    ``EXPERIENCE``, across all conditions), so what a controller does to the trials moves the
+    condition means. gamma^2 = ``share`` x the paper's mean within-condition variance (chosen, not
+    fitted). Fitted: (b0, b_D, b_F) to the four condition means by least squares (three
+    coefficients for four means, so C1 against C2 is a test of the lived experience), and
+    (sd u, sd v, tau) to MS_error = MS_condition / F, epsilon and the mean spread
+    (``fit_pooled_variances``): six coefficients for seven targets. ``refine`` passes of simulated
+    answers correct the mean targets for rounding and clipping. Each instrument's ``mean_fit``
+    holds the model's condition means (simulated) beside the paper's.
+    """
+    paper = load_paper() if paper is None else paper
+    feat, part, cond = _calibration_table(study_features, share)
+    scaling = pooled_scaling(feat)
+    flags = np.array([[float(c in FLAG_CONDITIONS[f]) for f in POOLED_FLAGS] for c in CONDITIONS])
+    Xbar = np.column_stack([np.ones(len(CONDITIONS)), flags])
+    model = {"kind": "pooled", "command": REFIT_COMMAND, "share_experience": share, "slope_flag": SLOPE_FLAG,
+             "flags": list(POOLED_FLAGS), "scaling": scaling, "experience_weights": EXPERIENCE,
+             "item_noise": ITEM_NOISE, "tlx_offsets": list(TLX_OFFSETS), "instruments": {}}
+    for name, ins in QUESTIONNAIRES.items():
+        t = paper_targets(paper, name)
+        raw = _pooled_raw(feat, name, scaling)
+        z_sd = float(raw.std(ddof=0))
+        Zw = _wide(raw / z_sd if z_sd > 0 else np.zeros(len(feat)), part, cond)
+        R_z, zbar = np.cov(Zw, rowvar=False, ddof=0), Zw.mean(axis=0)
+        gamma = math.sqrt(share * t["var"].mean())
+        item_var = (ITEM_NOISE[name] ** 2 + ins.step ** 2 / 12) / ins.n_items
+        spec = {"gamma": gamma, "z_sd": z_sd, **fit_pooled_variances(t, gamma, R_z, item_var)}
+        target = t["mean"].copy()
+        for it in range(refine + 1):
+            beta = np.linalg.lstsq(Xbar, target - gamma * zbar, rcond=None)[0]
+            spec["beta"] = dict(zip(("intercept",) + POOLED_FLAGS, map(float, beta)))
+            trial_model = {**model, "instruments": {name: spec}}
+            sims = np.stack([_answer_scores(name, trial_model, feat, part, cond, np.random.default_rng([seed, it, r]))[0]
+                             for r in range(40)])
+            got = np.array([sims[:, cond == c].mean() for c in CONDITIONS])
+            if it == refine:
+                break
+            target = target + (t["mean"] - got)
+        spec["mean_fit"] = {"paper": dict(zip(CONDITIONS, map(float, t["mean"]))),
+                            "model": dict(zip(CONDITIONS, map(float, got))),
+                            "experience": dict(zip(CONDITIONS, map(float, gamma * zbar)))}
+        model["instruments"][name] = spec
+    return model
+
+
+def effect_decomposition(model: ResponseModel, study_df: pd.DataFrame) -> pd.DataFrame:
+    """Each condition's effect against C1 in a pooled model, split into lived experience (one
+    column per feature: gamma / z_sd * w_f * (mean_f,c - mean_f,C1) / sd_f) and the flags
+    (b_f * change of flag f), beside the paper's effect. Latent scale, before rounding."""
+    if model.get("kind") != "pooled":
+        raise ValueError("effect_decomposition needs a pooled model (hrc.calibration.calibrate)")
+    feat = features(study_df)
+    cond = study_df["condition"].astype(str).to_numpy()
+    means = pd.DataFrame({f: feat[f].to_numpy(float) for f in feat.columns}).groupby(cond).mean()
+    paper = load_paper()
+    rows = []
+    for name, spec in model["instruments"].items():
+        pm = paper["measures"][name]["mean"]
+        for c in CONDITIONS[1:]:
+            row = {"instrument": name, "condition": c, "paper": pm[c] - pm[CONDITIONS[0]]}
+            exp_total = 0.0
+            for f in sorted({g for ws in EXPERIENCE.values() for g in ws}):
+                w = EXPERIENCE[name].get(f, 0.0)
+                mu, sd = model["scaling"][f]
+                part = (spec["gamma"] / spec["z_sd"] * w * (means.loc[c, f] - means.loc[CONDITIONS[0], f]) / sd
+                        if sd > 0 and spec["z_sd"] > 0 else 0.0)
+                row[f"exp: {f}"] = float(part)
+                exp_total += part
+            fl = sum(spec["beta"][f] * (float(c in FLAG_CONDITIONS[f]) - float(CONDITIONS[0] in FLAG_CONDITIONS[f]))
+                     for f in model["flags"])
+            row.update({"experience": float(exp_total), "flags": float(fl), "model": float(exp_total + fl)})
+            rows.append(row)
+    return pd.DataFrame(rows)

@@ -1,0 +1,290 @@
+"""Power beyond the paper: how often each decision would come out again.
+
+``agreement_rates``: the share of fresh answer draws (same trials) whose questionnaire decisions
+agree with the paper's. ``power_curve``: the chance that each omnibus test is significant with n
+participants, by bootstrap of the simulated study (cheap) or with ``resimulate=True`` from new
+participants, every replicate a fresh population run through ``hrc.study.run_study``
+(``power_seeds``, ``replicate_decisions``).
+"""
+from __future__ import annotations
+
+import concurrent.futures as cf
+import itertools
+from collections.abc import Callable
+
+import numpy as np
+import pandas as pd
+
+from . import _checks
+from .conditions import CONDITIONS
+from .params import DEFAULT, Params
+from .questionnaires import QUESTIONNAIRES
+from .response import ResponseModel, _answer_scores, _check_model, features, load_model
+from .stats import load_paper
+from .study import run_study
+
+
+def fast_decision(Y: np.ndarray, alpha: float = 0.05) -> bool:
+    """The paper's omnibus decision with the numpy statistics (tested equal to pingouin): Mauchly
+    p < alpha, or too few participants to test it -> Greenhouse-Geisser corrected p, else the
+    uncorrected p; significant?"""
+    from .stats import decisions_numpy
+
+    return decisions_numpy(Y, alpha)["significant"]
+
+
+MAX_DRAWS = 100_000
+"""The most answer draws :func:`agreement_rates` takes (the book uses 200)."""
+
+
+def agreement_rates(study_df: pd.DataFrame, model: ResponseModel, n_draws: int = 200, seed: int = 0,
+                    paper: dict | None = None) -> pd.DataFrame:
+    """How robust each questionnaire decision is: the share of ``n_draws`` fresh answer draws
+    (same trials, new participant effects and noise) whose decision agrees with the paper.
+
+    One row per instrument x decision (omnibus, sphericity, each Bonferroni pair, and "all of the
+    above"), with the paper's decision and ``agree_share``. A decision the paper made at the edge of
+    its own noise agrees in well under all draws; the shipped study is one draw (``rescore`` seed 0).
+    """
+    from .stats import _pair, decisions_numpy
+
+    paper = load_paper() if paper is None else paper
+    _check_model(model)
+    seed = _checks.seed(seed, "seed")
+    n_draws = _checks.integer(n_draws, "n_draws", 1)       # not a bool; bounded (a draw is ~1 ms per instrument)
+    if n_draws > MAX_DRAWS:
+        raise ValueError(f"n_draws = {n_draws} is invalid: must be <= MAX_DRAWS = {MAX_DRAWS}")
+    d = study_df.sort_values(["participant", "condition"], kind="stable").reset_index(drop=True)
+    P = d["participant"].nunique()
+    if len(d) != P * len(CONDITIONS) or (d.groupby("participant")["condition"].nunique() != len(CONDITIONS)).any():
+        raise ValueError("study_df must hold every condition once per participant")
+    feat, part, cond = features(d), d["participant"].to_numpy(), d["condition"].astype(str).to_numpy()
+    rows = []
+    for name in QUESTIONNAIRES:
+        pm = paper["measures"][name]
+        sig = {_pair(*q) for q in pm["bonferroni_pairs"]}
+        want = {"omnibus significant": bool(pm["significant"]), "sphericity violated": bool(pm["sphericity_violated"]),
+                **{f"Bonferroni {a}-{b} significant": (a, b) in sig for a, b in itertools.combinations(CONDITIONS, 2)}}
+        hits, all_agree = dict.fromkeys(want, 0), 0
+        rngs = np.random.SeedSequence([int(seed), 0xD1CE]).spawn(int(n_draws))
+        for ss in rngs:
+            sc = _answer_scores(name, model, feat, part, cond, np.random.default_rng(ss))[0]
+            dec = decisions_numpy(sc.reshape(P, len(CONDITIONS)))
+            got = {"omnibus significant": dec["significant"], "sphericity violated": dec["sphericity_violated"],
+                   **{f"Bonferroni {a}-{b} significant": v for (a, b), v in dec["pairs"].items()}}
+            for q in want:
+                hits[q] += got[q] == want[q]
+            all_agree += got == want
+        rows += [{"measure": name, "decision": q, "paper": want[q], "agree_share": hits[q] / n_draws} for q in want]
+        rows.append({"measure": name, "decision": "all of the above", "paper": None, "agree_share": all_agree / n_draws})
+    return pd.DataFrame(rows)
+
+
+def _power_task(task: tuple) -> dict:
+    study_df, model, n, n_rep, seed, measures = task
+    rng = np.random.default_rng(seed)
+    d = study_df.sort_values(["participant", "condition"], kind="stable").reset_index(drop=True)
+    P, k = d["participant"].nunique(), len(CONDITIONS)
+    if len(d) != P * k:
+        raise ValueError("study_df must hold every condition once per participant")
+    feat = features(d)
+    cond = d["condition"].astype(str).to_numpy()
+    idx = np.arange(len(d)).reshape(P, k)
+    by_col = {q.column: name for name, q in QUESTIONNAIRES.items()}
+    hits = dict.fromkeys(measures, 0)
+    for _ in range(n_rep):
+        pick = rng.integers(0, P, size=n)
+        rows = idx[pick].ravel()
+        f, c, part = feat.iloc[rows], cond[rows], np.repeat(np.arange(n), k)
+        for name, col in measures.items():
+            if col in by_col:             # fresh answers from the response model
+                q = by_col[col]
+                Y = _answer_scores(q, model, f, part, c, rng)[0].reshape(n, k)
+            else:                         # objective measure: the simulated trials, resampled
+                Y = d[col].to_numpy(float)[rows].reshape(n, k)
+            hits[name] += fast_decision(Y)
+    return {"n": n, "n_rep": n_rep, **{m: h / n_rep for m, h in hits.items()}}
+
+
+POWER_SEED_KEY = 0x90E5
+"""Namespace of the resimulated power curve's seeds (see :func:`power_seeds`)."""
+REPLICATES_IN_FLIGHT = 8
+"""Replicates of a resimulated power curve whose trials are in the executor at once (``in_flight``)."""
+
+
+def power_seeds(ns, n_rep: int, seed: int = 0) -> dict[int, list[int]]:
+    """The population seed of every replicate of a resimulated power curve, all derived up front:
+    replicate r at n participants runs ``run_study(n, s)`` with
+    ``s = SeedSequence([seed, POWER_SEED_KEY, n]).generate_state(n_rep)[r]`` (so ``hrc.human.population(n, s)``,
+    its training, trials and answers). A point of the curve does not depend on the other ``ns``, and
+    more replicates extend the list (the first ``n_rep`` seeds stay the same)."""
+    return {int(n): [int(s) for s in np.random.SeedSequence([int(seed), POWER_SEED_KEY, int(n)]).generate_state(
+        int(n_rep))] for n in ns}
+
+
+def _power_replicate(job: tuple) -> pd.DataFrame:
+    """One replicate of the resimulated curve: the whole study of a fresh population, its trials in
+    ``executor`` (in this process when None); the table gets n, replicate, population_seed in front."""
+    n, r, pop_seed, executor, trial_fn, params, model, columns = job
+    df = run_study(n, pop_seed, executor=executor, workers=1, params=params, progress=False, trial_fn=trial_fn,
+                   model=model)
+    missing = [c for c in columns if c not in df.columns]
+    if missing:
+        raise ValueError(f"measures name columns the study table does not have: {', '.join(missing)}")
+    df.insert(0, "population_seed", pop_seed)
+    df.insert(0, "replicate", r)
+    df.insert(0, "n", n)
+    return df
+
+
+def replicate_decisions(trials: pd.DataFrame, measures: dict | None = None) -> pd.DataFrame:
+    """The omnibus decision of every measure in every replicate of a resimulated power curve
+    (``power_curve(..., resimulate=True, return_trials=True)``'s trials): one row per (n, replicate)
+    with its population_seed and, per measure, True / False, or None when the test is undefined
+    (non-finite values, or no error variance: e.g. every trial cut at the same ``max_time``)."""
+    from .stats import MEASURES
+
+    measures = MEASURES if measures is None else measures
+    rows = []
+    for (n, r), g in trials.groupby(["n", "replicate"], sort=True):
+        g = g.sort_values(["participant", "condition"], kind="stable")
+        P = g["participant"].nunique()
+        row = {"n": int(n), "replicate": int(r), "population_seed": int(g["population_seed"].iloc[0])}
+        for name, col in measures.items():
+            Y = g[col].to_numpy(float).reshape(P, len(CONDITIONS))
+            if np.isfinite(Y).all() and np.ptp(Y) == 0:     # constant: F is 0/0 (rounding can hide it)
+                row[name] = None
+                continue
+            try:
+                row[name] = fast_decision(Y)
+            except ValueError:
+                row[name] = None
+        rows.append(row)
+    return pd.DataFrame(rows, columns=["n", "replicate", "population_seed", *measures])
+
+
+def _resimulated_curve(ns, n_rep, seed, executor, model, measures, trial_fn, params, progress, in_flight):
+    """``power_curve(..., resimulate=True)``: a fresh population per replicate, its study run through
+    ``run_study``. With an executor, ``in_flight`` replicates run at once from driver threads, each
+    submitting its 4 n trials to the executor (so a cluster sees thousands of short trials, not a
+    hundred long replicates); results are gathered by (n, replicate), never by completion order."""
+    import warnings
+
+    from tqdm.auto import tqdm
+
+    seeds = power_seeds(ns, n_rep, seed)
+    jobs = [(n, r, s, executor, trial_fn, params, model, tuple(measures.values()))
+            for n in sorted(ns, reverse=True) for r, s in enumerate(seeds[n])]   # the longest first
+    tables: dict = {}
+    bar = tqdm(total=len(jobs), desc="replicates", disable=not progress)
+    try:
+        if executor is None:
+            for job in jobs:
+                tables[job[:2]] = _power_replicate(job)
+                bar.update()
+        else:
+            with cf.ThreadPoolExecutor(max_workers=min(int(in_flight), len(jobs))) as driver:
+                futs = {driver.submit(_power_replicate, job): job[:2] for job in jobs}
+                try:
+                    for fut in cf.as_completed(futs):
+                        tables[futs[fut]] = fut.result()
+                        bar.update()
+                except BaseException:
+                    for f in futs:
+                        f.cancel()
+                    raise
+    finally:
+        bar.close()
+    trials = pd.concat([tables[key] for key in sorted(tables)], ignore_index=True)
+    dec = replicate_decisions(trials, measures)
+    rows = []
+    for n in sorted(ns):
+        d = dec[dec["n"] == n]
+        rows.append({"n": n, "n_rep": int(n_rep), **{m: float((d[m] == True).sum()) / n_rep  # noqa: E712
+                                                     for m in measures}})
+    undefined = {m: int(dec[m].isna().sum()) for m in measures if dec[m].isna().any()}
+    if undefined:
+        warnings.warn("power_curve: tests undefined in some replicates (counted as not significant): "
+                      + ", ".join(f"{m} {k} of {len(dec)}" for m, k in undefined.items()), RuntimeWarning,
+                      stacklevel=3)
+    return pd.DataFrame(rows), trials
+
+
+def power_curve(study_df: pd.DataFrame | None, ns=range(8, 41, 4), n_rep: int = 100, seed: int = 0,
+                executor: cf.Executor | None = None, model: ResponseModel | None = None, measures: dict | None = None, *,
+                resimulate: bool = False, trial_fn: Callable | None = None, params: Params = DEFAULT,
+                in_flight: int = REPLICATES_IN_FLIGHT, progress: bool = False, return_trials: bool = False):
+    """Chance that each omnibus test reaches significance with n participants, n in ``ns``: one row per
+    n, with ``n_rep`` and the power of each measure (``measures``: name -> column, default
+    ``hrc.stats.MEASURES``).
+
+    By default (``resimulate=False``) each replicate bootstraps n participants (all four trials of each)
+    from the simulated study ``study_df`` and redraws their questionnaire answers from the response
+    model (fresh participant effects and noise); the physics is not re-run, so the objective measures
+    are resampled, not re-simulated. Cheap: seconds.
+
+    With ``resimulate=True`` (``study_df`` is not used, pass None) each replicate is a new study: a fresh
+    population ``hrc.human.population(n, s)`` with its own seed s (:func:`power_seeds`, derived from
+    ``seed`` up front) run through :func:`hrc.study.run_study` (training, 4 n closed-loop trials of ``trial_fn``,
+    default ``hrc.trial.run_trial``, under ``params``; answers from ``model``, default the shipped
+    response model), so the power of v_avg and assembly time comes from the physics. The trials run
+    in ``executor``: any ``concurrent.futures.Executor`` (a ``ProcessPoolExecutor``, or a
+    dask.distributed ``Client.get_executor()``; a ``Client`` itself is accepted too), ``in_flight``
+    replicates at a time; None runs all in this process. The result is the same for a seed whatever
+    the executor. A test that is undefined in a replicate counts as not significant (with a warning).
+    ``return_trials`` also returns every replicate's study table, with n, replicate and population_seed
+    in front (:func:`replicate_decisions` turns it into each replicate's decisions).
+    Cost: 4 n trials per replicate, e.g. ``ns`` 8..24 by 4 with 20 replicates is 6400 trials.
+    """
+    from .stats import MEASURES
+
+    measures = MEASURES if measures is None else measures
+    model = load_model() if model is None else model
+    if not isinstance(resimulate, bool):
+        raise ValueError(f"resimulate = {resimulate!r} is invalid: must be True or False")
+    if resimulate:                                      # every check before minutes of physics
+        ns, n_rep, seed, in_flight, params, trial_fn, executor = _check_resimulate_args(
+            ns, n_rep, seed, in_flight, params, model, trial_fn, measures, executor)
+        curve, trials = _resimulated_curve(ns, n_rep, seed, executor, model, measures, trial_fn, params, progress,
+                                           in_flight)
+        return (curve, trials) if return_trials else curve
+    if return_trials:
+        raise ValueError("return_trials needs resimulate=True (the bootstrap re-runs no trials)")
+    return _bootstrap_curve(study_df, ns, n_rep, seed, executor, model, measures)
+
+
+def _check_resimulate_args(ns, n_rep, seed, in_flight, params, model, trial_fn, measures, executor) -> tuple:
+    """``power_curve(resimulate=True)``'s arguments checked (a dask ``Client`` becomes its executor)."""
+    ns = [_checks.integer(n, "each of ns", 2) for n in ns]
+    if not ns or len(set(ns)) != len(ns):
+        raise ValueError(f"ns = {ns!r} is invalid: must be distinct sample sizes, at least one")
+    n_rep = _checks.integer(n_rep, "n_rep", 1)
+    seed = _checks.seed(seed, "seed")
+    in_flight = _checks.integer(in_flight, "in_flight", 1)
+    params = _checks.params(params, "params")
+    _check_model(model)
+    if trial_fn is not None and not callable(trial_fn):
+        raise ValueError(f"trial_fn = {trial_fn!r} is invalid: must be a function like hrc.trial.run_trial")
+    if not (isinstance(measures, dict) and measures and all(isinstance(c, str) for c in measures.values())):
+        raise ValueError("measures must be a non-empty dict: name -> column of the study table")
+    if executor is not None and hasattr(executor, "get_executor") and not isinstance(executor, cf.Executor):
+        executor = executor.get_executor()          # a dask.distributed Client
+    if executor is not None and not hasattr(executor, "submit"):
+        raise ValueError("executor must be a concurrent.futures.Executor (an object with .submit)")
+    return ns, n_rep, seed, in_flight, params, trial_fn, executor
+
+
+def _bootstrap_curve(study_df, ns, n_rep, seed, executor, model, measures) -> pd.DataFrame:
+    """``power_curve(resimulate=False)``: participants resampled from ``study_df``, answers redrawn."""
+    ns = [int(n) for n in ns]
+    if any(n < 2 for n in ns):
+        raise ValueError("ns must all be >= 2")
+    if not (isinstance(n_rep, (int, np.integer)) and n_rep >= 1):
+        raise ValueError(f"n_rep = {n_rep!r} is invalid: must be an integer >= 1")
+    seeds = np.random.SeedSequence(seed).generate_state(len(ns))
+    tasks = [(study_df, model, n, int(n_rep), int(s), measures) for n, s in zip(ns, seeds)]
+    if executor is None:
+        out = [_power_task(t) for t in tasks]
+    else:
+        out = list(executor.map(_power_task, tasks))
+    return pd.DataFrame(out).sort_values("n").reset_index(drop=True)
