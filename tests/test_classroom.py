@@ -129,6 +129,22 @@ def test_write_and_read_rows_round_trip(measures, tmp_path):
     assert classroom.read_rows(tmp_path / "rows").set_index("player").loc["ada", "rating_ease"] == 7
 
 
+def test_write_row_is_atomic(measures, tmp_path, monkeypatch):
+    """A write that fails half-way leaves the earlier file as it was and no temporary file behind."""
+    old = _row(measures)
+    path = classroom.write_row(tmp_path, old)
+    before = path.read_bytes()
+
+    def half_then_fail(self, fh, **kw):
+        fh.write("participant,cond")
+        raise OSError("disk full")
+
+    monkeypatch.setattr(pd.DataFrame, "to_csv", half_then_fail)
+    with pytest.raises(OSError, match="disk full"):
+        classroom.write_row(tmp_path, {**old, "rating_ease": 1})
+    assert path.read_bytes() == before and sorted(p.name for p in tmp_path.iterdir()) == [path.name]
+
+
 def test_read_rows_refuses_what_is_not_rows(tmp_path, measures):
     with pytest.raises(ValueError, match="no such file or folder"):
         classroom.read_rows([tmp_path / "missing"])
