@@ -260,5 +260,10 @@ def fk(q, frame: str | None = None, arm: str = ARM) -> np.ndarray:
 
 def random_q(rng: np.random.Generator, margin: float = 0.05, arm: str = ARM) -> np.ndarray:
     """A configuration drawn uniformly inside the joint limits (shrunk by ``margin`` rad)."""
+    if not isinstance(rng, np.random.Generator):
+        raise ValueError(f"rng = {rng!r} is invalid: must be a numpy Generator (np.random.default_rng(seed))")
     lim = limits(arm)
+    half = float(np.min(lim["upper"] - lim["lower"])) / 2
+    margin = _checks.number(margin, "margin", f"must be >= 0 and < {half:.4f} rad (half the narrowest joint range)",
+                            lambda x: 0 <= x < half)
     return rng.uniform(lim["lower"] + margin, lim["upper"] - margin)

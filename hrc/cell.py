@@ -16,7 +16,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from . import baxter
+from . import _checks, baxter
 from .cell_model import (  # noqa: F401 (re-exported; _baxter_urdf_xml and _cell_root for chapter 01's timing cell)
     _OTHER,
     HAND,
@@ -52,7 +52,7 @@ class CellSim:
         from dm_control import mjcf
 
         baxter._check_arm(arm)
-        self.params, self.seed, self.arm = params, seed, arm
+        self.params, self.seed, self.arm = _checks.params(params), _checks.seed(seed), arm
         self.physics = mjcf.Physics.from_xml_string(cell_xml(params, arm))
         m, d = self.physics.model, self.physics.data
         self._m, self._d = m.ptr, d.ptr
@@ -242,3 +242,13 @@ def make_env(seed: int = 0, params: Params = DEFAULT, arm: str = baxter.ARM):
     from . import cell_env
 
     return cell_env.make_env(seed, params, arm)
+
+
+def __getattr__(name: str):
+    """``hrc.cell.Cell`` and ``hrc.cell.CellTask``: the composer classes of :mod:`hrc.cell_env`,
+    imported on first use (PEP 562) so that ``import hrc.cell`` does not load composer."""
+    if name in ("Cell", "CellTask"):
+        from . import cell_env
+
+        return getattr(cell_env, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -28,7 +28,7 @@ from dm_control import composer
 from dm_control.composer.observation import observable
 from dm_env import specs
 
-from . import baxter
+from . import _checks, baxter
 from .cell_model import _OTHER, HAND, LIMIT_MARGIN, cell_mjcf, part_names, safe_qdot
 from .params import DEFAULT, Params
 
@@ -59,7 +59,7 @@ class CellTask(composer.Task):
 
     def __init__(self, params: Params = DEFAULT, arm: str = baxter.ARM):
         baxter._check_arm(arm)
-        self.params, self.arm = params, arm
+        self.params, self.arm = _checks.params(params), arm
         self._cell = Cell(params, arm)
         lim = baxter.limits(arm)
         self._lower = lim["lower"] + LIMIT_MARGIN
@@ -115,5 +115,6 @@ class CellTask(composer.Task):
 
 def make_env(seed: int = 0, params: Params = DEFAULT, arm: str = baxter.ARM) -> composer.Environment:
     """A ``composer.Environment`` of :class:`CellTask`; see :func:`hrc.cell.make_env`."""
+    seed = _checks.seed(seed)
     return composer.Environment(CellTask(params, arm), random_state=np.random.RandomState(seed),
                                 strip_singleton_obs_buffer_dim=True)

@@ -38,7 +38,7 @@ import tempfile
 import mujoco
 import numpy as np
 
-from . import baxter
+from . import _checks, baxter
 from .params import DEFAULT, Params
 
 PARTS = ("face_plate", "i_drive", "switch_row")
@@ -175,6 +175,7 @@ def _add_bin(world, name, xy, cp, rgba):
 
 def part_names(params: Params = DEFAULT) -> tuple[str, ...]:
     """All part instances of a trial: ``N_p`` copies of each of ``PARTS``."""
+    params = _checks.params(params)
     return tuple(f"{k}_{i}" for k in PARTS for i in range(params.task.N_p))
 
 
@@ -322,7 +323,7 @@ def cell_mjcf(params: Params = DEFAULT, arm: str = baxter.ARM):
     """A fresh ``dm_control.mjcf`` root element of the cell (a copy of the cached build)."""
     import copy
 
-    return copy.deepcopy(_cell_root(params, arm))
+    return copy.deepcopy(_cell_root(_checks.params(params), arm))
 
 
 # --------------------------------------------------------------------------- velocity safety

@@ -21,7 +21,7 @@ import io
 import numpy as np
 from PIL import Image, ImageDraw
 
-from . import baxter
+from . import _checks, baxter
 from .emotion import EXPRESSIONS
 
 SIZE = (1024, 600)
@@ -49,9 +49,7 @@ def _check_expression(expr: str) -> None:
 
 
 def _check_look(look) -> np.ndarray:
-    arr = np.asarray(look, dtype=float)
-    if arr.shape != (2,) or not np.isfinite(arr).all():
-        raise ValueError(f"look = {look!r} is invalid: must be a finite pair (u, v) in [-1, 1]")
+    arr = _checks.vector(look, 2, "look", "a finite pair (u, v) in [-1, 1]")
     n = float(np.hypot(*arr))
     return arr / n if n > 1.0 else arr
 
@@ -169,7 +167,7 @@ def pupil_offset(hand_pos_base, display_pose_4x4=None) -> np.ndarray:
 def pixel_to_panel(u: float, v: float, width_m: float) -> tuple[float, float]:
     """Pixel ``(u, v)`` of a face image to ``(x, y)`` metres on a panel ``width_m`` wide, centred."""
     W, H = SIZE
-    s = width_m / W
+    s = _checks.positive(width_m, "width_m", "m") / W
     return ((u - W / 2) * s, (H / 2 - v) * s)
 
 

@@ -34,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import baxter, emotion, faces
+from . import _checks, baxter, emotion, faces
 from .emotion import EXPRESSIONS
 from .meshes import mesh_parts
 from .params import DEFAULT, Params
@@ -55,6 +55,9 @@ PART_SIZE = (0.08, 0.05, 0.02)
 HAND_RADIUS = 0.045
 FACE_WIDTH = 0.218
 """Width (m) of the face texture: the URDF's display box is 0.218 m wide."""
+MAX_FPS = 1000.0
+"""Upper bound (1/s) of a replay's frame rate and of :func:`synthetic_log`'s row rate: the trial
+log has 100 rows a second, a finer grid only repeats rows."""
 PATH_COLORS = {"fwd_efficient": 0xE6550D, "fwd_safe": 0x31A354, "bwd_efficient": 0xFD8D3C, "bwd_safe": 0x74C476}
 
 
@@ -79,6 +82,7 @@ class CellScene:
 
         if mesh not in ("decimated", "dae"):
             raise ValueError(f"mesh = {mesh!r} is invalid: must be 'decimated' or 'dae'")
+        params = _checks.params(params)
         if not params.emotion.L_S > 0:
             raise ValueError("params.emotion.L_S must be > 0")
         self.params = params
@@ -175,7 +179,9 @@ class CellScene:
     # -- state setters
     def set_camera(self, position, target):
         """Orbit camera at ``position`` looking at ``target`` (both in ``base``)."""
-        d = np.asarray(position, float) - np.asarray(target, float)
+        position = _checks.vector(position, 3, "position", "a 3-D point (m)")
+        target = _checks.vector(target, 3, "target", "a 3-D point (m)")
+        d = position - target
         self.vis["/Cameras/default"].set_transform(_translation(target))
         # the camera's own frame is y-up: (x, y, z) of base -> (x, z, -y)
         self.vis["/Cameras/default/rotated/<object>"].set_property("position", [float(d[0]), float(d[2]), float(-d[1])])
@@ -191,6 +197,9 @@ class CellScene:
             self._root("robot", n).set_transform(T)
 
     def set_hand(self, p):
+        """Show the hand at ``p`` (base frame, m); ``None`` or a non-finite ``p`` (tracking lost) hides it."""
+        if p is not None and np.shape(p) != (3,):
+            raise ValueError(f"p has shape {np.shape(p)}: expected a 3-D point (m), or None to hide the hand")
         if p is None or not np.isfinite(np.asarray(p, float)).all():
             self._root("hand").set_property("visible", False)
             return
@@ -200,6 +209,9 @@ class CellScene:
     def set_part(self, name: str, p):
         import meshcat.geometry as g
 
+        if not isinstance(name, str) or not name or "/" in name:
+            raise ValueError(f"name = {name!r} is invalid: must be a non-empty part name without '/'")
+        p = _checks.vector(p, 3, "p", "a 3-D point (m)")
         node = self._root("parts", name)
         if ("set_object", f"/meshcat/{self.ROOT}/parts/{name}", "") not in self.window.commands:
             node.set_object(g.Box(list(PART_SIZE)), g.MeshLambertMaterial(color=0x636363))
@@ -230,6 +242,7 @@ class CellScene:
         """Draw candidate paths: a dict name -> (N,3) polyline, or an object with ``position(s)``/``length``."""
         import meshcat.geometry as g
 
+        n = _checks.integer(n, "n", 2)
         for name, path in paths.items():
             pts = _polyline(path, n)
             geom = g.PointsGeometry(pts.T.astype(np.float32))
@@ -242,6 +255,8 @@ class CellScene:
 
     def save_html(self, path) -> int:
         """Write :meth:`static_html` to ``path``; return its size in bytes."""
+        if not isinstance(path, (str, Path)) or not str(path):
+            raise ValueError(f"path = {path!r} is invalid: must be a file name (str or Path)")
         html = self.static_html()
         Path(path).write_text(html, encoding="utf-8")
         return len(html.encode("utf-8"))
@@ -275,6 +290,8 @@ def _log_parts(log) -> list[str]:
 def check_log(log) -> None:
     """ValueError unless ``log`` has ``t``, ``q_s0..q_w2``, ``hand_x/y/z`` and ``emotion`` columns."""
     need = ["t", *Q_COLUMNS, "hand_x", "hand_y", "hand_z", "emotion"]
+    if not hasattr(log, "columns") or not hasattr(log, "iloc"):
+        raise ValueError(f"log = {log!r:.60} is invalid: must be a pandas DataFrame with the columns {need}")
     missing = [c for c in need if c not in log.columns]
     if missing:
         raise ValueError(f"log is missing columns {missing}: a trial log needs {need}")
@@ -287,8 +304,7 @@ def check_log(log) -> None:
 
 def decimate_log(log, fps: float):
     """The rows of ``log`` nearest to a ``fps`` grid of times (first and last row kept)."""
-    if not fps > 0:
-        raise ValueError(f"fps = {fps!r} is invalid: must be > 0")
+    _checks.number(fps, "fps", f"must be > 0 and <= {MAX_FPS} (frames per second)", lambda x: 0 < x <= MAX_FPS)
     t = log["t"].to_numpy(float)
     grid = np.arange(t[0], t[-1] + 1e-9, 1.0 / fps)
     idx = np.unique(np.clip(np.searchsorted(t, grid), 0, len(t) - 1))
@@ -408,8 +424,9 @@ def synthetic_log(duration: float = 12.0, rate: float = 20.0, params: Params = D
     """
     import pandas as pd
 
-    if not duration > 0 or not rate > 0:
-        raise ValueError("duration and rate must be > 0")
+    _checks.number(duration, "duration", "must be > 0 and <= 3600 (s)", lambda x: 0 < x <= 3600)
+    _checks.number(rate, "rate", f"must be > 0 and <= {MAX_FPS} (rows per second)", lambda x: 0 < x <= MAX_FPS)
+    seed = _checks.seed(seed)
     rng = np.random.default_rng(seed)
     t = np.arange(0.0, duration + 1e-9, 1.0 / rate)
     qa = baxter.NEUTRAL.copy()

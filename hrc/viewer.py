@@ -21,6 +21,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from . import _checks
+
 
 def hex_color(rgb) -> int:
     """A meshcat (three.js) colour integer ``0xRRGGBB`` from RGB(A) floats in [0, 1] (clipped)."""
@@ -36,12 +38,16 @@ class OfflineWindow:
     """
 
     def __init__(self, forward=None):
+        if forward is not None and not callable(getattr(forward, "send", None)):
+            raise ValueError(f"forward = {forward!r:.60} is invalid: must be None or a window with a send(command) method")
         self.commands: dict[tuple, bytes] = {}
         self.forward = forward
 
     def send(self, command):
         import umsgpack
 
+        if not callable(getattr(command, "lower", None)):
+            raise ValueError(f"command = {command!r:.60} is invalid: must be a meshcat command (with a lower() method)")
         data = command.lower()
         kind = data["type"]
         if kind == "delete":
@@ -61,6 +67,8 @@ class OfflineWindow:
         """One self-contained HTML page: meshcat's viewer inlined, the commands replayed in order."""
         import meshcat
 
+        if not isinstance(title, str):
+            raise ValueError(f"title = {title!r} is invalid: must be a string")
         js = (Path(meshcat.__file__).parent / "viewer" / "dist" / "main.min.js").read_text(encoding="utf-8")
         js = js.replace("</script", "<\\/script")
         order = {"set_object": 0, "set_property": 1, "set_transform": 1, "set_animation": 2}
@@ -117,6 +125,10 @@ class LocalServer:
     """
 
     def __init__(self, zmq_port: int | None = None, timeout: float = 20.0):
+        if zmq_port is not None:
+            _checks.number(_checks.integer(zmq_port, "zmq_port"), "zmq_port", "must be an integer port in 1..65535",
+                           lambda x: 1 <= x <= 65535)
+        timeout = _checks.positive(timeout, "timeout", "s")
         self.zmq_url = f"tcp://127.0.0.1:{zmq_port or _free_port()}"
         self.proc = subprocess.Popen([sys.executable, "-u", "-c", _SERVE, self.zmq_url],
                                      stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
@@ -161,4 +173,4 @@ class LocalServer:
 
 def start_server(zmq_port: int | None = None) -> LocalServer:
     """Start a meshcat server listening on 127.0.0.1 only; see :class:`LocalServer`."""
-    return LocalServer(zmq_port)
+    return LocalServer(zmq_port)  # LocalServer checks zmq_port

@@ -208,3 +208,13 @@ def test_importing_faces_does_not_import_the_scene():
     code = "import sys, hrc.faces; print(sorted(m for m in sys.modules if m.startswith('hrc')))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert eval(out) == ["hrc", "hrc._checks", "hrc.baxter", "hrc.emotion", "hrc.faces"]
+
+
+def test_random_q_refuses_a_bad_rng_or_margin():
+    with pytest.raises(ValueError, match="rng"):
+        baxter.random_q(3)
+    narrowest = float(np.min(baxter.limits()["upper"] - baxter.limits()["lower"]))
+    with pytest.raises(ValueError, match="margin"):
+        baxter.random_q(np.random.default_rng(0), margin=narrowest / 2)   # no room left to draw from
+    with pytest.raises(ValueError, match="margin"):
+        baxter.random_q(np.random.default_rng(0), margin=-0.1)

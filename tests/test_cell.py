@@ -348,3 +348,18 @@ def test_safe_qdot_respects_both_limits(frac, cmd):
     # a command that already satisfies both limits is sent unchanged
     inside = (np.abs(cmd) <= vmax) & (q + cmd * dt <= hi - 1e-9) & (q + cmd * dt >= lo + 1e-9)
     assert np.array_equal(qd[inside], cmd[inside])
+
+
+def test_bad_params_and_seeds_are_named():
+    with pytest.raises(ValueError, match="params"):
+        cell.part_names({})
+    with pytest.raises(ValueError, match="params"):
+        cell.cell_mjcf({})
+    with pytest.raises(ValueError, match="seed"):
+        cell.CellSim(seed=True)
+    with pytest.raises(ValueError, match="params"):
+        cell.CellSim({})
+    with pytest.raises(ValueError, match="seed"):
+        cell.make_env(-1)
+    with pytest.raises(ValueError, match="params"):
+        cell.CellTask({})                 # hrc.cell_env.CellTask, through hrc.cell on first use

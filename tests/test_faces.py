@@ -80,3 +80,15 @@ def test_bad_inputs():
         faces.pupil_offset([1, 2])
     with pytest.raises(ValueError, match="display_pose_4x4"):
         faces.pupil_offset([1, 0, 0], np.zeros((3, 3)))
+
+
+def test_bad_looks_and_widths_are_named():
+    with pytest.raises(ValueError, match="look"):
+        faces.all_faces("left")
+    with pytest.raises(ValueError, match="look"):
+        faces.face_png("happy", (np.nan, 0.0))
+    with pytest.raises(ValueError, match="width_m"):
+        faces.pixel_to_panel(10, 10, 0.0)
+    # the panel's centre pixel is the panel's origin; a corner is half the width and height away
+    assert faces.pixel_to_panel(512, 300, 1.024) == (0.0, 0.0)
+    assert faces.pixel_to_panel(0, 0, 1.024) == pytest.approx((-0.512, 0.3))

@@ -191,3 +191,46 @@ def test_scene_reexports_the_viewer_for_a_transition():
 def test_hex_color_by_hand():
     assert viewer.hex_color((1.0, 0.5, 0.0)) == 0xFF8000        # round(127.5) = 128 = 0x80
     assert viewer.hex_color((2.0, -1.0, 0.2, 0.3)) == 0xFF0033  # clipped; alpha ignored; 51 = 0x33
+
+
+def test_bad_arguments_are_named():
+    with pytest.raises(ValueError, match="forward"):
+        viewer.OfflineWindow(forward=3)
+    with pytest.raises(ValueError, match="command"):
+        viewer.OfflineWindow().send(None)
+    with pytest.raises(ValueError, match="title"):
+        viewer.OfflineWindow().html(3)
+    with pytest.raises(ValueError, match="zmq_port"):
+        viewer.LocalServer(70000)                      # refused before any process starts
+    with pytest.raises(ValueError, match="zmq_port"):
+        viewer.start_server("6000")
+    with pytest.raises(ValueError, match="params"):
+        scene.CellScene(params={})
+    with pytest.raises(ValueError, match="fps"):
+        scene.decimate_log(scene.synthetic_log(duration=1.0), 1e9)
+    with pytest.raises(ValueError, match="duration"):
+        scene.synthetic_log(duration=1e9)
+    with pytest.raises(ValueError, match="rate"):
+        scene.synthetic_log(rate=0.0)
+    with pytest.raises(ValueError, match="log"):
+        scene.check_log([1, 2])
+
+
+def test_scene_setters_refuse_bad_input():
+    sc = scene.CellScene()
+    with pytest.raises(ValueError, match="position"):
+        sc.set_camera([np.nan, 0, 0], [0, 0, 0])
+    with pytest.raises(ValueError, match=r"\bp\b"):
+        sc.set_hand([0.0, 0.0])
+    with pytest.raises(ValueError, match=r"\bp\b"):
+        sc.set_part("i_drive_0", [0.0, np.nan, 0.0])
+    with pytest.raises(ValueError, match="name"):
+        sc.set_part("a/b", [0.0, 0.0, 0.0])
+    with pytest.raises(ValueError, match=r"\bn\b"):
+        sc.draw_paths({"p": np.zeros((2, 3))}, n=0)
+    with pytest.raises(ValueError, match="path"):
+        sc.save_html("")
+    sc.set_hand(None)                                  # tracking lost: hidden, not an error
+    sc.set_hand([np.nan, 0.0, 0.0])
+    key = ("set_property", "/meshcat/hrc/hand", "visible")
+    assert umsgpack.unpackb(sc.window.commands[key])["value"] is False
