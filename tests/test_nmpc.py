@@ -351,3 +351,25 @@ def test_trust_direct_matrices_state_independent_pattern():
     np.testing.assert_allclose(S, st["S_R0"] + np.r_[0.0, np.cumsum(st["g"] * v)], atol=1e-9)
     assert T[0] == pytest.approx(0.8 * 0.8 + 0.1 * 0.9 + 0.1 * 0.9, abs=1e-9)
     assert np.all(T <= res.predicted["T"][1:] + 1e-7)
+
+
+# --------------------------------------------------------------------------- structure (issue 18)
+
+def test_mpc_modules_stay_small_and_nmpc_keeps_every_public_name():
+    """The split of nmpc.py holds: each MPC module under 450 lines, each function under 60, and
+    the names users import from ``hrc.nmpc`` are the very objects of their new modules."""
+    import ast
+    import inspect
+
+    from hrc import bench, mpc_direct, mpc_fallback, mpc_model, mpc_reference, peers
+
+    for mod in (nmpc, mpc_model, mpc_fallback, mpc_direct, mpc_reference, peers, bench):
+        src = inspect.getsource(mod)
+        assert len(src.splitlines()) <= 450, mod.__name__
+        long = [(f.name, f.end_lineno - f.lineno + 1) for f in ast.walk(ast.parse(src))
+                if isinstance(f, ast.FunctionDef) and f.end_lineno - f.lineno + 1 > 60]
+        assert not long, (mod.__name__, long)
+    assert nmpc.gain_vector is mpc_model.gain_vector and nmpc.trust_rollout is mpc_model.trust_rollout
+    assert nmpc.MPCResult is mpc_fallback.MPCResult
+    assert nmpc.compare_with_nonlinear is mpc_reference.compare_with_nonlinear
+    assert set(nmpc.__all__) <= set(dir(nmpc))
