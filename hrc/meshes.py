@@ -12,8 +12,11 @@ from __future__ import annotations
 import functools
 import math
 import xml.etree.ElementTree as ET
+from pathlib import Path
 
 import numpy as np
+
+from . import _checks
 
 _NS = {"c": "http://www.collada.org/2005/11/COLLADASchema"}
 _GREY = (0.5, 0.5, 0.5)
@@ -108,8 +111,10 @@ def read_dae(path: str) -> tuple:
     """Triangles of a COLLADA file: a tuple of ``(vertices (n,3) float, faces (m,3) int, rgb)``.
 
     Handles ``<triangles>`` and ``<polylist>`` (fan-triangulated), node transforms and the unit.
-    Enough for the Baxter meshes.
+    Enough for the Baxter meshes. A missing file raises FileNotFoundError naming ``path``.
     """
+    if not isinstance(path, str) or not Path(path).is_file():
+        raise FileNotFoundError(f"path = {path!r} is invalid: must name an existing COLLADA (.dae) file")
     root = ET.parse(path).getroot()
     unit = root.find(".//c:asset/c:unit", _NS)
     scale = float(unit.get("meter")) if unit is not None and unit.get("meter") else 1.0
@@ -143,10 +148,9 @@ def cluster_decimate(V: np.ndarray, F: np.ndarray, cell: float) -> tuple[np.ndar
 
     Returns the used cluster means (float32) and the surviving, non-degenerate, unique faces.
     """
+    cell = _checks.number(cell, "cell", "the grid size must be > 0 (m)", lambda x: x > 0)
     V = np.asarray(V, dtype=float)
     F = np.asarray(F, dtype=np.int64)
-    if cell <= 0:
-        raise ValueError(f"cell = {cell!r} is invalid: the grid size must be > 0")
     used = np.unique(F)
     key = np.floor(V[used] / cell).astype(np.int64)
     _, inv = np.unique(key, axis=0, return_inverse=True)
@@ -171,7 +175,10 @@ def cluster_decimate(V: np.ndarray, F: np.ndarray, cell: float) -> tuple[np.ndar
 
 @functools.lru_cache(maxsize=64)
 def mesh_parts(path: str, decimate: float | None) -> tuple:
-    """``read_dae`` grouped by colour and optionally decimated: tuple of ``(V float32, F uint32, rgb)``."""
+    """``read_dae`` grouped by colour and optionally decimated (``decimate``: grid size in m, or
+    None/0 for the full mesh): tuple of ``(V float32, F uint32, rgb)``."""
+    if decimate:
+        _checks.number(decimate, "decimate", "must be None, 0 or a grid size > 0 (m)", lambda x: x > 0)
     parts = {}
     for V, F, rgb in read_dae(path):
         base = 0

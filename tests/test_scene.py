@@ -234,3 +234,12 @@ def test_scene_setters_refuse_bad_input():
     sc.set_hand([np.nan, 0.0, 0.0])
     key = ("set_property", "/meshcat/hrc/hand", "visible")
     assert umsgpack.unpackb(sc.window.commands[key])["value"] is False
+
+
+def test_meshes_refuse_bad_input(tmp_path):
+    with pytest.raises(FileNotFoundError, match="path"):
+        meshes.read_dae(str(tmp_path / "missing.dae"))
+    with pytest.raises(ValueError, match="cell"):
+        meshes.cluster_decimate(np.zeros((3, 3)), np.array([[0, 1, 2]]), 0.0)
+    with pytest.raises(ValueError, match="decimate"):
+        meshes.mesh_parts(str(tmp_path / "missing.dae"), -1.0)
