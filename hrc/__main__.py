@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 import json
 import os
 import shutil
@@ -248,7 +249,7 @@ def cmd_calibrate(args) -> int:
     df = study.run_study(args.participants, args.seed, workers=args.workers, model=response._identity_model(),
                          progress=True)
     model = calibration.calibrate(df, load_paper())       # reads the trial measures only, not the scores
-    model["fitted_on"] = {"n_participants": args.participants, "seed": args.seed}
+    model = dataclasses.replace(model, fitted_on={"n_participants": args.participants, "seed": args.seed})
     staged = []
     try:
         staged.append(response.save_model(model, targets[0].with_name(f".{targets[0].name}.tmp")))

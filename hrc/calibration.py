@@ -25,8 +25,10 @@ from .response import (
     SHARE_EXPERIENCE,
     SLOPE_FLAG,
     TLX_OFFSETS,
+    InstrumentSpec,
     ResponseModel,
     _answer_scores,
+    _check_model,
     _design,
     _pooled_raw,
     _raw_index,
@@ -173,13 +175,13 @@ def calibrate_within(study_features: pd.DataFrame, paper: dict | None = None, sh
             if it == refine:
                 break
             # simulated means (many fresh draws on the same features) vs the paper: shift the targets
-            trial_model = {**model, "instruments": {name: spec}}
+            trial_model = ResponseModel(**{**model, "instruments": {name: InstrumentSpec(**spec)}})
             sims = np.stack([_answer_scores(name, trial_model, feat, part, cond, np.random.default_rng([seed, it, r]))[0]
                              for r in range(40)])
             got = np.array([sims[:, ci == j].mean() for j in range(len(CONDITIONS))])
             target = target + (t["mean"] - got)
         model["instruments"][name] = spec
-    return model
+    return ResponseModel.from_dict(model)
 
 
 def fit_pooled_variances(t: dict, gamma: float, R_z: np.ndarray, item_var: float) -> dict:
@@ -247,7 +249,7 @@ def calibrate(study_features: pd.DataFrame, paper: dict | None = None, share: fl
         for it in range(refine + 1):
             beta = np.linalg.lstsq(Xbar, target - gamma * zbar, rcond=None)[0]
             spec["beta"] = dict(zip(("intercept",) + POOLED_FLAGS, map(float, beta)))
-            trial_model = {**model, "instruments": {name: spec}}
+            trial_model = ResponseModel(**{**model, "instruments": {name: InstrumentSpec(**spec)}})
             sims = np.stack([_answer_scores(name, trial_model, feat, part, cond, np.random.default_rng([seed, it, r]))[0]
                              for r in range(40)])
             got = np.array([sims[:, cond == c].mean() for c in CONDITIONS])
@@ -258,34 +260,35 @@ def calibrate(study_features: pd.DataFrame, paper: dict | None = None, share: fl
                             "model": dict(zip(CONDITIONS, map(float, got))),
                             "experience": dict(zip(CONDITIONS, map(float, gamma * zbar)))}
         model["instruments"][name] = spec
-    return model
+    return ResponseModel.from_dict(model)
 
 
 def effect_decomposition(model: ResponseModel, study_df: pd.DataFrame) -> pd.DataFrame:
     """Each condition's effect against C1 in a pooled model, split into lived experience (one
     column per feature: gamma / z_sd * w_f * (mean_f,c - mean_f,C1) / sd_f) and the flags
     (b_f * change of flag f), beside the paper's effect. Latent scale, before rounding."""
-    if model.get("kind") != "pooled":
+    model = _check_model(model)
+    if model.kind != "pooled":
         raise ValueError("effect_decomposition needs a pooled model (hrc.calibration.calibrate)")
     feat = features(study_df)
     cond = study_df["condition"].astype(str).to_numpy()
     means = pd.DataFrame({f: feat[f].to_numpy(float) for f in feat.columns}).groupby(cond).mean()
     paper = load_paper()
     rows = []
-    for name, spec in model["instruments"].items():
+    for name, spec in model.instruments.items():
         pm = paper["measures"][name]["mean"]
         for c in CONDITIONS[1:]:
             row = {"instrument": name, "condition": c, "paper": pm[c] - pm[CONDITIONS[0]]}
             exp_total = 0.0
             for f in sorted({g for ws in EXPERIENCE.values() for g in ws}):
                 w = EXPERIENCE[name].get(f, 0.0)
-                mu, sd = model["scaling"][f]
-                part = (spec["gamma"] / spec["z_sd"] * w * (means.loc[c, f] - means.loc[CONDITIONS[0], f]) / sd
-                        if sd > 0 and spec["z_sd"] > 0 else 0.0)
+                mu, sd = model.scaling[f]
+                part = (spec.gamma / spec.z_sd * w * (means.loc[c, f] - means.loc[CONDITIONS[0], f]) / sd
+                        if sd > 0 and spec.z_sd > 0 else 0.0)
                 row[f"exp: {f}"] = float(part)
                 exp_total += part
-            fl = sum(spec["beta"][f] * (float(c in FLAG_CONDITIONS[f]) - float(CONDITIONS[0] in FLAG_CONDITIONS[f]))
-                     for f in model["flags"])
+            fl = sum(spec.beta[f] * (float(c in FLAG_CONDITIONS[f]) - float(CONDITIONS[0] in FLAG_CONDITIONS[f]))
+                     for f in model.flags)
             row.update({"experience": float(exp_total), "flags": float(fl), "model": float(exp_total + fl)})
             rows.append(row)
     return pd.DataFrame(rows)

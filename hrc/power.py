@@ -49,7 +49,7 @@ def agreement_rates(study_df: pd.DataFrame, model: ResponseModel, n_draws: int =
     from .stats import _pair, decisions_numpy
 
     paper = load_paper() if paper is None else paper
-    _check_model(model)
+    model = _check_model(model)
     seed = _checks.seed(seed, "seed")
     n_draws = _checks.integer(n_draws, "n_draws", 1)       # not a bool; bounded (a draw is ~1 ms per instrument)
     if n_draws > MAX_DRAWS:
@@ -239,12 +239,12 @@ def power_curve(study_df: pd.DataFrame | None, ns=range(8, 41, 4), n_rep: int = 
     from .stats import MEASURES
 
     measures = MEASURES if measures is None else measures
-    model = load_model() if model is None else model
+    model = _check_model(load_model() if model is None else model)
     if not isinstance(resimulate, bool):
         raise ValueError(f"resimulate = {resimulate!r} is invalid: must be True or False")
     if resimulate:                                      # every check before minutes of physics
         ns, n_rep, seed, in_flight, params, trial_fn, executor = _check_resimulate_args(
-            ns, n_rep, seed, in_flight, params, model, trial_fn, measures, executor)
+            ns, n_rep, seed, in_flight, params, trial_fn, measures, executor)
         curve, trials = _resimulated_curve(ns, n_rep, seed, executor, model, measures, trial_fn, params, progress,
                                            in_flight)
         return (curve, trials) if return_trials else curve
@@ -253,7 +253,7 @@ def power_curve(study_df: pd.DataFrame | None, ns=range(8, 41, 4), n_rep: int = 
     return _bootstrap_curve(study_df, ns, n_rep, seed, executor, model, measures)
 
 
-def _check_resimulate_args(ns, n_rep, seed, in_flight, params, model, trial_fn, measures, executor) -> tuple:
+def _check_resimulate_args(ns, n_rep, seed, in_flight, params, trial_fn, measures, executor) -> tuple:
     """``power_curve(resimulate=True)``'s arguments checked (a dask ``Client`` becomes its executor)."""
     ns = [_checks.integer(n, "each of ns", 2) for n in ns]
     if not ns or len(set(ns)) != len(ns):
@@ -262,7 +262,6 @@ def _check_resimulate_args(ns, n_rep, seed, in_flight, params, model, trial_fn, 
     seed = _checks.seed(seed, "seed")
     in_flight = _checks.integer(in_flight, "in_flight", 1)
     params = _checks.params(params, "params")
-    _check_model(model)
     if trial_fn is not None and not callable(trial_fn):
         raise ValueError(f"trial_fn = {trial_fn!r} is invalid: must be a function like hrc.trial.run_trial")
     if not (isinstance(measures, dict) and measures and all(isinstance(c, str) for c in measures.values())):

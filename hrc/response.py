@@ -11,15 +11,17 @@ the whole table, so what a controller does moves the condition means) and the "w
 ``load_model`` / ``save_model`` read and write them; ``answer_questionnaires`` and ``rescore`` draw
 the answers.
 
-A model is a JSON-shaped dict, typed as :class:`ResponseModel` (and :class:`InstrumentSpec` per
-instrument): the shipped asset, chapter 10 and older code read it by key, and ``_check_model``
-refuses anything that is not a whole model at every public boundary.
+A model is a frozen :class:`ResponseModel` (one :class:`InstrumentSpec` per instrument); it also
+reads by key like the JSON it is stored as (``model["instruments"]``), and a dict of that JSON is
+accepted wherever a model is, checked by ``ResponseModel.from_dict`` (``_check_model``).
 """
 from __future__ import annotations
 
+import dataclasses
 import json
+from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
-from typing import TypedDict
 
 import numpy as np
 import pandas as pd
@@ -35,33 +37,86 @@ REFIT_COMMAND = ("python -m hrc calibrate --save-study assets/study_default.csv 
 """The command that refits the shipped model and rewrites the shipped study tables."""
 
 
-class InstrumentSpec(TypedDict, total=False):
-    """One instrument of a response model (the keys of ``model["instruments"][name]``)."""
+class _ReadsLikeJSON(Mapping):
+    """Read access by key, as the JSON the model is stored as (``model["instruments"]["trust"]["beta"]``):
+    the keys are the fields that are set (not None), in the asset's order."""
+
+    def __getitem__(self, key: str):
+        if key in self._keys():
+            return getattr(self, key)
+        raise KeyError(key)
+
+    def __iter__(self):
+        return iter(self._keys())
+
+    def __len__(self) -> int:
+        return len(self._keys())
+
+    def _keys(self) -> list[str]:
+        return [f.name for f in dataclasses.fields(self) if getattr(self, f.name) is not None]
+
+
+@dataclass(frozen=True, eq=False)
+class InstrumentSpec(_ReadsLikeJSON):
+    """One instrument of a response model: eta = X beta + gamma z + u + v g + tau e (``hrc.calibration``)."""
 
     gamma: float                             # weight of the experience index (chosen: from SHARE_EXPERIENCE)
-    z_sd: float | dict[str, float] | None    # sd of the raw index: pooled one number, within one per condition
+    z_sd: float | dict | None                # sd of the raw index: pooled one number, within one per condition
     sigma_u: float                           # sd of the participant effect
     sigma_v: float                           # sd of the participant slope on SLOPE_FLAG
-    tau: dict[str, float]                    # residual sd per condition
-    fit: dict                                # moments the fit reached (ms_error, epsilon, var)
-    beta: dict[str, float]                   # intercept and one coefficient per flag
-    mean_fit: dict                           # pooled only: the paper's and the model's condition means
+    tau: dict                                # residual sd per condition
+    fit: dict | None = None                  # moments the fit reached (ms_error, epsilon, var)
+    beta: dict | None = None                 # intercept and one coefficient per flag
+    mean_fit: dict | None = None             # pooled only: the paper's and the model's condition means
+
+    REQUIRED = ("beta", "gamma", "sigma_u", "sigma_v", "tau", "z_sd")
+    """What every instrument holds (``z_sd`` possibly None)."""
 
 
-class ResponseModel(TypedDict, total=False):
-    """A response model as ``calibrate`` / ``calibrate_within`` return it and the asset stores it."""
+@dataclass(frozen=True, eq=False)
+class ResponseModel(_ReadsLikeJSON):
+    """A response model as ``calibrate`` / ``calibrate_within`` return it and the asset stores it
+    (``to_dict`` writes the asset's JSON, key for key and in its order; ``from_dict`` checks it)."""
 
-    kind: str                                # "pooled" (shipped) or "within"
-    command: str                             # REFIT_COMMAND
-    share_experience: float
-    slope_flag: str
-    flags: list[str]
-    scaling: dict                            # pooled: feature -> (mean, sd); within: condition -> that
-    experience_weights: dict
-    item_noise: dict
-    tlx_offsets: list[float]
-    instruments: dict[str, InstrumentSpec]
-    fitted_on: dict                          # n_participants and seed of the fitted study (hrc calibrate)
+    kind: str = "within"                     # "pooled" (shipped) or "within"
+    command: str | None = None               # REFIT_COMMAND
+    share_experience: float | None = None
+    slope_flag: str | None = None
+    flags: list | None = None                # None: all of FLAGS
+    scaling: dict = dataclasses.field(default_factory=dict)   # pooled: feature -> (mean, sd); within: per condition
+    experience_weights: dict | None = None
+    item_noise: dict | None = None
+    tlx_offsets: list | None = None
+    instruments: dict = dataclasses.field(default_factory=dict)   # name -> InstrumentSpec
+    fitted_on: dict | None = None            # n_participants and seed of the fitted study (hrc calibrate)
+
+    def to_dict(self) -> dict:
+        """The model as JSON-ready nested dicts (what ``save_model`` writes)."""
+        out = dict(self)
+        out["instruments"] = {name: dict(spec) for name, spec in self.instruments.items()}
+        return out
+
+    @classmethod
+    def from_dict(cls, d, name: str = "model") -> ResponseModel:
+        """A whole model from its JSON dict, refused with a message naming ``name`` when it is not one."""
+        what = (f"must be a response model (hrc.response.load_model() or hrc.calibration.calibrate(...)) with "
+                f"'scaling' and 'instruments' for {', '.join(QUESTIONNAIRES)}")
+        if not (isinstance(d, Mapping) and isinstance(d.get("scaling"), Mapping)
+                and isinstance(d.get("instruments"), Mapping) and set(QUESTIONNAIRES) <= set(d["instruments"])):
+            raise ValueError(f"{name} is invalid: {what}")
+        unknown = sorted(set(d) - {f.name for f in dataclasses.fields(cls)})
+        if unknown:
+            raise ValueError(f"{name} is invalid: unknown key(s) {', '.join(map(repr, unknown))}; {what}")
+        specs = {}
+        for ins, spec in d["instruments"].items():
+            missing = [k for k in InstrumentSpec.REQUIRED if not isinstance(spec, Mapping) or k not in spec]
+            if missing:
+                raise ValueError(f"{name} is invalid: instrument {ins!r} lacks {', '.join(missing)}; {what}")
+            extra = sorted(set(spec) - {f.name for f in dataclasses.fields(InstrumentSpec)})
+            if extra:
+                raise ValueError(f"{name} is invalid: instrument {ins!r} has unknown key(s) {', '.join(extra)}")
+            specs[ins] = spec if isinstance(spec, InstrumentSpec) else InstrumentSpec(**spec)
+        return cls(**{**d, "instruments": specs})
 
 
 FLAG_CONDITIONS = {"autonomy": conditions.where(lambda c: c.autonomous),
@@ -154,21 +209,21 @@ def _design(feat: pd.DataFrame) -> np.ndarray:
 def _answer_scores(name: str, model: ResponseModel, feat: pd.DataFrame, part, cond,
                    rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     """Item answers and scores of one instrument for every row (participant effects drawn per participant)."""
-    ins, spec = QUESTIONNAIRES[name], model["instruments"][name]
+    ins, spec = QUESTIONNAIRES[name], model.instruments[name]
     cond = np.asarray(cond).astype(str)
-    flags = tuple(model.get("flags", FLAGS))
-    b = spec["beta"]
+    flags = tuple(FLAGS if model.flags is None else model.flags)
+    b = spec.beta
     X = np.column_stack([np.ones(len(feat))] + [feat[f].to_numpy(float) for f in flags])
     beta = np.array([b["intercept"]] + [b[f] for f in flags])
-    if model.get("kind", "within") == "pooled":
-        z = _pooled_raw(feat, name, model["scaling"]) / spec["z_sd"] if spec.get("z_sd") else np.zeros(len(feat))
+    if model.kind == "pooled":
+        z = _pooled_raw(feat, name, model.scaling) / spec.z_sd if spec.z_sd else np.zeros(len(feat))
     else:
-        z = experience_index(feat, name, cond, model["scaling"], spec.get("z_sd"))
+        z = experience_index(feat, name, cond, model.scaling, spec.z_sd)
     uniq, inv = np.unique(np.asarray(part).astype(str), return_inverse=True)
-    u = rng.normal(0.0, spec["sigma_u"], len(uniq))[inv]
-    v = rng.normal(0.0, spec["sigma_v"], len(uniq))[inv] * feat[SLOPE_FLAG].to_numpy(float)
-    tau = np.array([spec["tau"][c] for c in cond])
-    eta = X @ beta + spec["gamma"] * z + u + v + tau * rng.normal(0.0, 1.0, len(feat))
+    u = rng.normal(0.0, spec.sigma_u, len(uniq))[inv]
+    v = rng.normal(0.0, spec.sigma_v, len(uniq))[inv] * feat[SLOPE_FLAG].to_numpy(float)
+    tau = np.array([spec.tau[c] for c in cond])
+    eta = X @ beta + spec.gamma * z + u + v + tau * rng.normal(0.0, 1.0, len(feat))
     offs = np.array(TLX_OFFSETS) if name == "workload" else np.zeros(ins.n_items)
     raw = eta[:, None] + offs[None, :] + rng.normal(0.0, ITEM_NOISE[name], (len(feat), ins.n_items))
     if ins.reverse:                       # a distrust item is answered mirrored, then reverse-scored back
@@ -200,22 +255,10 @@ def _pooled_raw(feat: pd.DataFrame, name: str, scaling: dict) -> np.ndarray:
     return z
 
 
-_MODEL_SPEC_KEYS = ("beta", "gamma", "sigma_u", "sigma_v", "tau")
-"""What every instrument of a response model holds (``z_sd`` too, possibly None)."""
-
-
-def _check_model(model, name: str = "model") -> None:
-    """Refuse what is not a whole response model (``load_model()`` or ``calibrate(...)``)."""
-    what = (f"must be a response model (hrc.response.load_model() or hrc.calibration.calibrate(...)) with 'scaling' and "
-            f"'instruments' for {', '.join(QUESTIONNAIRES)}")
-    if not (isinstance(model, dict) and isinstance(model.get("scaling"), dict)
-            and isinstance(model.get("instruments"), dict) and set(QUESTIONNAIRES) <= set(model["instruments"])):
-        raise ValueError(f"{name} is invalid: {what}")
-    for ins in QUESTIONNAIRES:
-        spec = model["instruments"][ins]
-        missing = [k for k in (*_MODEL_SPEC_KEYS, "z_sd") if not isinstance(spec, dict) or k not in spec]
-        if missing:
-            raise ValueError(f"{name} is invalid: instrument {ins!r} lacks {', '.join(missing)}; {what}")
+def _check_model(model, name: str = "model") -> ResponseModel:
+    """``model`` as a :class:`ResponseModel` (a dict of its JSON is converted), refused when it is not
+    a whole model (``load_model()`` or ``calibrate(...)``)."""
+    return model if isinstance(model, ResponseModel) else ResponseModel.from_dict(model, name)
 
 
 def load_model(path: str | Path | None = None) -> ResponseModel:
@@ -224,13 +267,13 @@ def load_model(path: str | Path | None = None) -> ResponseModel:
     if not path.exists():
         raise ValueError(f"no response model at {path}: run `{REFIT_COMMAND}` first")
     with open(path) as fh:
-        return json.load(fh)
+        return ResponseModel.from_dict(json.load(fh), f"the response model at {path}")
 
 
 def save_model(model: ResponseModel, path: str | Path | None = None) -> Path:
     path = MODEL_PATH if path is None else Path(path)
     with open(path, "w") as fh:
-        json.dump(model, fh, indent=2)
+        json.dump(_check_model(model).to_dict(), fh, indent=2)
         fh.write("\n")
     return path
 
@@ -242,6 +285,7 @@ def answer_questionnaires(study_df: pd.DataFrame, model: ResponseModel, seed) ->
     aligned with ``study_df``; ``items`` is long (row, instrument, item, answer). Deterministic
     for ``seed`` (an int or a SeedSequence).
     """
+    model = _check_model(model)
     feat = features(study_df)
     part = study_df["participant"].to_numpy()
     cond = study_df["condition"].astype(str).to_numpy()
@@ -259,7 +303,7 @@ def answer_questionnaires(study_df: pd.DataFrame, model: ResponseModel, seed) ->
 
 def rescore(study_df: pd.DataFrame, model: ResponseModel, seed: int = 0) -> pd.DataFrame:
     """The same trials with questionnaire answers redrawn from ``model`` (e.g. a fresh calibration)."""
-    _check_model(model)
+    model = _check_model(model)
     seed = _checks.seed(seed, "seed")
     scores, _ = answer_questionnaires(study_df, model, np.random.SeedSequence([int(seed), 0xA115]))
     out = study_df.copy()
@@ -270,7 +314,7 @@ def rescore(study_df: pd.DataFrame, model: ResponseModel, seed: int = 0) -> pd.D
 
 def _identity_model() -> ResponseModel:
     """A neutral model used only to run the physics before the first calibration (``hrc calibrate``)."""
-    inst = {name: {"beta": {"intercept": (q.lo + q.hi) / 2, **dict.fromkeys(FLAGS, 0.0)}, "gamma": 0.0,
-                   "sigma_u": 0.0, "sigma_v": 0.0, "tau": dict.fromkeys(CONDITIONS, 0.0), "z_sd": None}
+    inst = {name: InstrumentSpec(beta={"intercept": (q.lo + q.hi) / 2, **dict.fromkeys(FLAGS, 0.0)}, gamma=0.0,
+                                 sigma_u=0.0, sigma_v=0.0, tau=dict.fromkeys(CONDITIONS, 0.0), z_sd=None)
             for name, q in QUESTIONNAIRES.items()}
-    return {"scaling": {}, "instruments": inst}
+    return ResponseModel(scaling={}, instruments=inst)

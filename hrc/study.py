@@ -144,8 +144,7 @@ def _check_study_args(n_participants, seed, executor, workers, params, trial_fn,
     trial_fn = _default_trial_fn() if trial_fn is None else trial_fn
     if not callable(trial_fn):
         raise ValueError(f"trial_fn = {trial_fn!r} is invalid: must be a function like hrc.trial.run_trial")
-    model = load_model() if model is None else model
-    _check_model(model)
+    model = _check_model(load_model() if model is None else model)
     if order not in ORDERS:
         raise ValueError(f"order = {order!r} is invalid: must be one of {', '.join(ORDERS)}")
     return int(n_participants), int(seed), workers, params, trial_fn, model

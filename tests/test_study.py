@@ -1,5 +1,7 @@
 """hrc.study: Williams square, questionnaire scoring, calibration, determinism across executors, bad input."""
 import concurrent.futures as cf
+import dataclasses
+import json
 import math
 import multiprocessing as mp
 from dataclasses import dataclass
@@ -424,3 +426,29 @@ def test_scoreboard_groups():
     assert stats.decision_group("trust", "omnibus significant") == "calibrated"
     assert stats.decision_group("trust", "Bonferroni C1-C2 significant") == "emergent"
     assert stats.decision_group("velocity", "omnibus significant") == "emergent"
+
+
+def test_response_model_is_a_frozen_record_of_its_asset(tmp_path):
+    """The shipped model loads as a frozen ResponseModel that writes its asset back byte for byte, reads
+    by key like its JSON, and answers exactly as the plain JSON dict does; what is not a model is refused."""
+    m = response.load_model()
+    raw = json.loads(response.MODEL_PATH.read_text())
+    assert isinstance(m, response.ResponseModel) and isinstance(m.instruments["trust"], response.InstrumentSpec)
+    assert m.to_dict() == raw and list(m) == list(raw)
+    assert list(m.instruments["trust"]) == list(raw["instruments"]["trust"])
+    assert m["instruments"]["trust"]["beta"] == raw["instruments"]["trust"]["beta"] == m.instruments["trust"].beta
+    response.save_model(m, tmp_path / "m.json")
+    assert (tmp_path / "m.json").read_bytes() == response.MODEL_PATH.read_bytes()
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        m.kind = "within"
+    df = study.load_default_study()
+    a, items_a = response.answer_questionnaires(df, m, 3)
+    b, items_b = response.answer_questionnaires(df, raw, 3)
+    pd.testing.assert_frame_equal(a, b, check_exact=True)
+    pd.testing.assert_frame_equal(items_a, items_b, check_exact=True)
+    broken = {**raw, "instruments": {k: {**v, "gamma": 1.0} for k, v in raw["instruments"].items()}}
+    del broken["instruments"]["trust"]["tau"]
+    for bad, msg in (({**raw, "colour": "red"}, "unknown key.*'colour'"), (broken, "'trust' lacks tau"),
+                     ([1, 2], "must be a response model"), ({**raw, "instruments": {}}, "must be a response model")):
+        with pytest.raises(ValueError, match=f"model is invalid: .*{msg}"):
+            response.rescore(df, bad)
