@@ -143,7 +143,8 @@ def mujoco_urdf() -> bytes:
 # ----------------------------------------------------------------------------- visuals
 
 def rpy_matrix(r: float, p: float, y: float) -> np.ndarray:
-    """URDF roll-pitch-yaw as a rotation matrix: ``Rz(y) @ Ry(p) @ Rx(r)``."""
+    """URDF roll-pitch-yaw (rad) as a rotation matrix: ``Rz(y) @ Ry(p) @ Rx(r)``."""
+    r, p, y = (_checks.number(v, n, "must be a finite angle (rad)") for v, n in ((r, "r"), (p, "p"), (y, "y")))
     cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
     Rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
     Ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
@@ -177,6 +178,15 @@ class Visual:
     size: tuple
     filename: Path | None
     rgba: tuple
+
+    def __post_init__(self):
+        _checks.choice(self.kind, "Visual.kind", VISUAL_KINDS)
+        if np.shape(self.origin) != (4, 4):
+            raise ValueError(f"Visual.origin has shape {np.shape(self.origin)}: expected a 4x4 transform")
+
+
+VISUAL_KINDS = ("mesh", "box", "cylinder", "sphere")
+"""The URDF geometry kinds the scene draws."""
 
 
 def _rgba(text: str) -> tuple:

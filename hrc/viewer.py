@@ -21,11 +21,16 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
+
 from . import _checks
 
 
 def hex_color(rgb) -> int:
     """A meshcat (three.js) colour integer ``0xRRGGBB`` from RGB(A) floats in [0, 1] (clipped)."""
+    if np.ndim(rgb) != 1 or len(rgb) not in (3, 4):
+        raise ValueError(f"rgb = {rgb!r} is invalid: must be 3 or 4 numbers in [0, 1] (red, green, blue[, alpha])")
+    _checks.vector(rgb, len(rgb), "rgb", "3 or 4 finite numbers in [0, 1]")
     r, g, b = (int(round(255 * min(max(float(c), 0.0), 1.0))) for c in rgb[:3])
     return (r << 16) + (g << 8) + b
 

@@ -218,3 +218,14 @@ def test_random_q_refuses_a_bad_rng_or_margin():
         baxter.random_q(np.random.default_rng(0), margin=narrowest / 2)   # no room left to draw from
     with pytest.raises(ValueError, match="margin"):
         baxter.random_q(np.random.default_rng(0), margin=-0.1)
+
+
+def test_visual_and_rpy_refuse_bad_input():
+    with pytest.raises(ValueError, match="kind"):
+        baxter.Visual("l", 0, np.eye(4), "blob", (), None, (1, 1, 1, 1))
+    with pytest.raises(ValueError, match="origin"):
+        baxter.Visual("l", 0, np.eye(3), "box", (1, 1, 1), None, (1, 1, 1, 1))
+    with pytest.raises(ValueError, match=r"\br\b"):
+        baxter.rpy_matrix("0.1", 0, 0)
+    with pytest.raises(ValueError, match=r"\by\b"):
+        baxter.rpy_matrix(0, 0, np.nan)

@@ -243,3 +243,9 @@ def test_meshes_refuse_bad_input(tmp_path):
         meshes.cluster_decimate(np.zeros((3, 3)), np.array([[0, 1, 2]]), 0.0)
     with pytest.raises(ValueError, match="decimate"):
         meshes.mesh_parts(str(tmp_path / "missing.dae"), -1.0)
+
+
+def test_hex_color_refuses_bad_colours():
+    for bad in ("red", (1, 0), (1, 0, np.nan)):
+        with pytest.raises(ValueError, match="rgb"):
+            viewer.hex_color(bad)
