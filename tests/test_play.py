@@ -405,3 +405,58 @@ def test_c4_protective_stop_and_worried_face_in_the_browser(chromium, tmp_path):
     assert log.loc[first, "stop"] and log.loc[first, "distance"] <= DEFAULT.emotion.L_S + 0.02
     assert errors == []
     page.close()
+
+
+@needs_browser
+def test_c1_mouse_wheel_is_the_wrist_wheel(chromium, tmp_path):
+    """C1: each wheel notch is one click of Baxter's wrist wheel (0.1 of v, from 0.7, at most 1), and
+    the loop's v follows at its next decision; then the page is left without a row."""
+    s = Session(tmp_path, "C1", scale=1.0)
+    try:
+        page, errors = _open(chromium, s)
+        init = page.evaluate("hrcPlay.init()")
+        assert not init["autonomous"] and init["wheel"] == pytest.approx(DEFAULT.human.wheel_start_mean)
+        page.click("#start")
+        _move(page, *init["ws"])
+        for _ in range(4):                      # four notches up: 0.7 -> 1.0, the last one at the limit
+            page.mouse.wheel(0, -100)
+        page.wait_for_function("hrcPlay.state() && hrcPlay.state().v_cmd === 1", timeout=60000)
+        for _ in range(2):                      # two down: 0.8
+            page.mouse.wheel(0, 100)
+        page.wait_for_function("hrcPlay.state() && Math.abs(hrcPlay.state().v_cmd - 0.8) < 1e-9", timeout=60000)
+        assert page.evaluate("hrcPlay.state().wheel") == pytest.approx(0.8)
+        assert errors == []
+        page.close()
+    finally:
+        s.close()
+    assert s.rc == [1] and not (s.out / "tester_C1.csv").exists()
+
+
+def test_ctrl_c_stops_cleanly(tmp_path):
+    """SIGINT to a waiting ``hrc play``: exit code 130, one line on stderr, no row, the port freed."""
+    import os
+    import signal
+    import socket
+    import subprocess
+    import sys
+
+    port = _free_port()
+    code = ("import argparse, sys; from hrc import play; ap = argparse.ArgumentParser(); "
+            "play.add_parser(ap.add_subparsers()); a = ap.parse_args(sys.argv[1:]); sys.exit(a.func(a))")
+    (tmp_path / "params.json").write_text(json.dumps(PARAMS))
+    proc = subprocess.Popen([sys.executable, "-c", code, "play", "--condition", "C3", "--out", str(tmp_path / "out"),
+                             "--params", str(tmp_path / "params.json"), "--port", str(port)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=Path(__file__).parents[1])
+    try:
+        line = proc.stdout.readline()            # the URL: it is listening
+        assert f"http://127.0.0.1:{port}/" in line, line + proc.stderr.read()
+        os.kill(proc.pid, signal.SIGINT)
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130
+    assert err.strip().splitlines() == ["stopped (Ctrl-C): no row written"]
+    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").glob("*.csv"))
+    with socket.socket() as sock:                 # the port is free again
+        sock.bind(("127.0.0.1", port))
