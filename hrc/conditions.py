@@ -47,8 +47,18 @@ class Condition:
     faces: bool                 # the robot's face is shown and the worker reacts to it
 
     def __post_init__(self) -> None:
+        for field in ("name", "label"):
+            v = getattr(self, field)
+            if not (isinstance(v, str) and v.strip()):
+                raise ValueError(f"Condition.{field} = {v!r} is invalid: must be a non-empty string")
         if self.speed not in SPEED_SOURCES:
             raise ValueError(f"Condition.speed = {self.speed!r} is invalid: must be one of {', '.join(SPEED_SOURCES)}")
+        for field in ("trust_paths", "faces"):
+            if not isinstance(getattr(self, field), bool):
+                raise ValueError(f"Condition.{field} = {getattr(self, field)!r} is invalid: must be True or False")
+        if not (isinstance(self.screen, tuple) and set(self.screen) <= set(SCREEN_TRUST)):
+            raise ValueError(f"Condition.screen = {self.screen!r} is invalid: must be a tuple of quantities among "
+                             f"{', '.join(SCREEN_TRUST)}")
 
     @property
     def autonomous(self) -> bool:
@@ -99,4 +109,6 @@ def index(condition) -> int:
 def where(rule: Callable[[Condition], bool]) -> tuple[str, ...]:
     """Names of the conditions for which ``rule(condition)`` holds, in order, e.g.
     ``where(lambda c: c.faces) == ("C4",)``."""
+    if not callable(rule):
+        raise ValueError(f"rule = {rule!r} is invalid: must be a function of a Condition, e.g. lambda c: c.faces")
     return tuple(c.name for c in ALL if rule(c))

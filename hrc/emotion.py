@@ -32,6 +32,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import _checks
+
 EXPRESSIONS = ("happy", "worried", "bored")
 """The three faces of Fig. 7, in the figure's order."""
 
@@ -41,7 +43,10 @@ def _is_unknown(v) -> bool:
 
 
 def _point(v, name: str) -> np.ndarray:
-    arr = np.asarray(v, dtype=float)
+    raw = np.asarray(v)
+    if raw.dtype.kind not in "iuf":
+        raise ValueError(f"{name} = {v!r:.80} is invalid: must be a 3-vector (x, y, z) of real numbers in metres")
+    arr = np.asarray(raw, dtype=float)
     if arr.shape != (3,):
         raise ValueError(f"{name} has shape {arr.shape}: expected a 3-vector (x, y, z) in metres")
     return arr
@@ -67,17 +72,14 @@ def safety_index(x, p_h) -> float:
 
 def efficiency_index(S_R: float, S_H: float) -> float:
     """Efficiency index ``I_E = S_R - S_H`` (Section IV-D): the robot's lead in progress."""
-    for name, v in (("S_R", S_R), ("S_H", S_H)):
-        if v is None or not math.isfinite(float(v)):
-            raise ValueError(f"{name} = {v!r} is invalid: progress must be a finite number")
-    return float(S_R) - float(S_H)
+    S_R = _checks.number(S_R, "S_R", "progress must be a finite number")
+    S_H = _checks.number(S_H, "S_H", "progress must be a finite number")
+    return S_R - S_H
 
 
 def _check_thresholds(L_S: float, L_E: float) -> None:
-    if L_S is None or not math.isfinite(float(L_S)) or float(L_S) <= 0:
-        raise ValueError(f"L_S = {L_S!r} is invalid: the safety threshold must be a finite distance > 0")
-    if L_E is None or not math.isfinite(float(L_E)):
-        raise ValueError(f"L_E = {L_E!r} is invalid: the efficiency threshold must be finite")
+    _checks.number(L_S, "L_S", "the safety threshold must be a finite distance > 0", lambda x: x > 0)
+    _checks.number(L_E, "L_E", "the efficiency threshold must be finite")
 
 
 def is_safe(I_S, L_S: float) -> bool:
@@ -88,9 +90,8 @@ def is_safe(I_S, L_S: float) -> bool:
     _check_thresholds(L_S, 0.0)
     if _is_unknown(I_S):
         return False
-    if float(I_S) < 0:
-        raise ValueError(f"I_S = {I_S!r} is invalid: a distance must be >= 0")
-    return float(I_S) > float(L_S)
+    d = _checks.number(I_S, "I_S", "a distance must be >= 0 (None or NaN when the hand is lost)", lambda x: x >= 0)
+    return d > float(L_S)
 
 
 def robot_stops(I_S, L_S: float) -> bool:
@@ -110,7 +111,8 @@ def expression(I_S, I_E, L_S: float, L_E: float = 0.5) -> str:
         return "worried"
     if _is_unknown(I_E):
         return "happy"
-    return "bored" if float(I_E) > float(L_E) else "happy"
+    return "bored" if _checks.number(I_E, "I_E", "must be a real number (None or NaN when unknown)") > float(L_E) \
+        else "happy"
 
 
 def expressions(I_S, I_E, L_S: float, L_E: float = 0.5) -> np.ndarray:
@@ -136,11 +138,19 @@ class EmotionState:
     switches: int = 0
     stops: int = 0
 
+    def __post_init__(self) -> None:
+        _check_thresholds(self.L_S, self.L_E)
+        _checks.choice(self.face, "EmotionState.face", EXPRESSIONS)
+        if not isinstance(self.stopped, (bool, np.bool_)):
+            raise ValueError(f"EmotionState.stopped = {self.stopped!r} is invalid: must be True or False")
+        _checks.integer(self.switches, "EmotionState.switches", 0)
+        _checks.integer(self.stops, "EmotionState.stops", 0)
+
     @classmethod
     def from_params(cls, params=None) -> EmotionState:
         from .params import DEFAULT
 
-        p = (params or DEFAULT).emotion
+        p = (DEFAULT if params is None else _checks.params(params)).emotion
         return cls(L_S=p.L_S, L_E=p.L_E)
 
     def update(self, x, p_h, S_R: float, S_H: float) -> dict:

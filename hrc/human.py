@@ -70,6 +70,9 @@ class Participant:
             bad("wheel_start", "must lie in (0, 1]")
         if self.a >= 1:
             bad("a", "must be < 1 (stable trust dynamics, eq. 20)")
+        if self.a + self.b + self.c > 1 + 1e-9:
+            raise ValueError(f"Participant.a + b + c = {self.a + self.b + self.c!r} is invalid: must be <= 1 so that "
+                             "eq. (20) keeps trust in [0, 1]")
         if _checks._real(self.learning_rate) is None or not 0.5 <= self.learning_rate <= 1.0:
             bad("learning_rate", "must lie in [0.5, 1] (1 = no practice effect)")
         if self.wheel_style not in WHEEL_STYLES:
@@ -165,7 +168,7 @@ def population_member(index: int, n: int, seed: int, params: Params = DEFAULT) -
 
 def experts(params: Params = DEFAULT) -> tuple[Participant, Participant]:
     """The two expert workers whose runs define v_ref(S) (Section IV-C): fast, steady, attentive."""
-    hp, tp = params.human, params.trust
+    hp, tp = _checks.params(params).human, params.trust
     common = dict(speed_cv=0.03, attention=0.95, intrusion_rate=0.0, wheel_style="careful",
                   wheel_start=1.0, a=tp.a, b=tp.b, c=tp.c, trust_noise=0.02)
     e1 = Participant(index=-1, peak_speed=hp.peak_speed_mean + hp.peak_speed_sd,
@@ -177,7 +180,7 @@ def experts(params: Params = DEFAULT) -> tuple[Participant, Participant]:
 
 def mean_participant(params: Params = DEFAULT) -> Participant:
     """A worker with the population's mean traits (the pilot of :func:`pilot_hand_samples`)."""
-    hp, tp = params.human, params.trust
+    hp, tp = _checks.params(params).human, params.trust
     return Participant(index=0, peak_speed=hp.peak_speed_mean, speed_cv=hp.speed_cv_mean,
                        assembly_time=hp.assembly_time_mean, reach_dev=hp.reach_dev_mean,
                        attention=hp.attention_alpha / (hp.attention_alpha + hp.attention_beta),
@@ -189,12 +192,22 @@ def mean_participant(params: Params = DEFAULT) -> Participant:
 # --------------------------------------------------------------------------- hand motion
 @dataclass(frozen=True)
 class HumanContext:
-    """What the hand can see at one tick: time, parts the robot has placed so far, gripper, face."""
+    """What the hand can see at one tick: time, parts the robot has placed so far, gripper, face
+    (one of ``hrc.emotion.EXPRESSIONS``, or ``"none"`` in the conditions that show no face)."""
 
     t: float
     parts_delivered: int
     robot_ee: np.ndarray | None = None
     emotion: str = "happy"
+
+    def __post_init__(self) -> None:
+        from .emotion import EXPRESSIONS
+
+        _checks.number(self.t, "HumanContext.t", "must be a finite time (s)")
+        _checks.integer(self.parts_delivered, "HumanContext.parts_delivered", 0)
+        if self.robot_ee is not None:
+            _checks.vector(self.robot_ee, 3, "HumanContext.robot_ee", "a 3-D point (m) or None")
+        _checks.choice(self.emotion, "HumanContext.emotion", (*EXPRESSIONS, "none"))   # "none": no face shown
 
 
 @runtime_checkable
@@ -233,7 +246,10 @@ class WheelHand(HandModel, Protocol):
 
 
 def min_jerk(tau):
-    """Minimum-jerk time profile m(τ) = 10τ³ − 15τ⁴ + 6τ⁵ on τ ∈ [0, 1] (Flash & Hogan 1985)."""
+    """Minimum-jerk time profile m(τ) = 10τ³ − 15τ⁴ + 6τ⁵ on τ ∈ [0, 1] (Flash & Hogan 1985);
+    ``tau`` outside [0, 1] is clamped, NaN, inf, bools and strings are refused."""
+    if type(tau) is not float or tau != tau or tau in (math.inf, -math.inf):
+        tau = _checks.number(tau, "tau", "must be a finite number (clamped to [0, 1])")
     tau = min(max(tau, 0.0), 1.0)
     return tau * tau * tau * (10.0 + tau * (-15.0 + 6.0 * tau))
 
@@ -404,17 +420,26 @@ class Human:
     # -- one tick ------------------------------------------------------------------------
     def step(self, dt: float, ctx: HumanContext) -> np.ndarray:
         """Advance the hand by ``dt`` seconds given ``ctx``; returns p_h (3,) in the base frame."""
-        if not (dt > 0 and math.isfinite(dt)):
-            raise ValueError(f"dt = {dt!r} is invalid: must be a finite number > 0")
+        dt = _checks.positive(dt, "dt", "s")
+        if not isinstance(ctx, HumanContext):
+            raise ValueError(f"ctx = {ctx!r:.80} is invalid: must be an hrc.human.HumanContext")
         self.t += dt
         if self._busy > 0.0 and self._intrusion is None and not self._offset.any():
             self._busy = max(0.0, self._busy - dt)   # attention on the wheel: the hand holds still
             return self.position.copy()
-        hp = self.hp
         ee = ctx.robot_ee
         ee = self._place_target if ee is None else np.asarray(ee, dtype=float)
+        if self._react(dt, ctx, ee):                 # pulled back from the gripper (C4): no screwing
+            return self.position.copy()
+        if self._intrusion_goes_on(dt) or self._intrusion_starts(dt, ee):
+            return self.position.copy()
+        self._advance_task(dt, ctx)
+        return self.position.copy()
 
-        # C4 reaction: withdraw from the gripper after a reaction time, hold, then come back.
+    def _react(self, dt: float, ctx: HumanContext, ee: np.ndarray) -> bool:
+        """The C4 reaction: withdraw from the gripper after a reaction time, hold, then come back.
+        True when the hand must hold still this tick (assembling while pulled back)."""
+        hp = self.hp
         worried = ctx.emotion == "worried"
         delay = hp.reaction_time / self.participant.attention
         if worried:
@@ -424,51 +449,69 @@ class Human:
                 self._last_worried = self.t           # is not perceived (flicker at the threshold)
         else:
             self._worried_since = None
-        if worried and self.t - self._worried_since >= delay:
-            away = self.position - ee
-            away[2] = 0.0
-            n = float(np.linalg.norm(away))
-            away = away / n if n > 1e-6 else np.array([1.0, 0.0, 0.0])   # toward the worker's side
-            if not self._offset.any():
-                self.n_withdrawals += 1
-            if self._intrusion is not None:  # abandon the intrusion: withdraw from where the hand is,
-                base = self._intrusion[0]     # and come back to the work spot, not to the gripper
-                self._offset = self._offset + (self._nominal - base)
-                self._nominal, self._intrusion = base.copy(), None
-            if float(np.linalg.norm(self.position - ee)) < hp.withdraw_dist:  # pull back to withdraw_dist
-                self._offset = self._offset + away * (hp.withdraw_speed * dt)
+        perceived = worried and self.t - self._worried_since >= delay
+        if perceived:
+            self._withdraw(dt, ee)
         elif self._offset.any() and self.t - self._last_worried >= hp.withdraw_hold:
             norm = float(np.linalg.norm(self._offset))
             shrink = 0.5 * hp.withdraw_speed * dt
             self._offset = np.zeros(3) if norm <= shrink else self._offset * (1.0 - shrink / norm)
-        if self._phase == "assemble" and (self._offset.any() or (worried and self.t - self._worried_since >= delay)):
-            return self.position.copy()   # no screwing while the hand is pulled back; reaches go on, offset
+        # no screwing while the hand is pulled back; reaches go on, offset
+        return self._phase == "assemble" and (bool(self._offset.any()) or perceived)
 
-        # An intrusion in progress: out toward the gripper and back, the task clock paused.
-        if self._intrusion is not None:
-            base, D, T, el = self._intrusion
-            el += dt
-            if el >= T:
-                self._intrusion = None
-            else:
-                self._intrusion = (base, D, T, el)
-                self._nominal = base + D * _bump(el / T)
-                return self.position.copy()
+    def _withdraw(self, dt: float, ee: np.ndarray) -> None:
+        """One tick of pulling back from the gripper at ``ee`` (to ``withdraw_dist``)."""
+        hp = self.hp
+        away = self.position - ee
+        away[2] = 0.0
+        n = float(np.linalg.norm(away))
+        away = away / n if n > 1e-6 else np.array([1.0, 0.0, 0.0])   # toward the worker's side
+        if not self._offset.any():
+            self.n_withdrawals += 1
+        if self._intrusion is not None:  # abandon the intrusion: withdraw from where the hand is,
+            base = self._intrusion[0]     # and come back to the work spot, not to the gripper
+            self._offset = self._offset + (self._nominal - base)
+            self._nominal, self._intrusion = base.copy(), None
+        if float(np.linalg.norm(self.position - ee)) < hp.withdraw_dist:  # pull back to withdraw_dist
+            self._offset = self._offset + away * (hp.withdraw_speed * dt)
 
+    def _intrusion_goes_on(self, dt: float) -> bool:
+        """An intrusion in progress: out toward the gripper and back, the task clock paused."""
+        if self._intrusion is None:
+            return False
+        base, D, T, el = self._intrusion
+        el += dt
+        if el >= T:
+            self._intrusion = None
+            return False
+        self._intrusion = (base, D, T, el)
+        self._nominal = base + D * _bump(el / T)
+        return True
+
+    def _intrusion_starts(self, dt: float, ee: np.ndarray) -> bool:
+        """Start an intrusion toward the gripper at the participant's rate (while placing, waiting
+        or assembling); True when one started this tick."""
+        hp = self.hp
+        if self._phase not in ("place", "wait", "assemble") or not self.participant.intrusion_rate > 0:
+            return False
+        if not self.rng.random() < self.participant.intrusion_rate * dt:
+            return False
+        D = ee - self._nominal
+        D *= hp.intrusion_reach
+        n = float(np.linalg.norm(D))
+        if n > hp.intrusion_max:
+            D *= hp.intrusion_max / n
+        if n > 1e-6:
+            T = 2.0 * self._reach_duration(min(n, hp.intrusion_max))
+            self._intrusion = (self._nominal.copy(), D, T, 0.0)
+            self.n_intrusions += 1
+            return True
+        return False
+
+    def _advance_task(self, dt: float, ctx: HumanContext) -> None:
+        """The task clock: the assembly motion's amplitude, the current phase's progress and the
+        move to the next phase."""
         ph = self._phase
-        if ph in ("place", "wait", "assemble") and self.participant.intrusion_rate > 0:
-            if self.rng.random() < self.participant.intrusion_rate * dt:
-                D = ee - self._nominal
-                D *= hp.intrusion_reach
-                n = float(np.linalg.norm(D))
-                if n > hp.intrusion_max:
-                    D *= hp.intrusion_max / n
-                if n > 1e-6:
-                    T = 2.0 * self._reach_duration(min(n, hp.intrusion_max))
-                    self._intrusion = (self._nominal.copy(), D, T, 0.0)
-                    self.n_intrusions += 1
-                    return self.position.copy()
-
         self._clock += dt
         target = (self.hp.assembly_motion if ph == "assemble"
                   else 0.3 * self.hp.assembly_motion if ph in ("place", "wait", "done") else 0.0)
@@ -480,10 +523,8 @@ class Human:
             if self._tau >= self._T:
                 self._nominal = self._nominal_at(self._T)
                 self._finish_phase(ctx)
-                return self.position.copy()
+                return
         self._nominal = self._nominal_at(self._tau)
-        return self.position.copy()
-
 
 def pilot_hand_samples(rng: np.random.Generator, n: int, params: Params = DEFAULT) -> np.ndarray:
     """(n, 3) hand positions of a pilot worker (population-mean traits) doing the task (Fig. 4).
@@ -492,9 +533,11 @@ def pilot_hand_samples(rng: np.random.Generator, n: int, params: Params = DEFAUL
     at the shared workspace (so intrusions point there); ``n`` ticks are drawn uniformly from whole
     runs of ``N_p`` products, repeated until there are enough ticks.
     """
+    from .params import MAX_PILOT
+
     _check_rng(rng)
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-        raise ValueError(f"n = {n!r} is invalid: must be an integer >= 1")
+    if _checks.integer(n, "n", 1) > MAX_PILOT:
+        raise ValueError(f"n = {n!r} is invalid: at most MAX_PILOT = {MAX_PILOT} samples (hrc.params)")
     pilot = mean_participant(params)
     dt = 1.0 / params.mocap.rate
     ctx = HumanContext(0.0, 10 ** 9, np.array(params.cell.shared_ws, dtype=float), "happy")
@@ -522,6 +565,7 @@ def reach_accel_peak(params: Params = DEFAULT, z: float = 2.0) -> float:
     average hand lags the fast ones.
     """
     hp = _hp(params)
+    z = _checks.number(z, "z", "must be a finite number of standard deviations")
     cell = params.cell if isinstance(params, Params) else DEFAULT.cell
     d = float(np.linalg.norm(np.subtract(cell.human_bin, cell.human_ws)))
     v = hp.peak_speed_mean + z * hp.peak_speed_sd
@@ -552,9 +596,7 @@ class Mocap:
 
     def measure(self, p) -> np.ndarray | None:
         """One frame: ``p`` plus noise, or ``None`` when the marker is occluded."""
-        p = np.asarray(p, dtype=float)
-        if p.shape != (3,) or not np.isfinite(p).all():
-            raise ValueError(f"p = {p!r} is invalid: must be a finite 3-vector")
+        p = _checks.vector(p, 3, "p", "a finite 3-vector")
         self.n_frames += 1
         u = self.rng.random()
         if self._dropping:
@@ -593,8 +635,7 @@ class SpeedWheel:
     def update(self, t: float, S_R: float, S_H: float, v: float) -> float:
         """The wheel setting after time ``t`` given the screen's S_R, S_H and the current ``v``."""
         for name, val in (("t", t), ("S_R", S_R), ("S_H", S_H), ("v", v)):
-            if not math.isfinite(val):
-                raise ValueError(f"{name} = {val!r} is invalid: must be finite")
+            _checks.number(val, name)
         hp, style = self.hp, self.participant.wheel_style
         new = v
         if self._next_check is None:          # first touch: the initial setting

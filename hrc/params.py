@@ -176,6 +176,8 @@ class TrustParams:
         _positive(self, "P_H_bar", "P_R_bar", "v_H_bar")
         _nonneg(self, "a", "b", "c")
         _check(self.a < 1.0, "TrustParams.a", "must be < 1 so trust dynamics are stable", self.a)
+        _check(self.a + self.b + self.c <= 1.0 + 1e-9, "TrustParams.a + b + c",
+               "must be <= 1 so that eq. (20) keeps trust in [0, 1]", self.a + self.b + self.c)
         _unit_interval(self, "T0")
 
 
@@ -393,6 +395,10 @@ class CellParams:
                "the worker must stand beyond the far edge of the table", self.worker_x)
 
 
+MAX_PILOT = 200_000
+"""The most pilot hand samples ``PathPlanParams.n_pilot`` may ask for (100 times the default)."""
+
+
 @dataclass(frozen=True)
 class PathPlanParams:
     """Geometry of the candidate paths (Section III-A, Fig. 4), in Baxter's ``base`` frame."""
@@ -411,8 +417,9 @@ class PathPlanParams:
         _positive(self, "hover", "max_detour", "end_tol")
         _nonneg(self, "lift", "max_rise")
         _check(self.safe_length_ratio >= 1.0, "PathPlanParams.safe_length_ratio", "must be >= 1", self.safe_length_ratio)
-        _check(isinstance(self.n_pilot, int) and self.n_pilot >= 10, "PathPlanParams.n_pilot",
-               "must be an integer >= 10", self.n_pilot)
+        _check(isinstance(self.n_pilot, int) and 10 <= self.n_pilot <= MAX_PILOT, "PathPlanParams.n_pilot",
+               f"must be an integer in [10, MAX_PILOT = {MAX_PILOT}] (hand samples are simulated one by one)",
+               self.n_pilot)
 
 
 @dataclass(frozen=True)

@@ -14,18 +14,15 @@ from __future__ import annotations
 
 import math
 
+from . import _checks
 from .params import DEFAULT, Params
 
 
 def path_kind(T_avg: float, params: Params = DEFAULT) -> str:
     """The table's path kind for ``T_avg`` (e.g. ``"safe"`` or ``"efficient"``)."""
-    try:
-        t = float(T_avg)
-    except (TypeError, ValueError):
-        raise ValueError(f"T_avg = {T_avg!r} is invalid: must be a number") from None
-    if not math.isfinite(t):
-        raise ValueError(f"T_avg = {T_avg!r} is invalid: must be finite (not NaN or inf)")
-    rows = params.paths.rows
+    t = _checks.number(T_avg, "T_avg", "must be a finite number (an average of trust values; below the table "
+                       "the first row holds, above it the last)")
+    rows = _checks.params(params).paths.rows
     kind = rows[0][1]
     for low, k in rows:
         if t >= low:
@@ -49,7 +46,7 @@ def table_frame(params: Params = DEFAULT):
     """The lookup table as a DataFrame (T_avg from, T_avg to, forward path, backward path)."""
     import pandas as pd
 
-    rows = params.paths.rows
+    rows = _checks.params(params).paths.rows
     highs = [r[0] for r in rows[1:]] + [math.inf]
     return pd.DataFrame([{"T_avg from": lo if i else -math.inf, "T_avg below": hi,
                           "forward": f"fwd_{k}", "backward": f"bwd_{k}"}

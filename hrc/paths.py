@@ -45,6 +45,101 @@ def _check_pois(pois) -> np.ndarray:
     return arr
 
 
+_N_DENSE = 64
+"""Intervals of the dense arc-length table per POI segment (:func:`_arc_length_table`)."""
+
+
+def _arc_length_table(u_poi: np.ndarray, dbase) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(u_tab, s_tab, speed_tab): a dense table of the arc length s(u) of the chord-parameter spline
+    (derivative ``dbase``) by 8-point Gauss-Legendre on each small u-interval; refuses a cusp."""
+    n_dense = _N_DENSE
+    u_tab = np.concatenate([np.linspace(a, b, n_dense + 1)[:-1] for a, b in zip(u_poi[:-1], u_poi[1:])]
+                           + [u_poi[-1:]])
+    lo, hi = u_tab[:-1], u_tab[1:]
+    mid, half = (lo + hi) / 2, (hi - lo) / 2
+    nodes = mid[:, None] + half[:, None] * _GL_X[None, :]
+    speed = np.linalg.norm(dbase(nodes.ravel()), axis=1).reshape(nodes.shape)
+    speed_tab = np.linalg.norm(dbase(u_tab), axis=1)
+    if min(speed.min(), speed_tab.min()) < 1e-2:
+        raise ValueError("pois is invalid: the spline through them (almost) reverses, a cusp; "
+                         "space the POIs so the path does not double back")
+    s_tab = np.r_[0.0, np.cumsum(half * (speed @ _GL_W))]
+    return u_tab, s_tab, speed_tab
+
+
+def _knots_in_s(base, dbase, u_tab, s_tab, speed_tab, knot_spacing: float) -> np.ndarray:
+    """The knots in s: every POI plus points between, evenly spaced in the measure
+    s / knot_spacing + turning / 0.01 rad (the turning angle per segment from the curvature
+    integral), so sharp bends get denser knots; refuses more than MAX_KNOTS."""
+    n_dense = _N_DENSE
+    s_poi = s_tab[::n_dense]
+    dd = np.linalg.norm(np.cross(dbase(u_tab), base.derivative(2)(u_tab)), axis=1) / speed_tab ** 2
+    theta = np.r_[0.0, np.cumsum(0.5 * (dd[:-1] + dd[1:]) * np.diff(u_tab))]
+    w_tab = s_tab / knot_spacing + theta / 0.01
+    n_knots = sum(max(4.0, math.ceil(d)) for d in np.diff(w_tab[::n_dense]))
+    if n_knots > MAX_KNOTS:
+        raise ValueError(f"knot_spacing = {knot_spacing!r} is invalid: a path of {s_tab[-1]:.3g} m would need "
+                         f"{n_knots:.3g} knots (at most MAX_KNOTS = {MAX_KNOTS}); use knot_spacing >= "
+                         f"{s_tab[-1] / MAX_KNOTS:.2g} m")
+    knots = [s_poi[:1]]
+    for j in range(len(s_poi) - 1):
+        sl = slice(j * n_dense, (j + 1) * n_dense + 1)
+        w = w_tab[sl]
+        m = max(4, int(math.ceil(w[-1] - w[0])))
+        knots.append(np.interp(np.linspace(w[0], w[-1], m + 1)[1:], w, s_tab[sl]))
+        knots[-1][-1] = s_poi[j + 1]
+    return np.concatenate(knots)
+
+
+def _u_of_s(s_k: np.ndarray, u_tab, s_tab, dbase) -> np.ndarray:
+    """u at the arc lengths ``s_k``: the table's interpolation, then 3 Newton steps on
+    s(u) - s_k = 0 with s(u) from the table plus a Gauss correction."""
+    u_k = np.interp(s_k, s_tab, u_tab)
+    for _ in range(3):
+        j = np.clip(np.searchsorted(u_tab, u_k, side="right") - 1, 0, len(u_tab) - 2)
+        a = u_tab[j]
+        half_k = (u_k - a) / 2
+        nd = (a + half_k)[:, None] + half_k[:, None] * _GL_X[None, :]
+        sp = np.linalg.norm(dbase(nd.ravel()), axis=1).reshape(nd.shape)
+        s_of_u = s_tab[j] + half_k * (sp @ _GL_W)
+        u_k = u_k - (s_of_u - s_k) / np.linalg.norm(dbase(u_k), axis=1)
+    return u_k
+
+
+MAX_SAMPLES = 1_000_000
+"""The most points :meth:`CubicPath.sample` (and the density scores) evaluate at once (24 MB)."""
+
+
+def _n_points(n) -> int:
+    n = _checks.integer(n, "n", 2)
+    if n > MAX_SAMPLES:
+        raise ValueError(f"n = {n!r} is invalid: at most MAX_SAMPLES = {MAX_SAMPLES} points")
+    return n
+
+
+def _s_array(s) -> np.ndarray:
+    raw = np.asarray(s)
+    if raw.dtype.kind not in "iuf":
+        raise ValueError(f"s = {s!r:.80} is invalid: must be real arc lengths (m)")
+    arr = np.asarray(raw, dtype=float)
+    if not np.isfinite(arr).all():
+        raise ValueError("s is invalid: must be finite arc lengths (no NaN or inf); finite values outside [0, l] "
+                         "are clamped")
+    return arr
+
+
+def _density(density):
+    if not isinstance(density, HandDensity):
+        raise ValueError(f"density = {density!r:.80} is invalid: must be an hrc.paths.HandDensity (or None)")
+    return density
+
+
+def _path(path):
+    if not isinstance(path, CubicPath):
+        raise ValueError(f"path = {path!r:.80} is invalid: must be an hrc.paths.CubicPath")
+    return path
+
+
 class CubicPath:
     """A C2 cubic path p(s) through the points of interest, s the arc length (Section III-A).
 
@@ -66,48 +161,10 @@ class CubicPath:
         u_poi = np.r_[0.0, np.cumsum(chords)]
         base = CubicSpline(u_poi, self.pois, bc_type="natural")
         dbase = base.derivative()
-        # (2a) dense arc-length table s(u) by 8-point Gauss-Legendre on each small u-interval
-        n_dense = 64
-        u_tab = np.concatenate([np.linspace(a, b, n_dense + 1)[:-1] for a, b in zip(u_poi[:-1], u_poi[1:])]
-                               + [u_poi[-1:]])
-        lo, hi = u_tab[:-1], u_tab[1:]
-        mid, half = (lo + hi) / 2, (hi - lo) / 2
-        nodes = mid[:, None] + half[:, None] * _GL_X[None, :]
-        speed = np.linalg.norm(dbase(nodes.ravel()), axis=1).reshape(nodes.shape)
-        speed_tab = np.linalg.norm(dbase(u_tab), axis=1)
-        if min(speed.min(), speed_tab.min()) < 1e-2:
-            raise ValueError("pois is invalid: the spline through them (almost) reverses, a cusp; "
-                             "space the POIs so the path does not double back")
-        s_tab = np.r_[0.0, np.cumsum(half * (speed @ _GL_W))]
-        s_poi = s_tab[::n_dense]
-        # (2b) knots in s: every POI plus evenly spaced points between; u(s) by Newton on the table
-        # turning angle per segment (curvature integral), so sharp bends get denser knots
-        dd = np.linalg.norm(np.cross(dbase(u_tab), base.derivative(2)(u_tab)), axis=1) / speed_tab ** 2
-        # knots evenly spaced in the measure s/knot_spacing + turning/0.01 rad
-        theta = np.r_[0.0, np.cumsum(0.5 * (dd[:-1] + dd[1:]) * np.diff(u_tab))]
-        w_tab = s_tab / knot_spacing + theta / 0.01
-        n_knots = sum(max(4.0, math.ceil(d)) for d in np.diff(w_tab[::n_dense]))
-        if n_knots > MAX_KNOTS:
-            raise ValueError(f"knot_spacing = {knot_spacing!r} is invalid: a path of {s_tab[-1]:.3g} m would need "
-                             f"{n_knots:.3g} knots (at most MAX_KNOTS = {MAX_KNOTS}); use knot_spacing >= "
-                             f"{s_tab[-1] / MAX_KNOTS:.2g} m")
-        knots = [s_poi[:1]]
-        for j in range(len(s_poi) - 1):
-            sl = slice(j * n_dense, (j + 1) * n_dense + 1)
-            w = w_tab[sl]
-            m = max(4, int(math.ceil(w[-1] - w[0])))
-            knots.append(np.interp(np.linspace(w[0], w[-1], m + 1)[1:], w, s_tab[sl]))
-            knots[-1][-1] = s_poi[j + 1]
-        s_k = np.concatenate(knots)
-        u_k = np.interp(s_k, s_tab, u_tab)
-        for _ in range(3):  # Newton on s(u) - s_k = 0, s(u) from the table plus a Gauss correction
-            j = np.clip(np.searchsorted(u_tab, u_k, side="right") - 1, 0, len(u_tab) - 2)
-            a = u_tab[j]
-            half_k = (u_k - a) / 2
-            nd = (a + half_k)[:, None] + half_k[:, None] * _GL_X[None, :]
-            sp = np.linalg.norm(dbase(nd.ravel()), axis=1).reshape(nd.shape)
-            s_of_u = s_tab[j] + half_k * (sp @ _GL_W)
-            u_k = u_k - (s_of_u - s_k) / np.linalg.norm(dbase(u_k), axis=1)
+        u_tab, s_tab, speed_tab = _arc_length_table(u_poi, dbase)
+        s_poi = s_tab[::_N_DENSE]
+        s_k = _knots_in_s(base, dbase, u_tab, s_tab, speed_tab, knot_spacing)
+        u_k = _u_of_s(s_k, u_tab, s_tab, dbase)
         u_k[0], u_k[-1] = u_poi[0], u_poi[-1]
         pts = base(u_k)
         poi_idx = np.searchsorted(s_k, s_poi)
@@ -152,9 +209,8 @@ class CubicPath:
         return p, dp, (6 * a0 * d + 2 * b0, 6 * a1 * d + 2 * b1, 6 * a2 * d + 2 * b2)
 
     def _scalar(self, s) -> float:
-        s = float(s)
-        if s != s:
-            raise ValueError("s is NaN: must be a number")
+        if type(s) is not float or s != s or s in (math.inf, -math.inf):   # the fast path: a finite float
+            s = _checks.number(s, "s", "must be a finite arc length in m (not NaN or inf); finite values outside [0, l] are clamped")
         return 0.0 if s < 0.0 else (self.length if s > self.length else s)
 
     # ------------------------------------------------------------------ evaluation
@@ -165,10 +221,7 @@ class CubicPath:
         """p(s) (order 0) or p'(s) (order 1): the scalar fast path, or ``spline`` on an array."""
         if np.ndim(s) == 0:
             return np.array(self._eval(self._scalar(s), order)[order])
-        s = np.asarray(s, dtype=float)
-        if np.any(np.isnan(s)):
-            raise ValueError("s contains NaN: must be numbers")
-        return spline(self._clamp(s))
+        return spline(self._clamp(_s_array(s)))
 
     def position(self, s):
         """p(s) (m), shape (3,) for scalar s or (..., 3); s clamped to [0, l]."""
@@ -189,8 +242,7 @@ class CubicPath:
 
     def curvature_vector(self, s):
         """p''(s) (1/m); its norm is the curvature since s is the arc length."""
-        s = np.asarray(s, dtype=float)
-        return self._d2(self._clamp(s))
+        return self._d2(self._clamp(_s_array(s)))
 
     def project(self, x, s_min: float = 0.0, s_max: float | None = None) -> float:
         """The arc length of the point of the path nearest to ``x`` (within [s_min, s_max]).
@@ -198,11 +250,9 @@ class CubicPath:
         A coarse table (1 cm) gives the start, then up to 6 safeguarded Newton steps on
         f(s) = (p(s) - x) . p'(s) = 0. The result is clamped to [0, l].
         """
-        x = np.asarray(x, dtype=float)
-        if x.shape != (3,) or not np.isfinite(x).all():
-            raise ValueError(f"x = {x!r} is invalid: must be a finite 3-vector")
-        s_max = self.length if s_max is None else min(float(s_max), self.length)
-        s_min = max(float(s_min), 0.0)
+        x = _checks.vector(x, 3, "x", "a finite 3-vector")
+        s_max = self.length if s_max is None else min(_checks.number(s_max, "s_max"), self.length)
+        s_min = max(_checks.number(s_min, "s_min"), 0.0)
         if not s_min <= s_max:
             raise ValueError(f"s_min = {s_min} is invalid: must be <= s_max = {s_max}")
         h = self._coarse_step
@@ -228,8 +278,8 @@ class CubicPath:
         return float(s)
 
     def sample(self, n: int = 200) -> np.ndarray:
-        """``n`` points evenly spaced in arc length, shape (n, 3)."""
-        return self.position(np.linspace(0.0, self.length, int(n)))
+        """``n`` points evenly spaced in arc length, shape (n, 3); 2 <= n <= ``MAX_SAMPLES``."""
+        return self.position(np.linspace(0.0, self.length, _n_points(n)))
 
     def reversed(self) -> CubicPath:
         """The same POIs in the opposite order (the path back)."""
@@ -260,16 +310,20 @@ class HandDensity:
     def __init__(self, samples, dims=(0, 1), radius: float = 0.15):
         from scipy.stats import gaussian_kde
 
-        arr = np.asarray(samples, dtype=float)
+        raw = np.asarray(samples)
+        if raw.dtype.kind not in "iuf":
+            raise ValueError(f"samples = {samples!r:.80} is invalid: must be an (n, 3) array of real hand positions")
+        arr = np.asarray(raw, dtype=float)
         if arr.ndim != 2 or arr.shape[1] != 3 or arr.shape[0] < 10:
             raise ValueError(f"samples has shape {arr.shape}: expected (n >= 10, 3) hand positions")
         if not np.isfinite(arr).all():
             raise ValueError("samples is invalid: must be finite (drop the missed mocap frames first)")
-        dims = tuple(int(d) for d in dims)
+        if isinstance(dims, (str, bytes)) or not hasattr(dims, "__iter__"):
+            raise ValueError(f"dims = {dims!r} is invalid: distinct axes among 0, 1, 2, e.g. (0, 1)")
+        dims = tuple(_checks.integer(d, "dims", 0) for d in dims)
         if not dims or len(set(dims)) != len(dims) or not set(dims) <= {0, 1, 2}:
             raise ValueError(f"dims = {dims!r} is invalid: distinct axes among 0, 1, 2")
-        if not (math.isfinite(radius) and radius > 0):
-            raise ValueError(f"radius = {radius!r} is invalid: must be a finite number > 0")
+        radius = _checks.positive(radius, "radius", "m")
         self.samples = arr
         self.dims = dims
         self.radius = float(radius)
@@ -292,18 +346,18 @@ class HandDensity:
         at constant speed is ``score(path) * path.length`` (chapter 02 compares the two); the
         planner (:func:`safe_pois`) minimises the score, as built."""
         d = list(self.dims)
-        pts = path.sample(n)[:, d]
+        pts = _path(path).sample(n)[:, d]
         d2 = ((self.samples[None, :, d] - pts[:, None, :]) ** 2).sum(axis=2)
         return float(np.mean(d2 < self.radius ** 2))
 
     def mean_density(self, path: CubicPath, n: int = 200) -> float:
         """Mean kernel density along the path, (1/l) ∫ f(p(s)) ds (a smooth but short-sighted score)."""
-        return float(np.mean(self(path.sample(n))))
+        return float(np.mean(self(_path(path).sample(n))))
 
     def mass_within(self, path: CubicPath, radius: float) -> float:
         """Fraction of the pilot samples closer than ``radius`` to the path (in the ``dims`` coordinates)."""
-        if not radius > 0:
-            raise ValueError(f"radius = {radius!r} is invalid: must be > 0")
+        radius = _checks.positive(radius, "radius", "m")
+        path = _path(path)
         d = list(self.dims)
         pts = path.sample(max(50, int(path.length / 0.005)))[:, d]
         d2 = ((self.samples[:, None, d] - pts[None, :, :]) ** 2).sum(axis=2).min(axis=1)
@@ -311,14 +365,13 @@ class HandDensity:
 
     def level_for_mass(self, mass: float) -> float:
         """The density level whose super-level set holds ``mass`` of the samples (for contours)."""
-        if not 0 < mass < 1:
-            raise ValueError(f"mass = {mass!r} is invalid: must lie in (0, 1)")
+        mass = _checks.number(mass, "mass", "must lie in (0, 1)", lambda m: 0 < m < 1)
         return float(np.quantile(self(self.samples), 1.0 - mass))
 
 
 def pilot_density(params: Params = DEFAULT) -> HandDensity:
     """The hand density of the pilot study: ``hrc.human.pilot_hand_samples`` with the planning seed."""
-    return _pilot_density(params)
+    return _pilot_density(_checks.params(params))
 
 
 @functools.lru_cache(maxsize=4)
@@ -332,14 +385,14 @@ def _pilot_density(params: Params) -> HandDensity:
 
 def endpoints(params: Params = DEFAULT) -> tuple[np.ndarray, np.ndarray]:
     """Start and end of the forward paths: ``hover`` above the shared workspace and the robot bin."""
-    up = np.array([0.0, 0.0, params.planning.hover])
+    up = np.array([0.0, 0.0, _checks.params(params).planning.hover])
     return np.asarray(params.cell.shared_ws, float) + up, np.asarray(params.cell.robot_bin, float) + up
 
 
 def efficient_pois(params: Params = DEFAULT) -> np.ndarray:
     """The short path: start, the midpoint lifted by ``lift``, end (an almost straight arc)."""
     a, b = endpoints(params)
-    mid = (a + b) / 2 + np.array([0.0, 0.0, params.planning.lift])
+    mid = (a + b) / 2 + np.array([0.0, 0.0, _checks.params(params).planning.lift])
     return np.array([a, mid, b])
 
 
@@ -367,7 +420,7 @@ def safe_pois(params: Params = DEFAULT, density: HandDensity | None = None) -> n
     parameters the via point sits at ``planning.max_rise`` above the path ends and its path just
     inside ``planning.safe_length_ratio`` (chapter 02 prints both).
     """
-    density = pilot_density(params) if density is None else density
+    density = pilot_density(params) if density is None else _density(density)
     pl = params.planning
     a, b = endpoints(params)
     eff_len = CubicPath(efficient_pois(params)).length
@@ -403,7 +456,7 @@ def library(params: Params = DEFAULT, density: HandDensity | None = None) -> dic
         raise ValueError(f"params = {params!r} is invalid: must be an hrc.params.Params")
     if density is None:
         return dict(_library(params))
-    return _build_library(params, density)
+    return _build_library(params, _density(density))
 
 
 @functools.lru_cache(maxsize=4)

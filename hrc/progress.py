@@ -53,12 +53,9 @@ def line_fraction(p_h, p_start, p_end) -> float:
     next arrival before ``c_h`` is incremented; clipping keeps S_H inside the band
     [c_h/(2h), (c_h+1)/(2h)] that the counter ``c_h`` assigns to the current line.
     """
-    p_h = np.asarray(p_h, dtype=float)
-    p0 = np.asarray(p_start, dtype=float)
-    pf = np.asarray(p_end, dtype=float)
-    for name, p in (("p_h", p_h), ("p_start", p0), ("p_end", pf)):
-        if p.shape != (3,) or not np.isfinite(p).all():
-            raise ValueError(f"{name} = {p!r} is invalid: must be a finite 3-vector")
+    p_h = _checks.vector(p_h, 3, "p_h", "a finite 3-vector")
+    p0 = _checks.vector(p_start, 3, "p_start", "a finite 3-vector")
+    pf = _checks.vector(p_end, 3, "p_end", "a finite 3-vector")
     i_h = pf - p0
     l_h2 = float(i_h @ i_h)
     if l_h2 <= 1e-18:
@@ -85,9 +82,12 @@ def human_progress_forecast(P, p_start, p_end, c_h: int, h: int) -> np.ndarray:
     The same clipped ratio as :func:`line_fraction`, vectorised for the MPC horizon: a forecast
     cannot know when the hand will arrive, so it stays on the current reference line.
     """
-    P = np.asarray(P, dtype=float)
-    if P.ndim != 2 or P.shape[1] != 3 or not np.isfinite(P).all():
-        raise ValueError(f"P has shape {P.shape}: must be a finite N x 3 array of positions")
+    raw = np.asarray(P)
+    if raw.dtype.kind not in "iuf":
+        raise ValueError(f"P = {P!r:.80} is invalid: must be an N x 3 array of real positions")
+    P = np.asarray(raw, dtype=float)
+    if P.ndim != 2 or P.shape[1] != 3 or P.shape[0] < 1 or not np.isfinite(P).all():
+        raise ValueError(f"P has shape {P.shape}: must be a finite N x 3 array of positions, N >= 1")
     _checks.integer(c_h, "c_h", 0)
     _checks.integer(h, "h", 1)
     p0 = _checks.vector(p_start, 3, "p_start", "a 3-D point")
@@ -106,9 +106,11 @@ def fig6_profile(r: int = 2, n_products: int = 1, n: int = 50, length_fwd: float
     Returns ``(x, S_R, marks)``: ``x`` is the number of paths travelled (continuous, one unit per
     path), ``S_R`` from eq. (12), ``marks`` the (x, S_R) pairs at each arrival.
     """
-    _checks.integer(r, "r", 1)
-    _checks.integer(n_products, "n_products", 1)
-    _checks.integer(n, "n", 2)
+    for name, v, hi in (("r", r, 100), ("n_products", n_products, 1000), ("n", n, 10_000)):
+        if _checks.integer(v, name, 2 if name == "n" else 1) > hi:
+            raise ValueError(f"{name} = {v!r} is invalid: at most {hi} (a plot needs no more)")
+    _checks.positive(length_fwd, "length_fwd", "m")
+    _checks.positive(length_bwd, "length_bwd", "m")
     xs, S, marks = [], [], [(0.0, 0.0)]
     for c_r in range(2 * r * n_products):
         length = length_fwd if c_r % 2 == 0 else length_bwd

@@ -98,7 +98,7 @@ def test_bad_inputs():
     p = paths.CubicPath([[0, 0, 0], [1, 0, 0]])
     with pytest.raises(ValueError, match="NaN"):
         p.position(float("nan"))
-    with pytest.raises(ValueError, match="finite 3-vector"):
+    with pytest.raises(ValueError, match=r"x = .* must be finite"):
         p.project([0.0, np.nan, 0.0])
 
 
