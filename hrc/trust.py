@@ -30,7 +30,13 @@ V_REF_PATH = Path(str(importlib.resources.files("hrc") / "assets" / "v_ref.json"
 
 # --------------------------------------------------------------------------- helpers
 def _arr(x, name: str) -> np.ndarray:
-    a = np.asarray(x, dtype=float)
+    if type(x) is float:                    # the fast path of the per-tick performances
+        a = np.asarray(x)
+    else:
+        raw = np.asarray(x)
+        if raw.dtype.kind not in "iuf":     # text, bools, None, dicts: not numbers
+            raise ValueError(f"{name} = {x!r:.80} is invalid: must be real numbers, not {_checks._what(x)}")
+        a = np.asarray(raw, dtype=float)
     if not np.isfinite(a).all():
         raise ValueError(f"{name} must be finite (no NaN or inf), got {x!r}")
     return a
@@ -50,9 +56,15 @@ class Fourier:
     sin: tuple
 
     def __post_init__(self) -> None:
+        _checks.number(self.a0, "Fourier.a0")
+        for name in ("cos", "sin"):
+            v = getattr(self, name)
+            if not isinstance(v, tuple):
+                raise ValueError(f"Fourier.{name} = {v!r:.80} is invalid: must be a tuple of numbers")
+            for x in v:
+                _checks.number(x, f"Fourier.{name}")
         if len(self.cos) != len(self.sin):
             raise ValueError("Fourier.cos and Fourier.sin must have the same length")
-        _arr([self.a0, *self.cos, *self.sin], "Fourier coefficients")
 
     @property
     def n_harmonics(self) -> int:
@@ -116,6 +128,10 @@ def v_ref_slope(S):
     return load_v_ref()(S, deriv=1)
 
 
+MAX_EXPERT_PRODUCTS = 100
+"""The most products :func:`expert_samples` simulates per expert."""
+
+
 def expert_samples(params: Params = DEFAULT, seed: int = 0, n_products: int = 6, dt: float | None = None):
     """Progress and speed of the two synthetic experts (``hrc.human.experts``) doing the task alone.
 
@@ -130,7 +146,14 @@ def expert_samples(params: Params = DEFAULT, seed: int = 0, n_products: int = 6,
     from .human import Human, HumanContext, experts
     from .progress import human_progress
 
-    dt = params.control.Ts_clik if dt is None else float(dt)
+    params = _checks.params(params)
+    seed = _checks.seed(seed)
+    n_products = _checks.integer(n_products, "n_products", 1)
+    if n_products > MAX_EXPERT_PRODUCTS:
+        raise ValueError(f"n_products = {n_products!r} is invalid: at most MAX_EXPERT_PRODUCTS = "
+                         f"{MAX_EXPERT_PRODUCTS} (each expert is simulated tick by tick)")
+    dt = params.control.Ts_clik if dt is None else _checks.number(
+        dt, "dt", "must be a time step in (0, 0.1] s", lambda x: 0 < x <= 0.1)
     p = dataclasses.replace(params, task=dataclasses.replace(params.task, N_p=int(n_products)))
     rows = []
     for j, (ex, ss) in enumerate(zip(experts(p), np.random.SeedSequence(seed).spawn(2))):
@@ -158,10 +181,16 @@ def fit_v_ref(S, v, weights=None, n_harmonics: int = 6, margin: float = 0.0) -> 
     """
     import cvxpy as cp
 
+    n_harmonics = _checks.integer(n_harmonics, "n_harmonics", 1)
+    if n_harmonics > 50:
+        raise ValueError(f"n_harmonics = {n_harmonics!r} is invalid: at most 50 (v_ref is smooth)")
+    margin = _checks.number(margin, "margin", "must lie in [0, 0.5) (the bounds are [margin, 1 - margin])",
+                            lambda m: 0 <= m < 0.5)
     S, v = _arr(S, "S").ravel(), _arr(v, "v").ravel()
     w = np.ones_like(S) if weights is None else np.abs(_arr(weights, "weights")).ravel()
     if not (S.shape == v.shape == w.shape) or S.size < 2 * n_harmonics + 1:
-        raise ValueError("S, v, weights must have one equal length >= 2 n_harmonics + 1")
+        raise ValueError(f"S, v, weights have lengths {S.size}, {v.size}, {w.size}: they must have one equal length "
+                         f">= 2 n_harmonics + 1 = {2 * n_harmonics + 1}")
 
     def basis(x):
         n = np.arange(1, n_harmonics + 1)
@@ -183,6 +212,10 @@ def fit_v_ref(S, v, weights=None, n_harmonics: int = 6, margin: float = 0.0) -> 
 def refit_v_ref_asset(path: str | Path | None = None, params: Params = DEFAULT, seed: int = 0,
                       n_products: int = 6, n_harmonics: int = 6) -> dict:
     """Refit v_ref from the experts and write ``hrc/assets/v_ref.json`` (``python -m hrc fit-vref``)."""
+    params = _checks.params(params)
+    n_harmonics = _checks.integer(n_harmonics, "n_harmonics", 1)
+    if path is not None and not isinstance(path, (str, Path)) or path == "":
+        raise ValueError(f"path = {path!r} is invalid: must be a file path (or None for the shipped asset)")
     d = expert_samples(params, seed, n_products)
     x, y = d.S_H.to_numpy(), d.v_along.to_numpy() / params.trust.v_H_bar
     f = fit_v_ref(x, y, d.dS.to_numpy(), n_harmonics, margin=1e-3)
@@ -213,6 +246,7 @@ def human_performance(S_R, S_H, v_h_along, v_ref_H, trust: TrustParams = DEFAULT
     Not clipped: P_H can drop below 0 when the robot leads far enough (with w1 = w2 = 0.5: by
     2 products at the reference speed, by less when the speeds differ).
     """
+    _trust_params(trust)
     S_R, S_H = _arr(S_R, "S_R"), _arr(S_H, "S_H")
     vh, vr = _arr(v_h_along, "v_h_along"), _arr(v_ref_H, "v_ref_H")
     gap = S_R - S_H
@@ -226,33 +260,51 @@ def robot_performance(S_R, S_H, v, v_ref_R, trust: TrustParams = DEFAULT.trust, 
     ``P_R_bar - w3 |S_R - S_H| - w4 |v / v_bar_R - v_ref_R|`` with ``v_ref_R = v_ref(S_R)``;
     ``v_bar_R`` defaults to ``DEFAULT.mpc.v_bar_R`` (= 1, the paper's normalisation).
     """
+    _trust_params(trust)
     S_R, S_H = _arr(S_R, "S_R"), _arr(S_H, "S_H")
     v, vr = _arr(v, "v"), _arr(v_ref_R, "v_ref_R")
-    vb = DEFAULT.mpc.v_bar_R if v_bar_R is None else float(v_bar_R)
-    if not vb > 0:
-        raise ValueError(f"v_bar_R = {v_bar_R!r} is invalid: must be > 0")
+    vb = DEFAULT.mpc.v_bar_R if v_bar_R is None else _checks.positive(v_bar_R, "v_bar_R")
     return _out(trust.P_R_bar - trust.w3 * np.abs(S_R - S_H) - trust.w4 * np.abs(v / vb - vr))
 
 
 def trust_step(T_prev, P_R_prev, P_H_prev, a, b, c):
-    """Trust dynamics of eq. (20): ``T(k) = a T(k-1) + b P_R(k-1) + c P_H(k-1)`` (vectorised)."""
+    """Trust dynamics of eq. (20): ``T(k) = a T(k-1) + b P_R(k-1) + c P_H(k-1)`` (vectorised).
+
+    The bare formula: a, b, c >= 0 and a < 1 as :func:`check_abc`, but a + b + c > 1 is allowed
+    here, so that one can watch what it does (chapter 06: trust leaves [0, 1]); the model's
+    simulators (:class:`TrustState`, :func:`simulate_reports`, a trial's ``trust_coeffs``) refuse it."""
     T, PR, PH = _arr(T_prev, "T_prev"), _arr(P_R_prev, "P_R_prev"), _arr(P_H_prev, "P_H_prev")
-    a, b, c = check_abc(a, b, c)
+    a, b, c = check_abc(a, b, c, sum_at_most_one=False)
     return _out(a * T + b * PR + c * PH)
 
 
-def check_abc(a, b, c) -> tuple[float, float, float]:
-    """The trust coefficients of eq. (20) as floats, in the domain ``TrustState`` accepts:
-    finite real numbers (not bools or strings) with a, b, c >= 0 and a < 1."""
+ABC_TOL = 1e-9
+"""Round-off allowed in a + b + c <= 1."""
+
+
+def check_abc(a, b, c, sum_at_most_one: bool = True) -> tuple[float, float, float]:
+    """The trust coefficients of eq. (20) as floats, in the model's domain: finite real numbers
+    (not bools or strings) with a, b, c >= 0, a < 1 and a + b + c <= 1 (so that trust stays in
+    [0, 1] whenever the performances do; ``sum_at_most_one=False`` drops that last rule)."""
     a = _checks.number(a, "a", "must be a finite number with 0 <= a < 1", lambda x: 0 <= x < 1)
     b = _checks.nonnegative(b, "b")
     c = _checks.nonnegative(c, "c")
+    if sum_at_most_one and a + b + c > 1 + ABC_TOL:
+        raise ValueError(f"(a, b, c) = {(a, b, c)} is invalid: a + b + c = {a + b + c:.6g} must be <= 1 so that "
+                         "eq. (20) keeps trust in [0, 1]")
     return a, b, c
+
+
+def _trust_params(trust) -> TrustParams:
+    if not isinstance(trust, TrustParams):
+        hint = " (pass params.trust)" if isinstance(trust, Params) else ""
+        raise ValueError(f"trust = {trust!r:.80} is invalid: must be an hrc.params.TrustParams{hint}")
+    return trust
 
 
 def check_coeffs(coeffs, name: str = "trust_coeffs") -> tuple[float, float, float]:
     """Three trust coefficients ``(a, b, c)`` (a tuple, list or array of exactly three), checked by :func:`check_abc`."""
-    if isinstance(coeffs, (str, bytes, dict)) or not hasattr(coeffs, "__len__") or len(coeffs) != 3:
+    if coeffs is None or isinstance(coeffs, (str, bytes, dict)) or not hasattr(coeffs, "__len__") or len(coeffs) != 3:
         raise ValueError(f"{name} = {coeffs!r} is invalid: must be three numbers (a, b, c)")
     return check_abc(*coeffs)
 
@@ -273,12 +325,8 @@ class TrustState:
             raise ValueError(f"params = {params!r:.80} is invalid: must be an hrc.params.Params")
         tp = params.trust
         self.params = params
-        self.a = tp.a if a is None else _checks.number(a, "a")
-        self.b = tp.b if b is None else _checks.number(b, "b")
-        self.c = tp.c if c is None else _checks.number(c, "c")
-        if min(self.a, self.b, self.c) < 0 or not self.a < 1:
-            raise ValueError(f"(a, b, c) = {(self.a, self.b, self.c)} is invalid: need a, b, c >= 0 and a < 1")
-        self.T = tp.T0 if T0 is None else _checks.number(T0, "T0")
+        self.a, self.b, self.c = check_abc(tp.a if a is None else a, tp.b if b is None else b, tp.c if c is None else c)
+        self.T = tp.T0 if T0 is None else _checks.in_range(T0, "T0", 0, 1, "trust")
         self.P_R = tp.P_R_bar
         self.P_H = tp.P_H_bar
         self.k = 0
@@ -295,6 +343,9 @@ class TrustState:
     def update(self, S_R: float, S_H: float, v: float, v_h_along: float, hold_P_R: bool = False) -> float:
         """Advance one tick; ``hold_P_R=True`` keeps P_R while the gripper only picks or places
         (the paper's Fig. 11: P_R does not change at the pick-and-place locations)."""
+        for name, x in (("S_R", S_R), ("S_H", S_H), ("v", v), ("v_h_along", v_h_along)):
+            if type(x) is not float or x != x or x in (math.inf, -math.inf):
+                _checks.number(x, name)
         T_next = trust_step(self.T, self.P_R, self.P_H, self.a, self.b, self.c)
         if not hold_P_R:
             self.P_R = robot_performance(S_R, S_H, v, v_ref(S_R), self.params.trust, self.params.mpc.v_bar_R)
@@ -342,6 +393,37 @@ def _abc(participant) -> tuple[float, float, float]:
     return check_coeffs(participant, "participant")
 
 
+MAX_TRIALS = 10_000
+"""The longest training block :func:`simulate_reports` simulates (a real one has tens of products)."""
+MAX_REPS = 10_000
+"""The most repetitions :func:`identification_error` runs per block length."""
+
+
+def _check_n_trials(n, name: str) -> int:
+    n = _checks.integer(n, name, 2)
+    if n > MAX_TRIALS:
+        raise ValueError(f"{name} = {n!r} is invalid: at most MAX_TRIALS = {MAX_TRIALS} products per training block")
+    return n
+
+
+def _check_n_trials_list(n_trials_list) -> list[int]:
+    if isinstance(n_trials_list, (str, bytes, dict)) or not hasattr(n_trials_list, "__iter__"):
+        raise ValueError(f"n_trials_list = {n_trials_list!r:.80} is invalid: must be a list of block lengths")
+    out = [_check_n_trials(n, "n_trials_list") for n in n_trials_list]
+    if not out:
+        raise ValueError("n_trials_list = [] is invalid: must hold at least one block length")
+    return out
+
+
+def _performances(x, name: str, n: int) -> np.ndarray:
+    arr = _arr(x, name)
+    if arr.shape != (n,):
+        raise ValueError(f"{name} has shape {arr.shape}: expected ({n},), one mean performance per product")
+    if np.any((arr < 0) | (arr > 1)):
+        raise ValueError(f"{name} is invalid: mean performances must lie in [0, 1], got [{arr.min():g}, {arr.max():g}]")
+    return arr
+
+
 def simulate_reports(participant, n_trials: int, rng: np.random.Generator, P_R_mean=None, P_H_mean=None,
                      T0: float | None = None, noise: float | None = None, scale: tuple = REPORT_SCALE,
                      params: Params = DEFAULT):
@@ -359,26 +441,27 @@ def simulate_reports(participant, n_trials: int, rng: np.random.Generator, P_R_m
     import pandas as pd
 
     if not isinstance(rng, np.random.Generator):
-        raise ValueError("rng must be a numpy.random.Generator")
-    if not (isinstance(n_trials, (int, np.integer)) and n_trials >= 2):
-        raise ValueError(f"n_trials = {n_trials!r} is invalid: must be an integer >= 2")
-    if noise is None:
-        noise = float(getattr(participant, "trust_noise", 0.03))
-    if not (math.isfinite(noise) and noise >= 0):
-        raise ValueError(f"noise = {noise!r} is invalid: must be finite and >= 0")
+        raise ValueError(f"rng = {rng!r:.80} is invalid: must be a numpy.random.Generator")
+    n_trials = _check_n_trials(n_trials, "n_trials")
+    params = _checks.params(params)
+    _scale(scale)
+    noise = _checks.nonnegative(getattr(participant, "trust_noise", 0.03) if noise is None else noise, "noise")
     a, b, c = _abc(participant)
-    PR = rng.uniform(0.3, 1.0, n_trials) if P_R_mean is None else _arr(P_R_mean, "P_R_mean")
-    PH = rng.uniform(0.4, 1.0, n_trials) if P_H_mean is None else _arr(P_H_mean, "P_H_mean")
-    if PR.shape != (n_trials,) or PH.shape != (n_trials,):
-        raise ValueError(f"P_R_mean and P_H_mean must have shape ({n_trials},)")
+    T0 = params.trust.T0 if T0 is None else _checks.in_range(T0, "T0", 0, 1, "trust")
+    PR = rng.uniform(0.3, 1.0, n_trials) if P_R_mean is None else _performances(P_R_mean, "P_R_mean", n_trials)
+    PH = rng.uniform(0.4, 1.0, n_trials) if P_H_mean is None else _performances(P_H_mean, "P_H_mean", n_trials)
     w = rng.normal(0.0, noise, n_trials)
     T = np.empty(n_trials)
-    T[0] = (params.trust.T0 if T0 is None else _checks.number(T0, "T0")) + w[0]
+    T[0] = T0 + w[0]
     for j in range(1, n_trials):
         T[j] = trust_step(T[j - 1], PR[j - 1], PH[j - 1], a, b, c) + w[j]
     rep = unit_to_report(T, scale)
     return pd.DataFrame({"trial": np.arange(1, n_trials + 1), "P_R": PR, "P_H": PH, "T_true": T,
                          "report": rep, "T_report": report_to_unit(rep, scale)})
+
+
+METHODS = ("ols", "arx", "constrained")
+"""The identification methods of :func:`identify`."""
 
 
 @dataclass(frozen=True)
@@ -392,6 +475,13 @@ class TrustFit:
     n_trials: int
     resid_std: float
 
+    def __post_init__(self) -> None:
+        for name in ("a", "b", "c"):
+            _checks.number(getattr(self, name), f"TrustFit.{name}")
+        _checks.choice(self.method, "TrustFit.method", METHODS)
+        _checks.integer(self.n_trials, "TrustFit.n_trials", 4)
+        _checks.nonnegative(self.resid_std, "TrustFit.resid_std")
+
     @property
     def abc(self) -> tuple[float, float, float]:
         return (self.a, self.b, self.c)
@@ -400,7 +490,8 @@ class TrustFit:
 def _design(reports, P_R_mean, P_H_mean):
     T, PR, PH = _arr(reports, "reports"), _arr(P_R_mean, "P_R_mean"), _arr(P_H_mean, "P_H_mean")
     if T.ndim != 1 or T.shape != PR.shape or T.shape != PH.shape:
-        raise ValueError("reports, P_R_mean and P_H_mean must be 1-D and of the same length")
+        raise ValueError(f"reports, P_R_mean and P_H_mean have shapes {T.shape}, {PR.shape}, {PH.shape}: they must "
+                         "be 1-D and of the same length")
     if T.size < 4:
         raise ValueError(f"reports has {T.size} values: need >= 4 (3 unknowns, one lag)")
     return T, PR, PH, np.column_stack([T[:-1], PR[:-1], PH[:-1]]), T[1:]
@@ -441,6 +532,7 @@ def identify(reports, P_R_mean, P_H_mean, method: str = "ols") -> TrustFit:
       a + b + c <= 1 (with a <= 1 - 1e-6): trust stays in [0, 1] whenever the performances do,
       and is stable and monotone in them. A convex QP, solved with cvxpy and Clarabel.
     """
+    _checks.choice(method, "method", METHODS)
     T, PR, PH, X, y = _design(reports, P_R_mean, P_H_mean)
     if T.max() > 1 + REPORT_SLACK or T.min() < -REPORT_SLACK:
         raise ValueError(f"reports are invalid: they span [{T.min():g}, {T.max():g}], not trust in [0, 1] "
@@ -482,14 +574,9 @@ def individual_T_min(abc, P_R_train, P_H_train, params: Params = DEFAULT, q: flo
     at the population default ``params.mpc.T_min``. It lies below the trust the participant can
     reach, so the constraint is feasible for every participant.
     """
-    a, b, c = (float(x) for x in abc)
-    for name, val in (("a", a), ("b", b), ("c", c)):
-        if not (math.isfinite(val) and val >= 0):
-            raise ValueError(f"{name} = {val!r} is invalid: must be a finite number >= 0")
-    if not (a < 1 and a + b + c <= 1 + 1e-9):
-        raise ValueError(f"(a, b, c) = {(a, b, c)} is invalid: need a < 1 and a + b + c <= 1")
-    if not (isinstance(q, (int, float)) and 0 < q < 1):
-        raise ValueError(f"q = {q!r} is invalid: must lie in (0, 1)")
+    a, b, c = check_coeffs(abc, "abc")
+    q = _checks.probability(q, "q")
+    params = _checks.params(params)
     PR, PH = _arr(P_R_train, "P_R_train"), _arr(P_H_train, "P_H_train")
     if PR.ndim != 1 or PR.shape != PH.shape or PR.size < 1:
         raise ValueError("P_R_train and P_H_train must be 1-D, non-empty and of the same length")
@@ -504,7 +591,16 @@ def population_recovery(participants, n_trials_list, seed: int = 0, method: str 
     Also the share of fits with b or c at 0, and the median of b and c themselves for scale."""
     import pandas as pd
 
+    if isinstance(participants, (str, bytes, dict)) or not hasattr(participants, "__iter__"):
+        raise ValueError(f"participants = {participants!r:.80} is invalid: must be a list of participants")
     people = list(participants)
+    if not people:
+        raise ValueError("participants = [] is invalid: need at least one participant")
+    for p in people:
+        _abc(p)
+    n_trials_list = _check_n_trials_list(n_trials_list)
+    _checks.choice(method, "method", METHODS)
+    params = _checks.params(params)
     rows = []
     seed = _checks.seed(seed, "seed")
     for n, ss_n in zip(n_trials_list, np.random.SeedSequence(seed).spawn(len(n_trials_list))):
@@ -530,6 +626,13 @@ def identification_error(participant, n_trials_list, n_rep: int, rng: np.random.
     import pandas as pd
 
     truth = np.array(_abc(participant))
+    n_trials_list = _check_n_trials_list(n_trials_list)
+    n_rep = _checks.integer(n_rep, "n_rep", 1)
+    if n_rep > MAX_REPS:
+        raise ValueError(f"n_rep = {n_rep!r} is invalid: at most MAX_REPS = {MAX_REPS} blocks per length")
+    if not isinstance(rng, np.random.Generator):
+        raise ValueError(f"rng = {rng!r:.80} is invalid: must be a numpy.random.Generator")
+    _checks.choice(method, "method", METHODS)
     rows = []
     for n in n_trials_list:
         err = []

@@ -37,7 +37,7 @@ def test_run_study_never_forks_more_than_the_cap(monkeypatch):
     seen = {}
 
     class Pool:
-        def __init__(self, max_workers):
+        def __init__(self, max_workers, **kw):
             seen["max_workers"] = max_workers
             raise _Stop
 
