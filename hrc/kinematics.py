@@ -104,10 +104,36 @@ def _check_v(v) -> float:
 
 
 def _check_J(J) -> np.ndarray:
-    J = np.asarray(J, float)
+    raw = np.asarray(J)
+    if raw.dtype.kind not in "iuf":
+        raise ValueError(f"J = {J!r:.80} is invalid: must be a finite 2-D matrix of real numbers")
+    J = np.asarray(raw, float)
     if J.ndim != 2 or not np.isfinite(J).all():
         raise ValueError("J is invalid: must be a finite 2-D matrix")
     return J
+
+
+_PATH_API = ("position", "tangent", "project", "length")
+
+
+def _check_path(path):
+    """A path: an ``hrc.paths.CubicPath`` or anything with its ``position``, ``tangent``,
+    ``project`` and ``length``."""
+    if not all(hasattr(path, k) for k in _PATH_API):
+        raise ValueError(f"path = {path!r:.80} is invalid: must be an hrc.paths.CubicPath (position, tangent, "
+                         "project, length)")
+    return path
+
+
+def _check_R(R, name: str) -> np.ndarray:
+    raw = np.asarray(R)
+    if raw.dtype.kind not in "iuf" or raw.shape != (3, 3) or not np.isfinite(raw).all():
+        raise ValueError(f"{name} = {R!r:.80} is invalid: must be a finite 3 x 3 rotation matrix")
+    return np.asarray(raw, float)
+
+
+MAX_IK_ITERS = 100_000
+"""The most Newton steps :func:`solve_ik` may be asked for."""
 
 
 def pinv_qdot(J, xdot, qdot0=None) -> np.ndarray:
@@ -123,7 +149,7 @@ def pinv_qdot(J, xdot, qdot0=None) -> np.ndarray:
 
 def pose_direction(path, s: float) -> np.ndarray:
     """Eq. (4): t(s) = [t̂_p(s), 0], the change of the pose with s (orientation held fixed)."""
-    return np.r_[path.tangent(s), 0.0, 0.0, 0.0]
+    return np.r_[_check_path(path).tangent(s), 0.0, 0.0, 0.0]
 
 
 def path_qdot(J, path, s: float, v: float, v_phys: float, qdot0=None) -> np.ndarray:
@@ -133,13 +159,14 @@ def path_qdot(J, path, s: float, v: float, v_phys: float, qdot0=None) -> np.ndar
 
 def lookahead_s(path, s: float, v: float, v_phys: float, Ts: float) -> float:
     """s(t + T_s) = s + v v_phys T_s, clamped to l (the next reference point of eq. (6))."""
-    return min(s + _check_v(v) * _checks.positive(v_phys, "v_phys") * _checks.positive(Ts, "Ts"), path.length)
+    s = _checks.number(s, "s")
+    return min(s + _check_v(v) * _checks.positive(v_phys, "v_phys") * _checks.positive(Ts, "Ts"), _check_path(path).length)
 
 
 def drift_direction(p_a, path, s: float, v: float, v_phys: float, Ts: float) -> np.ndarray:
     """Eq. (6): τ = [τ̂_p, 0], τ_p = p(s(t + T_s)) − p_a. When p_a already sits on that point
     (|τ_p| < 1e-9 m) the direction is undefined and t(s) is returned instead."""
-    tau = path.position(lookahead_s(path, s, v, v_phys, Ts)) - np.asarray(p_a, float)
+    tau = path.position(lookahead_s(path, s, v, v_phys, Ts)) - baxter.check_vector(p_a, 3, "p_a", "a 3-D point")
     n = math.sqrt(tau @ tau)
     if n < 1e-9:
         return pose_direction(path, s)
@@ -179,7 +206,9 @@ def pose_error(p_d, R_d, p_a, R_a) -> np.ndarray:
     """x(t) − f_t(q) of eq. (11): [p_d − p_a, log(R_d R_aᵀ)] (orientation as a rotation vector in base)."""
     import pinocchio as pin
 
-    return np.r_[np.asarray(p_d, float) - p_a, pin.log3(np.asarray(R_d) @ np.asarray(R_a).T)]
+    p_d = baxter.check_vector(p_d, 3, "p_d", "a 3-D point")
+    p_a = baxter.check_vector(p_a, 3, "p_a", "a 3-D point")
+    return np.r_[p_d - p_a, pin.log3(_check_R(R_d, "R_d") @ _check_R(R_a, "R_a").T)]
 
 
 def clik_qdot(q, path, s: float, v: float, R_d, params: Params = DEFAULT) -> np.ndarray:
@@ -188,8 +217,9 @@ def clik_qdot(q, path, s: float, v: float, R_d, params: Params = DEFAULT) -> np.
     x(t) = [p(s), R_d]: the reference point at the current arc length s and the held orientation.
     Returns q̇ (rad/s) of the 7 arm joints.
     """
-    c = params.control
+    c = _checks.params(params).control
     q = baxter.check_q(q)
+    R_d = _check_R(R_d, "R_d")
     p_a, R_a, J = _fk_jac(q)
     t = pose_direction(path, s)
     tau = drift_direction(p_a, path, s, v, c.v_phys, c.Ts_clik)
@@ -216,8 +246,11 @@ def _solve_ik(p, R, q0, iters, tol, margin, max_step):
     if R.shape != (3, 3) or not np.isfinite(R).all():
         raise ValueError(f"R has shape {R.shape} or is not finite: expected a 3 x 3 rotation matrix")
     p = baxter.check_vector(p, 3, "p", "a 3-D point (x, y, z) in metres")
-    if isinstance(iters, bool) or not isinstance(iters, (int, np.integer)) or iters < 1:
-        raise ValueError(f"iters = {iters!r} is invalid: must be an integer >= 1")
+    if isinstance(iters, bool) or not isinstance(iters, (int, np.integer)) or not 1 <= iters <= MAX_IK_ITERS:
+        raise ValueError(f"iters = {iters!r} is invalid: must be an integer in [1, MAX_IK_ITERS = {MAX_IK_ITERS}]")
+    tol = _checks.positive(tol, "tol")
+    max_step = _checks.positive(max_step, "max_step", "rad")
+    margin = _checks.nonnegative(margin, "margin", "rad")
     q = baxter.NEUTRAL.copy() if q0 is None else baxter.check_q(q0).copy()
     lim = baxter.limits()
     if not (math.isfinite(margin) and 0 <= margin < 0.5 * float(np.min(lim["upper"] - lim["lower"]))):
@@ -248,7 +281,7 @@ class PlacoClik:
     def __init__(self, params: Params = DEFAULT):
         import placo
 
-        self.params = params
+        self.params = _checks.params(params)
         c = params.control
         self.robot = baxter.load_robot()
         self.solver = placo.KinematicsSolver(self.robot)
@@ -271,6 +304,7 @@ class PlacoClik:
         import pinocchio as pin
 
         Ts = self.params.control.Ts_clik
+        xdot = baxter.check_vector(xdot, 6, "xdot", "a 6-D task velocity")
         baxter.set_arm(self.robot, q)
         T = self.robot.get_T_world_frame(baxter.EE_FRAME)
         self.pos.target_world = T[:3, 3] + Ts * xdot[:3]
@@ -285,6 +319,11 @@ class ClikState:
     s: float = 0.0
     done: bool = False
 
+    def __post_init__(self) -> None:
+        _checks.nonnegative(self.s, "ClikState.s", "m")
+        if not isinstance(self.done, (bool, np.bool_)):
+            raise ValueError(f"ClikState.done = {self.done!r} is invalid: must be True or False")
+
 
 class Clik:
     """One 100 Hz CLIK controller along a path (eq. (11)); ``backend`` "numpy" or "placo".
@@ -298,7 +337,7 @@ class Clik:
     def __init__(self, params: Params = DEFAULT, backend: str = "numpy"):
         if backend not in ("numpy", "placo"):
             raise ValueError(f"backend = {backend!r} is invalid: must be 'numpy' or 'placo'")
-        self.params = params
+        self.params = _checks.params(params)
         self.backend = backend
         self._placo = PlacoClik(params) if backend == "placo" else None
         self.path = None
@@ -312,7 +351,7 @@ class Clik:
 
     def start(self, path, q) -> float:
         q = baxter.check_q(q)
-        self.path = path
+        self.path = _check_path(path)
         p_a, R_a, _ = _fk_jac(q)
         self.R_d = R_a.copy()
         self.s = path.project(p_a)
@@ -321,6 +360,12 @@ class Clik:
 
     def xdot(self, p_a, R_a, v: float) -> np.ndarray:
         """The bracket of eq. (11) at the current s: v(ρ1 t + ρ2 τ) v_phys + K (x − f_t(q))."""
+        if self.path is None:
+            raise ValueError("Clik.xdot called before Clik.start(path, q): there is no path yet")
+        p_a = baxter.check_vector(p_a, 3, "p_a", "the gripper's 3-D position")
+        return self._xdot(p_a, _check_R(R_a, "R_a"), v)
+
+    def _xdot(self, p_a, R_a, v: float) -> np.ndarray:
         c = self.params.control
         path, s = self.path, self.s
         if not 0.0 <= v <= 1.0:
@@ -343,7 +388,7 @@ class Clik:
         self.done = self.done or self.path.length - self.s <= self.params.planning.end_tol
         if self.done:
             return np.zeros(7), self.s, True
-        xd = self.xdot(p_a, R_a, v)
+        xd = self._xdot(p_a, R_a, v)
         if self._placo is not None:
             qd = self._placo.qdot(q, xd)
         else:
@@ -365,6 +410,10 @@ class MoveLog:
     qdot: np.ndarray
     done: bool
 
+    def __post_init__(self) -> None:
+        if not isinstance(self.done, (bool, np.bool_)):
+            raise ValueError(f"MoveLog.done = {self.done!r} is invalid: must be True or False")
+
     @property
     def max_error(self) -> float:
         return float(self.error.max()) if len(self.error) else 0.0
@@ -379,6 +428,12 @@ def move_robot(cell, path, v_fn, params: Params = DEFAULT, backend: str = "numpy
     eq. (11), send it. Stops when the end is reached or after ``max_time`` s. The tracking error is the
     distance from the gripper to the nearest path point.
     """
+    if not all(hasattr(cell, k) for k in ("arm_q", "step", "time")):
+        raise ValueError(f"cell = {cell!r:.80} is invalid: must be an hrc.cell.CellSim-like (arm_q, step, time)")
+    _check_path(path)
+    if not callable(v_fn):
+        raise ValueError(f"v_fn = {v_fn!r:.80} is invalid: must be a function v_fn(t, s) -> v in [0, 1]")
+    max_time = _checks.number(max_time, "max_time", "must be a number of seconds in (0, 3600]", lambda x: 0 < x <= 3600)
     clik = Clik(params, backend)
     q = cell.arm_q()
     clik.start(path, q)
@@ -409,7 +464,7 @@ class KinematicCell:
     position limits, Euler integration at T_s): for chapters and tests that need no contact."""
 
     def __init__(self, q=None, params: Params = DEFAULT):
-        self.params = params
+        self.params = _checks.params(params)
         self.q = baxter.NEUTRAL.copy() if q is None else baxter.check_q(q).copy()
         self.time = 0.0
         self._lim = baxter.limits()

@@ -34,6 +34,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from filterpy.kalman import KalmanFilter
 
+from . import _checks
 from .params import DEFAULT, Params, RLSParams
 
 if TYPE_CHECKING:
@@ -42,21 +43,28 @@ if TYPE_CHECKING:
 
 def regressor(positions, i: int, j: int, Ts: float) -> np.ndarray:
     """Φ(k) of eq. (17) from the last ``max(i, j) + 1`` positions (oldest first), shape (i+j+1, 3)."""
-    P = np.asarray(positions, dtype=float)
+    i, j = _checks.integer(i, "i", 1), _checks.integer(j, "j", 0)
+    Ts = _checks.positive(Ts, "Ts", "s")
+    raw = np.asarray(positions)
+    if raw.dtype.kind not in "iuf":
+        raise ValueError(f"positions = {positions!r:.80} is invalid: must be rows of 3 real coordinates")
+    P = np.asarray(raw, dtype=float)
     need = max(i, j) + 1
-    if P.ndim != 2 or P.shape[1] != 3 or len(P) < need:
-        raise ValueError(f"positions of shape {P.shape} are invalid: need at least {need} rows of 3")
-    if not Ts > 0:
-        raise ValueError(f"Ts = {Ts!r} is invalid: must be > 0")
+    if P.ndim != 2 or P.shape[1] != 3 or len(P) < need or not np.isfinite(P).all():
+        raise ValueError(f"positions of shape {P.shape} are invalid: need at least {need} finite rows of 3")
     V = np.diff(P, axis=0) / Ts                     # V[m] = v(m+1)
     vel = [-V[-1 - a] for a in range(i)]            # -v(k), ..., -v(k+1-i)
     pos = [P[-1 - b] for b in range(j + 1)]         # p(k), ..., p(k-j)
     return np.array(vel + pos)
 
 
+MAX_HORIZON = 10_000
+"""The longest forecast (steps) :func:`constant_velocity_forecast` and :meth:`HandRLS.forecast` make."""
+
+
 def _check_horizon(N) -> None:
-    if isinstance(N, bool) or not isinstance(N, (int, np.integer)) or N < 1:
-        raise ValueError(f"N = {N!r} is invalid: horizon must be an integer >= 1")
+    if isinstance(N, bool) or not isinstance(N, (int, np.integer)) or not 1 <= N <= MAX_HORIZON:
+        raise ValueError(f"N = {N!r} is invalid: horizon must be an integer in [1, MAX_HORIZON = {MAX_HORIZON}]")
 
 
 def constant_velocity_forecast(p, v, N: int, Ts: float) -> np.ndarray:
@@ -82,12 +90,8 @@ class HandVelocityKF:
     def __init__(self, Ts: float, accel_sd: float, noise: float, v0_sd: float = 1.0):
         from filterpy.common import Q_discrete_white_noise
 
-        for name, val, ok in (("Ts", Ts, Ts > 0), ("accel_sd", accel_sd, accel_sd > 0),
-                              ("noise", noise, noise >= 0), ("v0_sd", v0_sd, v0_sd > 0)):
-            if isinstance(val, bool) or not isinstance(val, (int, float, np.floating)) or not (
-                    math.isfinite(val) and ok):
-                raise ValueError(f"{name} = {val!r} is invalid: must be a finite number "
-                                 f"{'>= 0' if name == 'noise' else '> 0'}")
+        Ts, accel_sd = _checks.positive(Ts, "Ts", "s"), _checks.positive(accel_sd, "accel_sd", "m/s^2")
+        noise, v0_sd = _checks.nonnegative(noise, "noise", "m"), _checks.positive(v0_sd, "v0_sd", "m/s")
         self.Ts, self.accel_sd, self.noise, self.v0_sd = float(Ts), float(accel_sd), float(noise), float(v0_sd)
         kf = KalmanFilter(dim_x=6, dim_z=3)
         kf.F = np.block([[np.eye(3), Ts * np.eye(3)], [np.zeros((3, 3)), np.eye(3)]])
@@ -100,9 +104,7 @@ class HandVelocityKF:
     def step(self, z) -> None:
         """One frame: predict, then update with ``z`` (a finite 3-vector) unless it is ``None``."""
         if z is not None:
-            z = np.asarray(z, dtype=float)
-            if z.shape != (3,) or not np.isfinite(z).all():
-                raise ValueError(f"z = {z!r} is invalid: must be a finite 3-vector or None")
+            z = _checks.vector(z, 3, "z", "a finite 3-vector or None")
         if not self.started:
             if z is None:
                 return
@@ -127,6 +129,7 @@ def velocity_kf(params: Params = DEFAULT, Ts: float | None = None) -> HandVeloci
     """The :class:`HandVelocityKF` of ``params``: σ_a from the hand model, σ_z from the tracker."""
     from .human import reach_accel_peak
 
+    params = _checks.params(params)
     Ts = 1.0 / params.mocap.rate if Ts is None else Ts
     return HandVelocityKF(Ts, reach_accel_peak(params), params.mocap.noise)
 
@@ -226,9 +229,7 @@ class HandRLS:
         self.k += 1
         self._A = None
         if p is not None:
-            p = np.asarray(p, dtype=float)
-            if p.shape != (3,) or not np.isfinite(p).all():
-                raise ValueError(f"p = {p!r} is invalid: must be a finite 3-vector or None")
+            p = _checks.vector(p, 3, "p", "a finite 3-vector or None")
         if self.vkf is not None:
             self.vkf.step(p)
         if p is None:
@@ -323,9 +324,16 @@ def evaluate_forecast(true_positions, frames, params: RLSParams | Params = DEFAU
     """
     import time
 
-    P = np.asarray(true_positions, dtype=float)
-    if P.ndim != 2 or P.shape[1] != 3 or len(frames) != len(P):
-        raise ValueError("true_positions must be (K, 3) and frames a list of K entries")
+    raw = np.asarray(true_positions)
+    if raw.dtype.kind not in "iuf" or raw.ndim != 2 or raw.shape[1] != 3:
+        raise ValueError(f"true_positions = {true_positions!r:.60} is invalid: must be a (K, 3) array of positions")
+    P = np.asarray(raw, dtype=float)
+    if isinstance(frames, (str, bytes)) or not hasattr(frames, "__len__") or len(frames) != len(P):
+        raise ValueError(f"frames is invalid: must be a list of K = {len(P)} entries (3-vectors or None), got "
+                         f"{len(frames) if hasattr(frames, '__len__') else type(frames).__name__}")
+    _check_horizon(N)
+    for name, v, lo in (("every", every, 1), ("start", start, 0), ("stride", stride, 1)):
+        _checks.integer(v, name, lo)
     rls = HandRLS(params, Ts)
     K, horizon = len(P), N * every
     theta, dtheta, ks, e_rls, e_cv, e_hold = np.zeros((K, rls.n)), np.full(K, np.nan), [], [], [], []
@@ -355,9 +363,12 @@ def hand_run(participant, params: Params = DEFAULT, seed: int = 0):
     = dropped), ``S_H`` (eq. 14), ``c_h``, ``p0``, ``pf`` (K, 3) of the current reference line,
     ``phase``.
     """
-    from .human import Human, HumanContext, Mocap
+    from .human import Human, HumanContext, Mocap, Participant
     from .progress import human_progress
 
+    if not isinstance(participant, Participant):
+        raise ValueError(f"participant = {participant!r:.80} is invalid: must be an hrc.human.Participant")
+    params, seed = _checks.params(params), _checks.seed(seed)
     rng_h, rng_m = (np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(2))
     hand, mocap = Human(participant, params, rng_h), Mocap(params.mocap, rng_m)
     dt = 1.0 / params.mocap.rate
@@ -384,8 +395,15 @@ def s_h_forecast_errors(run: dict, params: Params = DEFAULT, N: int | None = Non
     """
     from .progress import human_progress_forecast
 
+    need = ("P", "frames", "S_H", "c_h", "p0", "pf", "phase")
+    if not isinstance(run, dict) or not all(k in run for k in need):
+        raise ValueError(f"run is invalid: must be a dict from hrc.rls.hand_run with keys {', '.join(need)}")
+    params = _checks.params(params)
+    if N is not None:
+        _check_horizon(N)
     N = params.mpc.N if N is None else int(N)
-    every = int(round(params.control.Ts_mpc * params.mocap.rate)) if every is None else int(every)
+    every = int(round(params.control.Ts_mpc * params.mocap.rate)) if every is None else _checks.integer(every, "every", 1)
+    start = _checks.integer(start, "start", 0)
     h, Ts = params.task.h, 1.0 / params.mocap.rate
     rls = HandRLS(params, Ts)
     K = len(run["P"])
@@ -410,6 +428,9 @@ def forecast_rmse(participants, params: Params = DEFAULT, seed: int = 0) -> pd.D
     reaches and overall (products, over all horizon steps), one :func:`hand_run` each."""
     import pandas as pd
 
+    if isinstance(participants, (str, bytes, dict)) or not hasattr(participants, "__len__") or not len(participants):
+        raise ValueError(f"participants = {participants!r:.80} is invalid: must be a non-empty list of participants")
+    seed, params = _checks.seed(seed), _checks.params(params)
     rows = []
     for p, ss in zip(participants, np.random.SeedSequence(seed).spawn(len(participants))):
         res = s_h_forecast_errors(hand_run(p, params, int(ss.generate_state(1)[0])), params)
