@@ -359,12 +359,25 @@ def notebook_text(nb) -> str:
     return "\n".join(_source(c) for c in nb["cells"])
 
 
+def _fresh_folder(path, name: str, chapters: Path) -> Path:
+    """``path`` as an absolute folder that may be emptied of notebooks: not empty, not the chapters
+    folder or the checkout (whose notebooks :func:`write_student_notebooks` would delete)."""
+    if not isinstance(path, (str, os.PathLike)) or not str(path).strip():
+        raise ValueError(f"{name} = {path!r} is invalid: must be a non-empty folder path")
+    p = Path(path).resolve()
+    for keep in (Path(chapters).resolve(), ROOT):
+        if p == keep or p / "chapters" == keep:
+            raise ValueError(f"{name} = {str(path)!r} is invalid: its notebooks would replace {keep}; "
+                             "choose a folder outside the checkout's chapters, e.g. _build/student")
+    return p
+
+
 def write_student_notebooks(out_dir: Path, chapters: Path = CHAPTERS) -> list[Path]:
     """Write the student edition of every chapter to ``out_dir`` (old notebooks there removed);
     raise SystemExit if any solution text or code survives."""
     import nbformat
 
-    out_dir = Path(out_dir)
+    out_dir = _fresh_folder(out_dir, "out_dir", chapters)
     out_dir.mkdir(parents=True, exist_ok=True)
     for old in out_dir.glob("*.ipynb"):
         old.unlink()
@@ -401,7 +414,7 @@ def student(out: str | Path, book: bool = True) -> None:
     book in ``out/html`` (the book's own ``conf.py`` with ``HRC_EDITION=student``: sphinx-exercise's
     ``hide_solutions``, its own execution cache), then the checks of :func:`check` and that no page
     shows solution text."""
-    out = Path(out).resolve()
+    out = _fresh_folder(out, "out", CHAPTERS)
     notebooks = write_student_notebooks(out / "chapters")
     print(f"student notebooks: {len(notebooks)} chapters in {out / 'chapters'}")
     if not book:

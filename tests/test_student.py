@@ -254,3 +254,16 @@ def test_the_built_student_book_shows_no_solution():
     pages = list((STUDENT_BOOK / "chapters").glob("*.html"))
     assert len(pages) == len(CHAPTERS)
     assert any("Exercise 2.5" in p.read_text() for p in pages)
+
+
+@pytest.mark.parametrize("out", ["", ".", "chapters", str(ROOT), str(ROOT / "chapters")])
+def test_the_student_edition_refuses_to_overwrite_the_chapters(out, monkeypatch):
+    """An empty path resolves to the working folder: writing the student notebooks there (or into
+    chapters/) would delete the instructor chapters. Refused before anything is touched."""
+    monkeypatch.chdir(ROOT)
+    before = sorted(p.name for p in (ROOT / "chapters").glob("*.ipynb"))
+    with pytest.raises(ValueError, match=r"\bout\b"):
+        booktools.student(out, book=False)
+    with pytest.raises(ValueError, match=r"out_dir"):
+        booktools.write_student_notebooks(out)
+    assert sorted(p.name for p in (ROOT / "chapters").glob("*.ipynb")) == before
