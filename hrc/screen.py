@@ -31,7 +31,7 @@ import os
 
 import numpy as np
 
-from . import conditions, faces
+from . import _checks, conditions, faces
 from .conditions import CONDITIONS  # noqa: F401  (screen.CONDITIONS, re-exported)
 from .emotion import EXPRESSIONS
 from .params import DEFAULT, Params
@@ -44,6 +44,8 @@ ROBOT_PARTS = ("i_drive", "switch_row")
 without the face plate, which the worker fetches)."""
 PART_NAMES = {"i_drive": "I-drive", "switch_row": "switch row", "face_plate": "face plate"}
 _STATIC_ENV = ("HRC_STATIC", "PYTEST_CURRENT_TEST", "CI")
+ROBOT_PHASES = ("move", "pick", "place", "done")
+"""The values of a trial log's ``robot_phase`` column (``hrc.trial.LOG_COLUMNS``)."""
 
 
 def running_as_notebook() -> bool:
@@ -71,15 +73,17 @@ def shows_face(condition: str) -> bool:
 
 
 def row_at(log, k: int | None = None, t: float | None = None):
-    """Row ``k`` of ``log`` (default: the last), or the row nearest to time ``t`` (s)."""
+    """Row ``k`` of ``log`` (default: the last), or the row nearest to time ``t`` (s); not both."""
+    _check_log(log)
     if len(log) == 0:
         raise ValueError("log is empty")
     if t is not None:
+        if k is not None:
+            raise ValueError(f"k = {k!r} and t = {t!r} are invalid together: give a row k or a time t, not both")
         if "t" not in log.columns:
             raise ValueError("log has no 't' column to look a time up in")
-        if not np.isfinite(float(t)):
-            raise ValueError(f"t = {t!r} is invalid: must be a finite time (s)")
-        k = int(np.argmin(np.abs(log["t"].to_numpy(float) - float(t))))
+        t = _checks.number(t, "t", "must be a finite time (s)")
+        k = int(np.argmin(np.abs(log["t"].to_numpy(float) - t)))
     if k is None:
         k = len(log) - 1
     if isinstance(k, bool) or not isinstance(k, (int, np.integer)):
@@ -87,6 +91,13 @@ def row_at(log, k: int | None = None, t: float | None = None):
     if not -len(log) <= k < len(log):
         raise ValueError(f"k = {k} is out of range for a log of {len(log)} rows")
     return log.iloc[k]
+
+
+def _check_log(log) -> None:
+    import pandas as pd
+
+    if not isinstance(log, pd.DataFrame):
+        raise ValueError(f"log = {log!r:.80} is invalid: must be a trial log (a pandas DataFrame, TrialResult.log)")
 
 
 def _value(row, name: str) -> float:
@@ -119,9 +130,11 @@ def robot_parts(parts_delivered: int, robot_phase: str = "move", params: Params 
     """(current, next) part of the robot after ``parts_delivered`` deliveries, e.g.
     ``("I-drive, console 1", "switch row, console 1")``; "-" once there is none (all
     ``N_p * r`` delivered, or ``robot_phase`` "done")."""
-    if isinstance(parts_delivered, bool) or int(parts_delivered) != parts_delivered or parts_delivered < 0:
+    if isinstance(parts_delivered, (bool, np.bool_)) or _checks._real(parts_delivered) is None \
+            or int(parts_delivered) != parts_delivered or parts_delivered < 0:
         raise ValueError(f"parts_delivered = {parts_delivered!r} is invalid: must be an integer >= 0")
-    total = params.task.N_p * params.task.r
+    _checks.choice(robot_phase, "robot_phase", ROBOT_PHASES)
+    total = _checks.params(params).task.N_p * params.task.r
 
     def name(k):
         if k >= total:
@@ -155,6 +168,7 @@ def info_screen(log, k: int | None = None, t: float | None = None, condition: st
     import matplotlib.pyplot as plt
 
     condition = conditions.get(condition).name
+    params = _checks.params(params)
     row = row_at(log, k, t)
     names = quantities(condition)
     vals = _shown(row, names)
@@ -196,7 +210,7 @@ class LiveScreen:
         import ipywidgets as w
 
         self.condition = conditions.get(condition).name
-        self.params = params
+        self.params = _checks.params(params)
         self.bars = {n: w.FloatProgress(min=0.0, max=1.0, description=n, bar_style="info") for n in quantities(condition)}
         self.labels = {n: w.Label("") for n in self.bars}
         rows = [w.HBox([self.bars[n], self.labels[n]]) for n in self.bars]
@@ -208,6 +222,8 @@ class LiveScreen:
     def update(self, row) -> None:
         import pandas as pd
 
+        if not isinstance(row, (dict, pd.Series)):
+            raise ValueError(f"row = {row!r:.80} is invalid: must be a log row (a dict or a pandas Series)")
         row = pd.Series(row) if not isinstance(row, pd.Series) else row
         vals = _shown(row, self.bars)
         for n, bar in self.bars.items():
@@ -227,6 +243,7 @@ def live_screen(log, condition: str = "C4", k: int | None = None):
     """A slider over the ticks of ``log`` driving a :class:`LiveScreen` when someone watches;
     otherwise (nbmake, CI, book build) the static :func:`info_screen` of tick ``k``.
     """
+    _check_log(log)
     if not running_as_notebook():
         return info_screen(log, k=k, condition=condition)
     import ipywidgets as w

@@ -59,6 +59,8 @@ def wide(df: pd.DataFrame, dv: str) -> pd.DataFrame:
     """
     if not isinstance(df, pd.DataFrame):
         raise ValueError(f"df must be a pandas DataFrame, got {type(df).__name__}")
+    if not (isinstance(dv, str) and dv):
+        raise ValueError(f"dv = {dv!r} is invalid: must be the name of a measure column (a string)")
     missing = [c for c in (SUBJECT, WITHIN, dv) if c not in df.columns]
     if missing:
         raise ValueError(f"df is missing column(s) {missing}; need '{SUBJECT}', '{WITHIN}' and the measure '{dv}'")
@@ -99,7 +101,11 @@ def check_Y(Y, what: str = "Y") -> np.ndarray:
     """``Y`` as a finite participants x conditions array (n >= 2, k >= 2) whose error term is not
     zero: if every participant's scores differ from the others' by the same amount in every
     condition, the F test is undefined (0/0 or x/0), so it is refused rather than reported."""
-    Y = np.asarray(Y, float)
+    raw = np.asarray(Y)
+    if raw.dtype.kind not in "iuf":
+        raise ValueError(f"{what} is invalid: must be a participants x conditions array of real numbers, not "
+                         f"{raw.dtype.kind == 'b' and 'bools' or 'text or objects'}")
+    Y = np.asarray(raw, float)
     if Y.ndim != 2 or Y.shape[0] < 2 or Y.shape[1] < 2:
         raise ValueError(f"{what} must be a participants x conditions array with at least 2 of each, "
                          f"got shape {Y.shape}")
@@ -186,6 +192,8 @@ def decisions_numpy(Y: np.ndarray, alpha: float = ALPHA, conditions=CONDITIONS) 
     alpha = _alpha(alpha)
     Y = check_Y(Y)                                 # once; the pieces below take it as checked
     n, k = Y.shape
+    if isinstance(conditions, (str, bytes)) or not hasattr(conditions, "__len__") or len(conditions) != k:
+        raise ValueError(f"conditions = {conditions!r} is invalid: must name the {k} columns of Y, one each")
     r = _rm_anova(Y)
     testable = n > k - 1
     violated = bool(k > 2 and testable and _mauchly(Y)["p_second_order"] < alpha)
@@ -247,8 +255,9 @@ def rm_anova(df: pd.DataFrame, dv: str, alpha: float = ALPHA) -> dict:
 
 def eta2p_from_F(F: float, df1: float, df2: float) -> float:
     """Partial eta squared from a reported F: eta2p = F df1 / (F df1 + df2) (any df, corrected or not)."""
-    if not (math.isfinite(F) and F >= 0 and math.isfinite(df1) and df1 > 0 and math.isfinite(df2) and df2 > 0):
-        raise ValueError(f"F = {F!r}, df1 = {df1!r}, df2 = {df2!r} are invalid: need F >= 0 and df1, df2 > 0")
+    F = _checks.number(F, "F", "must be a finite number >= 0", lambda x: x >= 0)
+    df1 = _checks.positive(df1, "df1")
+    df2 = _checks.positive(df2, "df2")
     return F * df1 / (F * df1 + df2)
 
 
@@ -261,15 +270,14 @@ def implied_mean_correlation(means, ses, F: float, n: int) -> float:
     variance it is the mean correlation across conditions (1: a person's rank is the same in every
     condition; 0: each condition reshuffles them).
     """
-    mu, se = np.asarray(means, float), np.asarray(ses, float)
+    mu, se = _checks.vector(means, np.size(means), "means"), _checks.vector(ses, np.size(ses), "ses")
     if mu.ndim != 1 or mu.shape != se.shape or len(mu) < 2:
-        raise ValueError("means and ses must be 1-D of the same length >= 2 (one per condition)")
+        raise ValueError(f"means and ses have lengths {mu.size} and {se.size}: they must be 1-D of the same "
+                         "length >= 2 (one per condition)")
     if not (np.isfinite(mu).all() and np.isfinite(se).all() and (se > 0).all()):
         raise ValueError("means and ses must be finite, ses > 0 (a missing condition must be filled in)")
-    if not (isinstance(n, (int, np.integer)) and n >= 2):
-        raise ValueError(f"n = {n!r} is invalid: must be an integer >= 2")
-    if not (math.isfinite(F) and F > 0):
-        raise ValueError(f"F = {F!r} is invalid: must be finite and > 0")
+    _checks.integer(n, "n", 2)
+    F = _checks.positive(F, "F")
     k = len(mu)
     ms_error = n * ((mu - mu.mean()) ** 2).sum() / (k - 1) / F
     var = float(np.mean(n * se ** 2))
@@ -325,6 +333,8 @@ def anova_table(study_df: pd.DataFrame, measures: dict | None = None, alpha: flo
     """``rm_anova`` for every measure, one row each (written as ``anova.csv``)."""
     alpha = _alpha(alpha)
     measures = MEASURES if measures is None else measures
+    if not isinstance(measures, dict) or not measures:
+        raise ValueError(f"measures = {measures!r:.80} is invalid: must be a non-empty dict {{name: column}}")
     rows = []
     for name, col in measures.items():
         r = rm_anova(study_df, col, alpha=alpha)
@@ -336,8 +346,13 @@ def anova_table(study_df: pd.DataFrame, measures: dict | None = None, alpha: flo
 def load_paper(path: str | Path | None = None) -> dict:
     """The paper's Section VI-B numbers (``hrc/assets/paper_results.json``)."""
     path = ASSETS / "paper_results.json" if path is None else Path(path)
+    if not path.is_file():
+        raise ValueError(f"path = {str(path)!r} is invalid: no such file (the paper's numbers, JSON)")
     with open(path) as fh:
-        return json.load(fh)
+        try:
+            return json.load(fh)
+        except ValueError as err:
+            raise ValueError(f"path = {str(path)!r} is invalid: not JSON ({err})") from None
 
 
 load_paper_results = load_paper
@@ -357,7 +372,11 @@ def reproduction_table(study_df: pd.DataFrame, paper: dict | None = None, alpha:
     (see the notes in the JSON); the paper's Mauchly df is the printed 2, the package's is 5.
     """
     alpha = _alpha(alpha)
+    if not isinstance(study_df, pd.DataFrame):
+        raise ValueError(f"study_df must be a pandas DataFrame, got {type(study_df).__name__}")
     paper = load_paper() if paper is None else paper
+    if not (isinstance(paper, dict) and isinstance(paper.get("measures"), dict)):
+        raise ValueError(f"paper = {paper!r:.80} is invalid: must be a dict with 'measures' (hrc.stats.load_paper())")
     rows: list[dict] = []
 
     def add(measure, quantity, pv, kv, test=False, agree=None):
@@ -405,12 +424,14 @@ def reproduction_table(study_df: pd.DataFrame, paper: dict | None = None, alpha:
 def decision_group(measure: str, quantity: str) -> str:
     """'calibrated' for a questionnaire's omnibus and sphericity decisions (targets of the response
     model's fit), 'emergent' for every other decision."""
+    if not (isinstance(measure, str) and isinstance(quantity, str)):
+        raise ValueError(f"measure = {measure!r}, quantity = {quantity!r} are invalid: must be strings")
     return "calibrated" if measure in SUBJECTIVE and quantity in CALIBRATED_DECISIONS else "emergent"
 
 
 def scoreboard(table: pd.DataFrame) -> pd.DataFrame:
     """Decisions agreeing with the paper, per group (emergent first: the headline) and in all."""
-    t = table[table["test"]]
+    t = _decisions(table, ("test", "group", "agree"))
     rows = []
     for g in ("emergent", "calibrated"):
         sub = t[t["group"] == g]
@@ -421,12 +442,22 @@ def scoreboard(table: pd.DataFrame) -> pd.DataFrame:
 
 def verdicts(table: pd.DataFrame) -> pd.DataFrame:
     """Per measure: number of tests, how many agree with the paper, and the ones that do not."""
-    t = table[table["test"]]
+    t = _decisions(table, ("test", "measure", "quantity", "agree"))
     out = []
     for m, g in t.groupby("measure", sort=False):
         out.append({"measure": m, "tests": len(g), "agree": int(g["agree"].sum()),
                     "disagree": "; ".join(g.loc[~g["agree"].astype(bool), "quantity"]) or "-"})
     return pd.DataFrame(out).set_index("measure")
+
+
+def _decisions(table, columns) -> pd.DataFrame:
+    """The decision rows of a :func:`reproduction_table` (checked: a DataFrame with ``columns``)."""
+    if not isinstance(table, pd.DataFrame):
+        raise ValueError(f"table must be a pandas DataFrame (hrc.stats.reproduction_table), got {type(table).__name__}")
+    missing = [c for c in columns if c not in table.columns]
+    if missing:
+        raise ValueError(f"table is missing column(s) {missing} of a reproduction table")
+    return table[table["test"].astype(bool)]
 
 
 def _fmt(v: Any) -> str:
@@ -444,6 +475,8 @@ def _fmt(v: Any) -> str:
 
 def to_markdown(table: pd.DataFrame) -> str:
     """A reproduction (or any) table as GitHub markdown; verdicts shown as 'same' / 'DIFFERENT'."""
+    if not isinstance(table, pd.DataFrame):
+        raise ValueError(f"table must be a pandas DataFrame, got {type(table).__name__}")
     t = table.copy()
     if "agree" in t.columns:
         t["agree"] = [("" if not te else ("same" if a else "DIFFERENT"))
@@ -457,5 +490,10 @@ def to_markdown(table: pd.DataFrame) -> str:
 
 
 def all_pairs(conditions=CONDITIONS) -> list[tuple]:
-    """The k(k-1)/2 unordered condition pairs, in pingouin's order."""
+    """The k(k-1)/2 unordered condition pairs, in pingouin's order (at least 2 distinct conditions)."""
+    if isinstance(conditions, (str, bytes)) or not hasattr(conditions, "__iter__"):
+        raise ValueError(f"conditions = {conditions!r} is invalid: must be a sequence of condition names")
+    conditions = tuple(conditions)
+    if len(conditions) < 2 or len(set(conditions)) != len(conditions):
+        raise ValueError(f"conditions = {conditions!r} is invalid: need at least 2 distinct conditions")
     return list(itertools.combinations(conditions, 2))
