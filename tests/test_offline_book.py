@@ -275,9 +275,9 @@ def test_loopback_still_works(tmp_path):
 def test_meshcat_server_binds_loopback_only():
     import psutil
 
-    from hrc import scene
+    from hrc import viewer
 
-    with scene.LocalServer() as srv:
+    with viewer.LocalServer() as srv:
         listening = [c for c in psutil.Process(srv.proc.pid).net_connections(kind="inet")
                      if c.status == psutil.CONN_LISTEN]
         assert len(listening) >= 2                      # ZMQ and the HTTP/websocket port
