@@ -6,6 +6,11 @@ is moved into place only when all of them are complete, so a failed run leaves n
 A trial's folder is its record: ``params.json`` (``hrc.params.Params.to_json``) and ``run.json``
 (participant, population, condition, seeds, the command that re-runs it) are all that
 ``hrc trial --params`` needs to write the same ``log.csv`` again, byte for byte.
+
+``hrc study`` and ``hrc power`` keep every finished trial in ``--out/trials`` as it completes
+(``hrc.resume``): Ctrl-C prints one line (``interrupted: K of N trials kept in DIR; rerun to resume``)
+and exits with 130; the same command then runs only the missing trials and writes the same files,
+byte for byte; a rerun with other arguments into the same --out is refused.
 """
 from __future__ import annotations
 
@@ -138,9 +143,7 @@ def _trial_params(args):
     params = DEFAULT
     if args.params is not None:
         params = Params.from_json(Path(args.params).read_text(), source=f"--params {args.params}")
-    if args.max_time < params.control.Ts_clik:
-        raise ValueError(f"--max-time {args.max_time} is invalid: must be >= Ts_clik = {params.control.Ts_clik} s "
-                         "(one control tick)")
+    _check_max_time(args.max_time, params)
     if args.html is not None:
         _check_file(args.html, "--html", args.out)
         if Path(args.html).parent.resolve() == Path(args.out).resolve() and Path(args.html).name in TRIAL_FILES:
@@ -208,10 +211,40 @@ TRIAL_FILES = ("log.csv", "measures.json", "params.json", "run.json")
 
 
 def cmd_study(args) -> int:
-    from hrc import power, response, stats, study
-    from hrc.figures import study as fstudy
+    import functools
 
-    df = study.run_study(n_participants=args.participants, seed=args.seed, workers=args.workers)
+    from hrc import resume, study, trial
+    from hrc.figures import study as fstudy
+    from hrc.params import DEFAULT
+
+    _check_max_time(args.max_time, DEFAULT)
+    keep = Path(args.out) / KEPT_TRIALS
+    try:
+        try:
+            df = study.run_study(n_participants=args.participants, seed=args.seed, workers=args.workers,
+                                 trial_fn=functools.partial(trial.run_trial, max_time=args.max_time), keep=keep,
+                                 progress=sys.stderr.isatty())
+        except resume.ManifestMismatch as err:
+            raise ValueError(_mismatch(err, args.out, STUDY_OPTIONS)) from None
+        anova, report = _study_report(df)
+        with atomic_dir(args.out) as stage:
+            wall_clock = [c for c in ("wall_time_s", "mpc_solve_ms_median") if c in df.columns]
+            df.drop(columns=wall_clock).to_csv(stage / "study.csv", index=False)  # byte-reproducible
+            anova.to_csv(stage / "anova.csv", index=False)
+            (stage / "reproduction.md").write_text(report + "\n")
+            fig = fstudy.fig12(df)
+            fig.savefig(stage / "fig12.png", dpi=120, bbox_inches="tight")
+    except KeyboardInterrupt:
+        return _interrupted(keep, 4 * args.participants, args.out)
+    shutil.rmtree(keep, ignore_errors=True)     # every trial is in study.csv now
+    print(report)
+    return 0
+
+
+def _study_report(df) -> tuple:
+    """The ANOVA table and reproduction.md of a study table (paper beside package, robustness)."""
+    from hrc import power, response, stats
+
     paper = stats.load_paper_results()
     anova = stats.anova_table(df)
     table = stats.reproduction_table(df, paper)
@@ -225,15 +258,38 @@ def cmd_study(args) -> int:
     report = (head + stats.to_markdown(table) + "\n## How robust is each questionnaire decision?\n\n"
               "Share of 200 fresh draws of the answers (same trials) whose decision agrees with the paper "
               "(`hrc.power.agreement_rates`).\n\n" + stats.to_markdown(rates))
-    with atomic_dir(args.out) as stage:
-        wall_clock = [c for c in ("wall_time_s", "mpc_solve_ms_median") if c in df.columns]
-        df.drop(columns=wall_clock).to_csv(stage / "study.csv", index=False)  # byte-reproducible
-        anova.to_csv(stage / "anova.csv", index=False)
-        (stage / "reproduction.md").write_text(report + "\n")
-        fig = fstudy.fig12(df)
-        fig.savefig(stage / "fig12.png", dpi=120, bbox_inches="tight")
-    print(report)
-    return 0
+    return anova, report
+
+
+KEPT_TRIALS = "trials"
+"""Folder under ``hrc study`` / ``hrc power``'s --out where finished trials are kept while it runs."""
+STUDY_OPTIONS = {"n_participants": "--participants", "seed": "--seed", "trial_fn": "--max-time",
+                 "params_sha256": "the package's parameters", "order": "the condition order"}
+POWER_OPTIONS = {"ns": "--ns", "n_rep": "--reps", "seed": "--participants-seed", "trial_fn": "--max-time",
+                 "params_sha256": "the package's parameters"}
+"""The option behind each manifest entry of a kept run (hrc.resume), for the message that refuses a rerun."""
+
+
+def _mismatch(err, out, options: dict) -> str:
+    """The refusal of a rerun into an --out that holds another run's trials, naming the option."""
+    what = options.get(err.key, err.key)
+    return (f"--out {out} holds the kept trials of a run with other arguments: {what} was {err.kept!r} there "
+            f"and is {err.now!r} now; rerun with the same arguments to resume, or use another --out "
+            f"(or delete {Path(out) / KEPT_TRIALS} to start over)")
+
+
+def _interrupted(keep: Path, total: int, out) -> int:
+    """Ctrl-C: one line saying what is kept, exit code 130 (128 + SIGINT), no traceback."""
+    from hrc import resume
+
+    print(f"interrupted: {resume.count_kept(keep)} of {total} trials kept in {out}; rerun to resume", file=sys.stderr)
+    return 130
+
+
+def _check_max_time(max_time: float, params) -> None:
+    if max_time < params.control.Ts_clik:
+        raise ValueError(f"--max-time {max_time} is invalid: must be >= Ts_clik = {params.control.Ts_clik} s "
+                         "(one control tick)")
 
 
 def cmd_calibrate(args) -> int:
@@ -368,45 +424,56 @@ def cmd_power(args) -> int:
     import functools
     import time
 
+    from hrc import _checks, power, resume, trial
+    from hrc.params import DEFAULT
+
+    if args.scheduler is not None and args.workers is not None:
+        raise ValueError("--workers is invalid with --scheduler: the cluster's own workers run the trials")
+    _check_max_time(args.max_time, DEFAULT)
+    workers = _checks.workers(2 if args.workers is None else args.workers, "--workers")   # clamped to the cores
+    trial_fn = functools.partial(trial.run_trial, max_time=args.max_time)
+    keep = Path(args.out) / KEPT_TRIALS
+    try:
+        with contextlib.ExitStack() as stack:
+            executor, where, threads = _power_executor(stack, args.scheduler, workers)
+            # enough replicates at once to keep two trials per worker thread queued (the smallest n has 4 n)
+            in_flight = max(power.REPLICATES_IN_FLIGHT, -(-2 * threads // (4 * min(args.ns))))
+            t0 = time.perf_counter()
+            try:
+                pc, trials = power.power_curve(None, ns=args.ns, n_rep=args.reps, seed=args.participants_seed,
+                                               executor=executor, resimulate=True, trial_fn=trial_fn,
+                                               progress=sys.stderr.isatty(), in_flight=in_flight,
+                                               return_trials=True, keep=keep)
+            except resume.ManifestMismatch as err:
+                raise ValueError(_mismatch(err, args.out, POWER_OPTIONS)) from None
+            wall = time.perf_counter() - t0
+        _write_power(args.out, pc, trials, args.reps)
+    except KeyboardInterrupt:
+        return _interrupted(keep, power.n_trials(args.ns, args.reps), args.out)
+    shutil.rmtree(keep, ignore_errors=True)     # every trial is in trials.csv now
+    print(pc.to_string(index=False))
+    print(f"{len(trials)} trials ({len(pc) * args.reps} replicates) in {wall:.0f} s on {where}; "
+          f"written to {args.out}", file=sys.stderr)
+    return 0
+
+
+def _write_power(out, pc, trials, reps: int) -> None:
+    """power.csv, trials.csv (without the wall-clock columns, so byte-reproducible) and power.png."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from hrc import power, trial
     from hrc.figures import study as fstudy
-    from hrc.params import DEFAULT
 
-    if args.scheduler is not None and args.workers is not None:
-        raise ValueError("--workers is invalid with --scheduler: the cluster's own workers run the trials")
-    if args.max_time < DEFAULT.control.Ts_clik:
-        raise ValueError(f"--max-time {args.max_time} is invalid: must be >= Ts_clik = {DEFAULT.control.Ts_clik} s "
-                         "(one control tick)")
-    from hrc import _checks
-
-    workers = _checks.workers(2 if args.workers is None else args.workers, "--workers")   # clamped to the cores
-    trial_fn = functools.partial(trial.run_trial, max_time=args.max_time)
-    with contextlib.ExitStack() as stack:
-        executor, where, threads = _power_executor(stack, args.scheduler, workers)
-        # enough replicates at once to keep two trials per worker thread queued (the smallest n has 4 n)
-        in_flight = max(power.REPLICATES_IN_FLIGHT, -(-2 * threads // (4 * min(args.ns))))
-        t0 = time.perf_counter()
-        pc, trials = power.power_curve(None, ns=args.ns, n_rep=args.reps, seed=args.participants_seed,
-                                       executor=executor, resimulate=True, trial_fn=trial_fn, progress=True,
-                                       in_flight=in_flight, return_trials=True)
-        wall = time.perf_counter() - t0
-    with atomic_dir(args.out) as stage:
+    with atomic_dir(out) as stage:
         pc.to_csv(stage / "power.csv", index=False)
         timing = [c for c in ("wall_time_s", "mpc_solve_ms_median") if c in trials.columns]
         trials.drop(columns=timing).to_csv(stage / "trials.csv", index=False)   # byte-reproducible
         ax = fstudy.power_plot(pc)
-        ax.set_title(f"fresh populations, physics re-run: {args.reps} replicates per n", fontsize=10)
+        ax.set_title(f"fresh populations, physics re-run: {reps} replicates per n", fontsize=10)
         ax.figure.savefig(stage / "power.png", dpi=120, bbox_inches="tight")
         plt.close(ax.figure)
-    print(pc.to_string(index=False))
-    print(f"{len(trials)} trials ({len(pc) * args.reps} replicates) in {wall:.0f} s on {where}; "
-          f"written to {args.out}", file=sys.stderr)
-    return 0
 
 
 class HelpFormatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter):
@@ -471,7 +538,10 @@ def _study_parser(sub) -> None:
     s = _add(sub, "study", "run the synthetic within-subject study and its statistics",
              "python -m hrc study --out out/study --participants 20 --seed 0 --workers 2")
     s.add_argument("--out", type=_out_dir, required=True, metavar="DIR",
-                   help="folder for study.csv, anova.csv, reproduction.md, fig12.png (created); required")
+                   help="folder for study.csv, anova.csv, reproduction.md, fig12.png (created); each finished "
+                        "trial is kept in DIR/trials as it completes, so a rerun with the same arguments after an "
+                        "interruption (Ctrl-C) runs only the missing trials; other arguments are refused; DIR/trials "
+                        "is removed once the files are written; required")
     s.add_argument("--participants", type=_int_at_least("--participants", 2, " (an RM-ANOVA needs two)"), default=20,
                    metavar="N", help="number of synthetic participants, each in all four conditions: "
                                      "integer >= 2 (an RM-ANOVA needs two)")
@@ -480,6 +550,9 @@ def _study_parser(sub) -> None:
     s.add_argument("--workers", type=_int_at_least("--workers", 1), default=2, metavar="W",
                    help="parallel worker processes for the trials: integer >= 1 (1: all in this process); "
                         "the results do not depend on it")
+    s.add_argument("--max-time", type=_seconds("--max-time"), default=600.0, metavar="SECONDS",
+                   help="longest trial, in simulated seconds: number >= Ts_clik (0.01 s); shorter trials make a "
+                        "quick check, not the study (assembly time is then the cut)")
     s.set_defaults(func=cmd_study)
 
 
@@ -563,7 +636,9 @@ def _power_parser(sub) -> None:
                         "quick check, not a power estimate (assembly time is then the cut)")
     w.add_argument("--out", type=_out_dir, required=True, metavar="DIR",
                    help="folder for power.csv (the curve), trials.csv (every replicate's study table) and "
-                        "power.png (created); required")
+                        "power.png (created); each finished trial is kept in DIR/trials as it completes, so a rerun "
+                        "with the same arguments after an interruption (Ctrl-C) runs only the missing trials; other "
+                        "arguments are refused; DIR/trials is removed once the files are written; required")
     w.set_defaults(func=cmd_power)
 
 
@@ -573,7 +648,9 @@ def parser() -> argparse.ArgumentParser:
         description="Command line of hrc: run one trial, the synthetic study, the response-model calibration,\n"
                     "draw the figures or refit v_ref. Each subcommand has its own --help; the installed\n"
                     "console script hrc is the same command.\n\n"
-                    "Outputs are written atomically: a failed run leaves no half-written file in --out.",
+                    "Outputs are written atomically: a failed run leaves no half-written file in --out.\n"
+                    "hrc study and hrc power keep each finished trial in --out/trials: after Ctrl-C\n"
+                    "(exit code 130), the same command resumes where it stopped.",
         epilog=_example("python -m hrc trial --participant 3 --condition C4 --seed 0 --out out/trial"))
     sub = p.add_subparsers(dest="command", required=True)
 

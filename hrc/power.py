@@ -10,12 +10,14 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import itertools
+import threading
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from . import _checks
+from . import _checks, resume
 from .conditions import CONDITIONS
 from .params import DEFAULT, Params
 from .questionnaires import QUESTIONNAIRES
@@ -124,10 +126,12 @@ def power_seeds(ns, n_rep: int, seed: int = 0) -> dict[int, list[int]]:
 
 def _power_replicate(job: tuple) -> pd.DataFrame:
     """One replicate of the resimulated curve: the whole study of a fresh population, its trials in
-    ``executor`` (in this process when None); the table gets n, replicate, population_seed in front."""
-    n, r, pop_seed, executor, trial_fn, params, model, columns = job
+    ``executor`` (in this process when None), kept in ``store`` (or not, when None); the table gets
+    n, replicate, population_seed in front."""
+    n, r, pop_seed, executor, trial_fn, params, model, columns, store, on_trial, stop = job
     df = run_study(n, pop_seed, executor=executor, workers=1, params=params, progress=False, trial_fn=trial_fn,
-                   model=model)
+                   model=model, keep=None if store is None else store.view(f"n{n:03d}_r{r:03d}_"),
+                   on_trial=on_trial, stop=stop)
     missing = [c for c in columns if c not in df.columns]
     if missing:
         raise ValueError(f"measures name columns the study table does not have: {', '.join(missing)}")
@@ -135,6 +139,20 @@ def _power_replicate(job: tuple) -> pd.DataFrame:
     df.insert(0, "replicate", r)
     df.insert(0, "n", n)
     return df
+
+
+def power_manifest(ns, n_rep: int, seed: int, params: Params, trial_fn: Callable | None) -> dict:
+    """What determines every trial of a resimulated power curve (the manifest of its ``keep`` folder)."""
+    from .study import _default_trial_fn
+
+    return {"what": "trials of hrc.power.power_curve(resimulate=True)", "ns": sorted(int(n) for n in ns),
+            "n_rep": int(n_rep), "seed": int(seed), "params_sha256": resume.params_hash(params),
+            "trial_fn": resume.describe(_default_trial_fn() if trial_fn is None else trial_fn)}
+
+
+def n_trials(ns, n_rep: int) -> int:
+    """Trials of a resimulated power curve: 4 n per replicate."""
+    return sum(len(CONDITIONS) * int(n) * int(n_rep) for n in ns)
 
 
 def replicate_decisions(trials: pd.DataFrame, measures: dict | None = None) -> pd.DataFrame:
@@ -163,18 +181,29 @@ def replicate_decisions(trials: pd.DataFrame, measures: dict | None = None) -> p
     return pd.DataFrame(rows, columns=["n", "replicate", "population_seed", *measures])
 
 
-def _resimulated_curve(ns, n_rep, seed, executor, model, measures, trial_fn, params, progress, in_flight):
+def _resimulated_curve(ns, n_rep, seed, executor, model, measures, trial_fn, params, progress, in_flight,
+                       keep=None, on_trial=None):
     """``power_curve(..., resimulate=True)``: a fresh population per replicate, its study run through
     ``run_study``. With an executor, ``in_flight`` replicates run at once from driver threads, each
     submitting its 4 n trials to the executor (so a cluster sees thousands of short trials, not a
     hundred long replicates); results are gathered by (n, replicate), never by completion order."""
-    import warnings
+    store = None if keep is None else resume.TrialStore(keep, power_manifest(ns, n_rep, seed, params, trial_fn),
+                                                        name="keep")
+    seeds = power_seeds(ns, n_rep, seed)
+    stop = threading.Event()
+    jobs = [(n, r, s, executor, trial_fn, params, model, tuple(measures.values()), store, on_trial, stop)
+            for n in sorted(ns, reverse=True) for r, s in enumerate(seeds[n])]   # the longest first
+    tables = _run_replicates(jobs, executor, in_flight, progress, stop)
+    trials = pd.concat([tables[key] for key in sorted(tables)], ignore_index=True)
+    return _curve_from(trials, ns, n_rep, measures), trials
 
+
+def _run_replicates(jobs: list, executor, in_flight: int, progress: bool, stop: threading.Event) -> dict:
+    """Every replicate's table by (n, replicate): here one after another, or ``in_flight`` at once
+    from driver threads; on an early end (an error, KeyboardInterrupt) ``stop`` tells the running
+    replicates to cancel their pending trials, and they are waited for."""
     from tqdm.auto import tqdm
 
-    seeds = power_seeds(ns, n_rep, seed)
-    jobs = [(n, r, s, executor, trial_fn, params, model, tuple(measures.values()))
-            for n in sorted(ns, reverse=True) for r, s in enumerate(seeds[n])]   # the longest first
     tables: dict = {}
     bar = tqdm(total=len(jobs), desc="replicates", disable=not progress)
     try:
@@ -182,20 +211,29 @@ def _resimulated_curve(ns, n_rep, seed, executor, model, measures, trial_fn, par
             for job in jobs:
                 tables[job[:2]] = _power_replicate(job)
                 bar.update()
-        else:
-            with cf.ThreadPoolExecutor(max_workers=min(int(in_flight), len(jobs))) as driver:
-                futs = {driver.submit(_power_replicate, job): job[:2] for job in jobs}
-                try:
-                    for fut in cf.as_completed(futs):
-                        tables[futs[fut]] = fut.result()
-                        bar.update()
-                except BaseException:
-                    for f in futs:
-                        f.cancel()
-                    raise
+            return tables
+        driver = cf.ThreadPoolExecutor(max_workers=min(int(in_flight), len(jobs)))
+        futs = {driver.submit(_power_replicate, job): job[:2] for job in jobs}
+        try:
+            for fut in cf.as_completed(futs):
+                tables[futs[fut]] = fut.result()
+                bar.update()
+        except BaseException:
+            stop.set()
+            for f in futs:
+                f.cancel()
+            raise
+        finally:
+            driver.shutdown(wait=True)
     finally:
         bar.close()
-    trials = pd.concat([tables[key] for key in sorted(tables)], ignore_index=True)
+    return tables
+
+
+def _curve_from(trials: pd.DataFrame, ns, n_rep: int, measures: dict) -> pd.DataFrame:
+    """The power of each measure at each n: the share of replicates whose omnibus test is significant."""
+    import warnings
+
     dec = replicate_decisions(trials, measures)
     rows = []
     for n in sorted(ns):
@@ -206,14 +244,15 @@ def _resimulated_curve(ns, n_rep, seed, executor, model, measures, trial_fn, par
     if undefined:
         warnings.warn("power_curve: tests undefined in some replicates (counted as not significant): "
                       + ", ".join(f"{m} {k} of {len(dec)}" for m, k in undefined.items()), RuntimeWarning,
-                      stacklevel=3)
-    return pd.DataFrame(rows), trials
+                      stacklevel=4)
+    return pd.DataFrame(rows)
 
 
 def power_curve(study_df: pd.DataFrame | None, ns=range(8, 41, 4), n_rep: int = 100, seed: int = 0,
                 executor: cf.Executor | None = None, model: ResponseModel | None = None, measures: dict | None = None, *,
                 resimulate: bool = False, trial_fn: Callable | None = None, params: Params = DEFAULT,
-                in_flight: int = REPLICATES_IN_FLIGHT, progress: bool = False, return_trials: bool = False):
+                in_flight: int = REPLICATES_IN_FLIGHT, progress: bool = False, return_trials: bool = False,
+                keep: str | Path | None = None, on_trial: Callable[[str], None] | None = None):
     """Chance that each omnibus test reaches significance with n participants, n in ``ns``: one row per
     n, with ``n_rep`` and the power of each measure (``measures``: name -> column, default
     ``hrc.stats.MEASURES``).
@@ -235,6 +274,10 @@ def power_curve(study_df: pd.DataFrame | None, ns=range(8, 41, 4), n_rep: int = 
     ``return_trials`` also returns every replicate's study table, with n, replicate and population_seed
     in front (:func:`replicate_decisions` turns it into each replicate's decisions).
     Cost: 4 n trials per replicate, e.g. ``ns`` 8..24 by 4 with 20 replicates is 6400 trials.
+    ``keep`` (a folder) keeps every trial as it finishes, under a manifest of the arguments that
+    determine them (``power_manifest``), so that a rerun with the same arguments runs only the
+    missing trials and returns the same curve and trials (``hrc.study.run_study``'s ``keep``);
+    ``on_trial(key)`` is called after each trial that ran here.
     """
     from .stats import MEASURES
 
@@ -246,10 +289,13 @@ def power_curve(study_df: pd.DataFrame | None, ns=range(8, 41, 4), n_rep: int = 
         ns, n_rep, seed, in_flight, params, trial_fn, executor = _check_resimulate_args(
             ns, n_rep, seed, in_flight, params, trial_fn, measures, executor)
         curve, trials = _resimulated_curve(ns, n_rep, seed, executor, model, measures, trial_fn, params, progress,
-                                           in_flight)
+                                           in_flight, keep, on_trial)
         return (curve, trials) if return_trials else curve
     if return_trials:
         raise ValueError("return_trials needs resimulate=True (the bootstrap re-runs no trials)")
+    if keep is not None or on_trial is not None:
+        raise ValueError(f"keep = {keep!r} / on_trial = {on_trial!r} is invalid without resimulate=True "
+                         "(the bootstrap runs no trials to keep)")
     return _bootstrap_curve(study_df, ns, n_rep, seed, executor, model, measures)
 
 

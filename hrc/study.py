@@ -20,13 +20,15 @@ from __future__ import annotations
 import concurrent.futures as cf
 import dataclasses
 import importlib
+import signal
+import threading
 from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from . import _checks
+from . import _checks, resume
 from .conditions import CONDITIONS
 from .params import DEFAULT, Params
 from .response import REFIT_COMMAND, ResponseModel, _check_model, answer_questionnaires, load_model
@@ -108,7 +110,9 @@ def training(participant, ss: np.random.SeedSequence, params: Params = DEFAULT) 
 
 def run_study(n_participants: int = 20, seed: int = 0, executor: cf.Executor | None = None, workers: int = 2,
               params: Params = DEFAULT, progress: bool = True, trial_fn: Callable | None = None,
-              model: ResponseModel | None = None, return_items: bool = False, order: str = "williams"):
+              model: ResponseModel | None = None, return_items: bool = False, order: str = "williams", *,
+              keep: str | Path | resume.TrialStore | None = None, on_trial: Callable[[str], None] | None = None,
+              stop: threading.Event | None = None):
     """Run the synthetic study: one row per participant x condition (tidy), sorted.
 
     Participants come from ``hrc.human.population(n, seed)``; every random stream (training,
@@ -120,14 +124,39 @@ def run_study(n_participants: int = 20, seed: int = 0, executor: cf.Executor | N
     the shipped response model. ``order`` is ``"williams"`` (the paper's counterbalancing) or
     ``"fixed"`` (C1..C4 for all). The worker practises across the session: a trial in position j
     (1-based) follows the training block and j - 1 trials of ``N_p`` products (``products_before``).
-    Returns the DataFrame (and the item answers if ``return_items``).
+
+    ``keep``, a folder (or a ``hrc.resume.TrialStore``), keeps every trial as it finishes
+    (``P03_C2.json``) beside a manifest of the arguments that determine the trials; run again with
+    the same arguments, only the missing trials run, and the table is the same, byte for byte, as
+    an uninterrupted run's; with other arguments the folder is refused (``ManifestMismatch``).
+    ``on_trial(key)`` is called after each trial that ran here; setting ``stop`` (from another
+    thread) stops the study: pending trials are cancelled and :class:`Stopped` is raised. However
+    the run ends early (KeyboardInterrupt too), pending trials are cancelled and a pool of our own
+    is shut down. Returns the DataFrame (and the item answers if ``return_items``).
     """
     n_participants, seed, workers, params, trial_fn, model = _check_study_args(
         n_participants, seed, executor, workers, params, trial_fn, model, order)
+    if keep is not None and not isinstance(keep, resume.TrialStore):
+        keep = resume.TrialStore(keep, study_manifest(n_participants, seed, params, trial_fn, order), name="keep")
     tasks, meta = _plan_study(n_participants, seed, params, trial_fn, order)
-    results = _run_trials(tasks, executor, workers, progress)
+    keys = [resume.trial_key(m["participant"], m["condition"]) for m in meta]
+    results = _run_trials(tasks, keys, executor, workers, progress, keep, on_trial, stop)
     df, items = _study_table(meta, results, model, np.random.SeedSequence([seed, 0xA115]))
     return (df, items) if return_items else df
+
+
+class Stopped(Exception):
+    """``run_study`` was stopped through its ``stop`` event (its finished trials are kept)."""
+
+
+POLL_S = 0.2
+"""How often (seconds) a study waiting for its trials looks at its ``stop`` event."""
+
+
+def study_manifest(n_participants: int, seed: int, params: Params, trial_fn: Callable, order: str) -> dict:
+    """What determines every trial of ``run_study`` (the manifest of its ``keep`` folder)."""
+    return {"what": "trials of hrc.study.run_study", "n_participants": int(n_participants), "seed": int(seed),
+            "order": order, "params_sha256": resume.params_hash(params), "trial_fn": resume.describe(trial_fn)}
 
 
 def _check_study_args(n_participants, seed, executor, workers, params, trial_fn, model, order) -> tuple:
@@ -175,31 +204,77 @@ def _plan_study(n_participants: int, seed: int, params: Params, trial_fn: Callab
     return tasks, meta
 
 
-def _run_trials(tasks: list, executor, workers: int, progress: bool) -> list:
-    """The measures of every task, in the tasks' order: in ``executor``, in a pool of ``workers``
-    processes of our own (shut down, its pending trials cancelled, however this ends), or here."""
+def _ignore_sigint() -> None:
+    """Worker initialiser: Ctrl-C is the driver's to handle (it stops the pool), not each worker's."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _run_trials(tasks: list, keys: list, executor, workers: int, progress: bool, store, on_trial, stop) -> list:
+    """The measures of every task, in the tasks' order: kept ones from ``store``, the others run in
+    ``executor``, in a pool of ``workers`` processes of our own, or here; each kept as it finishes."""
     from tqdm.auto import tqdm
 
-    results: list = [None] * len(tasks)
-    bar = tqdm(total=len(tasks), desc="trials", disable=not progress)
-    own = None
+    results: list = [None] * len(tasks) if store is None else [store.load(k) for k in keys]
+    todo = [j for j, r in enumerate(results) if r is None]
+    bar = tqdm(total=len(tasks), initial=len(tasks) - len(todo), desc="trials", disable=not progress)
+
+    def finish(j: int, measures: dict) -> None:
+        results[j] = measures if store is None else store.save(keys[j], measures)
+        bar.update()
+        if on_trial is not None:
+            on_trial(keys[j] if store is None else store.prefix + keys[j])
+
+    own, ok = None, False
     try:
-        if executor is None and workers == 1:
-            for j, t in enumerate(tasks):
-                results[j] = _run_one(t)
-                bar.update()
+        if executor is None and (workers == 1 or not todo):
+            for j in todo:
+                if stop is not None and stop.is_set():
+                    raise Stopped("run_study stopped")
+                finish(j, _run_one(tasks[j]))
         else:
             if executor is None:
-                own = executor = cf.ProcessPoolExecutor(max_workers=int(workers))
-            futs = {executor.submit(_run_one, t): j for j, t in enumerate(tasks)}
-            for fut in cf.as_completed(futs):
-                results[futs[fut]] = fut.result()
-                bar.update()
+                own = executor = cf.ProcessPoolExecutor(max_workers=min(int(workers), len(todo)),
+                                                        initializer=_ignore_sigint)
+            _gather(executor, tasks, todo, finish, stop)
+        ok = True
     finally:
         bar.close()
         if own is not None:
-            own.shutdown()
+            _close_pool(own, abort=not ok)
     return results
+
+
+def _gather(executor, tasks: list, todo: list, finish: Callable, stop) -> None:
+    """Submit ``tasks[j]`` for j in ``todo`` and ``finish`` each as it completes; cancel the pending
+    ones however this ends early (an error, KeyboardInterrupt, ``stop``)."""
+    futs = {executor.submit(_run_one, tasks[j]): j for j in todo}
+    pending = set(futs)
+    try:
+        while pending:
+            done, pending = cf.wait(pending, timeout=None if stop is None else POLL_S,
+                                    return_when=cf.FIRST_COMPLETED)
+            for fut in sorted(done, key=futs.get):
+                finish(futs[fut], fut.result())
+            if stop is not None and stop.is_set() and pending:
+                raise Stopped("run_study stopped")
+    except BaseException:
+        for fut in pending:
+            fut.cancel()
+        raise
+
+
+def _close_pool(pool: cf.ProcessPoolExecutor, abort: bool) -> None:
+    """Shut our own pool down: wait for it after a whole run; after an early end, cancel what is
+    queued and end the worker processes now (their trials are lost, the kept ones are not)."""
+    if not abort:
+        pool.shutdown()
+        return
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for p in procs:
+        p.terminate()
+    for p in procs:
+        p.join()
 
 
 def _study_table(meta: list, results: list, model: ResponseModel, ss_answers: np.random.SeedSequence):
