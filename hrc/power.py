@@ -141,7 +141,7 @@ def _power_replicate(job: tuple) -> pd.DataFrame:
     return df
 
 
-def power_manifest(ns, n_rep: int, seed: int, params: Params, trial_fn: Callable | None) -> dict:
+def _power_manifest(ns, n_rep: int, seed: int, params: Params, trial_fn: Callable | None) -> dict:
     """What determines every trial of a resimulated power curve (the manifest of its ``keep`` folder)."""
     from .study import _default_trial_fn
 
@@ -152,7 +152,8 @@ def power_manifest(ns, n_rep: int, seed: int, params: Params, trial_fn: Callable
 
 def n_trials(ns, n_rep: int) -> int:
     """Trials of a resimulated power curve: 4 n per replicate."""
-    return sum(len(CONDITIONS) * int(n) * int(n_rep) for n in ns)
+    ns = [_checks.integer(n, "each of ns", 2) for n in ns]
+    return len(CONDITIONS) * sum(ns) * _checks.integer(n_rep, "n_rep", 1)
 
 
 def replicate_decisions(trials: pd.DataFrame, measures: dict | None = None) -> pd.DataFrame:
@@ -187,7 +188,7 @@ def _resimulated_curve(ns, n_rep, seed, executor, model, measures, trial_fn, par
     ``run_study``. With an executor, ``in_flight`` replicates run at once from driver threads, each
     submitting its 4 n trials to the executor (so a cluster sees thousands of short trials, not a
     hundred long replicates); results are gathered by (n, replicate), never by completion order."""
-    store = None if keep is None else resume.TrialStore(keep, power_manifest(ns, n_rep, seed, params, trial_fn),
+    store = None if keep is None else resume.TrialStore(keep, _power_manifest(ns, n_rep, seed, params, trial_fn),
                                                         name="keep")
     seeds = power_seeds(ns, n_rep, seed)
     stop = threading.Event()
@@ -275,7 +276,7 @@ def power_curve(study_df: pd.DataFrame | None, ns=range(8, 41, 4), n_rep: int = 
     in front (:func:`replicate_decisions` turns it into each replicate's decisions).
     Cost: 4 n trials per replicate, e.g. ``ns`` 8..24 by 4 with 20 replicates is 6400 trials.
     ``keep`` (a folder) keeps every trial as it finishes, under a manifest of the arguments that
-    determine them (``power_manifest``), so that a rerun with the same arguments runs only the
+    determine them (``_power_manifest``), so that a rerun with the same arguments runs only the
     missing trials and returns the same curve and trials (``hrc.study.run_study``'s ``keep``);
     ``on_trial(key)`` is called after each trial that ran here.
     """

@@ -72,6 +72,16 @@ class InstrumentSpec(_ReadsLikeJSON):
     REQUIRED = ("beta", "gamma", "sigma_u", "sigma_v", "tau", "z_sd")
     """What every instrument holds (``z_sd`` possibly None)."""
 
+    def __post_init__(self):
+        for name in ("gamma", "sigma_u", "sigma_v"):
+            _checks.nonnegative(getattr(self, name), name)
+        if not (isinstance(self.tau, Mapping) and set(CONDITIONS) <= set(self.tau)):
+            raise ValueError(f"tau = {self.tau!r:.80} is invalid: must map each of {', '.join(CONDITIONS)} to an sd")
+        for c in CONDITIONS:
+            _checks.nonnegative(self.tau[c], f"tau[{c!r}]")
+        if self.beta is not None and not (isinstance(self.beta, Mapping) and "intercept" in self.beta):
+            raise ValueError(f"beta = {self.beta!r:.80} is invalid: must map 'intercept' and each flag to a number")
+
 
 @dataclass(frozen=True, eq=False)
 class ResponseModel(_ReadsLikeJSON):
@@ -89,6 +99,17 @@ class ResponseModel(_ReadsLikeJSON):
     tlx_offsets: list | None = None
     instruments: dict = dataclasses.field(default_factory=dict)   # name -> InstrumentSpec
     fitted_on: dict | None = None            # n_participants and seed of the fitted study (hrc calibrate)
+
+    def __post_init__(self):
+        _checks.choice(self.kind, "kind", ("pooled", "within"))
+        if not isinstance(self.scaling, Mapping):
+            raise ValueError(f"scaling = {self.scaling!r:.80} is invalid: must be a dict of feature scalings")
+        if not (isinstance(self.instruments, Mapping)
+                and all(isinstance(v, InstrumentSpec) for v in self.instruments.values())):
+            raise ValueError(f"instruments = {self.instruments!r:.80} is invalid: must map instrument names to "
+                             "InstrumentSpec (ResponseModel.from_dict converts a JSON dict)")
+        if self.flags is not None and not set(self.flags) <= set(FLAGS):
+            raise ValueError(f"flags = {self.flags!r} is invalid: must be some of {', '.join(FLAGS)}")
 
     def to_dict(self) -> dict:
         """The model as JSON-ready nested dicts (what ``save_model`` writes)."""
@@ -115,8 +136,14 @@ class ResponseModel(_ReadsLikeJSON):
             extra = sorted(set(spec) - {f.name for f in dataclasses.fields(InstrumentSpec)})
             if extra:
                 raise ValueError(f"{name} is invalid: instrument {ins!r} has unknown key(s) {', '.join(extra)}")
-            specs[ins] = spec if isinstance(spec, InstrumentSpec) else InstrumentSpec(**spec)
-        return cls(**{**d, "instruments": specs})
+            try:
+                specs[ins] = spec if isinstance(spec, InstrumentSpec) else InstrumentSpec(**spec)
+            except ValueError as err:
+                raise ValueError(f"{name} is invalid: instrument {ins!r}: {err}") from None
+        try:
+            return cls(**{**d, "instruments": specs})
+        except ValueError as err:
+            raise ValueError(f"{name} is invalid: {err}") from None
 
 
 FLAG_CONDITIONS = {"autonomy": conditions.where(lambda c: c.autonomous),

@@ -18,12 +18,32 @@ import functools
 import hashlib
 import json
 import os
+import re
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
+from . import _checks
+
 MANIFEST = "manifest.json"
 """The file of a store that holds the arguments its trials were run with."""
+_KEY = re.compile(r"[A-Za-z0-9_.-]*")
+"""What a trial key or key prefix may hold: a plain file name, no folder separators."""
+
+
+def _check_key(key, name: str = "key") -> str:
+    if not isinstance(key, str) or not _KEY.fullmatch(key) or key.startswith("."):
+        raise ValueError(f"{name} = {key!r} is invalid: must be a string of letters, digits, '_', '-' or '.' "
+                         "(a file name, not starting with '.')")
+    return key
+
+
+def _check_folder(folder, name: str) -> Path:
+    if not isinstance(folder, (str, os.PathLike)) or not str(folder).strip():
+        raise ValueError(f"{name} = {folder!r} is invalid: must name a folder (a non-empty path)")
+    if Path(folder).exists() and not Path(folder).is_dir():
+        raise ValueError(f"{name} = {str(folder)!r} is invalid: it exists and is not a folder")
+    return Path(folder)
 
 
 class ManifestMismatch(ValueError):
@@ -37,6 +57,10 @@ class ManifestMismatch(ValueError):
 
 def write_atomic(path: Path, text: str) -> None:
     """Write ``text`` to ``path`` whole or not at all (temporary file beside it, fsync, ``os.replace``)."""
+    if not isinstance(path, (str, os.PathLike)) or not str(path).strip():
+        raise ValueError(f"path = {path!r} is invalid: must name a file (a non-empty path)")
+    if not isinstance(text, str):
+        raise ValueError(f"text = {text!r:.60} is invalid: must be a str")
     path = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
@@ -53,6 +77,8 @@ def write_atomic(path: Path, text: str) -> None:
 def describe(fn: Callable) -> str:
     """A stable name of a trial function for a manifest: ``module.qualname``, with a
     ``functools.partial``'s arguments (``hrc.trial.run_trial(max_time=1.0)``)."""
+    if not callable(fn):
+        raise ValueError(f"fn = {fn!r:.60} is invalid: must be a function like hrc.trial.run_trial")
     if isinstance(fn, functools.partial):
         args = [repr(a) for a in fn.args] + [f"{k}={v!r}" for k, v in sorted(fn.keywords.items())]
         return f"{describe(fn.func)}({', '.join(args)})"
@@ -62,6 +88,7 @@ def describe(fn: Callable) -> str:
 
 def params_hash(params) -> str:
     """sha256 of ``Params.to_json()``: any parameter changed changes it."""
+    params = _checks.params(params, "params")
     return hashlib.sha256(params.to_json().encode("utf-8")).hexdigest()
 
 
@@ -73,11 +100,9 @@ class TrialStore:
     """
 
     def __init__(self, folder: str | Path, manifest: dict, prefix: str = "", name: str = "folder"):
-        if not isinstance(folder, (str, os.PathLike)) or not str(folder).strip():
-            raise ValueError(f"{name} = {folder!r} is invalid: must name a folder (a non-empty path)")
-        if Path(folder).exists() and not Path(folder).is_dir():
-            raise ValueError(f"{name} = {str(folder)!r} is invalid: it exists and is not a folder")
-        self.folder, self.prefix = Path(folder), prefix
+        self.folder, self.prefix = _check_folder(folder, name), _check_key(prefix, "prefix")
+        if not isinstance(manifest, dict) or not manifest:
+            raise ValueError(f"manifest = {manifest!r:.60} is invalid: must be a non-empty dict of the run's arguments")
         self.manifest = json.loads(json.dumps(manifest))        # as it reads back from the file
         self.folder.mkdir(parents=True, exist_ok=True)
         path = self.folder / MANIFEST
@@ -95,11 +120,12 @@ class TrialStore:
     def view(self, prefix: str) -> TrialStore:
         """The part of this store whose keys start with ``prefix`` (same folder and manifest)."""
         part = object.__new__(TrialStore)
-        part.folder, part.manifest, part.prefix = self.folder, self.manifest, self.prefix + prefix
+        part.folder, part.manifest, part.prefix = self.folder, self.manifest, self.prefix + _check_key(prefix, "prefix")
         return part
 
     def path(self, key: str) -> Path:
-        return self.folder / f"{self.prefix}{key}.json"
+        """The file of trial ``key``."""
+        return self.folder / f"{self.prefix}{_check_key(key)}.json"
 
     def load(self, key: str) -> dict | None:
         """The kept record of trial ``key``, or None when it has not finished."""
@@ -108,6 +134,8 @@ class TrialStore:
 
     def save(self, key: str, record: dict) -> dict:
         """Keep ``record`` as trial ``key`` (atomically); returns it as it reads back."""
+        if not isinstance(record, dict):
+            raise ValueError(f"record = {record!r:.60} is invalid: must be a dict of the trial's measures")
         text = json.dumps(record, allow_nan=True)
         write_atomic(self.path(key), text + "\n")
         return json.loads(text)
@@ -119,7 +147,8 @@ class TrialStore:
 
 def count_kept(folder: str | Path, prefix: str = "") -> int:
     """Finished trials kept in ``folder`` (0 when it does not exist)."""
-    folder = Path(folder)
+    folder = _check_folder(folder, "folder")
+    _check_key(prefix, "prefix")
     if not folder.is_dir():
         return 0
     return sum(1 for p in folder.glob(f"{prefix}*.json") if p.name != MANIFEST)
@@ -127,4 +156,7 @@ def count_kept(folder: str | Path, prefix: str = "") -> int:
 
 def trial_key(participant: int, condition: str) -> str:
     """The file name (without .json) of a participant's trial in a condition: ``P03_C2``."""
-    return f"P{int(participant):02d}_{condition}"
+    from .conditions import CONDITIONS
+
+    participant = _checks.integer(participant, "participant", 0)
+    return f"P{participant:02d}_{_checks.choice(condition, 'condition', CONDITIONS)}"

@@ -137,7 +137,7 @@ def run_study(n_participants: int = 20, seed: int = 0, executor: cf.Executor | N
     n_participants, seed, workers, params, trial_fn, model = _check_study_args(
         n_participants, seed, executor, workers, params, trial_fn, model, order)
     if keep is not None and not isinstance(keep, resume.TrialStore):
-        keep = resume.TrialStore(keep, study_manifest(n_participants, seed, params, trial_fn, order), name="keep")
+        keep = resume.TrialStore(keep, _study_manifest(n_participants, seed, params, trial_fn, order), name="keep")
     tasks, meta = _plan_study(n_participants, seed, params, trial_fn, order)
     keys = [resume.trial_key(m["participant"], m["condition"]) for m in meta]
     results = _run_trials(tasks, keys, executor, workers, progress, keep, on_trial, stop)
@@ -153,7 +153,7 @@ POLL_S = 0.2
 """How often (seconds) a study waiting for its trials looks at its ``stop`` event."""
 
 
-def study_manifest(n_participants: int, seed: int, params: Params, trial_fn: Callable, order: str) -> dict:
+def _study_manifest(n_participants: int, seed: int, params: Params, trial_fn: Callable, order: str) -> dict:
     """What determines every trial of ``run_study`` (the manifest of its ``keep`` folder)."""
     return {"what": "trials of hrc.study.run_study", "n_participants": int(n_participants), "seed": int(seed),
             "order": order, "params_sha256": resume.params_hash(params), "trial_fn": resume.describe(trial_fn)}

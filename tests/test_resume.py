@@ -243,3 +243,24 @@ def test_cli_study_sigint_then_rerun_equals_an_uninterrupted_run(tmp_path, monke
     assert len(calls) == 8 - kept
     assert (out / "study.csv").read_bytes() == (tmp_path / "A" / "study.csv").read_bytes()
     assert sorted(p.name for p in out.iterdir()) == ["anova.csv", "fig12.png", "reproduction.md", "study.csv"]
+
+
+@pytest.mark.parametrize("call, pattern", [
+    (lambda s: resume.trial_key("3", "C1"), r"participant = '3' is invalid"),
+    (lambda s: resume.trial_key(3, "C9"), r"condition = 'C9' is invalid"),
+    (lambda s: resume.describe(3), r"fn = 3 is invalid"),
+    (lambda s: resume.params_hash({}), r"params = \{\} is invalid"),
+    (lambda s: resume.count_kept(""), r"folder = '' is invalid"),
+    (lambda s: resume.write_atomic(s.folder / "x.json", b"bytes"), r"text = b'bytes' is invalid"),
+    (lambda s: resume.TrialStore(s.folder, {}), r"manifest = \{\} is invalid"),
+    (lambda s: s.load("../outside"), r"key = '../outside' is invalid"),
+    (lambda s: s.save("P00_C1", [1.0]), r"record = \[1.0\] is invalid"),
+    (lambda s: s.view("a/b"), r"prefix = 'a/b' is invalid"),
+    (lambda s: power.n_trials([1], 2), r"each of ns = 1 is invalid"),
+    (lambda s: power.n_trials([2], True), r"n_rep = True is invalid"),
+])
+def test_resume_refuses_bad_input(tmp_path, call, pattern):
+    store = resume.TrialStore(tmp_path / "s", {"n": 2})
+    with pytest.raises(ValueError, match=pattern):
+        call(store)
+    assert power.n_trials([2, 3], 2) == 4 * (2 + 3) * 2

@@ -452,3 +452,20 @@ def test_response_model_is_a_frozen_record_of_its_asset(tmp_path):
                      ([1, 2], "must be a response model"), ({**raw, "instruments": {}}, "must be a response model")):
         with pytest.raises(ValueError, match=f"model is invalid: .*{msg}"):
             response.rescore(df, bad)
+
+
+def test_response_model_parts_check_their_fields():
+    m = response.load_model()
+    spec = dict(m.instruments["trust"])
+    for bad, pattern in (({"sigma_u": -1.0}, r"sigma_u = -1.0 is invalid"), ({"gamma": "1"}, r"gamma = '1' is invalid"),
+                         ({"tau": {"C1": 1.0}}, r"tau = .* must map each of C1, C2, C3, C4"),
+                         ({"beta": {"display": 1.0}}, r"beta = .* 'intercept'")):
+        with pytest.raises(ValueError, match=pattern):
+            response.InstrumentSpec(**{**spec, **bad})
+    with pytest.raises(ValueError, match="kind = 'mixed' is invalid"):
+        dataclasses.replace(m, kind="mixed")
+    with pytest.raises(ValueError, match="flags = .* must be some of autonomy, display, faces"):
+        dataclasses.replace(m, flags=["colour"])
+    with pytest.raises(ValueError, match="model is invalid: instrument 'trust': sigma_v = -2"):
+        response.rescore(study.load_default_study(), {**m.to_dict(), "instruments": {
+            **m.to_dict()["instruments"], "trust": {**spec, "sigma_v": -2.0}}})
