@@ -259,8 +259,8 @@ def _play(page, chase_gripper=False, timeout=150.0):
     while page.evaluate("hrcPlay.status()") != "form":
         assert time.monotonic() < t_end, f"trial not over: {page.evaluate('hrcPlay.state()')}"
         # the state and what the page shows for it, read together
-        now = page.evaluate("""() => ({st: hrcPlay.state(), src: document.getElementById('face').src,
-                                       banner: !document.getElementById('stop').hidden})""")
+        now = page.evaluate("""() => ({st: hrcPlay.state(), banner: !document.getElementById('stop').hidden,
+                                       worried_face: document.getElementById('face').src.endsWith(hrcPlay.init().face_png.worried)})""")
         st = now["st"]
         if st is None:
             time.sleep(0.05)
@@ -385,7 +385,7 @@ def test_c4_protective_stop_and_worried_face_in_the_browser(chromium, tmp_path):
     # the stop fired because the tracked hand came within L_S of the gripper, and the face says so
     assert st["expression"] == "worried" and st["I_S"] <= DEFAULT.emotion.L_S
     assert np.linalg.norm(np.subtract(st["ee"], st["hand_est"])) <= DEFAULT.emotion.L_S + 1e-9
-    assert seen["src"].endswith(init["face_png"]["worried"]) and seen["banner"]
+    assert seen["worried_face"] and seen["banner"]     # the screen's face is the worried one, the stop is shown
     _submit(page, RATINGS)
     s.thread.join(timeout=30)
     assert s.rc == [0]
