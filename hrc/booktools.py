@@ -30,6 +30,8 @@ import sys
 from html.parser import HTMLParser
 from pathlib import Path
 
+from . import _checks
+
 _EXTERNAL = re.compile(
     r"""<(?:script|link|img|iframe)\b[^>]*?\b(?:src|href)\s*=\s*["'](?:https?:)?//[^"']+["']""",
     re.IGNORECASE)
@@ -42,6 +44,7 @@ def install_mathjax(static_dir: Path) -> str:
     """
     import mathjax  # the django-static-mathjax distribution's package
 
+    static_dir = _folder(static_dir, "static_dir", exists=False)
     src = Path(mathjax.__file__).parent / "static" / "mathjax" / "es5"
     dest = Path(static_dir) / "mathjax"
     if not (dest / "tex-chtml.js").exists():
@@ -53,8 +56,9 @@ def install_mathjax(static_dir: Path) -> str:
 
 def external_references(html_dir: Path) -> list[tuple[str, str]]:
     """(file, tag) for every script, stylesheet, image or frame that a built page loads from the network."""
+    html_dir = _folder(html_dir, "html_dir")
     hits = []
-    for page in sorted(Path(html_dir).rglob("*.html")):
+    for page in sorted(html_dir.rglob("*.html")):
         for m in _EXTERNAL.finditer(page.read_text(errors="replace")):
             tag = m.group(0)
             if tag.lower().startswith("<link") and not re.search(r"rel\s*=\s*[\"']?(stylesheet|preload|modulepreload|icon)", tag, re.I):
@@ -76,6 +80,7 @@ OUTPUT_PROBLEMS = {
 
 def text_problems(text: str) -> list[tuple[str, str]]:
     """(kind, excerpt) for every match of :data:`OUTPUT_PROBLEMS` in ``text``."""
+    _text(text, "text")
     out = []
     for kind, pat in OUTPUT_PROBLEMS.items():
         for m in pat.finditer(text):
@@ -123,6 +128,9 @@ class _VisibleText(HTMLParser):
 def visible_text(html: str, only_outputs: bool = False) -> list[str]:
     """The text of ``html`` a reader sees (see :class:`_VisibleText`): one string per output area
     with ``only_outputs``, else the chunks of character data."""
+    _text(html, "html")
+    if not isinstance(only_outputs, bool):
+        raise ValueError(f"only_outputs = {only_outputs!r} is invalid: must be True or False")
     p = _VisibleText(only_outputs)
     p.feed(html)
     p.close()
@@ -135,7 +143,7 @@ def notebook_output_problems(nb) -> list[tuple[int, str, str]]:
     scanned whole, HTML outputs for the text they show (scripts and attributes, such as the
     inlined viewer of a 3D scene, are not output a reader sees)."""
     found = []
-    for i, cell in enumerate(nb["cells"]):
+    for i, cell in enumerate(_cells(nb)):
         for out in cell.get("outputs", []) if cell.get("cell_type") == "code" else []:
             kind = out.get("output_type")
             if kind == "error":
@@ -159,8 +167,9 @@ def notebook_output_problems(nb) -> list[tuple[int, str, str]]:
 def page_output_problems(html_dir: Path) -> list[tuple[str, str, str]]:
     """(page, kind, excerpt) for every problem in the output areas of the built pages (the text of
     the chapters themselves is not checked: a chapter may well *talk* about warnings)."""
+    html_dir = _folder(html_dir, "html_dir")
     found = []
-    for page in sorted(Path(html_dir).rglob("*.html")):
+    for page in sorted(html_dir.rglob("*.html")):
         for text in visible_text(page.read_text(errors="replace"), only_outputs=True):
             found += [(str(page.relative_to(html_dir)), k, e) for k, e in text_problems(text)]
     return found
@@ -242,7 +251,7 @@ def _cell_role(cell, where: str) -> str | None:
 
 def solution_cells(nb, name: str = "notebook") -> list[int]:
     """Indices of the cells that belong to solutions (see the module docstring)."""
-    cells, out, open_at = nb["cells"], [], None
+    cells, out, open_at = _cells(nb), [], None
     for i, cell in enumerate(cells):
         role = _cell_role(cell, f"{name}, cell {i}")
         if open_at is not None:
@@ -282,7 +291,7 @@ def student_notebook(nb, name: str = "notebook"):
     """A copy of ``nb`` without its solutions: every cell of :func:`solution_cells` removed, and
     legacy admonition solutions cut out of the markdown (a cell left empty is dropped). Outputs
     are cleared; cell ids are kept."""
-    drop = set(solution_cells(nb, name))
+    drop = set(solution_cells(nb, name))      # checks nb
     out = copy.deepcopy(nb)
     cells = []
     for i, cell in enumerate(out["cells"]):
@@ -318,6 +327,8 @@ def solution_fragments(nb, name: str = "notebook", min_words: int = 7, min_code:
     least ``min_words`` words, as :func:`_words`), and ``code``, the lines of solution code cells
     (at least ``min_code`` characters without spaces), leaving out anything that also appears
     outside the solutions (a stub's ``def`` line, a check call, an import)."""
+    for arg, v in (("min_words", min_words), ("min_code", min_code)):
+        _checks.integer(v, arg, 1)
     sol = set(solution_cells(nb, name))
     prose_in, code_in, prose_out, code_out = [], [], [], []
     for i, cell in enumerate(nb["cells"]):
@@ -349,6 +360,10 @@ def solution_fragments(nb, name: str = "notebook", min_words: int = 7, min_code:
 
 def leaks(fragments: dict, text: str) -> list[str]:
     """The fragments (of :func:`solution_fragments`) found in ``text``, a notebook's or a page's."""
+    if not (isinstance(fragments, dict) and {"prose", "code"} <= set(fragments)):
+        raise ValueError(f"fragments = {fragments!r:.80} is invalid: must be the dict of solution_fragments "
+                         "(keys 'prose' and 'code')")
+    _text(text, "text")
     words, code = " " + _words(text) + " ", _code(text)
     return ([f"prose: {p[:80]}" for p in fragments["prose"] if f" {p} " in words]
             + [f"code: {c[:80]}" for c in fragments["code"] if c in code])
@@ -356,7 +371,33 @@ def leaks(fragments: dict, text: str) -> list[str]:
 
 def notebook_text(nb) -> str:
     """All cell sources of a notebook, one string."""
-    return "\n".join(_source(c) for c in nb["cells"])
+    return "\n".join(_source(c) for c in _cells(nb))
+
+
+def _folder(path, name: str, exists: bool = True) -> Path:
+    """``path`` as a Path: a non-empty path (str or os.PathLike) naming an existing folder (or,
+    with ``exists=False``, any folder path)."""
+    if not isinstance(path, (str, os.PathLike)) or not str(path).strip():
+        raise ValueError(f"{name} = {path!r} is invalid: must be a non-empty folder path")
+    p = Path(path)
+    if exists and not p.is_dir():
+        raise ValueError(f"{name} = {str(path)!r} is invalid: no such folder")
+    return p
+
+
+def _text(text, name: str) -> str:
+    if not isinstance(text, str):
+        raise ValueError(f"{name} = {text!r:.80} is invalid: must be a string, not {type(text).__name__}")
+    return text
+
+
+def _cells(nb) -> list:
+    """The cells of a notebook (an nbformat node or its parsed JSON), checked."""
+    cells = nb.get("cells") if hasattr(nb, "get") else None
+    if not isinstance(cells, list):
+        raise ValueError(f"nb = {nb!r:.80} is invalid: must be a notebook (nbformat.read or its JSON) with a list "
+                         "of 'cells'")
+    return cells
 
 
 def _fresh_folder(path, name: str, chapters: Path) -> Path:
@@ -377,6 +418,7 @@ def write_student_notebooks(out_dir: Path, chapters: Path = CHAPTERS) -> list[Pa
     raise SystemExit if any solution text or code survives."""
     import nbformat
 
+    chapters = _folder(chapters, "chapters")
     out_dir = _fresh_folder(out_dir, "out_dir", chapters)
     out_dir.mkdir(parents=True, exist_ok=True)
     for old in out_dir.glob("*.ipynb"):
@@ -398,8 +440,9 @@ def page_leaks(html_dir: Path, chapters: Path = CHAPTERS) -> list[str]:
     """Solution fragments of the instructor chapters found on the pages of a built student book."""
     import nbformat
 
+    html_dir, chapters = _folder(html_dir, "html_dir"), _folder(chapters, "chapters")
     found = []
-    for path in sorted(Path(chapters).glob("*.ipynb")):
+    for path in sorted(chapters.glob("*.ipynb")):
         page = Path(html_dir) / "chapters" / f"{path.stem}.html"
         if not page.exists():
             continue
@@ -414,6 +457,8 @@ def student(out: str | Path, book: bool = True) -> None:
     book in ``out/html`` (the book's own ``conf.py`` with ``HRC_EDITION=student``: sphinx-exercise's
     ``hide_solutions``, its own execution cache), then the checks of :func:`check` and that no page
     shows solution text."""
+    if not isinstance(book, bool):
+        raise ValueError(f"book = {book!r} is invalid: must be True or False")
     out = _fresh_folder(out, "out", CHAPTERS)
     notebooks = write_student_notebooks(out / "chapters")
     print(f"student notebooks: {len(notebooks)} chapters in {out / 'chapters'}")

@@ -36,6 +36,11 @@ from typing import Any
 
 import numpy as np
 
+from . import _checks
+
+STATUSES = ("passed", "not done")
+"""The statuses of a :class:`Result`."""
+
 __all__ = [
     "Result", "WrongAnswer", "check_arc_length", "check_damped_pinv", "check_clik_tick",
     "check_rollout", "check_qp", "check_rls_update", "check_trust_tick", "check_trust_rollout",
@@ -55,11 +60,23 @@ class Result:
     message: str
     n_cases: int = 0
 
+    def __post_init__(self) -> None:
+        for name in ("exercise", "message"):
+            if not isinstance(getattr(self, name), str):
+                raise ValueError(f"Result.{name} = {getattr(self, name)!r:.80} is invalid: must be a string")
+        _checks.choice(self.status, "Result.status", STATUSES)
+        _checks.integer(self.n_cases, "Result.n_cases", 0)
+
     def __bool__(self) -> bool:
         return self.status == "passed"
 
     def _ipython_display_(self) -> None:
         pass
+
+
+class NotAFunction(TypeError, ValueError):
+    """A checker was given something that is not a function (``check(42)``, ``check(f())``): a
+    TypeError for the student, a ValueError like every other bad argument of the library."""
 
 
 class WrongAnswer(AssertionError):
@@ -85,7 +102,17 @@ class Case:
     expected: Any
     hint: str | dict = ""
 
+    def __post_init__(self) -> None:
+        if not (isinstance(self.name, str) and self.name.strip()):
+            raise ValueError(f"Case.name = {self.name!r} is invalid: must be a non-empty string")
+        if not isinstance(self.args, tuple):
+            raise ValueError(f"Case.args = {self.args!r:.80} is invalid: must be a tuple of the call's arguments")
+        if not isinstance(self.hint, (str, dict)):
+            raise ValueError(f"Case.hint = {self.hint!r:.80} is invalid: must be a string or a dict {{part: hint}}")
+
     def hint_for(self, part: str | None) -> str:
+        if part is not None and not isinstance(part, str):
+            raise ValueError(f"part = {part!r} is invalid: must be the name of a part of the answer (a string) or None")
         if isinstance(self.hint, dict):
             return self.hint.get(part) or self.hint.get(None, "")
         return self.hint
@@ -140,7 +167,8 @@ def _check(title: str, reference: str, fn, cases: Sequence[Case], compare: Calla
     if fn is None:
         return _not_done(title, name, "it is None")
     if not callable(fn):
-        raise TypeError(f"{title}: pass the function itself (e.g. `check(my_function)`), got {fn!r}")
+        raise NotAFunction(f"{title}: fn = {fn!r:.80} is invalid: pass the function itself (e.g. "
+                           f"`check(my_function)`), got {fn!r:.80}")
     for i, case in enumerate(cases):
         try:
             got = fn(*copy.deepcopy(case.args))
@@ -407,26 +435,30 @@ def check_clik_tick(fn) -> Result:
     p2 = dataclasses.replace(DEFAULT, control=dataclasses.replace(c, rho1=1.0, rho2=0.0, K=1.0))
     add("rho2 = 0, K = 1 (other parameters)", q2, path, 0.1, 0.6, kin.R_GRASP, p2,
         hint="read rho1, rho2, K, damping, v_phys and Ts_clik from params.control, not from DEFAULT.")
-    def diagnose(case, got):
-        q, pth, s, v, R_d, params = case.args
-        cc = params.control
-        ctl = lambda **kw: dataclasses.replace(params, control=dataclasses.replace(cc, **kw))  # noqa: E731
-        ref = case.expected
-        path_only = kin.clik_qdot(q, pth, s, v, R_d, ctl(K=1e-300))     # the feed-forward term alone
-        g = np.asarray(got, dtype=float).reshape(7)
-        variants = [("the pose error has the wrong sign: K [x(t) - f_t(q)] is reference minus actual.",
-                     2 * path_only - ref),
-                    ("the pose-error term K [x(t) - f_t(q)] is missing.", path_only)]
-        if cc.rho2 and v > 0:
-            variants.append(("tau is not used (eq. (11) blends rho1 t(s) + rho2 tau).",
-                             kin.clik_qdot(q, pth, s, v, R_d, ctl(rho1=1.0, rho2=0.0))))
-        for text, alt in variants:
-            if np.abs(alt - ref).max() > 1e-9 and np.allclose(g, alt, rtol=1e-7, atol=1e-10):
-                return text
-        return None
-
     return _check("One CLIK tick, eq. (11) (chapter 03)", "hrc.kinematics.clik_qdot", fn, cases,
-                  _compare_with_relation(rtol=1e-7, atol=1e-10, what="qdot"), diagnose)
+                  _compare_with_relation(rtol=1e-7, atol=1e-10, what="qdot"), _diagnose_clik)
+
+
+def _diagnose_clik(case, got) -> str | None:
+    """Which known slip of eq. (11) a wrong CLIK tick matches (for :func:`check_clik_tick`)."""
+    from . import kinematics as kin
+
+    q, pth, s, v, R_d, params = case.args
+    cc = params.control
+    ctl = lambda **kw: dataclasses.replace(params, control=dataclasses.replace(cc, **kw))  # noqa: E731
+    ref = case.expected
+    path_only = kin.clik_qdot(q, pth, s, v, R_d, ctl(K=1e-300))     # the feed-forward term alone
+    g = np.asarray(got, dtype=float).reshape(7)
+    variants = [("the pose error has the wrong sign: K [x(t) - f_t(q)] is reference minus actual.",
+                 2 * path_only - ref),
+                ("the pose-error term K [x(t) - f_t(q)] is missing.", path_only)]
+    if cc.rho2 and v > 0:
+        variants.append(("tau is not used (eq. (11) blends rho1 t(s) + rho2 tau).",
+                         kin.clik_qdot(q, pth, s, v, R_d, ctl(rho1=1.0, rho2=0.0))))
+    for text, alt in variants:
+        if np.abs(alt - ref).max() > 1e-9 and np.allclose(g, alt, rtol=1e-7, atol=1e-10):
+            return text
+    return None
 
 
 # --------------------------------------------------------------------------- 04: eq. (13), eq. (15)
