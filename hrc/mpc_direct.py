@@ -190,6 +190,13 @@ def _inequality_rows(R: _Rows, params: Params) -> None:
         row([(ix("z", k), 1.0, None)], _BOX)
 
 
+def _partial(ix: np.ndarray, full: np.ndarray):
+    """A Clarabel data update of the entries ``ix`` of ``full``: ``(indices, values)``, or all of
+    ``full`` for a single index (clarabel 0.11 refuses a one-element index array: "Data
+    formatting error"; the full update stores the same numbers)."""
+    return (ix, full[ix]) if len(ix) > 1 else full
+
+
 class _TrustConic:
     """One convex pass of eq. (23) written by hand as the QP Clarabel takes directly:
     min 1/2 x'Px + q'x  s.t.  A x + s = b,  s in {0}^n_eq x R+^n_in.
@@ -246,6 +253,22 @@ class _TrustConic:
         self._b0 = np.array(R.bvals, dtype=float)
         self._bslot = {k: np.array(v) for k, v in R.bslots.items()}
         self._b = self._b0.copy()
+        self._partial_indices()
+
+    def _partial_indices(self) -> None:
+        """The entries of A.data and b a tick (``set_tick``) or a pass (``set_tangent``) rewrites,
+        for the partial data updates of :meth:`solve`."""
+        def cat(d, keys):
+            parts = [np.asarray(d[k], dtype=np.int64).ravel() for k in keys if k in d]
+            return np.concatenate(parts) if parts else np.zeros(0, dtype=np.int64)
+
+        a_tan, b_tan = ("-vr1", "+vr1"), ("vr0+", "vr0-")
+        a_tick = cat(self._slot, [k for k in self._slot if k not in a_tan])
+        b_tick = cat(self._bslot, [k for k in self._bslot if k not in b_tan])
+        a_t, b_t = cat(self._slot, a_tan), cat(self._bslot, b_tan)
+        self._upd_tan = (a_t, b_t)
+        self._upd_tick = (np.unique(np.concatenate([a_tick, a_t])), np.unique(np.concatenate([b_tick, b_t])))
+        self._tick_dirty = True
 
     def _cost(self, params: Params) -> None:
         """The constant cost qS e^2 + R w^2 + W y^2 + slack_penalty sigma as (P, q)."""
@@ -274,11 +297,12 @@ class _TrustConic:
             setattr(st, k, val)
         self._settings = st
         self._cones = [clarabel.ZeroConeT(self.n_eq), clarabel.NonnegativeConeT(self.n_in)]
-        self._solver = None
+        self._solver, self._full_update = None, True
 
     def set_tick(self, S_R0, S_Hf, g, T1, a, b, c, hum, P_R0) -> None:
         """The numbers fixed for the whole tick (all SCP passes)."""
         n1 = max(self.N - 1, 0)
+        self._tick_dirty = True
         A, sl, bb, bs = self._Adata, self._slot, self._b, self._bslot
         A[sl["g"]] = -g
         if n1:
@@ -307,13 +331,27 @@ class _TrustConic:
             self._b[self._bslot["vr0-"]] = -vr0
 
     def solve(self):
-        """Solve with Clarabel's own API; returns (status, x or None)."""
-        A = self._A
-        A.data[:] = self._Adata
+        """Solve with Clarabel's own API; returns (status, x or None).
+
+        The first solve sets Clarabel up; the next one updates all of A and b, and every later
+        one only the entries :meth:`set_tick` / :meth:`set_tangent` write (a partial update,
+        ``(indices, values)``).  Bit-identical to full updates: Clarabel keeps the scaling of its
+        set-up and stores each updated entry as value x that scaling, so an entry rewritten with
+        the value it had is stored as it was (only the first update rescales every entry)."""
         if self._solver is None:
+            A = self._A
+            A.data[:] = self._Adata
             self._solver = self._clarabel.DefaultSolver(self._P, self._q, A, self._b, self._cones, self._settings)
-        else:
+            self._full_update = True
+        elif self._full_update:
             self._solver.update(b=self._b, A=self._Adata)
+            self._full_update = False
+        else:
+            ia, ib = self._upd_tick if self._tick_dirty else self._upd_tan
+            upd = {k: _partial(ix, full) for k, ix, full in (("A", ia, self._Adata), ("b", ib, self._b)) if len(ix)}
+            if upd:
+                self._solver.update(**upd)
+        self._tick_dirty = False
         sol = self._solver.solve()
         status = _CLARABEL_STATUS.get(str(sol.status), str(sol.status))
         x = np.asarray(sol.x, dtype=float)

@@ -353,6 +353,30 @@ def test_trust_direct_matrices_state_independent_pattern():
     assert np.all(T <= res.predicted["T"][1:] + 1e-7)
 
 
+
+@pytest.mark.parametrize("N", [1, 2, 15])
+def test_trust_direct_partial_updates_bit_identical_to_full(N):
+    """Clarabel's partial data updates (only the entries a tick or an SCP pass rewrites) give
+    the very same bits as updating all of A and b before every solve (issue 20), in sequence
+    (the SCP starting from the previous plan) and with the 1-entry updates of N = 1."""
+    p = _params(N=N)
+    states = nmpc.sample_trust_states(12, np.random.default_rng(20 + N), p)
+    out = []
+    for full in (False, True):
+        mpc = nmpc.TrustMPC(p, v_ref=_vref, backend="direct")
+        cz, solve = mpc._conic, mpc._conic.solve
+        if full:
+            def every_full(cz=cz, solve=solve):
+                cz._full_update = True                      # update all of A and b again
+                return solve()
+
+            cz.solve = every_full
+        res = [mpc.solve(**st) for st in states]
+        assert not any(r.fallback for r in res)
+        out.append(np.array([np.r_[r.plan, r.slack, r.predicted["T"]] for r in res]))
+    assert np.array_equal(out[0], out[1])
+
+
 # --------------------------------------------------------------------------- structure (issue 18)
 
 def test_mpc_modules_stay_small_and_nmpc_keeps_every_public_name():
