@@ -24,6 +24,7 @@ from .cell_model import (  # noqa: F401 (re-exported; _baxter_urdf_xml and _cell
     PARTS,
     _baxter_urdf_xml,
     _cell_root,
+    _finite_f64,
     cell_mjcf,
     cell_xml,
     part_names,
@@ -84,7 +85,32 @@ class CellSim:
                                     hand=m.name2id(f"hand_{name}", "equality"))
         self.attached: dict[str, str] = {}
         """Parts currently held: ``{part: "gripper" | "hand"}``."""
+        self._views()
         self.reset()
+
+    def _views(self) -> None:
+        """Resolve once what every tick reads and writes (issue 20): views into MjData's arrays
+        (MuJoCo never reallocates them; ``mj_resetData`` writes in place), the default tick's
+        duration and substep count, and buffers for the command's clipping. The per-tick methods
+        compute exactly what they computed through the named indices (same numpy operations, in
+        the same order, on the same memory), so every result is bit-for-bit unchanged."""
+        d = self._d
+
+        def vec(arr, adr):  # a view when the 7 addresses are consecutive (they are), else None
+            a0 = int(adr[0])
+            return arr[a0:a0 + len(adr)] if np.array_equal(adr, np.arange(a0, a0 + len(adr))) else None
+
+        self._qpos_arm, self._qvel_arm = vec(d.qpos, self._qadr), vec(d.qvel, self._vadr)
+        self._ctrl_arm = vec(d.ctrl, self._act)
+        self._hand_xyz = d.mocap_pos[self._mocap]                  # (3,) view
+        self._site_xyz = d.site_xpos[self._site]                   # (3,) view
+        self._base_xyz = d.xpos[self._base]                        # (3,) view
+        self._base_RT = d.xmat[self._base].reshape(3, 3).T         # (3, 3) view, as ee_pos built it
+        self._bounds = np.vstack([self._lower, self._upper])       # (2, 7): lower, upper
+        self._room = np.empty_like(self._bounds)                   # (bounds - q) / duration
+        self._room_lo, self._room_hi = self._room[0], self._room[1]
+        self._neg_vmax = -self._vmax
+        self._tick = (float(self.params.control.Ts_clik), self.n_substeps(self.params.control.Ts_clik))
 
     # -- state -----------------------------------------------------------------------------
     def reset(self, q=baxter.NEUTRAL) -> None:
@@ -110,11 +136,13 @@ class CellSim:
 
     def arm_q(self) -> np.ndarray:
         """Joint positions of the working arm, s0..w2 (rad)."""
-        return self._d.qpos[self._qadr].copy()
+        v = self._qpos_arm
+        return v.copy() if v is not None else self._d.qpos[self._qadr]
 
     def arm_qdot(self) -> np.ndarray:
         """Joint velocities of the working arm, s0..w2 (rad/s)."""
-        return self._d.qvel[self._vadr].copy()
+        v = self._qvel_arm
+        return v.copy() if v is not None else self._d.qvel[self._vadr]
 
     def ee_pose(self) -> np.ndarray:
         """4x4 pose of site ``<arm>_gripper`` in the ``base`` frame: x = f_t(q) of eq. (1)."""
@@ -127,12 +155,13 @@ class CellSim:
 
     def ee_pos(self) -> np.ndarray:
         """Position of the gripper end point (site ``<arm>_gripper``) in the ``base`` frame (m)."""
-        d = self._d
-        return d.xmat[self._base].reshape(3, 3).T @ (d.site_xpos[self._site] - d.xpos[self._base])
+        return self._base_RT @ (self._site_xyz - self._base_xyz)
 
     def set_hand(self, p) -> None:
         """Move the worker's hand (mocap body) to ``p`` (base frame, m); takes effect at once."""
-        self._d.mocap_pos[self._mocap] = baxter.check_vector(p, 3, "p", "a 3-vector (x, y, z) in metres")
+        if not _finite_f64(p, 3):  # anything but a finite float64 3-vector: the full check (and its message)
+            p = baxter.check_vector(p, 3, "p", "a 3-vector (x, y, z) in metres")
+        self._hand_xyz[:] = p
 
     def hand_pos(self) -> np.ndarray:
         """Position of the worker's hand (m)."""
@@ -218,13 +247,30 @@ class CellSim:
         Raises ValueError for a wrong length or NaN; finite out-of-range commands are clipped
         (velocity limits, and position limits over ``duration``)."""
         duration = self.params.control.Ts_clik if duration is None else duration
-        n = self.n_substeps(duration)
         d = self._d
-        qd = safe_qdot(qdot_cmd, d.qpos[self._qadr], self._lower, self._upper, self._vmax, duration)
-        d.ctrl[self._act] = qd
+        if duration.__class__ is float and duration == self._tick[0] and self._qpos_arm is not None:
+            n = self._tick[1]                        # validated once in _views
+            qd = self._clip(qdot_cmd)
+            self._ctrl_arm[:] = qd
+        else:
+            n = self.n_substeps(duration)
+            qd = safe_qdot(qdot_cmd, d.qpos[self._qadr], self._lower, self._upper, self._vmax, duration)
+            d.ctrl[self._act] = qd
         mujoco.mj_step(self._m, d, n)
         mujoco.mj_kinematics(self._m, d)  # poses consistent with the new qpos
         return qd
+
+    def _clip(self, qdot_cmd) -> np.ndarray:
+        """:func:`hrc.cell_model.safe_qdot` over the default tick, with the same operations in the
+        same order (bounds - q, / duration, max, min, max -vmax, min vmax) into a fresh array."""
+        if not _finite_f64(qdot_cmd, 7):  # the full check raises the named error (or passes huge values)
+            qdot_cmd = baxter.check_q(qdot_cmd, "qdot_cmd")
+        room = np.subtract(self._bounds, self._qpos_arm, out=self._room)
+        np.divide(room, self._tick[0], out=room)
+        qd = np.maximum(qdot_cmd, self._room_lo)
+        np.minimum(qd, self._room_hi, out=qd)
+        np.maximum(qd, self._neg_vmax, out=qd)
+        return np.minimum(qd, self._vmax, out=qd)
 
 
 # --------------------------------------------------------------------------- composer env

@@ -78,11 +78,24 @@ class CellTask(composer.Task):
         }
         for o in self._obs.values():
             o.enabled = True
+        self._ids_cache = None
+
+    def _ids(self, physics) -> tuple:
+        """Integer indices of the working arm's qpos and velocity actuators and of the part bodies,
+        resolved through ``physics.bind`` once per physics (composer compiles a new one at each
+        reset) instead of at every step (issue 20; the values read and written are the same)."""
+        ids = self._ids_cache
+        if ids is None or ids[0] is not physics:
+            c = self._cell
+            ids = self._ids_cache = (physics, np.asarray(physics.bind(c.arm_joints).qposadr),
+                                     np.asarray(physics.bind(c.arm_actuators).element_id),
+                                     np.asarray(physics.bind(c.parts).element_id))
+        return ids
 
     def _part_poses(self, physics) -> np.ndarray:
         """(n_parts, 7): each part's position and quaternion (w x y z)."""
-        parts = physics.bind(self._cell.parts)
-        return np.hstack([parts.xpos, parts.xquat])
+        d, bodies = physics.data, self._ids(physics)[3]
+        return np.hstack([d.xpos[bodies], d.xquat[bodies]])
 
     @property
     def root_entity(self) -> Cell:
@@ -104,10 +117,9 @@ class CellTask(composer.Task):
         physics.bind(c.hand).mocap_pos = self.params.cell.human_ws
 
     def before_step(self, physics, action, random_state):
-        c = self._cell
-        q = physics.bind(c.arm_joints).qpos
-        physics.bind(c.arm_actuators).ctrl = safe_qdot(action, q, self._lower, self._upper, self._vmax,
-                                                       self.control_timestep)
+        _, qadr, act, _ = self._ids(physics)
+        d = physics.data
+        d.ctrl[act] = safe_qdot(action, d.qpos[qadr], self._lower, self._upper, self._vmax, self.control_timestep)
 
     def get_reward(self, physics):
         return 0.0

@@ -32,6 +32,7 @@ Modelling choices (see chapter 01):
 from __future__ import annotations
 
 import functools
+import math
 import os
 import tempfile
 
@@ -328,11 +329,24 @@ def cell_mjcf(params: Params = DEFAULT, arm: str = baxter.ARM):
 
 # --------------------------------------------------------------------------- velocity safety
 
+_F64 = np.dtype(np.float64)
+
+
+def _finite_f64(x, size: int) -> bool:
+    """Whether ``x`` is a plain float64 ndarray of shape ``(size,)`` with finite entries: the
+    per-tick fast path of the input checks (it passes what the full check passes unchanged).
+    ``math.isfinite`` of the sum is False for any NaN or inf entry; it is also False when finite
+    entries overflow the sum, and then the caller runs the full check, which accepts them."""
+    return (x.__class__ is np.ndarray and x.dtype is _F64 and x.shape == (size,)
+            and math.isfinite(sum(x.tolist())))
+
+
 def safe_qdot(qdot_cmd, q: np.ndarray, lower: np.ndarray, upper: np.ndarray, vmax: np.ndarray,
               duration: float) -> np.ndarray:
     """The joint velocity actually sent: ``qdot_cmd`` clipped so that ``q + qdot * duration`` stays
     inside ``[lower, upper]``, then to ``|qdot| <= vmax`` (the URDF velocity limits)."""
-    qd = baxter.check_q(qdot_cmd, "qdot_cmd")
-    baxter.check_number(duration, "duration", "must be finite and > 0 (s)", lambda x: x > 0)
+    qd = qdot_cmd if _finite_f64(qdot_cmd, 7) else baxter.check_q(qdot_cmd, "qdot_cmd")
+    if not (duration.__class__ is float and 0.0 < duration < math.inf):  # else: the full check and its message
+        baxter.check_number(duration, "duration", "must be finite and > 0 (s)", lambda x: x > 0)
     qd = np.minimum(np.maximum(qd, (lower - q) / duration), (upper - q) / duration)
     return np.minimum(np.maximum(qd, -vmax), vmax)
