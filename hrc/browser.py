@@ -6,6 +6,7 @@ Every run gets a throw-away profile directory; networking extras are switched of
 """
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 import tempfile
@@ -34,6 +35,10 @@ FLAGS = (
 """Flags that give a working WebGL context in a container without a GPU (checked on Chromium 156)."""
 
 
+MAX_SIDE = 8192
+"""The largest screenshot width or height (pixels)."""
+
+
 def available() -> bool:
     """``True`` if Debian's Chromium is installed at :data:`CHROMIUM`."""
     return Path(CHROMIUM).is_file()
@@ -47,14 +52,21 @@ def screenshot(html_path, png_path, width: int = 1024, height: int = 768, budget
     replay commands, render) before the picture is taken. Raises ``FileNotFoundError`` if Chromium
     is missing and ``RuntimeError`` if it fails or writes no picture.
     """
+    for name, v in (("width", width), ("height", height), ("budget_ms", budget_ms)):
+        if isinstance(v, bool) or not (isinstance(v, int) and 0 < v <= MAX_SIDE if name != "budget_ms"
+                                       else isinstance(v, int) and 0 < v <= 600_000):
+            raise ValueError(f"{name} = {v!r} is invalid: must be a positive integer "
+                             f"(at most {MAX_SIDE if name != 'budget_ms' else 600_000})")
+    if isinstance(timeout, bool) or not isinstance(timeout, (int, float)) or not 0 < timeout <= 3600:
+        raise ValueError(f"timeout = {timeout!r} is invalid: must be a number of seconds in (0, 3600]")
+    for name, v in (("html_path", html_path), ("png_path", png_path)):
+        if not isinstance(v, (str, os.PathLike)) or not str(v).strip():
+            raise ValueError(f"{name} = {v!r} is invalid: must be a file path")
     if not available():
         raise FileNotFoundError(f"{CHROMIUM} not found: apt-get install chromium (or `make chromium`)")
     html = Path(html_path).resolve()
     if not html.is_file():
         raise FileNotFoundError(f"html_path = {str(html_path)!r} does not exist")
-    for name, v in (("width", width), ("height", height), ("budget_ms", budget_ms)):
-        if not (isinstance(v, int) and v > 0):
-            raise ValueError(f"{name} = {v!r} is invalid: must be a positive integer")
     png = Path(png_path).resolve()
     png.parent.mkdir(parents=True, exist_ok=True)
     if png.exists():

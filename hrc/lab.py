@@ -23,8 +23,24 @@ HOST = "127.0.0.1"
 CHAPTERS = Path(__file__).resolve().parent.parent / "chapters"
 
 
+def _port(port, name: str, allow_zero: bool = False) -> int:
+    """A TCP port: an integer in [1, 65535] (0, "any free port", only where ``allow_zero``)."""
+    lo = 0 if allow_zero else 1
+    if isinstance(port, (bool,)) or not isinstance(port, int) or not lo <= port <= 65535:
+        raise ValueError(f"{name} = {port!r} is invalid: must be an integer port in [{lo}, 65535]")
+    return port
+
+
+def _host(host) -> str:
+    if not (isinstance(host, str) and host.strip()):
+        raise ValueError(f"host = {host!r} is invalid: must be a host name or address (a string)")
+    return host
+
+
 def port_is_free(port: int, host: str = HOST) -> bool:
     """True if a server could listen on ``port`` now (as tornado does, with SO_REUSEADDR)."""
+    _port(port, "port", allow_zero=True)
+    _host(host)
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
         s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         try:
@@ -36,6 +52,7 @@ def port_is_free(port: int, host: str = HOST) -> bool:
 
 def free_port(host: str = HOST) -> int:
     """A port on ``host`` that nothing listens on now (the OS picks it)."""
+    _host(host)
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
         s.bind((host, 0))
         return s.getsockname()[1]
@@ -44,6 +61,13 @@ def free_port(host: str = HOST) -> int:
 def command(port: int, root_dir: Path = CHAPTERS, *, open_browser: bool = True, extra=()) -> list[str]:
     """The jupyter lab command line: 127.0.0.1, exactly ``port`` (no silent move to another one),
     ``root_dir`` as the notebook folder, and --allow-root only when running as root."""
+    _port(port, "port")
+    if not isinstance(root_dir, (str, os.PathLike)) or not str(root_dir).strip():
+        raise ValueError(f"root_dir = {root_dir!r} is invalid: must be a folder path")
+    if not isinstance(open_browser, bool):
+        raise ValueError(f"open_browser = {open_browser!r} is invalid: must be True or False")
+    if isinstance(extra, (str, bytes)) or not all(isinstance(x, str) for x in extra):
+        raise ValueError(f"extra = {extra!r} is invalid: must be a list of command-line arguments (strings)")
     cmd = [sys.executable, "-m", "jupyterlab", f"--ip={HOST}", f"--port={port}", "--port-retries=0",
            f"--notebook-dir={root_dir}"]
     if not open_browser:
@@ -54,11 +78,22 @@ def command(port: int, root_dir: Path = CHAPTERS, *, open_browser: bool = True, 
 
 
 def url(port: int, token: str, path: str = "lab") -> str:
+    """The address of the running lab, with its token."""
+    _port(port, "port")
+    for name, v in (("token", token), ("path", path)):
+        if not (isinstance(v, str) and v and v.isprintable() and " " not in v):
+            raise ValueError(f"{name} = {v!r} is invalid: must be a non-empty string without spaces")
     return f"http://{HOST}:{port}/{path}?token={token}"
 
 
 def wait_ready(proc: subprocess.Popen, port: int, token: str, timeout: float = 120.0) -> bool:
     """True once the server answers /api/status; False if it exits or ``timeout`` s pass first."""
+    if not callable(getattr(proc, "poll", None)):
+        raise ValueError(f"proc = {proc!r:.80} is invalid: must be the subprocess.Popen of the lab server")
+    _port(port, "port")
+    if not (isinstance(timeout, (int, float)) and not isinstance(timeout, bool) and 0 < timeout <= 3600):
+        raise ValueError(f"timeout = {timeout!r} is invalid: must be a number of seconds in (0, 3600]")
+    url(port, token)                             # checks token
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline and proc.poll() is None:
         try:
