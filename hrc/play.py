@@ -27,6 +27,7 @@ import math
 import os
 import re
 import sys
+import textwrap
 from importlib import resources
 from pathlib import Path
 
@@ -219,18 +220,19 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     """Add ``play`` to the subcommands of ``python -m hrc``."""
     p = subparsers.add_parser(
         "play", help="be the worker: play one condition in the browser (the mouse is your hand) and save your ratings",
-        description="Be the worker: a local page (127.0.0.1 only) shows the cell in 3D; the mouse over the table is "
+        description=textwrap.fill("Be the worker: a local page (127.0.0.1 only) shows the cell in 3D; the mouse over the table is "
                     "your hand, a click grasps at the human bin and places at the workspace, holding the hand there "
                     "assembles; in C1 the mouse wheel is Baxter's wrist wheel. The robot runs the real trial loop in "
                     "real time. After the trial a short form asks your ratings; the row, the trial's log and its "
-                    "timing are written into --out.",
+                    "timing are written into --out.", 78),
         epilog="Example:\n  python -m hrc play --condition C4 --out out/me --name ana",
         formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--condition", choices=CONDITIONS, required=True,
                    help="experimental condition: C1 manual speed wheel, C2 pHRI MPC, C3 trust MPC, C4 trust MPC with "
                         "the faces shown; required")
     p.add_argument("--out", type=_out, required=True, metavar="DIR",
-                   help="folder for NAME_COND row, NAME_COND_log.csv and NAME_COND_run.json (created); required")
+                   help="folder for your row NAME_COND.csv (hrc.classroom's columns; hrc analyze reads it) and the "
+                        "recording sessions/NAME_COND/log.csv and run.json (created); required")
     p.add_argument("--name", type=_name, default="player", metavar="NAME",
                    help="participant name or code, used in the row and the file names (default: player)")
     p.add_argument("--sequence", default="C1-C2-C3-C4", metavar="SEQ",
