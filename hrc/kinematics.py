@@ -382,6 +382,8 @@ class Clik:
     def tick(self, q, v: float):
         if self.path is None:
             raise ValueError("Clik.tick called before Clik.start(path, q)")
+        if type(v) is not float or not 0.0 <= v <= 1.0:
+            _check_v(v)
         q = baxter.check_q(q)
         p_a, R_a, J = _fk_jac(q)
         self.s = self.path.project(p_a, s_min=self.s)

@@ -31,7 +31,14 @@ MAX_KNOTS = 200_000
 
 
 def _check_pois(pois) -> np.ndarray:
-    arr = np.asarray(pois, dtype=float)
+    try:
+        raw = np.asarray(pois)
+    except ValueError:                      # ragged rows
+        raise ValueError("pois is invalid: must be (n_p, 3) points (x, y, z), every row of 3") from None
+    if raw.dtype.kind not in "iuf":
+        raise ValueError(f"pois = {pois!r:.80} is invalid: must be (n_p, 3) points of real coordinates, "
+                         f"not {raw.dtype.kind == 'b' and 'bools' or 'text or objects'}")
+    arr = np.asarray(raw, dtype=float)
     if arr.ndim != 2 or arr.shape[1] != 3:
         raise ValueError(f"pois has shape {arr.shape}: expected (n_p, 3) points (x, y, z)")
     if arr.shape[0] < 2:
