@@ -269,6 +269,75 @@ def test_out_of_range_command_is_clipped(sim):
     sim.reset()
 
 
+# ---------------------------------------------------------------- the per-tick fast paths (issue 20)
+
+def test_fast_paths_step_like_the_full_checks():
+    # sim A is fed what the trial feeds (float64 arrays, the default tick: views, substeps resolved
+    # once, clipping into buffers); twin B is fed lists and an explicit np.float64 duration, which
+    # takes the full checks, the named indices and safe_qdot. Same physics to the last bit, and the
+    # command sent is the clip worked out here with np.clip.
+    a, b = cell.CellSim(), cell.CellSim()
+    rng = np.random.default_rng(8)
+    dt = DEFAULT.control.Ts_clik
+    lo, hi, vmax = LIM["lower"] + a.limit_margin, LIM["upper"] - a.limit_margin, LIM["velocity"]
+    for k in range(60):
+        cmd = rng.normal(0.0, 0.5 if k < 20 else 4.0, 7)       # from k = 20 on, mostly clipped
+        hand = DEFAULT.cell.human_ws + rng.normal(0.0, 0.05, 3)
+        if k == 5:
+            a.attach("i_drive_0"), b.attach("i_drive_0")
+        if k == 30:
+            a.release("i_drive_0"), b.release("i_drive_0")
+        a.set_hand(hand), b.set_hand(list(hand))
+        q = a.arm_q()
+        expected = np.clip(np.clip(cmd, (lo - q) / dt, (hi - q) / dt), -vmax, vmax)
+        sa, sb = a.step(cmd), b.step(list(cmd), np.float64(dt))
+        assert np.array_equal(sa, expected) and np.array_equal(sa, sb)
+        assert np.array_equal(a._d.qpos, b._d.qpos) and np.array_equal(a._d.qvel, b._d.qvel)
+        assert np.array_equal(a.arm_q(), b._d.qpos[b._qadr]) and np.array_equal(a.arm_qdot(), b._d.qvel[b._vadr])
+        assert np.array_equal(a.ee_pos(), b.ee_pose()[:3, 3]) and np.array_equal(a.hand_pos(), hand)
+    assert np.any(sa != cmd)                                    # the last ticks were clipped
+    # arrays that are not float64 take the full check and give the same command
+    assert np.array_equal(a.step(np.zeros(7, dtype=np.float32)), b.step([0] * 7, np.float64(dt)))
+
+
+def test_fast_checks_refuse_what_the_full_checks_refuse(sim):
+    sim.reset()
+    for bad in (np.full(7, np.inf), np.r_[np.zeros(6), np.nan], np.r_[np.inf, -np.inf, np.zeros(5)]):
+        with pytest.raises(ValueError, match="qdot_cmd"):
+            sim.step(bad)
+        with pytest.raises(ValueError, match="qdot_cmd"):
+            cell.safe_qdot(bad, baxter.NEUTRAL, LIM["lower"], LIM["upper"], LIM["velocity"], 0.01)
+    with pytest.raises(ValueError, match="p"):
+        sim.set_hand(np.array([0.5, np.nan, 0.0]))
+    with pytest.raises(ValueError, match="duration"):
+        cell.safe_qdot(np.zeros(7), baxter.NEUTRAL, LIM["lower"], LIM["upper"], LIM["velocity"], float("inf"))
+    with pytest.raises(ValueError, match="duration"):
+        cell.safe_qdot(np.zeros(7), baxter.NEUTRAL, LIM["lower"], LIM["upper"], LIM["velocity"], -0.01)
+    # finite values whose sum overflows fail the fast check and pass the full one: clipped to vmax
+    up, down = sim.step(np.full(7, 1e308)), sim.step(np.full(7, -1e308))
+    assert np.all(up > 0) and np.all(down < 0)
+    assert np.all(np.abs(up) <= LIM["velocity"]) and np.all(np.abs(down) <= LIM["velocity"])
+    assert np.array_equal(cell.safe_qdot(np.full(7, 1e308), baxter.NEUTRAL, LIM["lower"], LIM["upper"],
+                                         LIM["velocity"], 0.01), LIM["velocity"])
+    assert np.all(np.isfinite(sim.arm_q()))
+    sim.reset()
+
+
+def test_views_follow_reset_and_set_hand(sim):
+    q = baxter.random_q(np.random.default_rng(4), 0.2)
+    for _ in range(3):
+        sim.step(np.full(7, 0.3))
+    sim.set_hand([0.1, 0.2, 0.3])
+    sim.reset(q)
+    assert np.array_equal(sim.arm_q(), q) and np.array_equal(sim.arm_qdot(), np.zeros(7))
+    assert np.array_equal(sim.hand_pos(), DEFAULT.cell.human_ws)
+    assert np.array_equal(sim.ee_pos(), sim.ee_pose()[:3, 3])
+    out = sim.arm_q()
+    sim.step(np.full(7, 0.3))
+    assert np.array_equal(out, q)            # arm_q returns a copy, not the live view
+    sim.reset()
+
+
 # ---------------------------------------------------------------- composer env
 
 def test_make_env_spec_and_observables():
@@ -315,6 +384,15 @@ def test_make_env_steps_cellsim_bit_for_bit():
         assert np.array_equal(ts.observation["joint_pos"], sim.arm_q())
         assert np.array_equal(ts.observation["gripper_pos"], sim._d.site_xpos[sim._site])
     assert np.all(np.abs(sent) <= LIM["velocity"])
+    # composer compiles a new physics at each reset: the task's cached indices follow it
+    ts, _ = env.reset(), sim.reset()
+    for _ in range(10):
+        a = rng.uniform(-2.0, 2.0, 7)
+        ts = env.step(a)
+        sim.step(a)
+        assert np.array_equal(ts.observation["joint_pos"], sim.arm_q())
+        assert np.array_equal(ts.observation["part_poses"][:, :3],
+                              np.array([sim.part_pos(n) for n in sim.parts]))
     assert list(ts.observation) == ["joint_pos", "joint_vel", "gripper_pos", "gripper_xmat", "hand_pos",
                                     "part_poses"]
 
