@@ -328,28 +328,32 @@ def _upgrade(port, host, origin):
                                   "Sec-WebSocket-Key": "dGhlIHNhbXBsZSBub25jZQ==", "Sec-WebSocket-Version": "13"})[0]
 
 
-@needs_browser
-def test_server_refuses_foreign_host_and_origin(tmp_path):
-    s = Session(tmp_path, "C2")
-    try:
-        here, own = f"127.0.0.1:{s.port}", f"http://127.0.0.1:{s.port}"
-        assert s.game.address == ("127.0.0.1", s.port)            # bound to loopback only
-        status, body = _request(s.port, "/", {"Host": here})
-        assert status == 200 and b"meshcat.js" in body
-        assert _request(s.port, "/", {"Host": f"localhost:{s.port}"})[0] == 200
-        status, body = _request(s.port, "/meshcat.js", {"Host": here})
-        assert status == 200 and b"MeshCat" in body                # served from the installed meshcat, no CDN
-        for host in (f"evil.example:{s.port}", f"127.0.0.1.evil.example:{s.port}", "evil.example"):
-            assert _request(s.port, "/", {"Host": host})[0] == 403, host      # DNS rebinding
-            assert _request(s.port, "/play.js", {"Host": host})[0] == 403, host
-        assert _upgrade(s.port, here, own) == 101                   # the page's own origin: accepted
-        assert _upgrade(s.port, here, f"http://evil.example:{s.port}") == 403
-        assert _upgrade(s.port, here, "http://127.0.0.1:1") == 403  # another local page
-        assert _upgrade(s.port, f"evil.example:{s.port}", own) == 403
-    finally:
-        s.close()
-    assert s.rc == [1]          # closed without a row: not a success
-    assert not (s.out / "tester_C2.csv").exists()
+@pytest.fixture(scope="module")
+def c1_session(tmp_path_factory):
+    """One C1 session shared by the server-guard test and the wheel test (a Game takes ~10 s to build);
+    closed without a row at the end."""
+    s = Session(tmp_path_factory.mktemp("c1"), "C1", scale=1.0)
+    yield s
+    s.close()
+    assert s.rc == [1] and not (s.out / "tester_C1.csv").exists()     # closed without a row: not a success
+
+
+def test_server_refuses_foreign_host_and_origin(c1_session):
+    s = c1_session
+    here, own = f"127.0.0.1:{s.port}", f"http://127.0.0.1:{s.port}"
+    assert s.game.address == ("127.0.0.1", s.port)            # bound to loopback only
+    status, body = _request(s.port, "/", {"Host": here})
+    assert status == 200 and b"meshcat.js" in body
+    assert _request(s.port, "/", {"Host": f"localhost:{s.port}"})[0] == 200
+    status, body = _request(s.port, "/meshcat.js", {"Host": here})
+    assert status == 200 and b"MeshCat" in body                # served from the installed meshcat, no CDN
+    for host in (f"evil.example:{s.port}", f"127.0.0.1.evil.example:{s.port}", "evil.example"):
+        assert _request(s.port, "/", {"Host": host})[0] == 403, host      # DNS rebinding
+        assert _request(s.port, "/play.js", {"Host": host})[0] == 403, host
+    assert _upgrade(s.port, here, own) == 101                   # the page's own origin: accepted
+    assert _upgrade(s.port, here, f"http://evil.example:{s.port}") == 403
+    assert _upgrade(s.port, here, "http://127.0.0.1:1") == 403  # another local page
+    assert _upgrade(s.port, f"evil.example:{s.port}", own) == 403
 
 
 @needs_browser
@@ -408,28 +412,24 @@ def test_c4_protective_stop_and_worried_face_in_the_browser(chromium, tmp_path):
 
 
 @needs_browser
-def test_c1_mouse_wheel_is_the_wrist_wheel(chromium, tmp_path):
+def test_c1_mouse_wheel_is_the_wrist_wheel(chromium, c1_session):
     """C1: each wheel notch is one click of Baxter's wrist wheel (0.1 of v, from 0.7, at most 1), and
     the loop's v follows at its next decision; then the page is left without a row."""
-    s = Session(tmp_path, "C1", scale=1.0)
-    try:
-        page, errors = _open(chromium, s)
-        init = page.evaluate("hrcPlay.init()")
-        assert not init["autonomous"] and init["wheel"] == pytest.approx(DEFAULT.human.wheel_start_mean)
-        page.click("#start")
-        _move(page, *init["ws"])
-        for _ in range(4):                      # four notches up: 0.7 -> 1.0, the last one at the limit
-            page.mouse.wheel(0, -100)
-        page.wait_for_function("hrcPlay.state() && hrcPlay.state().v_cmd === 1", timeout=60000)
-        for _ in range(2):                      # two down: 0.8
-            page.mouse.wheel(0, 100)
-        page.wait_for_function("hrcPlay.state() && Math.abs(hrcPlay.state().v_cmd - 0.8) < 1e-9", timeout=60000)
-        assert page.evaluate("hrcPlay.state().wheel") == pytest.approx(0.8)
-        assert errors == []
-        page.close()
-    finally:
-        s.close()
-    assert s.rc == [1] and not (s.out / "tester_C1.csv").exists()
+    s = c1_session
+    page, errors = _open(chromium, s)
+    init = page.evaluate("hrcPlay.init()")
+    assert not init["autonomous"] and init["wheel"] == pytest.approx(DEFAULT.human.wheel_start_mean)
+    page.click("#start")
+    _move(page, *init["ws"])
+    for _ in range(4):                      # four notches up: 0.7 -> 1.0, the last one at the limit
+        page.mouse.wheel(0, -100)
+    page.wait_for_function("hrcPlay.state() && hrcPlay.state().v_cmd === 1", timeout=60000)
+    for _ in range(2):                      # two down: 0.8
+        page.mouse.wheel(0, 100)
+    page.wait_for_function("hrcPlay.state() && Math.abs(hrcPlay.state().v_cmd - 0.8) < 1e-9", timeout=60000)
+    assert page.evaluate("hrcPlay.state().wheel") == pytest.approx(0.8)
+    assert errors == []
+    page.close()
 
 
 def test_ctrl_c_stops_cleanly(tmp_path):
