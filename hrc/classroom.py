@@ -499,45 +499,6 @@ def beside(df: pd.DataFrame, synthetic: pd.DataFrame | None = None, paper: dict 
     return pd.DataFrame(rows, columns=["measure", "quantity", "paper", "synthetic", "class"])
 
 
-def _panels(df: pd.DataFrame, items, paper: dict | None):
-    """Fig. 12's panels (condition means, t-based 95 % CI, a bar and an asterisk over every
-    Bonferroni-significant pair; the paper's means as hollow diamonds where given) for ``items``
-    [(column, title, paper measure name or None)]: used for the measures ``figures.study.fig12`` does
-    not draw (the ratings, or a class without the paper questionnaires)."""
-    import matplotlib.pyplot as plt
-
-    from . import stats
-
-    fig, axes = plt.subplots(1, len(items), figsize=(3.2 * len(items), 3.6), squeeze=False)
-    x = np.arange(len(CONDITIONS))
-    for ax, (col, title, pname) in zip(axes[0], items):
-        s, ph = stats.condition_summary(df, col), stats.posthoc(df, col)
-        ax.bar(x, s["mean"], color="#8fb3d9", edgecolor="k", width=0.6, label="class")
-        ax.errorbar(x, s["mean"], yerr=[s["mean"] - s["ci95_low"], s["ci95_high"] - s["mean"]], fmt="none",
-                    ecolor="k", capsize=4)
-        if paper is not None and pname is not None:
-            pm = paper["measures"][pname]
-            for j, c in enumerate(CONDITIONS):
-                m, se = pm["mean"].get(c), pm["spread_printed_as_SD"].get(c)
-                if m is not None:
-                    ax.errorbar(j + 0.22, m, yerr=1.96 * se, fmt="D", mfc="white", mec="C3", ecolor="C3", capsize=3,
-                                ms=5, label="paper" if j == 0 else None)
-        top = float(s["ci95_high"].max())
-        span = max(top - min(0.0, float(s["ci95_low"].min())), 1e-9)
-        h = top + 0.06 * span
-        for r in ph[ph["significant"]].itertuples():
-            i, j = CONDITIONS.index(r.A), CONDITIONS.index(r.B)
-            ax.plot([i, i, j, j], [h, h + 0.02 * span, h + 0.02 * span, h], "k", lw=1)
-            ax.text((i + j) / 2, h + 0.02 * span, "*", ha="center", va="bottom", fontsize=12)
-            h += 0.09 * span
-        ax.set_ylim(top=max(h, top) + 0.05 * span)
-        ax.set_xticks(x, CONDITIONS)
-        ax.set_title(title, fontsize=10)
-    axes[0][0].legend(fontsize=8, loc="lower left")
-    fig.tight_layout()
-    return fig
-
-
 def figures(df: pd.DataFrame, paper: dict | None = None) -> dict:
     """``{"fig12": Figure, "ratings": Figure}``. Fig. 12 is ``hrc.figures.study.fig12`` (the figure of
     ``hrc study``) when the class filled all three paper questionnaires; otherwise the same panels for
@@ -555,10 +516,11 @@ def figures(df: pd.DataFrame, paper: dict | None = None) -> dict:
         fig = None
     else:
         titles = dict(fstudy.PANELS)
-        fig = _panels(df, [(stats.MEASURES[n], titles[n], n) for n in stats.MEASURES if n in names], paper)
+        fig = fstudy.condition_panels(df, [(stats.MEASURES[n], titles[n], n) for n in stats.MEASURES if n in names],
+                                      paper, label="class")
     rated = [(r.column, f"rating: {r.name} (1-7, package's own)", None) for r in RATINGS.values()
              if r.column in measures.values()]
-    return {"fig12": fig, "ratings": _panels(df, rated, None) if rated else None}
+    return {"fig12": fig, "ratings": fstudy.condition_panels(df, rated, None, label="class") if rated else None}
 
 
 ANOVA_SHOWN = ("name", "n", "F", "df1_applied", "df2_applied", "p", "correction", "eta2p", "mauchly_p",

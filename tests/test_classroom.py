@@ -351,3 +351,22 @@ def test_cli_analyze(class_dir, tmp_path, capsys):
         _cli(["analyze", "--help"])
     helptext = capsys.readouterr().out
     assert "Example:" in helptext and "python -m hrc analyze" in helptext and "(default: out/analyze)" in helptext
+
+
+def test_condition_panels_draw_the_condition_means_of_any_columns():
+    """The one drawing of Fig. 12's panels (``fig12`` and the class figures use it): each bar is the
+    condition mean worked out here with pandas, one panel per item, titles and the bar label kept."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from hrc.figures import study as fstudy
+
+    df = pd.DataFrame(_class_rows(6))
+    items = [("v_avg", "velocity", "velocity"), ("rating_effort", "effort", None)]
+    fig = fstudy.condition_panels(df, items, paper=None, label="class")
+    assert [ax.get_title() for ax in fig.axes] == ["velocity", "effort"]
+    for ax, (col, _, _) in zip(fig.axes, items):
+        want = df.groupby("condition")[col].mean().reindex(["C1", "C2", "C3", "C4"]).to_numpy()
+        got = [p.get_height() for p in ax.patches[:4]]
+        np.testing.assert_allclose(got, want, rtol=1e-12)
+    assert fig.axes[0].get_legend_handles_labels()[1] == ["class"]

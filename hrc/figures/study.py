@@ -17,36 +17,49 @@ def fig12(study_df: pd.DataFrame, paper: dict | None = None, show_paper: bool = 
     asterisk over every pair Bonferroni-significant in the package's analysis; the paper's means
     (hollow diamonds, +- 1.96 x its printed spread read as SE) beside them where printed."""
     paper = stats.load_paper() if paper is None and show_paper else paper
-    fig, axes = plt.subplots(1, 5, figsize=(16, 3.6))
+    items = [(stats.MEASURES[name], title, name) for name, title in PANELS]
+    return condition_panels(study_df, items, paper if show_paper else None, label="package")
+
+
+def condition_panels(df: pd.DataFrame, items, paper: dict | None = None, label: str = "package"):
+    """One panel per ``(column, title, paper measure or None)`` of ``items``, in the style of Fig. 12:
+    condition means (bars labelled ``label``) with t-based 95 % CIs, a bar and an asterisk over every
+    Bonferroni-significant pair, and the paper's means where ``paper`` prints them."""
+    fig, axes = plt.subplots(1, len(items), figsize=(3.2 * len(items), 3.6), squeeze=False)
     x = np.arange(len(stats.CONDITIONS))
-    for ax, (name, title) in zip(axes, PANELS):
-        col = stats.MEASURES[name]
-        s = stats.condition_summary(study_df, col)
-        ph = stats.posthoc(study_df, col)
-        ax.bar(x, s["mean"], color="#8fb3d9", edgecolor="k", width=0.6, label="package")
+    for ax, (col, title, pname) in zip(axes[0], items):
+        s = stats.condition_summary(df, col)
+        ax.bar(x, s["mean"], color="#8fb3d9", edgecolor="k", width=0.6, label=label)
         ax.errorbar(x, s["mean"], yerr=[s["mean"] - s["ci95_low"], s["ci95_high"] - s["mean"]],
                     fmt="none", ecolor="k", capsize=4)
-        if show_paper and paper is not None:
-            pm = paper["measures"][name]
-            for j, c in enumerate(stats.CONDITIONS):
-                m, se = pm["mean"].get(c), pm["spread_printed_as_SD"].get(c)
-                if m is not None:
-                    ax.errorbar(j + 0.22, m, yerr=1.96 * se, fmt="D", mfc="white", mec="C3", ecolor="C3",
-                                capsize=3, ms=5, label="paper" if j == 0 else None)
-        top = float(s["ci95_high"].max())
-        span = top - min(0.0, float(s["ci95_low"].min()))
-        h = top + 0.06 * span
-        for _, r in ph[ph["significant"]].iterrows():
-            i, j = stats.CONDITIONS.index(r["A"]), stats.CONDITIONS.index(r["B"])
-            ax.plot([i, i, j, j], [h, h + 0.02 * span, h + 0.02 * span, h], "k", lw=1)
-            ax.text((i + j) / 2, h + 0.02 * span, "*", ha="center", va="bottom", fontsize=12)
-            h += 0.09 * span
-        ax.set_ylim(top=max(h, top) + 0.05 * span)
+        if paper is not None and pname is not None:
+            _paper_means(ax, paper["measures"][pname])
+        _significance_bars(ax, s, stats.posthoc(df, col))
         ax.set_xticks(x, stats.CONDITIONS)
         ax.set_title(title, fontsize=10)
-    axes[0].legend(fontsize=8, loc="lower left")
+    axes[0][0].legend(fontsize=8, loc="lower left")
     fig.tight_layout()
     return fig
+
+
+def _paper_means(ax, pm: dict) -> None:
+    for j, c in enumerate(stats.CONDITIONS):
+        m, se = pm["mean"].get(c), pm["spread_printed_as_SD"].get(c)
+        if m is not None:
+            ax.errorbar(j + 0.22, m, yerr=1.96 * se, fmt="D", mfc="white", mec="C3", ecolor="C3",
+                        capsize=3, ms=5, label="paper" if j == 0 else None)
+
+
+def _significance_bars(ax, s: pd.DataFrame, ph: pd.DataFrame) -> None:
+    top = float(s["ci95_high"].max())
+    span = max(top - min(0.0, float(s["ci95_low"].min())), 1e-9)
+    h = top + 0.06 * span
+    for r in ph[ph["significant"]].itertuples():
+        i, j = stats.CONDITIONS.index(r.A), stats.CONDITIONS.index(r.B)
+        ax.plot([i, i, j, j], [h, h + 0.02 * span, h + 0.02 * span, h], "k", lw=1)
+        ax.text((i + j) / 2, h + 0.02 * span, "*", ha="center", va="bottom", fontsize=12)
+        h += 0.09 * span
+    ax.set_ylim(top=max(h, top) + 0.05 * span)
 
 
 def power_plot(pc: pd.DataFrame, ax=None):
