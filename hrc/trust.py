@@ -105,9 +105,14 @@ def _check_range(f: Fourier, source: str) -> Fourier:
 
 @functools.lru_cache(maxsize=4)
 def load_v_ref(path: str | None = None) -> Fourier:
-    """The Fourier series of v_ref from ``hrc/assets/v_ref.json`` (cached; the default if absent)."""
+    """The Fourier series of v_ref from ``hrc/assets/v_ref.json`` (cached; the built-in default if
+    that asset is absent). A ``path`` given explicitly must name an existing file."""
+    if path is not None and (not isinstance(path, (str, Path)) or not str(path).strip()):
+        raise ValueError(f"path = {path!r} is invalid: must be a file path (or None for the shipped asset)")
     p = Path(path) if path is not None else V_REF_PATH
     if not p.exists():
+        if path is not None:
+            raise ValueError(f"path = {str(path)!r} is invalid: no such file (a v_ref JSON from hrc fit-vref)")
         return DEFAULT_V_REF
     d = json.loads(p.read_text())
     if float(d.get("period", 1.0)) != 1.0:
