@@ -66,6 +66,18 @@ def _meshcat_js() -> bytes:
 
 
 # --------------------------------------------------------------------------- the server
+def _send(socket, data, binary: bool = False) -> None:
+    """``socket.write_message``; a page that closed meanwhile is not an error (its future's exception is taken)."""
+    import tornado.websocket
+
+    try:
+        fut = socket.write_message(data, binary=binary)
+    except tornado.websocket.WebSocketClosedError:
+        return
+    if fut is not None:
+        fut.add_done_callback(lambda f: f.cancelled() or f.exception())
+
+
 def _make_app(game: Game, port_box: list):
     import tornado.web
     import tornado.websocket
@@ -110,10 +122,10 @@ def _make_app(game: Game, port_box: list):
 
         def open(self):
             clients.add(self)
-            self.write_message(json.dumps(game.init_message()))
-            self.write_message(game.scene_bytes(), binary=True)
+            _send(self, json.dumps(game.init_message()))
+            _send(self, game.scene_bytes(), binary=True)
             if game.state is not None:
-                self.write_message(json.dumps(game.state))
+                _send(self, json.dumps(game.state))
 
         def on_message(self, message):
             try:
@@ -121,11 +133,11 @@ def _make_app(game: Game, port_box: list):
                 if not isinstance(msg, dict):
                     raise ValueError("a message must be a JSON object")
             except ValueError as err:
-                self.write_message(json.dumps({"type": "error", "message": f"bad message: {err}"}))
+                _send(self, json.dumps({"type": "error", "message": f"bad message: {err}"}))
                 return
             reply = game.handle(msg)
             if reply is not None:
-                self.write_message(json.dumps(reply))
+                _send(self, json.dumps(reply))
 
         def on_close(self):
             clients.discard(self)
@@ -136,7 +148,7 @@ def _make_app(game: Game, port_box: list):
             return
         for c in list(clients):
             try:
-                c.write_message(data, binary=binary)
+                _send(c, data, binary=binary)
             except tornado.websocket.WebSocketClosedError:
                 clients.discard(c)
 

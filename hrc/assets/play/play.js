@@ -151,7 +151,7 @@
       if (t) t.textContent = v.toFixed(2);
     }
     $("parts").textContent = `t = ${msg.t.toFixed(1)} s   current part: ${msg.part_current}   next: ${msg.part_next}` +
-      (msg.wheel !== null && msg.wheel !== undefined ? `   wheel v = ${msg.wheel.toFixed(1)}` : "");
+      (!init.autonomous ? `   wheel v = ${msg.wheel.toFixed(1)}` : "");
     $("stop").hidden = !msg.stop;
     if (init.faces) $("face").src = "data:image/png;base64," + init.face_png[msg.expression];
     $("help").textContent = `Console ${Math.min(msg.products_done + 1, init.N_p)} of ${init.N_p}. ` + (HELP[msg.phase] || "");
