@@ -10,6 +10,9 @@ says otherwise).  Nothing here asserts a time: the numbers depend on the machine
   the direct backends of :mod:`hrc.nmpc` and do-mpc (CasADi + IPOPT, eq. (15),
   :class:`hrc.peers.DoMPCPHRI`), on the same
   recorded inputs, each solution compared with the reference (cvxpy + Clarabel);
+* :func:`hrc.bench_direct.direct_split` — where one direct solve's time goes (Clarabel, data
+  updates, Python), and :func:`hrc.bench_direct.update_ab` — the partial data updates of issue 20
+  against the full ones of before, paired tick by tick;
 * :func:`clik_timings` — one 100 Hz CLIK step, numpy vs placo;
 * :func:`trial_profile` — one trial's real-time factor and where its time goes (cProfile);
 * :func:`study_timings` — the study's wall time against participants and workers.
@@ -208,6 +211,7 @@ def mpc_timings(horizons=(10, 15, 20), n_states: int | None = 100, methods=None,
                        "max_dev": float(np.max(np.abs(plans - ref_plans))), "fallbacks": int(fb)}
                 rows.append(row)
     return pd.DataFrame(rows)
+
 
 
 # --------------------------------------------------------------------------- CLIK
