@@ -142,6 +142,8 @@ def _trial_params(args):
         raise ValueError(f"--population {args.population} is invalid: must be <= {human.MAX_POPULATION}")
     params = DEFAULT
     if args.params is not None:
+        if not Path(args.params).is_file():
+            raise ValueError(f"--params {args.params} is invalid: no such file (a params.json, e.g. an earlier trial's)")
         params = Params.from_json(Path(args.params).read_text(), source=f"--params {args.params}")
     _check_max_time(args.max_time, params)
     if args.html is not None:
@@ -299,9 +301,11 @@ def cmd_calibrate(args) -> int:
 
     targets = [Path(args.model) if args.model is not None else response.MODEL_PATH]
     targets += [Path(p) for p in (args.save_study, args.save_fixed) if p is not None]
-    for path in targets:                            # before minutes of physics, not after
+    options = ["--model"] + [o for o, p in (("--save-study", args.save_study), ("--save-fixed", args.save_fixed))
+                             if p is not None]
+    for option, path in zip(options, targets):      # before minutes of physics, not after
         if path.is_dir() or not path.parent.is_dir():
-            raise ValueError(f"{path} is invalid: must be a file in an existing folder")
+            raise ValueError(f"{option} {path} is invalid: must be a file in an existing folder")
     df = study.run_study(args.participants, args.seed, workers=args.workers, model=response._identity_model(),
                          progress=True)
     model = calibration.calibrate(df, load_paper())       # reads the trial measures only, not the scores

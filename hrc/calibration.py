@@ -13,6 +13,7 @@ import math
 import numpy as np
 import pandas as pd
 
+from . import _checks
 from .conditions import CONDITIONS
 from .questionnaires import QUESTIONNAIRES
 from .response import (
@@ -32,6 +33,7 @@ from .response import (
     _design,
     _pooled_raw,
     _raw_index,
+    _table,
     experience_index,
     feature_scaling,
     features,
@@ -48,13 +50,34 @@ def _wide(values: np.ndarray, participant, condition) -> np.ndarray:
 _CENTER = np.eye(len(CONDITIONS)) - 1.0 / len(CONDITIONS)
 
 
+def _square(S, name: str = "S") -> np.ndarray:
+    """``S`` as a finite k x k float array, k the number of conditions."""
+    k = len(CONDITIONS)
+    try:
+        arr = np.asarray(S, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} = {S!r:.60} is invalid: must be a {k} x {k} matrix of numbers") from None
+    if arr.shape != (k, k) or not np.isfinite(arr).all():
+        raise ValueError(f"{name} is invalid: must be a finite {k} x {k} matrix (one row and column per "
+                         f"condition), got shape {arr.shape}" + ("" if np.isfinite(arr).all() else " with NaN or inf"))
+    return arr
+
+
+def _targets(t) -> dict:
+    if not (isinstance(t, dict) and {"mean", "var", "ms_error", "epsilon"} <= set(t)):
+        raise ValueError(f"t = {t!r:.60} is invalid: must be paper_targets(...)'s dict (mean, var, ms_error, epsilon)")
+    return t
+
+
 def ms_error_of(S: np.ndarray) -> float:
     """Expected error mean square of a one-way RM-ANOVA whose participants have covariance ``S``."""
+    S = _square(S)
     return float(np.trace(_CENTER @ S @ _CENTER) / (len(S) - 1))
 
 
 def gg_epsilon_of(S: np.ndarray) -> float:
     """Greenhouse-Geisser epsilon of a covariance matrix (double-centred; Box 1954)."""
+    S = _square(S)
     D = _CENTER @ S @ _CENTER
     return float(np.trace(D) ** 2 / ((len(S) - 1) * np.trace(D @ D)))
 
@@ -68,6 +91,9 @@ def latent_covariance(gamma: float, R_z: np.ndarray, sigma_u: float, sigma_v: fl
                       item_var: float) -> np.ndarray:
     """Covariance over conditions of one participant's scores (before rounding and clipping):
     gamma^2 R_z + sd(u)^2 J + sd(v)^2 g g^T + diag(tau^2) + item_var I, g the ``SLOPE_FLAG`` column."""
+    for name, value in (("gamma", gamma), ("sigma_u", sigma_u), ("sigma_v", sigma_v), ("item_var", item_var)):
+        _checks.nonnegative(value, name)
+    R_z, tau = _square(R_z, "R_z"), _checks.vector(tau, len(CONDITIONS), "tau", nonneg=True)
     g, k = _slope_column(), len(CONDITIONS)
     return (gamma ** 2 * R_z + sigma_u ** 2 * np.ones((k, k)) + sigma_v ** 2 * np.outer(g, g)
             + np.diag(np.asarray(tau, float) ** 2) + item_var * np.eye(k))
@@ -76,6 +102,9 @@ def latent_covariance(gamma: float, R_z: np.ndarray, sigma_u: float, sigma_v: fl
 def paper_targets(paper: dict, name: str) -> dict:
     """Targets of one instrument from the paper: condition means; within-condition variances from the
     printed spread read as SE (SD^2 = n SE^2); MS_error = MS_condition / F; the GG epsilon."""
+    name = _checks.choice(name, "name", tuple(QUESTIONNAIRES))
+    if not (isinstance(paper, dict) and name in paper.get("measures", {}) and "n_participants" in paper):
+        raise ValueError(f"paper is invalid: must be hrc.stats.load_paper()'s dict, with measures[{name!r}]")
     m = paper["measures"][name]
     n, k = paper["n_participants"], len(CONDITIONS)
     mu = np.array([m["mean"][c] for c in CONDITIONS], float)
@@ -96,6 +125,7 @@ def fit_variances(t: dict, gamma: float, R_z: np.ndarray, item_var: float) -> di
     """
     from scipy.optimize import least_squares
 
+    t, R_z = _targets(t), _square(R_z, "R_z")
     g = _slope_column()
 
     def build(x):
@@ -119,9 +149,8 @@ def fit_variances(t: dict, gamma: float, R_z: np.ndarray, item_var: float) -> di
 
 def _calibration_table(study_features: pd.DataFrame, share: float):
     """(features, participant, condition) of a balanced study table, for either calibration."""
-    if not 0 <= share < 1:
-        raise ValueError(f"share = {share!r} is invalid: must lie in [0, 1)")
-    feat = features(study_features)
+    _checks.number(share, "share", "must lie in [0, 1)", lambda x: 0 <= x < 1)
+    feat = features(_table(study_features, "study_features", ("participant", "condition")))
     part = study_features["participant"].to_numpy()
     cond = study_features["condition"].astype(str).to_numpy()
     counts = pd.crosstab(part, cond)
@@ -190,6 +219,7 @@ def fit_pooled_variances(t: dict, gamma: float, R_z: np.ndarray, item_var: float
     variance (scipy ``least_squares`` on log-variances, relative residuals)."""
     from scipy.optimize import least_squares
 
+    t, R_z = _targets(t), _square(R_z, "R_z")
     k = len(CONDITIONS)
 
     def cov(x):

@@ -21,7 +21,7 @@ from . import _checks, resume
 from .conditions import CONDITIONS
 from .params import DEFAULT, Params
 from .questionnaires import QUESTIONNAIRES
-from .response import ResponseModel, _answer_scores, _check_model, features, load_model
+from .response import ResponseModel, _answer_scores, _check_model, _table, features, load_model
 from .stats import load_paper
 from .study import run_study
 
@@ -51,6 +51,7 @@ def agreement_rates(study_df: pd.DataFrame, model: ResponseModel, n_draws: int =
     from .stats import _pair, decisions_numpy
 
     paper = load_paper() if paper is None else paper
+    _table(study_df, "study_df", ("participant", "condition"))
     model = _check_model(model)
     seed = _checks.seed(seed, "seed")
     n_draws = _checks.integer(n_draws, "n_draws", 1)       # not a bool; bounded (a draw is ~1 ms per instrument)
@@ -114,12 +115,23 @@ REPLICATES_IN_FLIGHT = 8
 """Replicates of a resimulated power curve whose trials are in the executor at once (``in_flight``)."""
 
 
+def _check_ns(ns) -> list[int]:
+    """Sample sizes: distinct integers >= 2 (an RM-ANOVA needs two participants), at least one."""
+    if isinstance(ns, (str, bytes)) or not hasattr(ns, "__iter__"):
+        raise ValueError(f"ns = {ns!r} is invalid: must be a list of sample sizes, e.g. [8, 12]")
+    ns = [_checks.integer(n, "each of ns", 2) for n in ns]
+    if not ns or len(set(ns)) != len(ns):
+        raise ValueError(f"ns = {ns!r} is invalid: must be distinct sample sizes, at least one")
+    return ns
+
+
 def power_seeds(ns, n_rep: int, seed: int = 0) -> dict[int, list[int]]:
     """The population seed of every replicate of a resimulated power curve, all derived up front:
     replicate r at n participants runs ``run_study(n, s)`` with
     ``s = SeedSequence([seed, POWER_SEED_KEY, n]).generate_state(n_rep)[r]`` (so ``hrc.human.population(n, s)``,
     its training, trials and answers). A point of the curve does not depend on the other ``ns``, and
     more replicates extend the list (the first ``n_rep`` seeds stay the same)."""
+    ns, n_rep, seed = _check_ns(ns), _checks.integer(n_rep, "n_rep", 1), _checks.seed(seed, "seed")
     return {int(n): [int(s) for s in np.random.SeedSequence([int(seed), POWER_SEED_KEY, int(n)]).generate_state(
         int(n_rep))] for n in ns}
 
@@ -152,8 +164,7 @@ def _power_manifest(ns, n_rep: int, seed: int, params: Params, trial_fn: Callabl
 
 def n_trials(ns, n_rep: int) -> int:
     """Trials of a resimulated power curve: 4 n per replicate."""
-    ns = [_checks.integer(n, "each of ns", 2) for n in ns]
-    return len(CONDITIONS) * sum(ns) * _checks.integer(n_rep, "n_rep", 1)
+    return len(CONDITIONS) * sum(_check_ns(ns)) * _checks.integer(n_rep, "n_rep", 1)
 
 
 def replicate_decisions(trials: pd.DataFrame, measures: dict | None = None) -> pd.DataFrame:
@@ -164,6 +175,7 @@ def replicate_decisions(trials: pd.DataFrame, measures: dict | None = None) -> p
     from .stats import MEASURES
 
     measures = MEASURES if measures is None else measures
+    _table(trials, "trials", ("n", "replicate", "population_seed", "participant", "condition", *measures.values()))
     rows = []
     for (n, r), g in trials.groupby(["n", "replicate"], sort=True):
         g = g.sort_values(["participant", "condition"], kind="stable")
@@ -302,9 +314,7 @@ def power_curve(study_df: pd.DataFrame | None, ns=range(8, 41, 4), n_rep: int = 
 
 def _check_resimulate_args(ns, n_rep, seed, in_flight, params, trial_fn, measures, executor) -> tuple:
     """``power_curve(resimulate=True)``'s arguments checked (a dask ``Client`` becomes its executor)."""
-    ns = [_checks.integer(n, "each of ns", 2) for n in ns]
-    if not ns or len(set(ns)) != len(ns):
-        raise ValueError(f"ns = {ns!r} is invalid: must be distinct sample sizes, at least one")
+    ns = _check_ns(ns)
     n_rep = _checks.integer(n_rep, "n_rep", 1)
     seed = _checks.seed(seed, "seed")
     in_flight = _checks.integer(in_flight, "in_flight", 1)
@@ -322,11 +332,8 @@ def _check_resimulate_args(ns, n_rep, seed, in_flight, params, trial_fn, measure
 
 def _bootstrap_curve(study_df, ns, n_rep, seed, executor, model, measures) -> pd.DataFrame:
     """``power_curve(resimulate=False)``: participants resampled from ``study_df``, answers redrawn."""
-    ns = [int(n) for n in ns]
-    if any(n < 2 for n in ns):
-        raise ValueError("ns must all be >= 2")
-    if not (isinstance(n_rep, (int, np.integer)) and n_rep >= 1):
-        raise ValueError(f"n_rep = {n_rep!r} is invalid: must be an integer >= 1")
+    _table(study_df, "study_df", ("participant", "condition"))
+    ns, n_rep = _check_ns(ns), _checks.integer(n_rep, "n_rep", 1)
     seeds = np.random.SeedSequence(seed).generate_state(len(ns))
     tasks = [(study_df, model, n, int(n_rep), int(s), measures) for n, s in zip(ns, seeds)]
     if executor is None:

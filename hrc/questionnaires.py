@@ -26,6 +26,18 @@ class Instrument:
     items: tuple = ()
     note: str = ""
 
+    def __post_init__(self):
+        from . import _checks
+
+        _checks.integer(self.n_items, f"Instrument {self.name!r}: n_items", 1)
+        lo, hi = _checks.number(self.lo, f"Instrument {self.name!r}: lo"), _checks.number(self.hi, f"Instrument {self.name!r}: hi")
+        if not hi > lo:
+            raise ValueError(f"Instrument {self.name!r}: hi = {self.hi!r} is invalid: must be > lo = {self.lo!r}")
+        _checks.in_range(self.step, f"Instrument {self.name!r}: step", 1e-12, hi - lo)
+        if any(isinstance(r, bool) or not isinstance(r, int) or not 1 <= r <= self.n_items for r in self.reverse):
+            raise ValueError(f"Instrument {self.name!r}: reverse = {self.reverse!r} is invalid: must list items "
+                             f"1 .. {self.n_items}")
+
     def score(self, answers) -> np.ndarray:
         """Score answers of shape (..., n_items); checks range and grid."""
         a = np.asarray(answers, float)

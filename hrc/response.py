@@ -176,9 +176,25 @@ display for the rise in trust). It is what lets the model reach the paper's Gree
 epsilon: a shared participant effect alone leaves the conditions exchangeable (sphericity)."""
 
 
+def _table(df, name: str, columns=()) -> pd.DataFrame:
+    """``df`` if it is a DataFrame holding ``columns``; else a ValueError naming ``name`` and what lacks."""
+    if not isinstance(df, pd.DataFrame):
+        raise ValueError(f"{name} = {df!r:.60} is invalid: must be a pandas DataFrame (a study table), "
+                         f"not {type(df).__name__}")
+    missing = [c for c in columns if c not in df.columns]
+    if missing:
+        raise ValueError(f"{name} is invalid: it lacks the column(s) {', '.join(map(repr, missing))}")
+    return df
+
+
+MEASURE_COLUMNS = ("condition", "assembly_time_s", "wheel_changes", "wait_human_s", "wait_robot_s", "rms_sync",
+                   "safety_stops", "time_worried_s", "time_bored_s", "mean_trust")
+"""The trial measures ``features`` reads."""
+
+
 def features(measures: pd.DataFrame) -> pd.DataFrame:
     """Trial features the response model reads, from a table with the trial measures and ``condition``."""
-    m = measures
+    m = _table(measures, "measures", MEASURE_COLUMNS)
     T = m["assembly_time_s"].astype(float).clip(lower=1e-9)
     c = m["condition"].astype(str)
     out = pd.DataFrame({
@@ -199,9 +215,17 @@ def features(measures: pd.DataFrame) -> pd.DataFrame:
 
 def feature_scaling(feat: pd.DataFrame, cond) -> dict:
     """Per condition and feature: (mean, sd) over the participants, the standardisation of ``experience_index``."""
-    cond = np.asarray(cond).astype(str)
+    cond = _conditions_of(_table(feat, "feat"), cond)
     return {c: {f: (float(feat[f][cond == c].mean()), float(feat[f][cond == c].std(ddof=0)))
                 for f in feat.columns} for c in CONDITIONS}
+
+
+def _conditions_of(feat: pd.DataFrame, cond) -> np.ndarray:
+    """``cond`` as one condition name per row of ``feat``."""
+    cond = np.asarray(cond).astype(str)
+    if cond.shape != (len(feat),):
+        raise ValueError(f"cond is invalid: must hold one condition per row of feat ({len(feat)}), got shape {cond.shape}")
+    return cond
 
 
 def _raw_index(feat: pd.DataFrame, name: str, cond, scaling: dict) -> np.ndarray:
@@ -221,6 +245,10 @@ def experience_index(feat: pd.DataFrame, name: str, cond, scaling: dict, z_sd: d
     its sd in that condition (``z_sd``), so z has mean 0 and sd 1 in every condition of the
     calibration table: lived experience says who reports more *within* a condition; the flags carry
     the condition effects. Conditions where no feature varies give z = 0."""
+    _table(feat, "feat", EXPERIENCE[_checks.choice(name, "name", tuple(EXPERIENCE))])
+    _conditions_of(feat, cond)
+    if not isinstance(scaling, Mapping):
+        raise ValueError(f"scaling = {scaling!r:.60} is invalid: must be a dict (feature_scaling's)")
     z = _raw_index(feat, name, cond, scaling)
     cond = np.asarray(cond).astype(str)
     for c in CONDITIONS:
@@ -269,6 +297,7 @@ autonomous speed (C1 against C2) has no flag: it must come from what the worker 
 def pooled_scaling(feat: pd.DataFrame) -> dict:
     """(mean, sd) of every experience feature over the whole table (all conditions pooled)."""
     used = sorted({f for w in EXPERIENCE.values() for f in w})
+    _table(feat, "feat", used)
     return {f: (float(feat[f].mean()), float(feat[f].std(ddof=0))) for f in used}
 
 
@@ -313,7 +342,9 @@ def answer_questionnaires(study_df: pd.DataFrame, model: ResponseModel, seed) ->
     for ``seed`` (an int or a SeedSequence).
     """
     model = _check_model(model)
-    feat = features(study_df)
+    feat = features(_table(study_df, "study_df", ("participant",)))
+    if not isinstance(seed, np.random.SeedSequence):
+        seed = _checks.seed(seed, "seed")
     part = study_df["participant"].to_numpy()
     cond = study_df["condition"].astype(str).to_numpy()
     ss = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
@@ -330,8 +361,9 @@ def answer_questionnaires(study_df: pd.DataFrame, model: ResponseModel, seed) ->
 
 def rescore(study_df: pd.DataFrame, model: ResponseModel, seed: int = 0) -> pd.DataFrame:
     """The same trials with questionnaire answers redrawn from ``model`` (e.g. a fresh calibration)."""
-    model = _check_model(model)
     seed = _checks.seed(seed, "seed")
+    _table(study_df, "study_df", ("participant",))
+    model = _check_model(model)
     scores, _ = answer_questionnaires(study_df, model, np.random.SeedSequence([int(seed), 0xA115]))
     out = study_df.copy()
     for col in scores.columns:

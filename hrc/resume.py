@@ -125,6 +125,8 @@ class TrialStore:
 
     def path(self, key: str) -> Path:
         """The file of trial ``key``."""
+        if key == "":
+            raise ValueError("key = '' is invalid: must name a trial, e.g. P03_C2")
         return self.folder / f"{self.prefix}{_check_key(key)}.json"
 
     def load(self, key: str) -> dict | None:

@@ -20,6 +20,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import dataclasses
 import importlib
+import os
 import signal
 import threading
 from collections.abc import Callable
@@ -31,7 +32,7 @@ import pandas as pd
 from . import _checks, resume
 from .conditions import CONDITIONS
 from .params import DEFAULT, Params
-from .response import REFIT_COMMAND, ResponseModel, _check_model, answer_questionnaires, load_model
+from .response import REFIT_COMMAND, ResponseModel, _check_model, _table, answer_questionnaires, load_model
 from .stats import ASSETS
 
 STUDY_PATH = ASSETS / "study_default.csv"
@@ -66,6 +67,7 @@ def williams_square(k: int = 4) -> list[list[int]]:
 
 def condition_orders(n_participants: int) -> list[tuple[str, ...]]:
     """Condition order of each participant: row ``i mod 4`` of the Williams square."""
+    n_participants = _checks.integer(n_participants, "n_participants", 1)
     sq = williams_square(len(CONDITIONS))
     return [tuple(CONDITIONS[c] for c in sq[i % len(sq)]) for i in range(n_participants)]
 
@@ -78,9 +80,12 @@ def load_default_study(path: str | Path | None = None) -> pd.DataFrame:
     model's answers (seed 0), so the table is what ``python -m hrc study`` writes. The book uses it
     because the physics of 80 trials takes a few minutes on two cores.
     """
+    if path is not None and (not isinstance(path, (str, os.PathLike)) or not str(path).strip()):
+        raise ValueError(f"path = {path!r} is invalid: must name a CSV file")
     path = Path(path) if path is not None else STUDY_PATH
-    if not path.exists():
-        raise FileNotFoundError(f"{path} is missing: run `{REFIT_COMMAND}` to write it")
+    if not path.is_file():
+        raise ValueError(f"path = {str(path)!r} is invalid: no such file (the shipped tables are written by "
+                         f"`{REFIT_COMMAND}`)")
     return pd.read_csv(path)
 
 
@@ -103,6 +108,9 @@ def training(participant, ss: np.random.SeedSequence, params: Params = DEFAULT) 
     participant's T_min (``hrc.trust.identify``, ``hrc.trust.individual_T_min``)."""
     from . import trust
 
+    if not isinstance(ss, np.random.SeedSequence):
+        raise ValueError(f"ss = {ss!r:.60} is invalid: must be a numpy.random.SeedSequence (the participant's stream)")
+    params = _checks.params(params, "params")
     rep = trust.simulate_reports(participant, params.task.n_training, np.random.default_rng(ss), params=params)
     abc = trust.identify(rep["T_report"], rep["P_R"], rep["P_H"], method="constrained").abc
     return abc, trust.individual_T_min(abc, rep["P_R"], rep["P_H"], params)
@@ -297,6 +305,7 @@ def load_fixed_order_study(path: str | Path | None = None) -> pd.DataFrame:
 
 def practice_by_block(study_df: pd.DataFrame, columns=("assembly_time_s",)) -> pd.DataFrame:
     """Mean of ``columns`` by position in the session (block 1..4), whatever the condition."""
+    _table(study_df, "study_df", ("order", *columns))
     return study_df.groupby("order")[list(columns)].mean().rename_axis("block")
 
 
@@ -306,6 +315,9 @@ def practice_effect(study_df: pd.DataFrame, column: str = "assembly_time_s") -> 
     and the slope as a share of the mean."""
     import statsmodels.formula.api as smf
 
+    if not isinstance(column, str):
+        raise ValueError(f"column = {column!r} is invalid: must be the name of a column of study_df")
+    _table(study_df, "study_df", ("participant", "condition", "order", column))
     if (study_df.groupby("condition")["order"].nunique() < 2).any():
         raise ValueError("practice_effect needs a counterbalanced table: with a fixed order the block "
                          "is confounded with the condition")
@@ -322,6 +334,12 @@ def expected_practice(participants, params: Params = DEFAULT) -> pd.DataFrame:
     products, (n / (n_training + 1))^log2(learning rate), averaged over ``participants``."""
     import math as _m
 
+    params = _checks.params(params, "params")
+    participants = list(participants) if not isinstance(participants, (str, bytes)) else participants
+    if not isinstance(participants, list) or not participants or not all(
+            hasattr(p, "learning_rate") for p in participants):
+        raise ValueError(f"participants = {participants!r:.60} is invalid: must be a non-empty list of "
+                         "participants (hrc.human.population(...))")
     N_p, n0 = params.task.N_p, params.task.n_training
     rows = []
     for b in range(len(CONDITIONS)):
@@ -334,6 +352,9 @@ def expected_practice(participants, params: Params = DEFAULT) -> pd.DataFrame:
 def order_bias(williams_df: pd.DataFrame, fixed_df: pd.DataFrame, columns) -> pd.DataFrame:
     """Condition means under the Williams square and under the fixed order C1..C4 (same
     participants), and their difference: the bias that counterbalancing keeps out of the means."""
+    columns = [columns] if isinstance(columns, str) else list(columns)
+    _table(williams_df, "williams_df", ("condition", *columns))
+    _table(fixed_df, "fixed_df", ("condition", *columns))
     out = {}
     for col in columns:
         w, f = williams_df.groupby("condition")[col].mean(), fixed_df.groupby("condition")[col].mean()
@@ -348,6 +369,9 @@ def population_robustness(seeds, n_participants: int = 20, workers: int = 2, exe
     A few minutes per seed on two cores."""
     from .stats import reproduction_table
 
+    seeds = [_checks.seed(s, "each of seeds") for s in seeds]
+    if not seeds:
+        raise ValueError("seeds = [] is invalid: must hold at least one population seed")
     model = load_model() if model is None else model
     out = []
     for s in seeds:
