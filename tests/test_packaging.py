@@ -29,6 +29,7 @@ from hrc import study, trust
 ROOT = Path(__file__).resolve().parent.parent
 ASSET_FILES = ["paper_results.json", "response_model.json", "study_default.csv", "study_fixed_order.csv",
                "v_ref.json"]
+PLAY_FILES = ["play/index.html", "play/play.css", "play/play.js"]    # hrc play's page
 OBJECTIVE = ["participant", "condition", "order", "trial_seed", "v_avg", "assembly_time_s",
              "wheel_changes", "wait_human_s", "rms_sync", "safety_stops", "min_distance_m", "mean_trust"]
 
@@ -78,7 +79,7 @@ def installed(tmp_path_factory):
 def test_wheel_carries_the_data_and_the_console_script(installed):
     venv, env, wheel, run = installed
     names = zipfile.ZipFile(wheel).namelist()
-    assert sorted(n.split("/")[-1] for n in names if n.startswith("hrc/assets/")) == ASSET_FILES
+    assert sorted(n.removeprefix("hrc/assets/") for n in names if n.startswith("hrc/assets/")) == sorted(ASSET_FILES + PLAY_FILES)
     assert not [n for n in names if n.startswith(("hrc_book/", "tests/", "chapters/"))]
     entry = [n for n in names if n.endswith("entry_points.txt")]
     assert "hrc = hrc.__main__:main" in zipfile.ZipFile(wheel).read(entry[0]).decode()
@@ -89,7 +90,7 @@ def test_wheel_carries_the_data_and_the_console_script(installed):
     for key in ("hrc", "assets", "model", "v_ref"):
         assert Path(where[key]).is_relative_to(venv), (key, where[key])     # not the checkout
         assert not Path(where[key]).resolve().is_relative_to(ROOT), (key, where[key])
-    for name in ASSET_FILES:                                                # the same bytes as shipped
+    for name in ASSET_FILES + PLAY_FILES:                                   # the same bytes as shipped
         assert (Path(where["assets"]) / name).read_bytes() == (study.MODEL_PATH.parent / name).read_bytes()
 
 
