@@ -139,6 +139,14 @@ def rng():
     return np.random.default_rng(0)
 
 
+def scratch(name: str) -> str:
+    """A path beside the test's ``out`` folder (inside its tmp_path): where a case that would write
+    something, were its check missing, writes it."""
+    from test_bad_input import CURRENT_OUT
+
+    return str(CURRENT_OUT["out"].parent / name)
+
+
 def table(n=4):
     return tidy(n)
 
@@ -549,16 +557,16 @@ case("booktools.leaks", "fragments a list", lambda: B.leaks(["x"], "text"), r"fr
 case("booktools.leaks", "text None", lambda: B.leaks({"prose": [], "code": []}, None), r"text")
 case("booktools.notebook_text", "nb a list", lambda: B.notebook_text([1]), r"\bnb\b")
 case("booktools.write_student_notebooks", "no chapters folder",
-     lambda: B.write_student_notebooks("/tmp/hrc-never", chapters="/nonexistent/ch"), r"chapters")
+     lambda: B.write_student_notebooks(scratch("hrc-never"), chapters="/nonexistent/ch"), r"chapters")
 case("booktools.page_leaks", "no such folder", lambda: B.page_leaks("/nonexistent/html"), r"html_dir")
 case("booktools.student", "out empty", lambda: B.student(""), r"\bout\b")
-case("booktools.student", "book a string", lambda: B.student("/tmp/hrc-never", book="no"), r"book")
+case("booktools.student", "book a string", lambda: B.student(scratch("hrc-never"), book="no"), r"book")
 
 # ---- hrc.browser, hrc.lab
 BR, L = M("browser"), M("lab")
-case("browser.screenshot", "width = 0", lambda: BR.screenshot(__file__, "/tmp/hrc-never.png", width=0), r"width")
-case("browser.screenshot", "timeout NaN", lambda: BR.screenshot(__file__, "/tmp/hrc-never.png", timeout=NAN), r"timeout")
-case("browser.screenshot", "width a bool", lambda: BR.screenshot(__file__, "/tmp/hrc-never.png", width=True), r"width")
+case("browser.screenshot", "width = 0", lambda: BR.screenshot(__file__, scratch("hrc-never.png"), width=0), r"width")
+case("browser.screenshot", "timeout NaN", lambda: BR.screenshot(__file__, scratch("hrc-never.png"), timeout=NAN), r"timeout")
+case("browser.screenshot", "width a bool", lambda: BR.screenshot(__file__, scratch("hrc-never.png"), width=True), r"width")
 case("lab.port_is_free", "port 70000", lambda: L.port_is_free(70000), r"port")
 case("lab.port_is_free", "port a string", lambda: L.port_is_free("8888"), r"port")
 case("lab.free_port", "host a number", lambda: L.free_port(127), r"host")
@@ -682,59 +690,59 @@ def _loop():
 
 ST = M("study")
 case("study.williams_square", "k = 0", lambda: ST.williams_square(0), r"\bk\b")
-case("study.condition_orders", "n_participants a float", lambda: ST.condition_orders(2.5), r"n_participants", pending="hrc/study.py")
+case("study.condition_orders", "n_participants a float", lambda: ST.condition_orders(2.5), r"n_participants")
 case("questionnaires.Instrument", "hi <= lo",
      lambda: M("questionnaires").Instrument("x", "x", 3, 7, 1), r"Instrument|\bhi\b|\blo\b", pending="hrc/questionnaires.py")
 case("questionnaires.Instrument.score", "wrong number of answers", lambda: ST.QUESTIONNAIRES["trust"].score([3] * 5), r"12 items")
-case("response.features", "measures a dict", lambda: M("response").features({}), r"measures", pending="hrc/response.py")
-case("response.feature_scaling", "feat a list", lambda: M("response").feature_scaling([1], "C1"), r"feat", pending="hrc/response.py")
+case("response.features", "measures a dict", lambda: M("response").features({}), r"measures")
+case("response.feature_scaling", "feat a list", lambda: M("response").feature_scaling([1], "C1"), r"feat")
 case("response.experience_index", "feat a list",
-     lambda: M("response").experience_index([1], "trust", "C1", {}), r"feat", pending="hrc/response.py")
+     lambda: M("response").experience_index([1], "trust", "C1", {}), r"feat")
 case("calibration.ms_error_of", "S not square",
-     lambda: M("calibration").ms_error_of(np.zeros((4, 3))), r"\bS\b", pending="hrc/calibration.py")
+     lambda: M("calibration").ms_error_of(np.zeros((4, 3))), r"\bS\b")
 case("calibration.gg_epsilon_of", "S with NaN",
-     lambda: M("calibration").gg_epsilon_of(np.full((4, 4), NAN)), r"\bS\b", pending="hrc/calibration.py")
+     lambda: M("calibration").gg_epsilon_of(np.full((4, 4), NAN)), r"\bS\b")
 case("calibration.latent_covariance", "gamma NaN",
-     lambda: ST.latent_covariance(NAN, np.eye(4), 1.0, 1.0, np.zeros(4), 1.0), r"gamma", pending="hrc/calibration.py")
+     lambda: ST.latent_covariance(NAN, np.eye(4), 1.0, 1.0, np.zeros(4), 1.0), r"gamma")
 case("calibration.paper_targets", "name unknown",
-     lambda: M("calibration").paper_targets(M("stats").load_paper(), "mood"), r"name", pending="hrc/calibration.py")
+     lambda: M("calibration").paper_targets(M("stats").load_paper(), "mood"), r"name")
 case("calibration.fit_variances", "t a list",
-     lambda: M("calibration").fit_variances([1], 1.0, np.eye(4), 1.0), r"\bt\b", pending="hrc/calibration.py")
+     lambda: M("calibration").fit_variances([1], 1.0, np.eye(4), 1.0), r"\bt\b")
 case("calibration.calibrate_within", "share = 2",
      lambda: M("calibration").calibrate_within(pd.DataFrame(), share=2.0), r"share|study_features")
-case("response.pooled_scaling", "feat None", lambda: M("response").pooled_scaling(None), r"feat", pending="hrc/response.py")
+case("response.pooled_scaling", "feat None", lambda: M("response").pooled_scaling(None), r"feat")
 case("calibration.fit_pooled_variances", "t a list",
-     lambda: M("calibration").fit_pooled_variances([1], 1.0, np.eye(4), 1.0), r"\bt\b", pending="hrc/calibration.py")
+     lambda: M("calibration").fit_pooled_variances([1], 1.0, np.eye(4), 1.0), r"\bt\b")
 case("calibration.calibrate", "share a string",
-     lambda: M("calibration").calibrate(pd.DataFrame(), share="0.5"), r"share|study_features", pending="hrc/calibration.py")
+     lambda: M("calibration").calibrate(pd.DataFrame(), share="0.5"), r"share|study_features")
 case("calibration.effect_decomposition", "model a list", lambda: M("calibration").effect_decomposition([1], table()), r"model")
 case("study.load_default_study", "no such file",
-     lambda: ST.load_default_study("/nonexistent/s.csv"), r"path|s\.csv", pending="hrc/study.py")
+     lambda: ST.load_default_study("/nonexistent/s.csv"), r"path|s\.csv")
 case("response.load_model", "no such file", lambda: M("response").load_model("/nonexistent/m.json"), r"path|m\.json")
-case("response.save_model", "model a list", lambda: M("response").save_model([1], "/tmp/hrc-never.json"), r"model")
+case("response.save_model", "model a list", lambda: M("response").save_model([1], scratch("hrc-never.json")), r"model")
 case("response.answer_questionnaires", "seed a bool",
-     lambda: ST.answer_questionnaires(ST.load_default_study(), ST.load_model(), True), r"seed", pending="hrc/response.py")
-case("study.training", "ss an int", lambda: ST.training(person(), 3), r"\bss\b", pending="hrc/study.py")
+     lambda: ST.answer_questionnaires(ST.load_default_study(), ST.load_model(), True), r"seed")
+case("study.training", "ss an int", lambda: ST.training(person(), 3), r"\bss\b")
 case("study.run_study", "order unknown", lambda: ST.run_study(2, order="random"), r"order")
-case("response.rescore", "study_df a list", lambda: M("response").rescore([1], ST.load_model()), r"study_df", pending="hrc/response.py")
+case("response.rescore", "study_df a list", lambda: M("response").rescore([1], ST.load_model()), r"study_df")
 case("study.load_fixed_order_study", "no such file", lambda: ST.load_fixed_order_study("/nonexistent/f.csv"),
-     r"path|f\.csv", pending="hrc/study.py")
+     r"path|f\.csv")
 case("study.practice_by_block", "columns missing", lambda: ST.practice_by_block(ST.load_default_study(), ("nope",)),
-     r"nope", pending="hrc/study.py")
+     r"nope")
 case("study.practice_effect", "column missing",
-     lambda: ST.practice_effect(ST.load_default_study(), "nope"), r"nope", pending="hrc/study.py")
-case("study.expected_practice", "participants empty", lambda: ST.expected_practice([]), r"participants", pending="hrc/study.py")
+     lambda: ST.practice_effect(ST.load_default_study(), "nope"), r"nope")
+case("study.expected_practice", "participants empty", lambda: ST.expected_practice([]), r"participants")
 case("study.order_bias", "fixed_df a list",
-     lambda: ST.order_bias(ST.load_default_study(), [1], ("v_avg",)), r"fixed_df", pending="hrc/study.py")
-case("study.population_robustness", "seeds empty", lambda: ST.population_robustness([]), r"seeds", pending="hrc/study.py")
+     lambda: ST.order_bias(ST.load_default_study(), [1], ("v_avg",)), r"fixed_df")
+case("study.population_robustness", "seeds empty", lambda: ST.population_robustness([]), r"seeds")
 case("power.fast_decision", "Y 1-D", lambda: M("power").fast_decision(np.ones(4)), r"\bY\b")
 case("power.agreement_rates", "study_df a dict",
-     lambda: M("power").agreement_rates({}, ST.load_model(), 1), r"study_df", pending="hrc/power.py")
-case("power.power_seeds", "n_rep = 0", lambda: M("power").power_seeds([8], 0), r"n_rep", pending="hrc/power.py")
-case("power.power_seeds", "ns empty", lambda: M("power").power_seeds([], 2), r"\bns\b", pending="hrc/power.py")
-case("power.replicate_decisions", "trials a dict", lambda: M("power").replicate_decisions({}), r"trials", pending="hrc/power.py")
+     lambda: M("power").agreement_rates({}, ST.load_model(), 1), r"study_df")
+case("power.power_seeds", "n_rep = 0", lambda: M("power").power_seeds([8], 0), r"n_rep")
+case("power.power_seeds", "ns empty", lambda: M("power").power_seeds([], 2), r"\bns\b")
+case("power.replicate_decisions", "trials a dict", lambda: M("power").replicate_decisions({}), r"trials")
 case("power.power_curve", "ns empty",
-     lambda: M("power").power_curve(ST.load_default_study(), ns=[], n_rep=2), r"\bns\b", pending="hrc/power.py")
+     lambda: M("power").power_curve(ST.load_default_study(), ns=[], n_rep=2), r"\bns\b")
 
 SN = M("scene")
 case("baxter.Visual", "kind unknown", lambda: M("baxter").Visual("l", 0, np.eye(4), "blob", None, None, None), r"kind|Visual")
@@ -767,7 +775,7 @@ case("scene.check_log", "a list", lambda: SN.check_log([1]), r"\blog\b")
 case("scene.decimate_log", "fps = 0", lambda: SN.decimate_log(short_log(), 0.0), r"fps")
 case("scene.decimate_log", "fps unbounded", lambda: SN.decimate_log(short_log(), 1e9), r"fps")
 case("scene.record_trial", "max_frames = 0", lambda: SN.record_trial(short_log(), max_frames=0), r"max_frames")
-case("scene.export_trial_html", "fps NaN", lambda: SN.export_trial_html(short_log(), "/tmp/hrc-never.html", fps=NAN), r"fps")
+case("scene.export_trial_html", "fps NaN", lambda: SN.export_trial_html(short_log(), scratch("hrc-never.html"), fps=NAN), r"fps")
 case("scene.synthetic_log", "duration NaN", lambda: SN.synthetic_log(duration=NAN), r"duration")
 case("scene.synthetic_log", "rate = 0", lambda: SN.synthetic_log(rate=0.0), r"rate")
 
@@ -789,7 +797,7 @@ case("classroom.Rating", "lo >= hi",
 case("classroom.InstrumentScore", "lo >= hi",
      lambda: CR.InstrumentScore("c", "n", 5, 1, "mean"), r"\blo\b|\bhi\b|InstrumentScore", pending="hrc/classroom.py")
 case("classroom.add_parser", "subparsers None", lambda: CR.add_parser(None), r"subparsers", pending="hrc/classroom.py")
-case("classroom.analyze", "df a list", lambda: CR.analyze([1], "/tmp/hrc-never"), r"\bdf\b")
+case("classroom.analyze", "df a list", lambda: CR.analyze([1], scratch("hrc-never")), r"\bdf\b")
 case("classroom.beside", "df None", lambda: CR.beside(None), r"\bdf\b", pending="hrc/classroom.py")
 case("classroom.check_class_table", "df a dict", lambda: CR.check_class_table({}), r"\bdf\b")
 case("classroom.check_name", "name with a slash", lambda: CR.check_name("../anna"), r"name|player")
@@ -808,14 +816,15 @@ case("play.check_args", "args None", lambda: PL.check_args(None), r"args", pendi
 case("play.cmd_play", "args None", lambda: PL.cmd_play(None), r"args", pending="hrc/play.py")
 case("play.loopback_host", "host 0.0.0.0", lambda: PL.loopback_host("0.0.0.0"), r"host", pending="hrc/play.py")
 case("play.serve", "port 70000", lambda: PL.serve(None, port=70000), r"port|game", pending="hrc/play.py")
-case("play_session.Game", "condition C9", lambda: PSN.Game("C9", "/tmp/hrc-never", "anna", DEFAULT), r"condition")
+case("play_session.Game", "condition C9", lambda: PSN.Game("C9", scratch("hrc-never"), "anna", DEFAULT), r"condition")
 case("play_session.Game.frame", "snap a list", lambda: _game().frame([1]), r"snap", pending="hrc/play_session.py")
 case("play_session.Game.handle", "msg a string", lambda: _game().handle("click"), r"msg", pending="hrc/play_session.py")
 case("play_session.Game.submit", "ratings a list", lambda: _game().submit([1], {}), r"ratings", pending="hrc/play_session.py")
 case("play_session.check_sequence", "C1-C1", lambda: PSN.check_sequence("C1-C1-C3-C4"), r"sequence")
 case("play_session.moving_links", "sc None", lambda: PSN.moving_links(None), r"\bsc\b", pending="hrc/play_session.py")
 case("play_session.save_session", "game None", lambda: PSN.save_session(None, {}, {}), r"game", pending="hrc/play_session.py")
-case("play_session.session_dir", "name empty", lambda: PSN.session_dir("/tmp/hrc-never", "", "C1"), r"name", pending="hrc/play_session.py")
+case("play_session.session_dir", "name empty", lambda: PSN.session_dir(scratch("hrc-never"), "", "C1"),
+     r"name", pending="hrc/play_session.py")
 case("player.PacedTrial", "time_scale = 0", lambda: PY.PacedTrial(_loop(), time_scale=0.0), r"time_scale")
 case("player.PlayerHand", "assembly_time = 0", lambda: PY.PlayerHand(DEFAULT, assembly_time=0.0), r"assembly_time")
 case("player.PlayerHand.click", "x NaN", lambda: PY.PlayerHand(DEFAULT).click(NAN, 0.0), r"\bx\b")
@@ -833,31 +842,33 @@ case("response.InstrumentSpec", "gamma NaN", lambda: RE.InstrumentSpec(NAN, 1.0,
 case("response.ResponseModel", "kind unknown", lambda: RE.ResponseModel(kind="between"), r"kind")
 case("response.ResponseModel.from_dict", "a list", lambda: RE.ResponseModel.from_dict([1]), r"model")
 RS = M("resume")
-case("resume.TrialStore", "manifest empty", lambda: RS.TrialStore("/tmp/hrc-never-store", {}), r"manifest")
+case("resume.TrialStore", "manifest empty", lambda: RS.TrialStore(scratch("hrc-never-store"), {}), r"manifest")
 case("resume.TrialStore.load", "key with a slash", lambda: _store().load("../x"), r"key")
-case("resume.TrialStore.path", "key empty", lambda: _store().path(""), r"key", pending="hrc/resume.py")
+case("resume.TrialStore.path", "key empty", lambda: _store().path(""), r"key")
 case("resume.TrialStore.save", "record a list", lambda: _store().save("k", [1]), r"record")
 case("resume.TrialStore.view", "prefix with a slash", lambda: _store().view("a/b"), r"prefix")
 case("resume.count_kept", "folder a number", lambda: RS.count_kept(3), r"folder")
 case("resume.describe", "fn not callable", lambda: RS.describe(3), r"\bfn\b")
 case("resume.params_hash", "params a dict", lambda: RS.params_hash({}), r"params")
 case("resume.trial_key", "condition C9", lambda: RS.trial_key(0, "C9"), r"condition")
-case("resume.write_atomic", "text a number", lambda: RS.write_atomic("/tmp/hrc-never.txt", 3), r"text")
+case("resume.write_atomic", "text a number", lambda: RS.write_atomic(scratch("hrc-never.txt"), 3), r"text")
 case("trial.TrialLoop.result", "max_time NaN", lambda: _loop().result(NAN, 0.0), r"max_time", pending="hrc/trial.py")
 case("trust.load_v_ref", "no such file", lambda: M("trust").load_v_ref("/nonexistent/v.json"), r"v\.json|path")
 case("viewer.hex_color", "rgb of two", lambda: M("viewer").hex_color((0.1, 0.2)), r"rgb")
 case("viewer.start_server", "zmq_port a string", lambda: M("viewer").start_server("6000"), r"zmq_port")
 
 case("bench_direct.direct_split", "problem unknown", lambda: M("bench_direct").direct_split("lqr"), r"problem")
+case("bench_direct.update_cost", "N a string", lambda: M("bench_direct").update_cost("15"), r"\bN\b",
+     pending="hrc/bench_direct.py")
 case("bench_direct.update_ab", "N a string", lambda: M("bench_direct").update_ab("15"), r"\bN\b", pending="hrc/bench_direct.py")
 
 
 def _game():
-    return PSN.Game("C1", "/tmp/hrc-never-game", "anna", DEFAULT)
+    return PSN.Game("C1", scratch("hrc-never-game"), "anna", DEFAULT)
 
 
 def _store():
-    return RS.TrialStore("/tmp/hrc-never-store", {"n": 2})
+    return RS.TrialStore(scratch("hrc-never-store"), {"n": 2})
 
 
 # ---- the CLI: every option of every subcommand (errors name the option; nothing runs before the check)
@@ -871,7 +882,7 @@ cli_case("trial", "--population-seed",
 cli_case("trial", "--max-time", ["trial", "--participant", 0, "--condition", "C2", "--max-time", "nan", "--out", "{out}"],
          r"--max-time")
 cli_case("trial", "--params", ["trial", "--participant", 0, "--condition", "C2", "--params", "/nonexistent/p.json",
-                               "--out", "{out}"], r"--params", pending="hrc/__main__.py")
+                               "--out", "{out}"], r"--params")
 cli_case("trial", "--html", ["trial", "--participant", 0, "--condition", "C2", "--html", "/nonexistent/dir/t.html",
                              "--out", "{out}"], r"--html")
 cli_case("trial", "--out", ["trial", "--participant", 0, "--condition", "C2", "--out", " "], r"--out")
@@ -883,9 +894,9 @@ cli_case("study", "--max-time", ["study", "--max-time", "-1", "--out", "{out}"],
 cli_case("calibrate", "--participants", ["calibrate", "--participants", "0"], r"--participants")
 cli_case("calibrate", "--seed", ["calibrate", "--seed", "x"], r"--seed")
 cli_case("calibrate", "--workers", ["calibrate", "--workers", "0"], r"--workers")
-cli_case("calibrate", "--model", ["calibrate", "--model", "/nonexistent/dir/m.json"], r"--model", pending="hrc/__main__.py")
-cli_case("calibrate", "--save-study", ["calibrate", "--save-study", "/nonexistent/dir/s.csv"], r"--save-study", pending="hrc/__main__.py")
-cli_case("calibrate", "--save-fixed", ["calibrate", "--save-fixed", "/nonexistent/dir/f.csv"], r"--save-fixed", pending="hrc/__main__.py")
+cli_case("calibrate", "--model", ["calibrate", "--model", "/nonexistent/dir/m.json"], r"--model")
+cli_case("calibrate", "--save-study", ["calibrate", "--save-study", "/nonexistent/dir/s.csv"], r"--save-study")
+cli_case("calibrate", "--save-fixed", ["calibrate", "--save-fixed", "/nonexistent/dir/f.csv"], r"--save-fixed")
 cli_case("figures", "--out", ["figures", "--out", ""], r"--out")
 cli_case("fit-vref", "--v-ref", ["fit-vref", "--v-ref", "/nonexistent/dir/v.json"], r"--v-ref")
 cli_case("fit-vref", "--seed", ["fit-vref", "--seed", "-1"], r"--seed")
