@@ -1,5 +1,7 @@
-"""The one command line of hrc: ``python -m hrc trial | study | calibrate | figures | fit-vref | power``
-(``--help`` on each); installed as the ``hrc`` console script too.
+"""The one command line of hrc: ``python -m hrc trial | study | calibrate | figures | fit-vref | power |
+play | analyze`` (``--help`` on each); installed as the ``hrc`` console script too. ``play`` and
+``analyze`` (be the worker, and analyse a class's rows) are declared in :mod:`hrc.play` and
+:mod:`hrc.classroom`.
 
 Outputs are written atomically: every file goes to a temporary folder beside ``--out`` first and
 is moved into place only when all of them are complete, so a failed run leaves no half-written file.
@@ -650,7 +652,8 @@ def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="python -m hrc", formatter_class=HelpFormatter,
         description="Command line of hrc: run one trial, the synthetic study, the response-model calibration,\n"
-                    "draw the figures or refit v_ref. Each subcommand has its own --help; the installed\n"
+                    "draw the figures or refit v_ref; be the worker in the browser (play) and analyse a\n"
+                    "class's rows (analyze). Each subcommand has its own --help; the installed\n"
                     "console script hrc is the same command.\n\n"
                     "Outputs are written atomically: a failed run leaves no half-written file in --out.\n"
                     "hrc study and hrc power keep each finished trial in --out/trials: after Ctrl-C\n"
@@ -664,6 +667,10 @@ def parser() -> argparse.ArgumentParser:
     _figures_parser(sub)
     _fit_vref_parser(sub)
     _power_parser(sub)
+    from . import classroom, play
+
+    play.add_parser(sub)
+    classroom.add_parser(sub)
     return p
 
 

@@ -230,6 +230,8 @@ def _out(text: str) -> Path:
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
     """Add ``play`` to the subcommands of ``python -m hrc``."""
+    from .__main__ import HelpFormatter, _example
+
     p = subparsers.add_parser(
         "play", help="be the worker: play one condition in the browser (the mouse is your hand) and save your ratings",
         description=textwrap.fill("Be the worker: a local page (127.0.0.1 only) shows the cell in 3D; the mouse over the table is "
@@ -237,8 +239,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     "assembles; in C1 the mouse wheel is Baxter's wrist wheel. The robot runs the real trial loop in "
                     "real time. After the trial a short form asks your ratings; the row, the trial's log and its "
                     "timing are written into --out.", 78),
-        epilog="Example:\n  python -m hrc play --condition C4 --out out/me --name ana",
-        formatter_class=argparse.RawDescriptionHelpFormatter)
+        epilog=_example("python -m hrc play --condition C4 --out out/me --name ana"),
+        formatter_class=HelpFormatter)
     p.add_argument("--condition", choices=CONDITIONS, required=True,
                    help="experimental condition: C1 manual speed wheel, C2 pHRI MPC, C3 trust MPC, C4 trust MPC with "
                         "the faces shown; required")
@@ -246,23 +248,22 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="folder for your row NAME_COND.csv (hrc.classroom's columns; hrc analyze reads it) and the "
                         "recording sessions/NAME_COND/log.csv and run.json (created); required")
     p.add_argument("--name", type=_name, default="player", metavar="NAME",
-                   help="participant name or code, used in the row and the file names (default: player)")
+                   help="participant name or code, used in the row and the file names")
     p.add_argument("--sequence", default="C1-C2-C3-C4", metavar="SEQ",
                    help="the order in which you play the four conditions, e.g. C1-C2-C4-C3 (hrc.classroom.class_orders "
-                        "gives each student a Williams order); the row's order is --condition's place in it "
-                        "(default: C1-C2-C3-C4)")
+                        "gives each student a Williams order); the row's order is --condition's place in it")
     p.add_argument("--port", type=_port, default=0, metavar="P",
-                   help="port on 127.0.0.1: 0 for a free one (default), or 1024 .. 65535")
-    p.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the motion capture and physics streams "
-                   "(default: 0)")
+                   help="port on 127.0.0.1: 0 for a free one, or 1024 .. 65535")
+    p.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the motion capture and physics streams, "
+                   "integer >= 0")
     p.add_argument("--params", type=Path, default=None, metavar="FILE",
-                   help="parameters as JSON (e.g. {\"task\": {\"N_p\": 1}} for a one-console trial; default: the "
-                        "package's)")
+                   help="parameters as JSON (e.g. {\"task\": {\"N_p\": 1}} for a one-console trial) "
+                        "(default: the package's)")
     p.add_argument("--assembly-time", type=_positive("--assembly-time"), default=None, metavar="SECONDS",
-                   help="holding time at the workspace to assemble one console (default: the population mean, "
-                        "params.human.assembly_time_mean)")
+                   help="holding time at the workspace to assemble one console, s "
+                        "(default: the population mean, params.human.assembly_time_mean)")
     p.add_argument("--time-scale", type=_positive("--time-scale"), default=1.0, metavar="X",
-                   help="FOR TESTS ONLY: run the clock X times faster than real time (default 1: real time)")
+                   help="FOR TESTS ONLY: run the clock X times faster than real time (1: real time)")
     p.set_defaults(func=cmd_play)
     return p
 

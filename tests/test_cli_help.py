@@ -33,7 +33,7 @@ def _help(argv) -> str:
 
 
 def test_all_subcommands_covered():
-    assert SUBCOMMANDS == ["calibrate", "figures", "fit-vref", "power", "study", "trial"]
+    assert SUBCOMMANDS == ["analyze", "calibrate", "figures", "fit-vref", "play", "power", "study", "trial"]
 
 
 @pytest.mark.parametrize("name", SUBCOMMANDS)
