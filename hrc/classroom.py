@@ -97,7 +97,7 @@ RATING_COLUMNS = tuple(r.column for r in RATINGS.values())
 @dataclass(frozen=True)
 class InstrumentScore:
     """A published instrument's score, filled on paper and typed in: the study table's ``column``,
-    the score's range ``lo``..``hi`` (those of ``hrc.study.QUESTIONNAIRES``) and how it is scored."""
+    the score's range ``lo``..``hi`` (those of ``hrc.questionnaires.QUESTIONNAIRES``) and how it is scored."""
 
     column: str
     name: str
@@ -122,7 +122,7 @@ def _instruments() -> dict:
 INSTRUMENTS = _instruments()
 """Optional published-instrument scores by study-table column: raw NASA-TLX 0-100 -> ``workload_tlx``,
 Jian et al. trust 1-7 -> ``trust_jian``, IBM CSUQ 1-7 -> ``usability_ibm`` (ranges from
-``hrc.study.QUESTIONNAIRES``, the instruments the synthetic study scores)."""
+``hrc.questionnaires.QUESTIONNAIRES``, the instruments the synthetic study scores)."""
 
 ROW_COLUMNS = STUDY_COLUMNS + RATING_COLUMNS + ("player",)
 """The columns of a classroom row, in order."""

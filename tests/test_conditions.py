@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from hrc import __main__ as cli
-from hrc import bench, conditions, human, screen, stats, study, trial
+from hrc import bench, conditions, human, response, screen, stats, study, trial
 from hrc.params import DEFAULT
 
 HRC = Path(__file__).resolve().parent.parent / "hrc"
@@ -47,7 +47,7 @@ def test_one_definition_of_the_names():
 
 
 def test_what_other_modules_derive_from_the_conditions():
-    assert study.FLAG_CONDITIONS == {"autonomy": ("C2", "C3", "C4"), "display": ("C3", "C4"), "faces": ("C4",)}
+    assert response.FLAG_CONDITIONS == {"autonomy": ("C2", "C3", "C4"), "display": ("C3", "C4"), "faces": ("C4",)}
     assert [screen.shows_face(c) for c in conditions.CONDITIONS] == [False, False, False, True]
     assert [len(screen.quantities(c)) for c in conditions.CONDITIONS] == [3, 3, 6, 6]
     assert set(trial.SPEED_SOURCES) == set(conditions.SPEED_SOURCES)

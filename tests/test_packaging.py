@@ -24,7 +24,7 @@ import pandas as pd
 import pytest
 
 from hrc import __main__ as cli
-from hrc import study, trust
+from hrc import response, study, trust
 
 ROOT = Path(__file__).resolve().parent.parent
 ASSET_FILES = ["paper_results.json", "response_model.json", "study_default.csv", "study_fixed_order.csv",
@@ -83,15 +83,15 @@ def test_wheel_carries_the_data_and_the_console_script(installed):
     assert not [n for n in names if n.startswith(("hrc_book/", "tests/", "chapters/"))]
     entry = [n for n in names if n.endswith("entry_points.txt")]
     assert "hrc = hrc.__main__:main" in zipfile.ZipFile(wheel).read(entry[0]).decode()
-    probe = ("import json, hrc, hrc.stats, hrc.study, hrc.trust; print(json.dumps({'hrc': hrc.__file__, "
-             "'assets': str(hrc.stats.ASSETS), 'model': str(hrc.study.MODEL_PATH), "
+    probe = ("import json, hrc, hrc.stats, hrc.response, hrc.trust; print(json.dumps({'hrc': hrc.__file__, "
+             "'assets': str(hrc.stats.ASSETS), 'model': str(hrc.response.MODEL_PATH), "
              "'v_ref': str(hrc.trust.V_REF_PATH)}))")
     where = json.loads(_run([venv / "bin" / "python", "-c", probe], cwd=run, env=env).stdout)
     for key in ("hrc", "assets", "model", "v_ref"):
         assert Path(where[key]).is_relative_to(venv), (key, where[key])     # not the checkout
         assert not Path(where[key]).resolve().is_relative_to(ROOT), (key, where[key])
     for name in ASSET_FILES + PLAY_FILES:                                   # the same bytes as shipped
-        assert (Path(where["assets"]) / name).read_bytes() == (study.MODEL_PATH.parent / name).read_bytes()
+        assert (Path(where["assets"]) / name).read_bytes() == (response.MODEL_PATH.parent / name).read_bytes()
 
 
 def test_installed_hrc_runs_a_trial(installed):
