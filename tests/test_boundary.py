@@ -22,6 +22,7 @@ import importlib
 import inspect
 import math
 import pkgutil
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -963,6 +964,18 @@ cli_case("power", "--scheduler", ["power", "--scheduler", "not a url", "--out", 
 cli_case("power", "--workers", ["power", "--workers", "0", "--out", "{out}"], r"--workers")
 cli_case("power", "--max-time", ["power", "--max-time", "0", "--out", "{out}"], r"--max-time")
 cli_case("power", "--out", ["power", "--out", ""], r"--out")
+_PLAY = ["play", "--condition", "C1", "--out", "{out}", "--name", "anna"]
+cli_case("play", "--condition", ["play", "--condition", "C9", "--out", "{out}", "--name", "anna"], r"--condition")
+cli_case("play", "--out", ["play", "--condition", "C1", "--out", "", "--name", "anna"], r"--out")
+cli_case("play", "--name", ["play", "--condition", "C1", "--out", "{out}", "--name", "../anna"], r"--name")
+cli_case("play", "--sequence", [*_PLAY, "--sequence", "C1-C1-C3-C4"], r"--sequence")
+cli_case("play", "--port", [*_PLAY, "--port", "70000"], r"--port")
+cli_case("play", "--seed", [*_PLAY, "--seed", "-1"], r"--seed")
+cli_case("play", "--params", [*_PLAY, "--params", "/nonexistent/p.json"], r"--params")
+cli_case("play", "--assembly-time", [*_PLAY, "--assembly-time", "nan"], r"--assembly-time")
+cli_case("play", "--time-scale", [*_PLAY, "--time-scale", "0"], r"--time-scale")
+cli_case("analyze", "--out", ["analyze", "/nonexistent/class", "--out", ""], r"--out")
+cli_case("analyze", "--alpha", ["analyze", str(Path(__file__).parent), "--alpha", "2"], r"--alpha", pending="hrc/classroom.py")
 
 
 # --------------------------------------------------------------------------- the tests
