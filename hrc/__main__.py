@@ -1,7 +1,7 @@
 """The one command line of hrc: ``python -m hrc trial | study | calibrate | figures | fit-vref | power |
 play | analyze`` (``--help`` on each); installed as the ``hrc`` console script too. ``play`` and
 ``analyze`` (be the worker, and analyse a class's rows) are declared in :mod:`hrc.play` and
-:mod:`hrc.classroom`.
+:mod:`hrc.class_analysis`.
 
 Outputs are written atomically: every file goes to a temporary folder beside ``--out`` first and
 is moved into place only when all of them are complete, so a failed run leaves no half-written file.
@@ -667,10 +667,10 @@ def parser() -> argparse.ArgumentParser:
     _figures_parser(sub)
     _fit_vref_parser(sub)
     _power_parser(sub)
-    from . import classroom, play
+    from . import class_analysis, play
 
     play.add_parser(sub)
-    classroom.add_parser(sub)
+    class_analysis.add_parser(sub)
     return p
 
 

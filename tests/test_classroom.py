@@ -7,7 +7,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from hrc import classroom, study
+from hrc import class_analysis, classroom, study
 
 RATINGS = {"effort": 3, "rushed": 5, "trust": 6, "ease": 4}
 
@@ -219,7 +219,7 @@ def test_analyze_equals_pingouin_and_statsmodels_directly(class_dir, tmp_path):
 
     table = classroom.read_rows(class_dir)
     assert len(table) == 24 and table["player"].nunique() == 6
-    res = classroom.analyze(table, tmp_path / "a")
+    res = class_analysis.analyze(table, tmp_path / "a")
     assert sorted(p.name for p in (tmp_path / "a").iterdir()) == ["anova.csv", "fig12.png", "posthoc.csv",
                                                                   "ratings.png", "report.md"]
     anova = res["anova"].set_index("name")
@@ -271,7 +271,7 @@ def test_analyze_without_the_paper_questionnaires(tmp_path):
     """Nobody filled the paper forms: the objective measures and the ratings are analysed, the
     instruments left out (and said so), Fig. 12 has the two objective panels."""
     rows = _class_rows(n_players=3, instruments=False)
-    res = classroom.analyze(pd.DataFrame(rows), tmp_path / "b")
+    res = class_analysis.analyze(pd.DataFrame(rows), tmp_path / "b")
     assert list(res["anova"]["name"]) == ["velocity", "assembly_time", "rating_effort", "rating_rushed",
                                           "rating_trust", "rating_ease"]
     assert set(res["synthetic"]["measure"]) == {"velocity", "assembly_time"}
@@ -286,7 +286,7 @@ def test_analyze_without_the_paper_questionnaires(tmp_path):
 def test_a_rating_without_variance_is_left_out_and_said(tmp_path):
     """Everybody gave every condition the same ease: its F is 0/0, so it is skipped with the reason."""
     rows = [{**r, "rating_ease": 4} for r in _class_rows(n_players=4)]
-    res = classroom.analyze(pd.DataFrame(rows), tmp_path / "e")
+    res = class_analysis.analyze(pd.DataFrame(rows), tmp_path / "e")
     assert "rating_ease" not in set(res["anova"]["name"]) and "rating_effort" in set(res["anova"]["name"])
     assert "Not analysed: rating_ease (measure 'rating_ease' has no error variance" in res["report"]
 
@@ -328,7 +328,7 @@ def _cli(argv):
     import argparse
 
     p = argparse.ArgumentParser(prog="hrc")
-    classroom.add_parser(p.add_subparsers(dest="command", required=True))
+    class_analysis.add_parser(p.add_subparsers(dest="command", required=True))
     args = p.parse_args(argv)
     return args.func(args)
 
