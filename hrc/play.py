@@ -31,6 +31,9 @@ import textwrap
 from importlib import resources
 from pathlib import Path
 
+import tornado.web
+import tornado.websocket
+
 from .conditions import CONDITIONS
 from .play_session import CAMERA, Game, check_sequence, session_dir  # noqa: F401  (hrc.play.Game, ...)
 
@@ -78,82 +81,97 @@ def _send(socket, data, binary: bool = False) -> None:
         fut.add_done_callback(lambda f: f.cancelled() or f.exception())
 
 
-def _make_app(game: Game, port_box: list):
-    import tornado.web
-    import tornado.websocket
+class _Guarded(tornado.web.RequestHandler):
+    """Every page request: refused unless its Host is a loopback name (DNS rebinding); no caching."""
 
-    class Guarded(tornado.web.RequestHandler):
-        def prepare(self):
-            if not loopback_host(self.request.host):
-                raise tornado.web.HTTPError(403, reason="Host must be a loopback name")
+    def prepare(self):
+        if not loopback_host(self.request.host):
+            raise tornado.web.HTTPError(403, reason="Host must be a loopback name")
 
-        def set_default_headers(self):
-            self.set_header("Cache-Control", "no-store")
-            self.set_header("X-Content-Type-Options", "nosniff")
+    def set_default_headers(self):
+        self.set_header("Cache-Control", "no-store")
+        self.set_header("X-Content-Type-Options", "nosniff")
 
-    class Page(Guarded):
-        def get(self):
-            self.set_header("Content-Type", "text/html; charset=utf-8")
-            self.write(_asset("index.html"))
 
-    class Static(Guarded):
-        TYPES = {"js": "application/javascript", "css": "text/css"}
+class _Page(_Guarded):
+    def get(self):
+        self.set_header("Content-Type", "text/html; charset=utf-8")
+        self.write(_asset("index.html"))
 
-        def get(self, name):
-            if name == "meshcat.js":
-                data = _meshcat_js()
-            elif name in _ASSETS:
-                data = _asset(name)
-            else:
-                raise tornado.web.HTTPError(404)
-            self.set_header("Content-Type", self.TYPES[name.rsplit(".", 1)[1]] + "; charset=utf-8")
-            self.write(data)
 
-    clients: set = set()
+class _Static(_Guarded):
+    TYPES = {"js": "application/javascript", "css": "text/css"}
 
-    class Socket(tornado.websocket.WebSocketHandler):
-        def prepare(self):
-            if not loopback_host(self.request.host):
-                raise tornado.web.HTTPError(403, reason="Host must be a loopback name")
+    def get(self, name):
+        if name == "meshcat.js":
+            data = _meshcat_js()
+        elif name in _ASSETS:
+            data = _asset(name)
+        else:
+            raise tornado.web.HTTPError(404)
+        self.set_header("Content-Type", self.TYPES[name.rsplit(".", 1)[1]] + "; charset=utf-8")
+        self.write(data)
 
-        def check_origin(self, origin):
-            port = port_box[0]
-            return origin in (f"http://127.0.0.1:{port}", f"http://localhost:{port}", f"http://[::1]:{port}")
 
-        def open(self):
-            clients.add(self)
-            _send(self, json.dumps(game.init_message()))
-            _send(self, game.scene_bytes(), binary=True)
-            if game.state is not None:
-                _send(self, json.dumps(game.state))
+class _Hub:
+    """The open websockets of one game, on the server's ``port``; :meth:`broadcast` is the game's."""
 
-        def on_message(self, message):
-            try:
-                msg = json.loads(message)
-                if not isinstance(msg, dict):
-                    raise ValueError("a message must be a JSON object")
-            except ValueError as err:
-                _send(self, json.dumps({"type": "error", "message": f"bad message: {err}"}))
-                return
-            reply = game.handle(msg)
-            if reply is not None:
-                _send(self, json.dumps(reply))
+    def __init__(self, port: int):
+        self.port, self.clients = port, set()
 
-        def on_close(self):
-            clients.discard(self)
-
-    def broadcast(kind, payload):
+    def broadcast(self, kind, payload) -> None:
         data, binary = (payload, True) if kind == "scene" else (json.dumps(payload), False)
         if binary and not data:
             return
-        for c in list(clients):
+        for c in list(self.clients):
             try:
                 _send(c, data, binary=binary)
             except tornado.websocket.WebSocketClosedError:
-                clients.discard(c)
+                self.clients.discard(c)
 
-    game.broadcast = broadcast
-    return tornado.web.Application([(r"/", Page), (r"/(meshcat\.js|play\.js|play\.css)", Static), (r"/ws", Socket)])
+
+class _Socket(tornado.websocket.WebSocketHandler):
+    """The page's one websocket: refused unless Host is loopback and Origin is the page's own."""
+
+    def initialize(self, game: Game, hub: _Hub):
+        self.game, self.hub = game, hub
+
+    def prepare(self):
+        if not loopback_host(self.request.host):
+            raise tornado.web.HTTPError(403, reason="Host must be a loopback name")
+
+    def check_origin(self, origin):
+        port = self.hub.port
+        return origin in (f"http://127.0.0.1:{port}", f"http://localhost:{port}", f"http://[::1]:{port}")
+
+    def open(self):
+        self.hub.clients.add(self)
+        _send(self, json.dumps(self.game.init_message()))
+        _send(self, self.game.scene_bytes(), binary=True)
+        if self.game.state is not None:
+            _send(self, json.dumps(self.game.state))
+
+    def on_message(self, message):
+        try:
+            msg = json.loads(message)
+            if not isinstance(msg, dict):
+                raise ValueError("a message must be a JSON object")
+        except ValueError as err:
+            _send(self, json.dumps({"type": "error", "message": f"bad message: {err}"}))
+            return
+        reply = self.game.handle(msg)
+        if reply is not None:
+            _send(self, json.dumps(reply))
+
+    def on_close(self):
+        self.hub.clients.discard(self)
+
+
+def _make_app(game: Game, port: int):
+    hub = _Hub(port)
+    game.broadcast = hub.broadcast
+    return tornado.web.Application([(r"/", _Page), (r"/(meshcat\.js|play\.js|play\.css)", _Static),
+                                    (r"/ws", _Socket, {"game": game, "hub": hub})])
 
 
 async def _serve_async(game: Game, port: int, on_ready=None) -> None:
@@ -163,13 +181,13 @@ async def _serve_async(game: Game, port: int, on_ready=None) -> None:
 
     sockets = tornado.netutil.bind_sockets(port, address="127.0.0.1")
     game.address = sockets[0].getsockname()[:2]
-    port_box = [game.address[1]]
-    app = _make_app(game, port_box)
+    port = game.address[1]
+    app = _make_app(game, port)
     server = tornado.httpserver.HTTPServer(app)
     server.add_sockets(sockets)
     io = tornado.ioloop.IOLoop.current()
     game.call_soon = io.add_callback         # thread-safe: the loop thread's frames run here
-    game.url = url = f"http://127.0.0.1:{port_box[0]}/"
+    game.url = url = f"http://127.0.0.1:{port}/"
     print(f"hrc play {game.cond.name}: open {url} in a browser (Ctrl-C stops)", flush=True)
     if on_ready is not None:
         on_ready(game)
