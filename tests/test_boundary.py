@@ -798,15 +798,17 @@ case("classroom.Rating", "lo >= hi",
      lambda: CR.Rating("r", "r", "q?", "low", "high", 7, 1), r"\blo\b|\bhi\b|Rating", pending="hrc/classroom.py")
 case("classroom.InstrumentScore", "lo >= hi",
      lambda: CR.InstrumentScore("c", "n", 5, 1, "mean"), r"\blo\b|\bhi\b|InstrumentScore", pending="hrc/classroom.py")
-case("classroom.add_parser", "subparsers None", lambda: CR.add_parser(None), r"subparsers", pending="hrc/classroom.py")
-case("classroom.analyze", "df a list", lambda: CR.analyze([1], scratch("hrc-never")), r"\bdf\b")
-case("classroom.beside", "df None", lambda: CR.beside(None), r"\bdf\b", pending="hrc/classroom.py")
+case("class_analysis.add_parser", "subparsers None", lambda: M("class_analysis").add_parser(None),
+     r"subparsers", pending="hrc/class_analysis.py")
+case("class_analysis.analyze", "df a list", lambda: M("class_analysis").analyze([1], scratch("hrc-never")), r"\bdf\b")
+case("class_analysis.beside", "df None", lambda: M("class_analysis").beside(None), r"\bdf\b", pending="hrc/class_analysis.py")
 case("classroom.check_class_table", "df a dict", lambda: CR.check_class_table({}), r"\bdf\b")
 case("classroom.check_name", "name with a slash", lambda: CR.check_name("../anna"), r"name|player")
-case("classroom.class_measures", "df a list", lambda: CR.class_measures([1]), r"\bdf\b", pending="hrc/classroom.py")
+case("class_analysis.class_measures", "df a list", lambda: M("class_analysis").class_measures([1]),
+     r"\bdf\b", pending="hrc/class_analysis.py")
 case("classroom.class_orders", "names empty", lambda: CR.class_orders([]), r"names")
-case("classroom.cmd_analyze", "args None", lambda: CR.cmd_analyze(None), r"args", pending="hrc/classroom.py")
-case("classroom.figures", "df a string", lambda: CR.figures("table"), r"\bdf\b", pending="hrc/classroom.py")
+case("class_analysis.cmd_analyze", "args None", lambda: M("class_analysis").cmd_analyze(None), r"args", pending="hrc/class_analysis.py")
+case("class_analysis.figures", "df a string", lambda: M("class_analysis").figures("table"), r"\bdf\b", pending="hrc/class_analysis.py")
 case("classroom.make_row", "measures None",
      lambda: CR.make_row(None, "anna", "C1", 1, "C1-C2-C3-C4", 0, {}, None, None), r"measures", pending="hrc/classroom.py")
 case("classroom.read_rows", "paths empty", lambda: CR.read_rows([]), r"paths")
@@ -975,7 +977,7 @@ cli_case("play", "--params", [*_PLAY, "--params", "/nonexistent/p.json"], r"--pa
 cli_case("play", "--assembly-time", [*_PLAY, "--assembly-time", "nan"], r"--assembly-time")
 cli_case("play", "--time-scale", [*_PLAY, "--time-scale", "0"], r"--time-scale")
 cli_case("analyze", "--out", ["analyze", "/nonexistent/class", "--out", ""], r"--out")
-cli_case("analyze", "--alpha", ["analyze", str(Path(__file__).parent), "--alpha", "2"], r"--alpha", pending="hrc/classroom.py")
+cli_case("analyze", "--alpha", ["analyze", str(Path(__file__).parent), "--alpha", "2"], r"--alpha", pending="hrc/class_analysis.py")
 
 
 # --------------------------------------------------------------------------- the tests
