@@ -13,11 +13,14 @@ trust-based path selection (C3, C4), the faces the worker sees and reacts to (C4
 (I_S <= L_S -> zero joint velocity) is active in every condition: a collaborative robot's
 protective stop is not a feature one switches off; the face that explains it is shown in C4 only.
 
-The log's columns, with their units, are declared once in :data:`LOG_COLUMNS`.
+The blocks live in their own modules: the motion-capture tracker (:mod:`hrc.tracking`), Algorithm 2's
+sequencer of paths, picks and places (:mod:`hrc.sequencer`), the speed decision of each condition kind
+(:mod:`hrc.speed`: wheel, eq. (15), eq. (23)) and the event log (:mod:`hrc.events`). This module keeps
+the injected :class:`Faults`, the loop that wires them (:class:`TrialLoop`), the log's columns with
+their units, declared once in :data:`LOG_COLUMNS`, the trial's measures and :func:`run_trial`.
 """
 from __future__ import annotations
 
-import logging
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -26,17 +29,16 @@ from typing import NamedTuple
 import numpy as np
 import pandas as pd
 
-from . import _checks, baxter, conditions, emotion, path_selection, paths, progress, trust
+from . import _checks, baxter, conditions, emotion, progress, trust
 from .conditions import CONDITIONS, Condition
+from .events import Events
 from .params import DEFAULT, Params
-
-log = logging.getLogger(__name__)
+from .sequencer import Sequencer, initial_q
+from .speed import SPEED_SOURCES, make_mpc
+from .tracking import TRACKING_LOST_FRAMES, HandTracker
 
 __all__ = ["CONDITIONS", "TRACKING_LOST_FRAMES", "Faults", "TrialResult", "Column", "LOG_COLUMNS", "COLUMN_NAMES",
            "make_mpc", "TrialLoop", "run_trial"]
-
-TRACKING_LOST_FRAMES = 3
-"""Frames without a valid motion-capture sample after which the hand counts as unknown (unsafe)."""
 
 
 @dataclass(frozen=True)
@@ -82,318 +84,6 @@ class TrialResult:
     condition: str
     seed: int
     participant: object = field(repr=False, default=None)
-
-
-class _Events:
-    def __init__(self):
-        self.rows: list[tuple] = []
-
-    def add(self, t: float, kind: str, detail: str = "") -> None:
-        self.rows.append((round(t, 4), kind, detail))
-        log.debug("t=%.2f %s %s", t, kind, detail)
-
-    def frame(self) -> pd.DataFrame:
-        return pd.DataFrame(self.rows, columns=["t", "kind", "detail"])
-
-
-class _HandTracker:
-    """Motion capture + hand-velocity filter + RLS, with the fault injection and the 'tracking lost' rule."""
-
-    def __init__(self, params: Params, rng: np.random.Generator, faults: Faults, events: _Events):
-        from . import human, rls
-
-        self.mocap = human.Mocap(params.mocap, rng)
-        self.dt = params.control.Ts_clik  # one motion-capture frame per control tick
-        self.rls = rls.HandRLS(params, self.dt)
-        self.rng, self.faults, self.events = rng, faults, events
-        self.last = None
-        self.age = TRACKING_LOST_FRAMES  # no frame yet: the first lost frame reports tracking lost
-        self.dropped = 0
-
-    def _corrupt(self, t: float, p):
-        f = self.faults
-        if p is None:
-            return None
-        if f.blackout is not None and f.blackout[0] <= t < f.blackout[0] + f.blackout[1]:
-            return None
-        if f.dropout and self.rng.random() < f.dropout:
-            return None
-        if f.nan_rate and self.rng.random() < f.nan_rate:
-            return np.full(3, np.nan)
-        if f.outlier_rate and self.rng.random() < f.outlier_rate:
-            d = self.rng.normal(size=3)
-            return p + f.outlier_size * d / np.linalg.norm(d)
-        return p
-
-    def _plausible(self, t: float, p) -> bool:
-        """Reject NaN frames and jumps faster than a hand can move (outliers)."""
-        if p is None:
-            return False
-        if not np.isfinite(p).all():
-            self.events.add(t, "mocap_nan", "frame with NaN rejected")
-            return False
-        if self.last is not None:
-            max_jump = 3.0 * (self.age + 1) * self.dt + 0.05  # 3 m/s hand plus 5 cm slack
-            if np.linalg.norm(p - self.last) > max_jump:
-                self.events.add(t, "mocap_outlier", f"jump of {np.linalg.norm(p - self.last):.2f} m rejected")
-                return False
-        return True
-
-    def tick(self, t: float, p_true: np.ndarray):
-        p = self._corrupt(t, self.mocap.measure(p_true))
-        if self._plausible(t, p):
-            self.last, self.age = np.asarray(p, float), 0
-            self.rls.update(self.last)
-        else:
-            self.dropped += 1
-            self.age += 1
-            self.rls.update(None)
-            if self.age == TRACKING_LOST_FRAMES + 1:
-                self.events.add(t, "tracking_lost", "no valid frame for more than 3 frames: hand unknown, robot stops")
-        return self.estimate()
-
-    @property
-    def lost(self) -> bool:
-        return self.age > TRACKING_LOST_FRAMES
-
-    def estimate(self):
-        """Best hand position: the last valid frame, bridged over dropped frames by the estimator's
-        prediction (the Kalman filter's, or the RLS model's in the paper-literal mode); None if lost."""
-        if self.last is None or self.lost:
-            return None
-        if self.age == 0:
-            return self.last
-        return self.rls.position
-
-    def velocity_along(self, line: np.ndarray) -> float:
-        """v_h(k) of eq. (21): the measured (filtered) hand velocity along î_h; 0 while the hand is unknown."""
-        if self.estimate() is None:
-            return 0.0
-        return float(line @ self.rls.measured_velocity)
-
-
-class _Robot:
-    """Algorithm 2's sequence: paths chosen at each end, picks and places, c_r counted."""
-
-    def __init__(self, cell, params: Params, trust_paths: bool, events: _Events):
-        from . import kinematics
-
-        self.cell, self.params, self.events = cell, params, events
-        self.library = paths.library(params)
-        self.trust_paths = bool(trust_paths)  # Algorithm 2's trust-based path selection (Condition.trust_paths)
-        self.clik = kinematics.Clik(params)
-        self.c_r = 0
-        self.parts_delivered = 0
-        self.total = 2 * params.task.r * params.task.N_p
-        self.phase = "move"
-        self.pause_left = 0.0
-        self.carrying = None
-        self.key = None
-        self.s = 0.0
-        self.path = None
-
-    def start_path(self, T_avg: float, q) -> None:
-        forward = self.c_r % 2 == 0  # even c_r: at the shared workspace, next stop the robot bin
-        if self.trust_paths:
-            self.key = (path_selection.choose_path_fwd if forward else path_selection.choose_path_bwd)(T_avg, self.params)
-        else:
-            self.key = "fwd_efficient" if forward else "bwd_efficient"
-        self.path = self.library[self.key]
-        self.clik.start(self.path, q)
-        self.s = 0.0
-        self.phase = "move"
-
-    @property
-    def S_R(self) -> float:
-        length = self.path.length if self.path is not None else 1.0
-        return progress.robot_progress(min(self.s, length), length, self.c_r, self.params.task.r)
-
-    def _planned(self, n: int, T_avg: float) -> tuple[float, float]:
-        """(length, pause at its end) of path number ``n`` (forward when even), chosen as now."""
-        if n == self.c_r and self.phase == "move":
-            key = self.key
-        elif self.trust_paths:
-            key = (path_selection.choose_path_fwd if n % 2 == 0 else path_selection.choose_path_bwd)(T_avg, self.params)
-        else:
-            key = "fwd_efficient" if n % 2 == 0 else "bwd_efficient"
-        task = self.params.task
-        return self.library[key].length, task.t_pick if n % 2 == 0 else task.t_place
-
-    def gains(self, N: int, T_avg: float) -> np.ndarray:
-        """Gains of eq. (13) over the MPC horizon (``nmpc.gain_vector``): zero while pausing; the
-        pause and the next path are the ones Algorithm 2 would take with the trust of now."""
-        from . import nmpc
-
-        if self.phase == "done":
-            return np.zeros(N)
-        n = self.c_r                      # the path under way, or the one that follows this pause
-        length, pause = self._planned(n, T_avg)
-        moving = self.phase == "move"
-        final = n + 1 >= self.total
-        nxt = None if final else self._planned(n + 1, T_avg)[0]
-        return nmpc.gain_vector(length, max(length - self.s, 0.0) if moving else length, self.params,
-                                pause_left=0.0 if moving else max(self.pause_left, 0.0), pause=pause,
-                                next_length=nxt, N=N, final=final)
-
-    def part_name(self) -> str:
-        from .cell import PARTS
-
-        robot_parts = [p for p in PARTS if p != "face_plate"]
-        k = self.parts_delivered
-        return f"{robot_parts[k % len(robot_parts)]}_{k // len(robot_parts)}"
-
-    def tick(self, q, v: float, stop: bool, T_avg: float, t: float):
-        """One 100 Hz tick: returns the joint velocity command."""
-        dt = self.params.control.Ts_clik
-        if self.phase == "done":
-            return np.zeros(7)
-        if self.phase in ("pick", "place"):
-            self.pause_left -= dt
-            if self.pause_left <= 1e-9:
-                self._finish_pause(t)
-                if self.phase != "done":
-                    self.start_path(T_avg, q)
-            return np.zeros(7)
-        qdot, s, done = self.clik.tick(q, 0.0 if stop else v)
-        self.s = s
-        if stop:
-            return np.zeros(7)
-        if done:
-            self.c_r += 1
-            self.s = 0.0
-            at_bin = self.c_r % 2 == 1
-            self.phase = "pick" if at_bin else "place"
-            self.pause_left = self.params.task.t_pick if at_bin else self.params.task.t_place
-            return np.zeros(7)
-        return qdot
-
-    def _finish_pause(self, t: float) -> None:
-        if self.phase == "pick":
-            self.carrying = self.part_name()
-            self.cell.attach(self.carrying)
-            self.events.add(t, "pick", self.carrying)
-        else:
-            if self.carrying is not None:
-                self.cell.release(self.carrying)
-                self.events.add(t, "place", self.carrying)
-            self.carrying = None
-            self.parts_delivered += 1
-        if self.c_r >= self.total:
-            self.phase = "done"
-            self.events.add(t, "robot_done", f"{self.parts_delivered} parts delivered")
-
-
-# --------------------------------------------------------------------------- the speed decision
-def make_mpc(condition: Condition, params: Params):
-    """The MPC of an autonomous condition: :class:`hrc.nmpc.PHRIMPC` (eq. 15) or :class:`hrc.nmpc.TrustMPC`
-    (eq. 23). The default ``mpc_factory`` of :func:`run_trial`; a replacement takes the same two
-    arguments and returns an object with that class's ``solve`` and ``fail_next``."""
-    from . import nmpc
-
-    return nmpc.TrustMPC(params) if conditions.get(condition).uses_trust else nmpc.PHRIMPC(params)
-
-
-class _WheelSpeed:
-    """C1: the participant sets v on Baxter's wrist wheel (:class:`hrc.human.SpeedWheel`), or, when
-    the hand model has a ``wheel_speed()`` method (a person playing, :mod:`hrc.play`), v is what
-    that returns (a wheel turned by a real hand: each change is logged in ``wheel.changes``)."""
-
-    solve_times: tuple = ()
-    fallbacks = slack_ticks = 0
-
-    def __init__(self, loop: TrialLoop, rng: np.random.Generator, mpc_factory=None):
-        from . import human
-
-        self.wheel = human.SpeedWheel(loop.participant, rng, loop.params)
-        self.hand_pays = isinstance(loop.hand, human.WheelHand)  # a wheel turn costs the worker task time
-        self.player = getattr(loop.hand, "wheel_speed", None)   # a real hand on the wheel (hrc.play)
-        if not callable(self.player):
-            self.player = None
-
-    def _played(self, t: float, v_prev: float | None) -> float:
-        v = _checks.in_range(self.player(), "wheel_speed()", 0.0, 1.0, "normalised path velocity")
-        if v_prev is None or abs(v - v_prev) > 1e-12:
-            self.wheel.changes.append((float(t), v))
-        return v
-
-    def first(self) -> float:
-        if self.player is not None:
-            return self._played(0.0, None)
-        return self.wheel.update(0.0, 0.0, 0.0, 0.0)
-
-    def decide(self, L: TrialLoop, line: np.ndarray) -> float:
-        if self.player is not None:
-            return self._played(L.t, L.v)
-        n_changes = len(self.wheel.changes)
-        v = self.wheel.update(L.t, L.S_R, L.S_H, L.v)
-        if len(self.wheel.changes) > n_changes and self.hand_pays:
-            L.hand.use_wheel()
-        return v
-
-
-class _MPCSpeed:
-    """C2-C4: the S_H forecast and the gains the MPC needs, injected failures, the solve's bookkeeping."""
-
-    wheel = None
-
-    def __init__(self, loop: TrialLoop, rng: np.random.Generator, mpc_factory=None):
-        self.ctrl = (mpc_factory or make_mpc)(loop.cond, loop.params)
-        self.solve_times: list[float] = []
-        self.fallbacks = self.slack_ticks = 0
-
-    def first(self) -> float:
-        return 0.0
-
-    def decide(self, L: TrialLoop, line: np.ndarray) -> float:
-        N, h = L.params.mpc.N, L.params.task.h
-        if L.tracker.last is None:  # no valid frame yet: hold S_H, no hand motion predicted
-            fc = np.tile(L.p0, (N, 1))
-            S_H_fc = np.full(N, L.S_H)
-        else:
-            fc = L.tracker.rls.forecast(N, every=L.per_mpc)
-            S_H_fc = progress.human_progress_forecast(fc, L.p0, L.pf, L.hand.c_h, h)
-        if L.p_hat is None:
-            S_H_fc[:] = L.S_H
-        g = L.robot.gains(N, L.tstate.T_avg)
-        rate = L.faults.mpc_fail_rate
-        if rate and L.rng_f.random() < rate:
-            self.ctrl.fail_next = True
-        res = self._solve(L, S_H_fc, fc, line, g)
-        L.status = res.status
-        self.solve_times.append(res.solve_time)
-        if res.fallback:
-            self.fallbacks += 1
-            L.events.add(L.t, "mpc_fallback", res.status)
-        return float(res.v)
-
-
-class _PHRISpeed(_MPCSpeed):
-    """C2: eq. (15), progress synchronisation only."""
-
-    def _solve(self, L: TrialLoop, S_H_fc, fc, line, g):
-        return self.ctrl.solve(L.S_R, S_H_fc, g)
-
-
-class _TrustSpeed(_MPCSpeed):
-    """C3, C4: eq. (23), synchronisation under the trust constraint T >= T_min (soft, with slack)."""
-
-    _slack_prev = False
-
-    def _solve(self, L: TrialLoop, S_H_fc, fc, line, g):
-        # v_h(k) measured, then the forecast's mean speed over each later step
-        N, Ts = L.params.mpc.N, L.params.control.Ts_mpc
-        vh_fc = np.zeros(N) if L.p_hat is None else np.r_[L.v_h, np.diff(fc, axis=0) @ line / Ts]
-        ts, (a, b, c) = L.tstate, L.coeffs
-        res = self.ctrl.solve(L.S_R, L.S_H, S_H_fc, vh_fc, ts.T, ts.P_R, ts.P_H, a, b, c, g)
-        if res.slack > 1e-6 and not self._slack_prev:
-            L.events.add(L.t, "trust_slack", f"T >= T_min relaxed by {res.slack:.3f}")
-        self._slack_prev = res.slack > 1e-6
-        self.slack_ticks += int(self._slack_prev)
-        return res
-
-
-SPEED_SOURCES = {"wheel": _WheelSpeed, "phri_mpc": _PHRISpeed, "trust_mpc": _TrustSpeed}
-"""The speed decision of each :attr:`hrc.conditions.Condition.speed`."""
 
 
 # --------------------------------------------------------------------------- the log, declared once
@@ -456,17 +146,6 @@ _GETTERS = tuple(c.get for c in LOG_COLUMNS)
 
 
 # --------------------------------------------------------------------------- the loop
-def _initial_q(params: Params):
-    """Algorithm 2, line 1: move to the shared workspace (IK to the start of the forward path)."""
-    from . import kinematics
-
-    start = paths.library(params)["fwd_efficient"].position(0.0)
-    q, err = kinematics.solve_ik(start, q0=baxter.NEUTRAL)
-    if err > 1e-4:
-        raise RuntimeError(f"the start of the forward path is not reachable (IK error {err:.2e})")
-    return q
-
-
 class TrialLoop:
     """The closed loop of one trial: its blocks, and the values that flow between them in one tick.
 
@@ -486,12 +165,12 @@ class TrialLoop:
         self.per_mpc = int(round(c.Ts_mpc / c.Ts_clik))
         streams = np.random.SeedSequence([int(seed), int(participant.index), conditions.index(cond)]).spawn(5)
         rng_h, rng_m, rng_w, self.rng_f, _rng_c = (np.random.default_rng(s) for s in streams)
-        self.events = _Events()
+        self.events = Events()
         self.cell = cellmod.CellSim(params, seed=int(seed))
-        self.cell.reset(_initial_q(params))
+        self.cell.reset(initial_q(params))
         self.hand = human.Human(participant, params, rng_h, products_before) if human_model is None else human_model
-        self.tracker = _HandTracker(params, rng_m, faults, self.events)
-        self.robot = _Robot(self.cell, params, cond.trust_paths, self.events)
+        self.tracker = HandTracker(params, rng_m, faults, self.events)
+        self.robot = Sequencer(self.cell, params, cond.trust_paths, self.events)
         a, b, cc = trust_coeffs if trust_coeffs is not None else (params.trust.a, params.trust.b, params.trust.c)
         self.coeffs = (a, b, cc)
         self.tstate = trust.TrustState(params, a, b, cc, T0=faults.T0)

@@ -1,0 +1,29 @@
+"""The event log of one trial: what happened when (picks, places, safety stops, faults).
+
+Every block of the closed loop (:mod:`hrc.tracking`, :mod:`hrc.sequencer`, :mod:`hrc.speed`,
+:class:`hrc.trial.TrialLoop`) appends to the one :class:`Events` of its trial; the trial returns it
+as ``TrialResult.events`` (columns ``t`` in s, ``kind``, ``detail``).
+"""
+from __future__ import annotations
+
+import logging
+
+import pandas as pd
+
+log = logging.getLogger("hrc.trial")   # the events are the trial's: logged under its name
+
+__all__ = ["Events"]
+
+
+class Events:
+    """Rows ``(t, kind, detail)``, ``t`` rounded to 0.1 ms."""
+
+    def __init__(self):
+        self.rows: list[tuple] = []
+
+    def add(self, t: float, kind: str, detail: str = "") -> None:
+        self.rows.append((round(t, 4), kind, detail))
+        log.debug("t=%.2f %s %s", t, kind, detail)
+
+    def frame(self) -> pd.DataFrame:
+        return pd.DataFrame(self.rows, columns=["t", "kind", "detail"])

@@ -1,0 +1,146 @@
+"""The speed decision of each condition kind (Section V-A): who sets the robot's path velocity v.
+
+One object per :attr:`hrc.conditions.Condition.speed`, chosen by :data:`SPEED_SOURCES` and called
+by :meth:`hrc.trial.TrialLoop.decide` every ``Ts_mpc`` (10 Hz):
+
+* ``wheel`` (C1), :class:`WheelSpeed`: the worker turns Baxter's wrist wheel;
+* ``phri_mpc`` (C2), :class:`PHRISpeed`: the pHRI MPC of eq. (15), progress synchronisation;
+* ``trust_mpc`` (C3, C4), :class:`TrustSpeed`: the trust MPC of eq. (23), synchronisation under
+  the (softened) trust constraint T >= T_min.
+
+Each has ``first()`` (v before the first decision), ``decide(loop, line)`` and the bookkeeping the
+trial's measures read: ``wheel``, ``solve_times``, ``fallbacks``, ``slack_ticks``.
+"""
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from . import _checks, conditions, progress
+from .conditions import Condition
+from .params import Params
+
+if TYPE_CHECKING:
+    from .trial import TrialLoop
+
+__all__ = ["make_mpc", "WheelSpeed", "MPCSpeed", "PHRISpeed", "TrustSpeed", "SPEED_SOURCES"]
+
+
+def make_mpc(condition: Condition, params: Params):
+    """The MPC of an autonomous condition: :class:`hrc.nmpc.PHRIMPC` (eq. 15) or :class:`hrc.nmpc.TrustMPC`
+    (eq. 23). The default ``mpc_factory`` of :func:`hrc.trial.run_trial`; a replacement takes the same
+    two arguments and returns an object with that class's ``solve`` and ``fail_next``."""
+    from . import nmpc
+
+    return nmpc.TrustMPC(params) if conditions.get(condition).uses_trust else nmpc.PHRIMPC(params)
+
+
+class WheelSpeed:
+    """C1: the participant sets v on Baxter's wrist wheel (:class:`hrc.human.SpeedWheel`), or, when
+    the hand model has a ``wheel_speed()`` method (a person playing, :mod:`hrc.play`), v is what
+    that returns (a wheel turned by a real hand: each change is logged in ``wheel.changes``)."""
+
+    solve_times: tuple = ()
+    fallbacks = slack_ticks = 0
+
+    def __init__(self, loop: TrialLoop, rng: np.random.Generator, mpc_factory=None):
+        from . import human
+
+        self.wheel = human.SpeedWheel(loop.participant, rng, loop.params)
+        self.hand_pays = isinstance(loop.hand, human.WheelHand)  # a wheel turn costs the worker task time
+        self.player = getattr(loop.hand, "wheel_speed", None)   # a real hand on the wheel (hrc.play)
+        if not callable(self.player):
+            self.player = None
+
+    def _played(self, t: float, v_prev: float | None) -> float:
+        v = _checks.in_range(self.player(), "wheel_speed()", 0.0, 1.0, "normalised path velocity")
+        if v_prev is None or abs(v - v_prev) > 1e-12:
+            self.wheel.changes.append((float(t), v))
+        return v
+
+    def first(self) -> float:
+        if self.player is not None:
+            return self._played(0.0, None)
+        return self.wheel.update(0.0, 0.0, 0.0, 0.0)
+
+    def decide(self, L: TrialLoop, line: np.ndarray) -> float:
+        if self.player is not None:
+            return self._played(L.t, L.v)
+        n_changes = len(self.wheel.changes)
+        v = self.wheel.update(L.t, L.S_R, L.S_H, L.v)
+        if len(self.wheel.changes) > n_changes and self.hand_pays:
+            L.hand.use_wheel()
+        return v
+
+
+class MPCSpeed:
+    """C2-C4: the S_H forecast and the gains the MPC needs, injected failures, the solve's bookkeeping.
+
+    The forecast is the RLS one of eq. (19) (:class:`hrc.rls.HandRLS`) mapped to S_H by eq. (14),
+    held at the current S_H while the hand is unknown; the gains are eq. (13)'s over the horizon
+    (:meth:`hrc.sequencer.Sequencer.gains`). Subclasses :meth:`_solve` their problem."""
+
+    wheel = None
+
+    def __init__(self, loop: TrialLoop, rng: np.random.Generator, mpc_factory=None):
+        self.ctrl = (mpc_factory or make_mpc)(loop.cond, loop.params)
+        self.solve_times: list[float] = []
+        self.fallbacks = self.slack_ticks = 0
+
+    def first(self) -> float:
+        return 0.0
+
+    def decide(self, L: TrialLoop, line: np.ndarray) -> float:
+        N, h = L.params.mpc.N, L.params.task.h
+        if L.tracker.last is None:  # no valid frame yet: hold S_H, no hand motion predicted
+            fc = np.tile(L.p0, (N, 1))
+            S_H_fc = np.full(N, L.S_H)
+        else:
+            fc = L.tracker.rls.forecast(N, every=L.per_mpc)
+            S_H_fc = progress.human_progress_forecast(fc, L.p0, L.pf, L.hand.c_h, h)
+        if L.p_hat is None:
+            S_H_fc[:] = L.S_H
+        g = L.robot.gains(N, L.tstate.T_avg)
+        rate = L.faults.mpc_fail_rate
+        if rate and L.rng_f.random() < rate:
+            self.ctrl.fail_next = True
+        res = self._solve(L, S_H_fc, fc, line, g)
+        L.status = res.status
+        self.solve_times.append(res.solve_time)
+        if res.fallback:
+            self.fallbacks += 1
+            L.events.add(L.t, "mpc_fallback", res.status)
+        return float(res.v)
+
+    def _solve(self, L: TrialLoop, S_H_fc, fc, line, g):
+        raise NotImplementedError
+
+
+class PHRISpeed(MPCSpeed):
+    """C2: eq. (15), progress synchronisation only."""
+
+    def _solve(self, L: TrialLoop, S_H_fc, fc, line, g):
+        return self.ctrl.solve(L.S_R, S_H_fc, g)
+
+
+class TrustSpeed(MPCSpeed):
+    """C3, C4: eq. (23), synchronisation under the trust constraint T >= T_min (soft, with slack)."""
+
+    _slack_prev = False
+
+    def _solve(self, L: TrialLoop, S_H_fc, fc, line, g):
+        # v_h(k) measured, then the forecast's mean speed over each later step
+        N, Ts = L.params.mpc.N, L.params.control.Ts_mpc
+        vh_fc = np.zeros(N) if L.p_hat is None else np.r_[L.v_h, np.diff(fc, axis=0) @ line / Ts]
+        ts, (a, b, c) = L.tstate, L.coeffs
+        res = self.ctrl.solve(L.S_R, L.S_H, S_H_fc, vh_fc, ts.T, ts.P_R, ts.P_H, a, b, c, g)
+        if res.slack > 1e-6 and not self._slack_prev:
+            L.events.add(L.t, "trust_slack", f"T >= T_min relaxed by {res.slack:.3f}")
+        self._slack_prev = res.slack > 1e-6
+        self.slack_ticks += int(self._slack_prev)
+        return res
+
+
+SPEED_SOURCES = {"wheel": WheelSpeed, "phri_mpc": PHRISpeed, "trust_mpc": TrustSpeed}
+"""The speed decision of each :attr:`hrc.conditions.Condition.speed`."""
