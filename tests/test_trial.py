@@ -275,3 +275,128 @@ def test_c1_wheel_speed_out_of_range_is_refused():
 
     with pytest.raises(ValueError, match=r"wheel_speed\(\) = 1.5 is invalid: must lie in \[0.0, 1.0\]"):
         trial.run_trial(human.mean_participant(), "C1", seed=0, max_time=0.5, human_model=Bad())
+
+
+# --------------------------------------------------------------------------- the split-out blocks
+class _StubCell:
+    """Records the gripper's attach / release calls (the sequencer's only use of the cell)."""
+
+    def __init__(self):
+        self.calls = []
+
+    def attach(self, name):
+        self.calls.append(("attach", name))
+
+    def release(self, name):
+        self.calls.append(("release", name))
+
+
+class _StubClik:
+    """A CLIK that reaches the end of every path on its ``M``-th tick, moving at ``v`` m per tick."""
+
+    def __init__(self, M):
+        self.M, self.started, self.n = M, [], 0
+
+    def start(self, path, q):
+        self.started.append(path)
+        self.n = 0
+
+    def tick(self, q, v):
+        self.n += 1
+        return np.full(7, v), 0.01 * self.n, self.n >= self.M
+
+
+def _sequencer(trust_paths, M=5):
+    from hrc import events, sequencer
+
+    ev = events.Events()
+    seq = sequencer.Sequencer(_StubCell(), DEFAULT, trust_paths, ev)
+    seq.clik = _StubClik(M)
+    return seq, ev
+
+
+def test_sequencer_runs_algorithm_2_by_hand():
+    # Algorithm 2 with r = 2, N_p = 3: 2 r N_p = 12 paths, forward (to the robot bin) and backward
+    # alternating; a pick of t_pick = 0.8 s (80 ticks) after each forward path, a place of
+    # t_place = 0.8 s after each backward one. A path of M = 5 ticks: 12 (5 + 80) = 1020 ticks.
+    seq, ev = _sequencer(trust_paths=False)
+    seq.start_path(1.0, None)
+    keys, k = [seq.key], 0
+    while seq.phase != "done":
+        qdot = seq.tick(None, 0.5, False, 1.0, k * 0.01)
+        moving_tick = seq.phase == "move" and seq.clik.n not in (0, seq.clik.M)
+        assert np.all(qdot == (0.5 if moving_tick else 0.0)), k
+        if seq.phase == "move" and seq.clik.n == 0:
+            keys.append(seq.key)
+        k += 1
+        assert k <= 2000
+    assert k == 12 * (5 + 80)
+    assert seq.c_r == 12 and seq.parts_delivered == 6
+    assert keys == ["fwd_efficient", "bwd_efficient"] * 6
+    # the robot's parts (all but the face plate) in turn, numbered per kind
+    names = [f"{('i_drive', 'switch_row')[i % 2]}_{i // 2}" for i in range(6)]
+    assert list(ev.frame()["kind"]) == ["pick", "place"] * 6 + ["robot_done"]
+    assert list(ev.frame()["detail"])[:-1] == [n for n in names for _ in (0, 1)]
+    assert seq.cell.calls == [(a, n) for n in names for a in ("attach", "release")]
+    assert np.all(seq.tick(None, 0.5, False, 1.0, 99.0) == 0.0)          # done: stays still
+
+
+def test_sequencer_trust_paths_and_stop():
+    # params.paths.rows: T_avg < 0.65 -> the safe paths; chosen only when a path starts.
+    seq, _ = _sequencer(trust_paths=True)
+    seq.start_path(0.3, None)
+    assert seq.key == "fwd_safe"
+    for _ in range(5 + 80):                       # the forward path, then the pick; trust is high now
+        seq.tick(None, 1.0, False, 0.9, 0.0)
+    assert (seq.c_r, seq.phase, seq.key) == (1, "move", "bwd_efficient")
+    n = seq.clik.n
+    assert np.all(seq.tick(None, 1.0, True, 0.9, 0.0) == 0.0)    # safety stop: zero command ...
+    assert seq.clik.n == n + 1 and seq.phase == "move"          # ... while CLIK is ticked at v = 0
+    # S_R of eq. (12): c_r = 1 of 2 r = 4 paths per product, plus s / length of the current path
+    length = seq.path.length
+    assert seq.S_R == pytest.approx((1 + min(seq.s, length) / length) / 4)
+
+
+class _ExactMocap:
+    def measure(self, p):
+        return np.array(p, float)
+
+
+def test_hand_tracker_plausibility_rule_by_hand():
+    from hrc import events, tracking
+
+    ev = events.Events()
+    tr = tracking.HandTracker(DEFAULT, np.random.default_rng(0), trial.Faults(blackout=(0.0, 0.02)), ev)
+    tr.mocap = _ExactMocap()
+    p = np.array([0.5, 0.2, 0.1])
+    # no frame yet: the first lost frame already reports tracking lost (age starts at 3)
+    assert tr.tick(0.0, p) is None and tr.tick(0.01, p) is None
+    assert list(ev.frame()["kind"]) == ["tracking_lost"] and tr.dropped == 2
+    assert np.array_equal(tr.tick(0.02, p), p)                     # blackout over
+    # a jump is plausible up to 3 m/s * (age + 1) * 10 ms + 5 cm = 8 cm after a valid frame
+    assert tr.tick(0.03, p + [0.09, 0, 0]) is not None and ev.frame()["kind"].iloc[-1] == "mocap_outlier"
+    assert np.array_equal(tr.last, p)                              # rejected: the last valid frame stays
+    assert tr.age == 1
+    ok = p + [0.0, 0.10, 0]                                        # 10 cm < 3 * 2 * 0.01 + 0.05 = 11 cm
+    tr.tick(0.04, ok)
+    assert np.array_equal(tr.last, ok) and tr.age == 0
+    tr.tick(0.05, np.full(3, np.nan))
+    assert ev.frame()["kind"].iloc[-1] == "mocap_nan" and tr.dropped == 4
+    for t in (0.06, 0.07, 0.08):                                  # 4 lost frames in a row: unknown
+        tr.tick(t, None)
+    assert tr.lost and tr.estimate() is None and tr.velocity_along(np.array([1.0, 0, 0])) == 0.0
+    assert list(ev.frame()["kind"]).count("tracking_lost") == 2
+
+
+def test_speed_source_of_each_condition(people):
+    from hrc import conditions, sequencer, speed, tracking
+
+    kinds = {}
+    for name in trial.CONDITIONS:
+        loop = trial.TrialLoop(people[0], conditions.get(name), 0, DEFAULT)
+        kinds[name] = type(loop.speed)
+        assert isinstance(loop.robot, sequencer.Sequencer) and isinstance(loop.tracker, tracking.HandTracker)
+    # Section V-A: the wheel in C1, eq. (15) in C2, eq. (23) in C3 and C4
+    assert kinds == {"C1": speed.WheelSpeed, "C2": speed.PHRISpeed, "C3": speed.TrustSpeed, "C4": speed.TrustSpeed}
+    assert trial.make_mpc is speed.make_mpc and trial.SPEED_SOURCES is speed.SPEED_SOURCES
+    assert trial.TRACKING_LOST_FRAMES == tracking.TRACKING_LOST_FRAMES == 3
