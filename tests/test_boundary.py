@@ -673,7 +673,6 @@ case("bench.quick_tables", "a horizon above N_rec", lambda: BE.quick_tables(hori
 TR = M("trial")
 case("trial.Faults", "dropout = 1.5", lambda: TR.Faults(dropout=1.5), r"dropout")
 case("trial.TrialResult", "log a list", lambda: TR.TrialResult([1], {}, None, "C1", 0, None), r"log|TrialResult", pending="hrc/trial.py")
-case("trial.make_mpc", "condition a string", lambda: TR.make_mpc("C2", DEFAULT), r"condition", pending="hrc/trial.py")
 case("trial.Column", "unit not a string", lambda: TR.Column("t", 3, "time", None), r"unit|Column", pending="hrc/trial.py")
 case("trial.TrialLoop", "cond a string", lambda: TR.TrialLoop(person(), "C2", 0, DEFAULT), r"cond", pending="hrc/trial.py")
 case("trial.TrialLoop.tick", "k < 0", lambda: _loop().tick(-1), r"\bk\b", pending="hrc/trial.py")
@@ -927,6 +926,46 @@ case("figures.trust.fig_v_ref", "samples a list", lambda: FG["trust"].fig_v_ref(
 case("figures.trust.fig_identification", "err None", lambda: FG["trust"].fig_identification(None), r"\berr\b",
      pending="hrc/figures/trust.py")
 case("figures.study.condition_panels", "df None", lambda: FG["study"].condition_panels(None, [("v_avg", "v", None)]), r"\bdf\b")
+
+# ---- the trial's blocks (split from hrc/trial.py in da0f0c5)
+EV, SQ, SP, TK = M("events"), M("sequencer"), M("speed"), M("tracking")
+case("events.Events.add", "t NaN",
+     lambda: EV.Events().add(NAN, "stop"), r"\bt\b", pending="hrc/events.py")
+case("sequencer.initial_q", "params a dict", lambda: SQ.initial_q({}), r"params")
+case("sequencer.Sequencer", "params a dict", lambda: SQ.Sequencer(None, {}, False, EV.Events()), r"params|cell")
+case("sequencer.Sequencer.start_path", "T_avg a string",
+     lambda: _sequencer().start_path("0.7", np.zeros(7)), r"T_avg", pending="hrc/sequencer.py")
+case("sequencer.Sequencer.gains", "N = 0",
+     lambda: _sequencer().gains(0, 0.7), r"\bN\b", pending="hrc/sequencer.py")
+case("sequencer.Sequencer.tick", "v NaN",
+     lambda: _sequencer().tick(np.zeros(7), NAN, False, 0.7, 0.0), r"\bv\b", pending="hrc/sequencer.py")
+case("speed.make_mpc", "condition a string",
+     lambda: SP.make_mpc("C2", DEFAULT), r"condition", pending="hrc/speed.py")
+case("speed.WheelSpeed", "rng an int", lambda: SP.WheelSpeed(_loop(), 3), r"rng")
+case("speed.WheelSpeed.decide", "line of two",
+     lambda: SP.WheelSpeed(_loop(), rng()).decide(_loop(), np.zeros(2)), r"line", pending="hrc/speed.py")
+case("speed.MPCSpeed", "mpc_factory not callable",
+     lambda: SP.MPCSpeed(_loop(), rng(), mpc_factory=3), r"mpc_factory", pending="hrc/speed.py")
+case("speed.MPCSpeed.decide", "L None",
+     lambda: SP.MPCSpeed(_loop(), rng()).decide(None, np.zeros(3)), r"\bL\b", pending="hrc/speed.py")
+case("speed.PHRISpeed", "loop None",
+     lambda: SP.PHRISpeed(None, rng()), r"loop", pending="hrc/speed.py")
+case("speed.TrustSpeed", "loop None",
+     lambda: SP.TrustSpeed(None, rng()), r"loop", pending="hrc/speed.py")
+case("tracking.HandTracker", "params a dict",
+     lambda: TK.HandTracker({}, rng(), None, EV.Events()), r"params", pending="hrc/tracking.py")
+case("tracking.HandTracker.tick", "p_true of two",
+     lambda: _tracker().tick(0.0, np.zeros(2)), r"p_true", pending="hrc/tracking.py")
+case("tracking.HandTracker.velocity_along", "line a string",
+     lambda: _tracker().velocity_along("x"), r"line", pending="hrc/tracking.py")
+
+
+def _sequencer():
+    return SQ.Sequencer(CE.CellSim(), DEFAULT, False, EV.Events())
+
+
+def _tracker():
+    return TK.HandTracker(DEFAULT, rng(), M("trial").Faults(), EV.Events())
 
 # ---- the CLI: every option of every subcommand (errors name the option; nothing runs before the check)
 cli_case("trial", "--participant", ["trial", "--participant", "x", "--condition", "C2", "--out", "{out}"], r"--participant")
