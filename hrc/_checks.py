@@ -15,6 +15,8 @@ from collections.abc import Callable, Iterable
 
 import numpy as np
 
+_F64 = np.dtype(np.float64)
+
 FINITE = "must be finite"
 """The default rule of :func:`number`."""
 
@@ -43,6 +45,8 @@ def number(value, name: str, rule: str = FINITE, ok: Callable[[float], bool] | N
     """``value`` as a float if it is a finite real number (not a bool, not a string) for which
     ``ok`` holds; otherwise ValueError "``name`` = value is invalid: ``rule``" (for a value that
     is no number at all the message says so first)."""
+    if value.__class__ is float and math.isfinite(value) and (ok is None or ok(value)):
+        return value                       # fast path: a finite Python float that passes (float(value) is value)
     x = _real(value)
     if x is None:
         extra = "" if rule == FINITE else f"; {rule}"
@@ -70,6 +74,8 @@ def in_range(value, name: str, lo: float, hi: float, what: str = "") -> float:
 def integer(value, name: str, minimum: int | None = None) -> int:
     """``value`` as an int if it is an integer (Python or numpy, not a bool, not a float such as
     2.0) and >= ``minimum`` when given."""
+    if value.__class__ is int and (minimum is None or value >= minimum):
+        return value                       # fast path: a Python int that passes (int(value) is value)
     rule = "must be an integer" + ("" if minimum is None else f" >= {minimum}")
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral) or (
             minimum is not None and value < minimum):
@@ -82,6 +88,9 @@ def vector(x, size: int, name: str, what: str | None = None, *, nonneg: bool = F
     """``x`` as a finite float vector of ``size`` values (``what`` describes them in the message,
     e.g. "a 3-D point"); with ``broadcast`` a single number fills all ``size`` entries; with
     ``nonneg`` every entry must be >= 0. Strings and bools are refused."""
+    if (x.__class__ is np.ndarray and x.dtype is _F64 and x.shape == (size,)
+            and math.isfinite(sum(x.tolist())) and not (nonneg and (x < 0).any())):
+        return x                           # fast path: what np.asarray(x, dtype=float) returns unchanged
     raw = np.asarray(x)
     if raw.dtype.kind not in "iuf":
         if raw.dtype.kind == "O":        # e.g. a list holding numbers and None: let numpy say
