@@ -104,3 +104,26 @@ def test_kinematics_and_mpc_inputs_refuse_bools():
         nmpc.PHRIMPC(DEFAULT).solve("0.1", np.zeros(N), np.zeros(N))
     with pytest.raises(ValueError, match=r"g has shape \(3,\): expected N = 15 values"):
         nmpc.PHRIMPC(DEFAULT).solve(0.1, np.zeros(N), np.zeros(3))
+
+
+def test_fast_paths_give_what_the_full_checks_give():
+    """The hot-path shortcuts (a finite float / int / float64 vector that passes) return exactly what
+    the full checks return, and every value they must refuse still goes to the full check."""
+    v = np.array([0.1, -2.0, 3.5])
+    assert _checks.vector(v, 3, "v") is v                              # np.asarray(v, float) is v too
+    big = np.array([1e308, 1e308])                                     # finite, but their sum overflows
+    assert _checks.vector(big, 2, "big") is big
+    for bad in (np.array([0.0, np.nan, 1.0]), np.array([np.inf, -np.inf, 0.0])):
+        with pytest.raises(ValueError, match="finite"):
+            _checks.vector(bad, 3, "bad")
+    with pytest.raises(ValueError, match="shape"):
+        _checks.vector(v, 2, "v")
+    with pytest.raises(ValueError, match=">= 0"):
+        _checks.vector(v, 3, "v", nonneg=True)
+    assert _checks.number(0.25, "x") == 0.25 and _checks.integer(3, "n", minimum=1) == 3
+    with pytest.raises(ValueError, match="x = nan"):
+        _checks.number(float("nan"), "x")
+    with pytest.raises(ValueError, match="n = 0"):
+        _checks.integer(0, "n", minimum=1)
+    with pytest.raises(ValueError, match="x = 2.0"):
+        _checks.number(2.0, "x", "must be < 1", lambda y: y < 1)            # a float that fails its rule
