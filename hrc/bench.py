@@ -28,7 +28,7 @@ import time
 import numpy as np
 import pandas as pd
 
-from hrc import nmpc
+from hrc import _checks, nmpc
 from hrc.params import DEFAULT, Params
 from hrc.peers import DoMPCPHRI  # lives beside DoMPCTrust; still importable from here
 
@@ -48,6 +48,31 @@ def sizes() -> dict:
     if not study_n or min(study_n) < 1:
         raise ValueError("HRC_BENCH_STUDY_N must be a comma-separated list of integers >= 1")
     return {"full": full, "n_states": None if full else 200, "study_n": study_n}
+
+
+MAX_STEPS = 1_000_000
+"""Most CLIK ticks :func:`clik_timings` times and most passes (``repeat``) of :func:`mpc_timings`."""
+
+
+def _count(value, name: str, maximum: int = MAX_STEPS) -> int:
+    """A loop count: an integer in [1, maximum]."""
+    n = _checks.integer(value, name, 1)
+    if n > maximum:
+        raise ValueError(f"{name} = {value!r} is invalid: must be <= {maximum}")
+    return n
+
+
+def _n_ticks(n, name: str = "n") -> int | None:
+    """How many recorded ticks: None (all) or an integer >= 1."""
+    return None if n is None else _checks.integer(n, name, 1)
+
+
+def _horizon_N(N, N_rec, name: str = "N") -> int:
+    """A horizon to cut the recorded inputs to: an integer in [1, N_rec]."""
+    N, N_rec = _checks.integer(N, name, 1), _checks.integer(N_rec, "N_rec", 1)
+    if N > N_rec:
+        raise ValueError(f"{name} must be <= N_rec = {N_rec}, got {N}")
+    return N
 
 
 def _with_N(params: Params, N: int, **mpc) -> Params:
@@ -95,7 +120,10 @@ class _RecordingTrust(nmpc.TrustMPC):
 
 def recording_mpc_factory(calls: list):
     """An ``mpc_factory`` for :func:`hrc.trial.run_trial` that builds the MPC the trial would build
-    (:func:`hrc.trial.make_mpc`) and appends each solve's inputs to ``calls``."""
+    (:func:`hrc.trial.make_mpc`) and appends each solve's inputs to ``calls`` (a list)."""
+    if not isinstance(calls, list):
+        raise ValueError(f"calls = {calls!r:.80} is invalid: must be a list (each solve's inputs are appended)")
+
     def factory(condition, params: Params):
         return (_RecordingTrust if condition.uses_trust else _RecordingPHRI)(params, calls)
 
@@ -121,17 +149,17 @@ def record_mpc_inputs(condition: str = "C3", N: int = 20, participant: int = 0, 
 
 
 def phri_inputs(N: int, n: int | None = None, N_rec: int = 20) -> list:
-    """Recorded eq. (15) inputs (C2 trial) cut to horizon ``N`` (first ``n`` ticks, all if None)."""
-    if N > N_rec:
-        raise ValueError(f"N must be <= N_rec = {N_rec}, got {N}")
+    """Recorded eq. (15) inputs (C2 trial) cut to horizon ``N`` (first ``n`` ticks, all if None);
+    1 <= N <= N_rec, checked before the trial is recorded."""
+    N, n = _horizon_N(N, N_rec), _n_ticks(n)
     rec = record_mpc_inputs("C2", N_rec)[:n]
     return [(S0, S_H[:N].copy(), g[:N].copy()) for S0, S_H, g in rec]
 
 
 def trust_inputs(N: int, n: int | None = None, N_rec: int = 20) -> list:
-    """Recorded eq. (23) inputs (C3 trial) cut to horizon ``N``."""
-    if N > N_rec:
-        raise ValueError(f"N must be <= N_rec = {N_rec}, got {N}")
+    """Recorded eq. (23) inputs (C3 trial) cut to horizon ``N`` (first ``n`` ticks, all if None);
+    1 <= N <= N_rec, checked before the trial is recorded."""
+    N, n = _horizon_N(N, N_rec), _n_ticks(n)
     out = []
     for st in record_mpc_inputs("C3", N_rec)[:n]:
         st = dict(st)
@@ -174,7 +202,15 @@ def mpc_timings(horizons=(10, 15, 20), n_states: int | None = 100, methods=None,
     solves reported as ``MPCResult.fallback``: a failure (exception, NaN, a status other than
     optimal) after which the controller used its previous plan shifted by one step.  The direct
     eq. (15) path's hand-over to OSQP when its active set does not settle is not a fallback;
-    do-mpc's solves are not checked, so its row always shows 0."""
+    do-mpc's solves are not checked, so its row always shows 0.  ``horizons``: integers in [1, 20]
+    (the recorded horizon); ``n_states`` None or >= 1; ``repeat`` in [1, MAX_STEPS]: all checked
+    before a trial is recorded."""
+    if isinstance(horizons, (str, bytes)) or not hasattr(horizons, "__iter__"):
+        raise ValueError(f"horizons = {horizons!r} is invalid: must be a non-empty list of horizons, e.g. (10, 15)")
+    horizons = [_horizon_N(N, 20, "each of horizons") for N in horizons]
+    if not horizons:
+        raise ValueError("horizons = [] is invalid: must be a non-empty list of horizons, e.g. (10, 15)")
+    n_states, repeat = _n_ticks(n_states, "n_states"), _count(repeat, "repeat")
     methods = list(methods or ("cvxpy+clarabel", "cvxpy+osqp", "direct", "do-mpc"))
     rows = []
     for problem in ("eq15", "eq23"):
@@ -218,7 +254,9 @@ def mpc_timings(horizons=(10, 15, 20), n_states: int | None = 100, methods=None,
 
 def clik_timings(n_steps: int = 300, backends=("numpy", "placo")) -> pd.DataFrame:
     """Wall time of one CLIK tick of eq. (11) (``hrc.kinematics.Clik.tick``) along the forward
-    efficient path from the trial's start pose, integrating q with the returned qdot."""
+    efficient path from the trial's start pose, integrating q with the returned qdot.
+    ``n_steps``: an integer in [1, MAX_STEPS]."""
+    n_steps = _count(n_steps, "n_steps")
     from hrc import baxter, kinematics, paths
 
     path = paths.library(DEFAULT)["fwd_efficient"]
@@ -352,7 +390,9 @@ def quick_tables(n_states: int = 40, horizons=(15,)) -> dict:
     """A short run of the benchmark for the book's Performance page (about a minute on a loaded
     2-core machine): ``mpc`` (:func:`mpc_timings` on the first ``n_states`` recorded ticks),
     ``clik`` (:func:`clik_timings`), ``trial`` (real-time factor of one C3 trial) and ``profile``
-    (its grouped cProfile).  The study is left out (minutes); see :func:`study_timings`."""
+    (its grouped cProfile).  The study is left out (minutes); see :func:`study_timings`.
+    ``n_states`` >= 1 and ``horizons`` are checked before anything runs."""
+    n_states = _checks.integer(n_states, "n_states", 1)
     mpc = mpc_timings(horizons=horizons, n_states=n_states)
     clik = clik_timings(200)
     summary, profile = trial_profile("C3")

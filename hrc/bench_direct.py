@@ -14,7 +14,7 @@ import time
 import numpy as np
 import pandas as pd
 
-from hrc.bench import _with_N, mpc_controller, phri_inputs, trust_inputs
+from hrc.bench import _count, _horizon_N, _n_ticks, _with_N, mpc_controller, phri_inputs, trust_inputs
 from hrc.params import DEFAULT
 
 __all__ = ["direct_split", "update_ab", "update_cost"]
@@ -72,6 +72,9 @@ def direct_split(problem: str = "eq23", N: int = 15, n_states: int | None = None
     before issue 20.  Thread time, so a loaded machine inflates it less than wall time."""
     if problem not in ("eq15", "eq23"):
         raise ValueError(f"problem = {problem!r} is invalid: must be 'eq15' or 'eq23'")
+    N, n_states = _horizon_N(N, 20), _n_ticks(n_states, "n_states")
+    if not isinstance(full_updates, bool):
+        raise ValueError(f"full_updates = {full_updates!r} is invalid: must be True or False")
     p = _with_N(DEFAULT, N)
     inputs = trust_inputs(N, n_states) if problem == "eq23" else phri_inputs(N, n_states)
     ctl = mpc_controller(problem, p, "direct")
@@ -103,7 +106,8 @@ def update_ab(N: int = 15, n_states: int | None = None) -> pd.DataFrame:
     """Eq. (23)'s direct backend with the partial data updates of issue 20 against the full
     updates of before, paired tick by tick (the two controllers solve each recorded C3 tick in turn,
     which goes first alternating, and stay bit-identical: checked here): thread time per tick (us), the medians
-    and the median of the paired difference full - partial."""
+    and the median of the paired difference full - partial.  ``N`` in [1, 20] (the recorded horizon)."""
+    N, n_states = _horizon_N(N, 20), _n_ticks(n_states, "n_states")
     p = _with_N(DEFAULT, N)
     inputs = trust_inputs(N, n_states)
     ctls = [mpc_controller("eq23", p, "direct") for _ in range(2)]
@@ -129,8 +133,11 @@ def update_ab(N: int = 15, n_states: int | None = None) -> pd.DataFrame:
 def update_cost(N: int = 15, repeat: int = 300) -> pd.DataFrame:
     """The thread time (us, median of ``repeat`` calls) of Clarabel's data update alone for eq. (23)
     as set up after a recorded C3 tick: all of A and b (before issue 20), the entries a tick
-    rewrites (first SCP pass) and those a tangent rewrites (later passes)."""
+    rewrites (first SCP pass) and those a tangent rewrites (later passes).  ``N`` in [1, 20] (the
+    recorded horizon), ``repeat`` in [1, MAX_STEPS]."""
     from hrc.mpc_direct import _partial
+
+    N, repeat = _horizon_N(N, 20), _count(repeat, "repeat")
 
     p = _with_N(DEFAULT, N)
     ctl = mpc_controller("eq23", p, "direct")

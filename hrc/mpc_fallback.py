@@ -29,6 +29,13 @@ class MPCResult:
     slack: float = 0.0
     predicted: dict = field(default_factory=dict, compare=False)
 
+    def __post_init__(self) -> None:
+        if not isinstance(self.status, str):
+            raise ValueError(f"MPCResult: status = {self.status!r} is invalid: must be the solver's status, a str "
+                             "(e.g. 'optimal')")
+        if not isinstance(self.fallback, (bool, np.bool_)):
+            raise ValueError(f"MPCResult: fallback = {self.fallback!r} is invalid: must be True or False")
+
 
 # solver statuses accepted as a solution: Clarabel says "AlmostSolved" (cvxpy: optimal_inaccurate)
 # when only its reduced tolerances (~5e-5) are met, still far inside what the loop needs

@@ -38,6 +38,7 @@ def _horizon(x, N: int, name: str, nonneg: bool = False) -> np.ndarray:
 def progress_gain(length: float, params: Params = DEFAULT) -> float:
     """The gain of eq. (13) on a path of ``length`` metres: Ts v_phys / (2 r l_i)."""
     length = _checks.positive(length, "length", "m")
+    params = _checks.params(params)
     return params.control.Ts_mpc * params.control.v_phys / (2 * params.task.r * length)
 
 
@@ -54,8 +55,7 @@ def gain_vector(length: float, remaining: float, params: Params = DEFAULT, *,
     simplifications remain (chapter 04): a partial last step keeps the full gain, and the
     arrival is timed at full speed, so at lower v the predicted stop comes a little early.
     """
-    if not isinstance(params, Params):
-        raise ValueError(f"params = {params!r:.80} is invalid: must be an hrc.params.Params")
+    params = _checks.params(params)
     c, m = params.control, params.mpc
     N = m.N if N is None else _checks.integer(N, "N", 1)
     remaining = _checks.nonnegative(remaining, "remaining", "m")
@@ -107,8 +107,11 @@ def _vref_lin(v_ref: Callable, S: np.ndarray, slope_fn: Callable | None = None, 
 
 def held_P_R(g) -> np.ndarray:
     """Steps k of the horizon where P_R(k+1) = P_R(k): the robot does not move along its path
-    (g(k) = 0 in eq. (13): picking, placing or done), as in the trust simulator."""
-    return np.asarray(g, dtype=float) == 0.0
+    (g(k) = 0 in eq. (13): picking, placing or done), as in the trust simulator.  ``g``: the
+    finite gains g(0..N-1) >= 0, one per step."""
+    g = np.asarray(g)
+    return _checks.vector(g, g.size if g.ndim == 1 else -1, "g", "the gains g(0..N-1) >= 0, one per step",
+                          nonneg=True) == 0.0
 
 
 def _abs(x, delta):
@@ -129,10 +132,18 @@ def trust_rollout(v, S_R0, S_H0, S_H, vh, T0, P_R0, P_H0, a, b, c, g, *, params:
     P_R(k+1) = P_R(k), exactly as :class:`hrc.trust.TrustState` holds it.
     ``delta`` smooths |x| as sqrt(x^2 + delta^2) - delta and max(x, 0) likewise (None: exact).
     ``vh`` is the forecast hand speed along the reference line, m/s, for k = 0..N-1.
+    ``T0`` is a trust, in [0, 1]; the other numbers are finite; N = len(v).
     """
+    params = _checks.params(params)
+    v = np.asarray(v)
+    N = v.size if v.ndim == 1 else -1
+    v = _checks.vector(v, N, "v", "the inputs v(0..N-1), one per step")
+    S_R0, S_H0, P_R0, P_H0, a, b, c = (_number(x, n) for x, n in (
+        (S_R0, "S_R0"), (S_H0, "S_H0"), (P_R0, "P_R0"), (P_H0, "P_H0"), (a, "a"), (b, "b"), (c, "c")))
+    T0 = _checks.in_range(T0, "T0", 0, 1, "trust")
+    S_H, vh, g = _horizon(S_H, N, "S_H"), _horizon(vh, N, "vh"), _horizon(g, N, "g", nonneg=True)
     v_ref = v_ref or _default_v_ref()
     tp, m = params.trust, params.mpc
-    v = np.asarray(v, dtype=float)
     S_Hf = np.concatenate([[S_H0], np.asarray(S_H, dtype=float)])
     S_R = S_R0 + np.concatenate([[0.0], np.cumsum(np.asarray(g) * v)])
     d = S_R[:-1] - S_Hf[:-1]
@@ -151,7 +162,13 @@ def trust_rollout(v, S_R0, S_H0, S_H, vh, T0, P_R0, P_H0, a, b, c, g, *, params:
 
 def trust_cost(v, roll: dict, params: Params = DEFAULT, slack: float = 0.0) -> float:
     """The cost of eq. (23) for inputs v and their rollout (same quadratic reading as eq. (15)),
-    plus the exact penalty ``slack_penalty * slack`` of the soft trust constraint."""
+    plus the exact penalty ``slack_penalty * slack`` of the soft trust constraint.  ``roll``: the
+    dict :func:`trust_rollout` returns (arrays S_R, S_H and T of N + 1 values)."""
+    params = _checks.params(params)
+    if not isinstance(roll, dict) or not all(k in roll for k in ("S_R", "S_H", "T")):
+        raise ValueError(f"roll = {roll!r:.80} is invalid: must be the dict trust_rollout returns "
+                         "(with arrays S_R, S_H and T)")
+    slack = _checks.nonnegative(slack, "slack")
     m = params.mpc
     gap = roll["S_R"][1:] - roll["S_H"][1:]
     return float(m.Q / m.S_scale ** 2 * np.sum(gap ** 2) + m.R * np.sum((np.asarray(v) - m.v_bar_R) ** 2)

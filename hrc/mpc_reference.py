@@ -12,12 +12,24 @@ from collections.abc import Callable
 
 import numpy as np
 
+from hrc import _checks
 from hrc.mpc_model import _default_v_ref, gain_vector, trust_cost, trust_rollout
 from hrc.params import DEFAULT, Params
 
 __all__ = ["nonlinear_trust_solve", "sample_trust_states", "compare_with_nonlinear"]
 
 _KEYS = ("S_R0", "S_H0", "S_H", "vh", "T0", "P_R0", "P_H0", "a", "b", "c", "g")
+
+MAX_STATES = 100_000
+"""Most states :func:`sample_trust_states` draws and :func:`compare_with_nonlinear` solves (a state is
+a Python loop turn; a comparison solves two MPCs for each)."""
+
+
+def _n_states(n, name: str) -> int:
+    n = _checks.integer(n, name, 1)
+    if n > MAX_STATES:
+        raise ValueError(f"{name} = {n!r} is invalid: must be <= MAX_STATES = {MAX_STATES}")
+    return n
 
 
 def nonlinear_trust_solve(state: dict, params: Params = DEFAULT, v_ref: Callable | None = None,
@@ -28,8 +40,17 @@ def nonlinear_trust_solve(state: dict, params: Params = DEFAULT, v_ref: Callable
     sigma >= 0 with the same exact penalty, so both solvers face the same problem.  |x| and
     max(x, 0) are smoothed with ``delta`` (see :func:`hrc.mpc_model.trust_rollout`); v_ref is
     used exactly.  Multi-start from each of ``x0s`` (default: full speed and half speed); best is kept.
+    ``state``: a dict with the keywords of :meth:`hrc.nmpc.TrustMPC.solve` (S_R0, S_H0, S_H, vh, T0,
+    P_R0, P_H0, a, b, c, g), e.g. one of :func:`sample_trust_states`.
     """
     from scipy.optimize import minimize
+
+    if not isinstance(state, dict) or any(k not in state for k in _KEYS):
+        missing = [k for k in _KEYS if k not in state] if isinstance(state, dict) else list(_KEYS)
+        raise ValueError(f"state = {state!r:.80} is invalid: must be a dict with the keys {', '.join(_KEYS)} "
+                         f"(missing: {', '.join(missing)})")
+    params = _checks.params(params)
+    delta = _checks.positive(delta, "delta")
 
     v_ref = v_ref or _default_v_ref()
     m = params.mpc
@@ -63,9 +84,12 @@ def nonlinear_trust_solve(state: dict, params: Params = DEFAULT, v_ref: Callable
 
 def sample_trust_states(n: int, rng: np.random.Generator, params: Params = DEFAULT) -> list[dict]:
     """``n`` random states of the trust MPC: progress gap, human pace, trust, performances,
-    trust coefficients with a + b + c = 1, and gains with a pick/place pause in the horizon."""
+    trust coefficients with a + b + c = 1, and gains with a pick/place pause in the horizon.
+    ``n``: an integer in [1, MAX_STATES]."""
+    n = _n_states(n, "n")
     if not isinstance(rng, np.random.Generator):
-        raise ValueError("rng must be a numpy.random.Generator")
+        raise ValueError(f"rng = {rng!r:.80} is invalid: must be a numpy.random.Generator")
+    params = _checks.params(params)
     N, c = params.mpc.N, params.control
     l_h = 0.5                                             # metres: a typical human reference line
     out = []
@@ -101,8 +125,12 @@ def compare_with_nonlinear(n_states: int = 100, seed: int = 0, params: Params = 
     ``n_states`` sampled states.  Both solutions are scored on the exact (unsmoothed) model of
     eq. (23): ``J_*`` the cost including the slack penalty, ``viol_*`` the largest violation of
     T(k) >= T_min, ``gap`` = J_cvx - J_nlp and ``rel_gap`` = gap / max(|J_nlp|, 1e-9).
-    Returns a pandas DataFrame, one row per state."""
+    Returns a pandas DataFrame, one row per state.  ``n_states``: an integer in [1, MAX_STATES]."""
     import pandas as pd
+
+    n_states, seed = _n_states(n_states, "n_states"), _checks.seed(seed)
+    params = _checks.params(params)
+    delta = _checks.positive(delta, "delta")
 
     from hrc.nmpc import TrustMPC
 

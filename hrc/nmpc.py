@@ -30,6 +30,7 @@ from collections.abc import Callable
 import cvxpy as cp
 import numpy as np
 
+from hrc import _checks
 from hrc.mpc_direct import _BOX, _clarabel_tols, _PHRIDirect, _polish_box_qp, _TrustConic
 from hrc.mpc_fallback import _OK, ForcedFailure, MPCResult, _Fallback, _FallbackAPI
 from hrc.mpc_model import (
@@ -46,6 +47,7 @@ from hrc.mpc_model import (
 )
 from hrc.mpc_reference import compare_with_nonlinear, nonlinear_trust_solve, sample_trust_states
 from hrc.params import DEFAULT, Params
+from hrc.trust import check_abc as _check_abc
 
 __all__ = [
     "MPCResult", "PHRIMPC", "TrustMPC", "progress_gain", "gain_vector", "trust_rollout",
@@ -103,6 +105,7 @@ class PHRIMPC(_FallbackAPI):
 
     def __init__(self, params: Params = DEFAULT, backend: str | None = None, solver: str | None = None,
                  polish: bool = True) -> None:
+        params = _checks.params(params)
         self.polish = polish
         backend = _check_backend(backend, params)
         self.params, self.backend = params, backend
@@ -216,6 +219,7 @@ class TrustMPC(_FallbackAPI):
 
     def __init__(self, params: Params = DEFAULT, v_ref: Callable | None = None, solver: str | None = None,
                  v_ref_slope: Callable | None = None, backend: str | None = None) -> None:
+        params = _checks.params(params)
         backend = _check_backend(backend, params)
         self.params, self.backend = params, backend
         if v_ref is None and v_ref_slope is None:
@@ -310,11 +314,10 @@ class TrustMPC(_FallbackAPI):
         N = self.N
         out = dict(S_R0=_number(S_R0, "S_R0"), S_H0=_number(S_H0, "S_H0"), S_H=_horizon(S_H, N, "S_H"),
                    vh=_horizon(vh, N, "vh"), T0=_number(T0, "T0"), P_R0=_number(P_R0, "P_R0"),
-                   P_H0=_number(P_H0, "P_H0"), a=_number(a, "a"), b=_number(b, "b"), c=_number(c, "c"),
-                   g=_horizon(g, N, "g", nonneg=True))
-        for n in ("a", "b", "c"):
-            if out[n] < 0:
-                raise ValueError(f"{n} must be >= 0 for the convexified trust constraint, got {out[n]}")
+                   P_H0=_number(P_H0, "P_H0"), g=_horizon(g, N, "g", nonneg=True))
+        # a, b, c >= 0 (the convexification needs them), a < 1 and a + b + c <= 1 (eq. (20) keeps
+        # trust in [0, 1]): the model's domain, as hrc.trust.TrustState refuses anything else
+        out["a"], out["b"], out["c"] = _check_abc(a, b, c)
         return out
 
     def _scp(self, x: dict):
@@ -350,7 +353,8 @@ class TrustMPC(_FallbackAPI):
 
         ``S_R0``, ``S_H0``: progress now; ``S_H``: forecast S_H(1..N); ``vh``: forecast hand
         speed along the reference line (m/s) for k = 0..N-1; ``T0``, ``P_R0``, ``P_H0``: the last
-        trust and performances; ``a, b, c >= 0``: the participant's trust coefficients (eq. 20);
+        trust and performances; ``a, b, c``: the participant's trust coefficients (eq. 20), with
+        a, b, c >= 0, a < 1 and a + b + c <= 1 (:func:`hrc.trust.check_abc`);
         ``g``: the gains of eq. (13).  Runs ``params.mpc.scp_iters`` convex passes, each
         linearising v_ref(S_R) along the plan of the pass before (first pass: the previous
         tick's plan shifted, else full speed).  ``slack > 0`` reports an active soft constraint.
@@ -374,9 +378,25 @@ class TrustMPC(_FallbackAPI):
 
 # --------------------------------------------------------------------------- teaching toy
 
+MAX_TOY_STEPS = 1_000_000
+"""Most steps of :func:`human_progress_toy` and :func:`closed_loop_toy` (a step is a Python loop
+turn; the closed loop solves an MPC at each, about a millisecond)."""
+
+
+def _toy_steps(n_steps) -> int:
+    n = _checks.integer(n_steps, "n_steps", 1)
+    if n > MAX_TOY_STEPS:
+        raise ValueError(f"n_steps = {n_steps!r} is invalid: must be <= MAX_TOY_STEPS = {MAX_TOY_STEPS}")
+    return n
+
+
 def human_progress_toy(n_steps: int, rate: float = 0.006, pause: int = 20) -> np.ndarray:
     """A scripted human progress S_H(k), k = 0..n_steps: reach at ``rate`` per step for half a
-    product (0.5), pause ``pause`` steps (assembly / fetching), and repeat."""
+    product (0.5), pause ``pause`` steps (assembly / fetching), and repeat.  ``n_steps``: an
+    integer in [1, MAX_TOY_STEPS]; ``rate`` in (0, 0.5]; ``pause`` an integer >= 1."""
+    n_steps = _toy_steps(n_steps)
+    rate = _checks.number(rate, "rate", "must lie in (0, 0.5] (progress per step)", lambda x: 0 < x <= 0.5)
+    pause = _checks.integer(pause, "pause", 1)
     S, out, moving, left = 0.0, [0.0], True, int(round(0.5 / rate))
     while len(out) <= n_steps:
         if moving:
@@ -392,10 +412,20 @@ def closed_loop_toy(params: Params = DEFAULT, n_steps: int = 120, length: float 
     """The pHRI MPC of eq. (15) in a loop against a scripted human (no physics, no pauses of the
     robot): each tick the forecast extrapolates S_H at its last rate (what the RLS forecast does
     for a hand at constant velocity), the first input is applied through eq. (13).
-    Returns a DataFrame with columns k, t, S_H, S_R, v."""
+    Returns a DataFrame with columns k, t, S_H, S_R, v.  ``n_steps``: an integer in
+    [1, MAX_TOY_STEPS]; ``S_H``, when given, at least ``n_steps`` finite progress values."""
     import pandas as pd
 
-    S_H = human_progress_toy(n_steps) if S_H is None else np.asarray(S_H, dtype=float)
+    params = _checks.params(params)
+    n_steps = _toy_steps(n_steps)
+    length = _checks.positive(length, "length", "m")
+    if S_H is None:
+        S_H = human_progress_toy(n_steps)
+    else:
+        S_H = np.asarray(S_H)
+        if S_H.ndim != 1 or len(S_H) < n_steps:
+            raise ValueError(f"S_H has shape {S_H.shape}: expected at least n_steps = {n_steps} progress values")
+        S_H = _checks.vector(S_H, len(S_H), "S_H", f"at least n_steps = {n_steps} progress values")
     mpc = PHRIMPC(params)
     N, Ts = mpc.N, params.control.Ts_mpc
     g = np.full(N, progress_gain(length, params))

@@ -22,6 +22,7 @@ import time
 
 import numpy as np
 
+from . import _checks
 from .params import DEFAULT, Params
 
 __all__ = ["DoMPCPHRI", "DoMPCTrust"]
@@ -89,6 +90,11 @@ class _DoMPCPeer:
 
         mpc.set_tvp_fun(tvp)
 
+    def _horizon(self, x, name: str, nonneg: bool = False) -> np.ndarray:
+        """N finite values over the horizon (one number fills all N), as :mod:`hrc.nmpc` takes them."""
+        return _checks.vector(x, self.N, name, f"N = {self.N} values (one per step of the horizon)",
+                              nonneg=nonneg, broadcast=True)
+
     def _step(self, x0: np.ndarray):
         """Solve from ``x0`` (IPOPT from scratch): (plan v(0..N-1), wall time of make_step in s)."""
         self.mpc.x0 = x0
@@ -111,6 +117,8 @@ class DoMPCPHRI(_DoMPCPeer):
     def __init__(self, params: Params = DEFAULT, tol: float = 1e-10) -> None:
         import do_mpc
 
+        params = _checks.params(params)
+        tol = _checks.positive(tol, "tol")
         m = params.mpc
         self.v_bar = vb = m.v_bar_R
         qS = m.Q / m.S_scale ** 2
@@ -128,8 +136,11 @@ class DoMPCPHRI(_DoMPCPeer):
         self.mpc = mpc
 
     def solve(self, S_R0: float, S_H, g):
-        self._data["g"] = np.asarray(g, dtype=float)
-        self._data["S_H"] = np.concatenate([[S_R0], np.asarray(S_H, dtype=float)])
+        """Eq. (15) from ``S_R0`` for the forecast ``S_H`` = S_H(1..N) and gains ``g`` = g(0..N-1) >= 0."""
+        S_R0 = _checks.number(S_R0, "S_R0")
+        S_H, g = self._horizon(S_H, "S_H"), self._horizon(g, "g", nonneg=True)
+        self._data["g"] = g
+        self._data["S_H"] = np.concatenate([[S_R0], S_H])
         return self._step(np.array([[float(S_R0)]]))
 
 
@@ -166,6 +177,8 @@ class DoMPCTrust(_DoMPCPeer):
     returns (plan, wall time of IPOPT's solve in s)."""
 
     def __init__(self, params: Params = DEFAULT, delta: float = 1e-4, tol: float = 1e-10) -> None:
+        params = _checks.params(params)
+        delta, tol = _checks.positive(delta, "delta"), _checks.positive(tol, "tol")
         m = params.mpc
         qS = m.Q / m.S_scale ** 2
         model = _trust_model(params, delta)
@@ -192,14 +205,18 @@ class DoMPCTrust(_DoMPCPeer):
         self.mpc = mpc
 
     def solve(self, S_R0, S_H0, S_H, vh, T0, P_R0, P_H0, a, b, c, g):
-        from .trust import v_ref
+        """Eq. (23) from the state of :meth:`hrc.nmpc.TrustMPC.solve`, checked as there."""
+        from .trust import check_abc, v_ref
 
+        S_R0, S_H0, T0, P_R0, P_H0 = (_checks.number(x, n) for x, n in (
+            (S_R0, "S_R0"), (S_H0, "S_H0"), (T0, "T0"), (P_R0, "P_R0"), (P_H0, "P_H0")))
+        S_H, vh, g = self._horizon(S_H, "S_H"), self._horizon(vh, "vh"), self._horizon(g, "g", nonneg=True)
+        a, b, c = check_abc(a, b, c)
         tp, N = self.params.trust, self.N
-        S_Hf = np.concatenate([[S_H0], np.asarray(S_H, dtype=float)])
-        g = np.asarray(g, dtype=float)
+        S_Hf = np.concatenate([[S_H0], S_H])
         self._data["g"] = np.r_[g, 0.0]
         self._data["S_H"] = S_Hf
-        self._data["hum"] = np.r_[np.abs(np.asarray(vh, dtype=float) / tp.v_H_bar - v_ref(S_Hf[:N])), 0.0]
+        self._data["hum"] = np.r_[np.abs(vh / tp.v_H_bar - v_ref(S_Hf[:N])), 0.0]
         self._data["hold"] = np.r_[(g == 0.0).astype(float), 0.0]
         self._abc = np.array([a, b, c], dtype=float)
         return self._step(np.array([[S_R0], [T0], [P_R0], [P_H0]], dtype=float))

@@ -111,8 +111,19 @@ def _power_task(task: tuple) -> dict:
 
 POWER_SEED_KEY = 0x90E5
 """Namespace of the resimulated power curve's seeds (see :func:`power_seeds`)."""
+MAX_REPLICATES = 100_000
+"""Most replicates ``n_rep`` of a power curve (the resimulated curve derives every replicate's seed
+up front; the bootstrap loops over them)."""
 REPLICATES_IN_FLIGHT = 8
 """Replicates of a resimulated power curve whose trials are in the executor at once (``in_flight``)."""
+
+
+def _check_n_rep(n_rep) -> int:
+    """Replicates: an integer in [1, MAX_REPLICATES]."""
+    n = _checks.integer(n_rep, "n_rep", 1)
+    if n > MAX_REPLICATES:
+        raise ValueError(f"n_rep = {n_rep!r} is invalid: must be <= MAX_REPLICATES = {MAX_REPLICATES}")
+    return n
 
 
 def _check_ns(ns) -> list[int]:
@@ -131,7 +142,7 @@ def power_seeds(ns, n_rep: int, seed: int = 0) -> dict[int, list[int]]:
     ``s = SeedSequence([seed, POWER_SEED_KEY, n]).generate_state(n_rep)[r]`` (so ``hrc.human.population(n, s)``,
     its training, trials and answers). A point of the curve does not depend on the other ``ns``, and
     more replicates extend the list (the first ``n_rep`` seeds stay the same)."""
-    ns, n_rep, seed = _check_ns(ns), _checks.integer(n_rep, "n_rep", 1), _checks.seed(seed, "seed")
+    ns, n_rep, seed = _check_ns(ns), _check_n_rep(n_rep), _checks.seed(seed, "seed")
     return {int(n): [int(s) for s in np.random.SeedSequence([int(seed), POWER_SEED_KEY, int(n)]).generate_state(
         int(n_rep))] for n in ns}
 
@@ -164,7 +175,7 @@ def _power_manifest(ns, n_rep: int, seed: int, params: Params, trial_fn: Callabl
 
 def n_trials(ns, n_rep: int) -> int:
     """Trials of a resimulated power curve: 4 n per replicate."""
-    return len(CONDITIONS) * sum(_check_ns(ns)) * _checks.integer(n_rep, "n_rep", 1)
+    return len(CONDITIONS) * sum(_check_ns(ns)) * _check_n_rep(n_rep)
 
 
 def replicate_decisions(trials: pd.DataFrame, measures: dict | None = None) -> pd.DataFrame:
@@ -268,7 +279,7 @@ def power_curve(study_df: pd.DataFrame | None, ns=range(8, 41, 4), n_rep: int = 
                 keep: str | Path | None = None, on_trial: Callable[[str], None] | None = None):
     """Chance that each omnibus test reaches significance with n participants, n in ``ns``: one row per
     n, with ``n_rep`` and the power of each measure (``measures``: name -> column, default
-    ``hrc.stats.MEASURES``).
+    ``hrc.stats.MEASURES``); ``n_rep`` is an integer in [1, MAX_REPLICATES].
 
     By default (``resimulate=False``) each replicate bootstraps n participants (all four trials of each)
     from the simulated study ``study_df`` and redraws their questionnaire answers from the response
@@ -315,7 +326,7 @@ def power_curve(study_df: pd.DataFrame | None, ns=range(8, 41, 4), n_rep: int = 
 def _check_resimulate_args(ns, n_rep, seed, in_flight, params, trial_fn, measures, executor) -> tuple:
     """``power_curve(resimulate=True)``'s arguments checked (a dask ``Client`` becomes its executor)."""
     ns = _check_ns(ns)
-    n_rep = _checks.integer(n_rep, "n_rep", 1)
+    n_rep = _check_n_rep(n_rep)
     seed = _checks.seed(seed, "seed")
     in_flight = _checks.integer(in_flight, "in_flight", 1)
     params = _checks.params(params, "params")
@@ -333,7 +344,7 @@ def _check_resimulate_args(ns, n_rep, seed, in_flight, params, trial_fn, measure
 def _bootstrap_curve(study_df, ns, n_rep, seed, executor, model, measures) -> pd.DataFrame:
     """``power_curve(resimulate=False)``: participants resampled from ``study_df``, answers redrawn."""
     _table(study_df, "study_df", ("participant", "condition"))
-    ns, n_rep = _check_ns(ns), _checks.integer(n_rep, "n_rep", 1)
+    ns, n_rep = _check_ns(ns), _check_n_rep(n_rep)
     seeds = np.random.SeedSequence(seed).generate_state(len(ns))
     tasks = [(study_df, model, n, int(n_rep), int(s), measures) for n, s in zip(ns, seeds)]
     if executor is None:

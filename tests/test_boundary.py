@@ -626,46 +626,45 @@ case("faces.all_faces", "look a string", lambda: FA.all_faces("left"), r"look")
 
 N = M("nmpc")
 case("mpc_fallback.MPCResult", "status a number",
-     lambda: M("mpc_fallback").MPCResult(0.5, np.zeros(3), 3, 0.0), r"status|MPCResult", pending="hrc/mpc_fallback.py")
-case("mpc_model.progress_gain", "params a dict", lambda: M("mpc_model").progress_gain(0.8, {}), r"params", pending="hrc/mpc_model.py")
+     lambda: M("mpc_fallback").MPCResult(0.5, np.zeros(3), 3, 0.0, False), r"status|MPCResult")
+case("mpc_model.progress_gain", "params a dict", lambda: M("mpc_model").progress_gain(0.8, {}), r"params")
 case("mpc_model.gain_vector", "remaining NaN", lambda: M("mpc_model").gain_vector(0.8, NAN), r"remaining")
-case("nmpc.PHRIMPC", "params a dict", lambda: N.PHRIMPC({}), r"params", pending="hrc/nmpc.py")
+case("nmpc.PHRIMPC", "params a dict", lambda: N.PHRIMPC({}), r"params")
 case("nmpc.PHRIMPC.qp", "S_H of three", lambda: N.PHRIMPC(DEFAULT).qp(0.1, np.zeros(3), np.zeros(DEFAULT.mpc.N)), r"S_H")
 case("nmpc.PHRIMPC.solve", "S_R0 NaN",
      lambda: N.PHRIMPC(DEFAULT).solve(NAN, np.zeros(DEFAULT.mpc.N), np.zeros(DEFAULT.mpc.N)), r"S_R0")
-case("mpc_model.held_P_R", "g a string", lambda: M("mpc_model").held_P_R("abc"), r"\bg\b", pending="hrc/mpc_model.py")
+case("mpc_model.held_P_R", "g a string", lambda: M("mpc_model").held_P_R("abc"), r"\bg\b")
 _NZ = np.zeros(DEFAULT.mpc.N)
 case("mpc_model.trust_rollout", "T0 = 1.5",
-     lambda: N.trust_rollout(_NZ, 0.0, 0.0, _NZ, _NZ, 1.5, 1.0, 1.0, 0.8, 0.1, 0.1, _NZ), r"T0", pending="hrc/mpc_model.py")
-case("mpc_model.trust_cost", "roll a list", lambda: M("mpc_model").trust_cost(_NZ, [1, 2]), r"roll", pending="hrc/mpc_model.py")
-case("nmpc.TrustMPC", "params a dict", lambda: N.TrustMPC({}), r"params", pending="hrc/nmpc.py")
+     lambda: N.trust_rollout(_NZ, 0.0, 0.0, _NZ, _NZ, 1.5, 1.0, 1.0, 0.8, 0.1, 0.1, _NZ), r"T0")
+case("mpc_model.trust_cost", "roll a list", lambda: M("mpc_model").trust_cost(_NZ, [1, 2]), r"roll")
+case("nmpc.TrustMPC", "params a dict", lambda: N.TrustMPC({}), r"params")
 case("nmpc.TrustMPC.solve", "a + b + c > 1",
-     lambda: N.TrustMPC(DEFAULT).solve(0.0, 0.0, _NZ, _NZ, 0.8, 1.0, 1.0, 0.8, 0.2, 0.2, _NZ), r"a \+ b \+ c|\bb\b", pending="hrc/nmpc.py")
+     lambda: N.TrustMPC(DEFAULT).solve(0.0, 0.0, _NZ, _NZ, 0.8, 1.0, 1.0, 0.8, 0.2, 0.2, _NZ), r"a \+ b \+ c|\bb\b")
 case("mpc_reference.nonlinear_trust_solve", "state missing keys",
-     lambda: M("mpc_reference").nonlinear_trust_solve({}), r"state", pending="hrc/mpc_reference.py")
-case("mpc_reference.sample_trust_states", "n a float", lambda: M("mpc_reference").sample_trust_states(2.5, rng()), r"\bn\b",
-     pending="hrc/mpc_reference.py")
+     lambda: M("mpc_reference").nonlinear_trust_solve({}), r"state")
+case("mpc_reference.sample_trust_states", "n a float", lambda: M("mpc_reference").sample_trust_states(2.5, rng()), r"\bn\b")
 case("mpc_reference.compare_with_nonlinear", "n_states = 0",
-     lambda: M("mpc_reference").compare_with_nonlinear(0), r"n_states", pending="hrc/mpc_reference.py")
-case("nmpc.human_progress_toy", "n_steps a string", lambda: N.human_progress_toy("120"), r"n_steps", pending="hrc/nmpc.py")
-case("nmpc.closed_loop_toy", "n_steps = 0", lambda: N.closed_loop_toy(n_steps=0), r"n_steps", pending="hrc/nmpc.py")
+     lambda: M("mpc_reference").compare_with_nonlinear(0), r"n_states")
+case("nmpc.human_progress_toy", "n_steps a string", lambda: N.human_progress_toy("120"), r"n_steps")
+case("nmpc.closed_loop_toy", "n_steps = 0", lambda: N.closed_loop_toy(n_steps=0), r"n_steps")
 
 PE = M("peers")
-case("peers.DoMPCTrust", "params a dict", lambda: PE.DoMPCTrust({}), r"params", pending="hrc/peers.py")
+case("peers.DoMPCTrust", "params a dict", lambda: PE.DoMPCTrust({}), r"params")
 case("peers.DoMPCTrust.solve", "T0 NaN",
-     lambda: PE.DoMPCTrust(DEFAULT).solve(0.0, 0.0, _NZ, _NZ, NAN, 1.0, 1.0, 0.8, 0.1, 0.1, _NZ), r"T0", pending="hrc/peers.py")
+     lambda: PE.DoMPCTrust(DEFAULT).solve(0.0, 0.0, _NZ, _NZ, NAN, 1.0, 1.0, 0.8, 0.1, 0.1, _NZ), r"T0")
 
 BE = M("bench")
 case("bench.summarize", "empty", lambda: BE.summarize([]), r"times_s")
-case("bench.recording_mpc_factory", "calls a dict", lambda: BE.recording_mpc_factory({}), r"calls", pending="hrc/bench.py")
+case("bench.recording_mpc_factory", "calls a dict", lambda: BE.recording_mpc_factory({}), r"calls")
 case("bench.record_mpc_inputs", "condition C1 (no MPC)", lambda: BE.record_mpc_inputs("C1"), r"condition")
 case("bench.phri_inputs", "N above N_rec", lambda: BE.phri_inputs(25), r"N must be <= N_rec")
-case("bench.trust_inputs", "N a string", lambda: BE.trust_inputs("15"), r"\bN\b", pending="hrc/bench.py")
-case("peers.DoMPCPHRI", "params a dict", lambda: M("peers").DoMPCPHRI({}), r"params", pending="hrc/peers.py")
-case("peers.DoMPCPHRI.solve", "S_R0 NaN", lambda: M("peers").DoMPCPHRI().solve(NAN, _NZ, _NZ), r"S_R0", pending="hrc/peers.py")
+case("bench.trust_inputs", "N a string", lambda: BE.trust_inputs("15"), r"\bN\b")
+case("peers.DoMPCPHRI", "params a dict", lambda: M("peers").DoMPCPHRI({}), r"params")
+case("peers.DoMPCPHRI.solve", "S_R0 NaN", lambda: M("peers").DoMPCPHRI().solve(NAN, _NZ, _NZ), r"S_R0")
 case("bench.mpc_controller", "problem unknown", lambda: BE.mpc_controller("lqr", DEFAULT, "direct"), r"problem")
 case("bench.mpc_timings", "a horizon above N_rec", lambda: BE.mpc_timings(horizons=(25,)), r"N must be <= N_rec|horizons")
-case("bench.clik_timings", "n_steps = 0", lambda: BE.clik_timings(n_steps=0), r"n_steps", pending="hrc/bench.py")
+case("bench.clik_timings", "n_steps = 0", lambda: BE.clik_timings(n_steps=0), r"n_steps")
 case("bench.trial_profile", "condition C9", lambda: BE.trial_profile("C9"), r"condition")
 case("bench.study_timings", "workers 0", lambda: BE.study_timings(workers=(0,)), r"workers")
 case("bench.quick_tables", "a horizon above N_rec", lambda: BE.quick_tables(horizons=(25,)), r"N must be <= N_rec|horizons")
@@ -693,7 +692,7 @@ ST = M("study")
 case("study.williams_square", "k = 0", lambda: ST.williams_square(0), r"\bk\b")
 case("study.condition_orders", "n_participants a float", lambda: ST.condition_orders(2.5), r"n_participants")
 case("questionnaires.Instrument", "hi <= lo",
-     lambda: M("questionnaires").Instrument("x", "x", 3, 7, 1), r"Instrument|\bhi\b|\blo\b", pending="hrc/questionnaires.py")
+     lambda: M("questionnaires").Instrument("x", "x", 3, 7, 1, 1), r"Instrument|\bhi\b|\blo\b")
 case("questionnaires.Instrument.score", "wrong number of answers", lambda: ST.QUESTIONNAIRES["trust"].score([3] * 5), r"12 items")
 case("response.features", "measures a dict", lambda: M("response").features({}), r"measures")
 case("response.feature_scaling", "feat a list", lambda: M("response").feature_scaling([1], "C1"), r"feat")
@@ -861,9 +860,8 @@ case("viewer.hex_color", "rgb of two", lambda: M("viewer").hex_color((0.1, 0.2))
 case("viewer.start_server", "zmq_port a string", lambda: M("viewer").start_server("6000"), r"zmq_port")
 
 case("bench_direct.direct_split", "problem unknown", lambda: M("bench_direct").direct_split("lqr"), r"problem")
-case("bench_direct.update_cost", "N a string", lambda: M("bench_direct").update_cost("15"), r"\bN\b",
-     pending="hrc/bench_direct.py")
-case("bench_direct.update_ab", "N a string", lambda: M("bench_direct").update_ab("15"), r"\bN\b", pending="hrc/bench_direct.py")
+case("bench_direct.update_cost", "N a string", lambda: M("bench_direct").update_cost("15"), r"\bN\b")
+case("bench_direct.update_ab", "N a string", lambda: M("bench_direct").update_ab("15"), r"\bN\b")
 
 
 def _game():
