@@ -874,55 +874,43 @@ def _store():
 # ---- hrc.figures.* (the plotting modules): a wrong data argument must be named, not fail inside matplotlib
 FG = {m: M(f"figures.{m}") for m in ("cell", "conditions", "emotion", "human", "mpc", "overview", "paths", "study", "trust")}
 case("figures.cell.draw_model", "view unknown", lambda: FG["cell"].draw_model(None, None, view="diagonal"), r"view|\bax\b|sim")
-case("figures.cell.layout", "sim None", lambda: FG["cell"].layout(None), r"\bsim\b", pending="hrc/figures/cell.py")
-case("figures.cell.step_response", "t None", lambda: FG["cell"].step_response(None, None, None, ()), r"\bt\b",
-     pending="hrc/figures/cell.py")
-case("figures.conditions.progress_panels", "results empty", lambda: FG["conditions"].progress_panels({}), r"results",
-     pending="hrc/figures/conditions.py")
-case("figures.conditions.velocity_and_trust", "results a list", lambda: FG["conditions"].velocity_and_trust([1]), r"results",
-     pending="hrc/figures/conditions.py")
-case("figures.conditions.face_timeline", "res None", lambda: FG["conditions"].face_timeline(None), r"\bres\b",
-     pending="hrc/figures/conditions.py")
+case("figures.cell.layout", "sim None", lambda: FG["cell"].layout(None), r"\bsim\b")
+case("figures.cell.step_response", "t None", lambda: FG["cell"].step_response(None, None, None, ()), r"\bt\b")
+case("figures.conditions.progress_panels", "results empty", lambda: FG["conditions"].progress_panels({}), r"results")
+case("figures.conditions.velocity_and_trust", "results a list", lambda: FG["conditions"].velocity_and_trust([1]), r"results")
+case("figures.conditions.face_timeline", "res None", lambda: FG["conditions"].face_timeline(None), r"\bres\b")
 case("figures.emotion.fig7", "look of three", lambda: FG["emotion"].fig7((0.0, 0.0, 0.0)), r"look")
 case("figures.emotion.rules_map", "L_S < 0", lambda: FG["emotion"].rules_map(-1.0), r"L_S")
-case("figures.emotion.eyes_follow", "hands a list", lambda: FG["emotion"].eyes_follow([1]), r"hands", pending="hrc/figures/emotion.py")
-case("figures.emotion.timeline", "log None", lambda: FG["emotion"].timeline(None, 0.15), r"\blog\b", pending="hrc/figures/emotion.py")
-case("figures.human.hand_trace", "P None", lambda: FG["human"].hand_trace(np.zeros(3), None), r"\bP\b", pending="hrc/figures/human.py")
-case("figures.human.rls_convergence", "theta None", lambda: FG["human"].rls_convergence(np.zeros(3), None, None), r"theta",
-     pending="hrc/figures/human.py")
-case("figures.human.forecast_errors", "errors a list", lambda: FG["human"].forecast_errors(np.zeros(3), [1]), r"errors",
-     pending="hrc/figures/human.py")
+case("figures.emotion.eyes_follow", "hands a list", lambda: FG["emotion"].eyes_follow([1]), r"hands")
+case("figures.emotion.timeline", "log None", lambda: FG["emotion"].timeline(None, 0.15), r"\blog\b")
+case("figures.human.hand_trace", "P None", lambda: FG["human"].hand_trace(np.zeros(3), None), r"\bP\b")
+case("figures.human.rls_convergence", "theta None", lambda: FG["human"].rls_convergence(np.zeros(3), None, None), r"theta")
+case("figures.human.forecast_errors", "errors a list", lambda: FG["human"].forecast_errors(np.zeros(3), [1]), r"errors")
 case("figures.human.velocity_estimates", "estimates a list",
-     lambda: FG["human"].velocity_estimates(np.zeros(3), np.zeros((3, 3)), [1]), r"estimates", pending="hrc/figures/human.py")
+     lambda: FG["human"].velocity_estimates(np.zeros(3), np.zeros((3, 3)), [1]), r"estimates")
 case("figures.human.forecast_snapshot", "P None",
-     lambda: FG["human"].forecast_snapshot(np.zeros(3), None, [], 0, None, None, 1, 0.01), r"\bP\b", pending="hrc/figures/human.py")
+     lambda: FG["human"].forecast_snapshot(np.zeros(3), None, [], 0, None, None, 1, 0.01), r"\bP\b")
 case("figures.mpc.fig6", "r = 0", lambda: FG["mpc"].fig6(0), r"\br\b")
-case("figures.mpc.closed_loop", "runs a list", lambda: FG["mpc"].closed_loop([1]), r"runs", pending="hrc/figures/mpc.py")
-case("figures.mpc.plan", "res None", lambda: FG["mpc"].plan(None, 0.0, np.zeros(15), np.zeros(15)), r"\bres\b",
-     pending="hrc/figures/mpc.py")
-case("figures.mpc.comparison", "df None", lambda: FG["mpc"].comparison(None), r"\bdf\b", pending="hrc/figures/mpc.py")
-case("figures.mpc.trust_plan", "res None", lambda: FG["mpc"].trust_plan(None, 0.55), r"\bres\b", pending="hrc/figures/mpc.py")
-case("figures.overview.control_framework", "ax a string", lambda: FG["overview"].control_framework("ax"), r"\bax\b",
-     pending="hrc/figures/overview.py")
-case("figures.paths.fig3", "library a list", lambda: FG["paths"].fig3([1]), r"library", pending="hrc/figures/paths.py")
-case("figures.paths.fig4", "density None", lambda: FG["paths"].fig4({}, None), r"density|library", pending="hrc/figures/paths.py")
-case("figures.paths.reach_profile", "density None", lambda: FG["paths"].reach_profile(None, path()), r"density",
-     pending="hrc/figures/paths.py")
-case("figures.paths.exposure_plot", "density None", lambda: FG["paths"].exposure_plot({}, None), r"density|library",
-     pending="hrc/figures/paths.py")
-case("figures.paths.tracking_summary", "log None", lambda: FG["paths"].tracking_summary(None), r"\blog\b", pending="hrc/figures/paths.py")
-case("figures.paths.fig5", "path None", lambda: FG["paths"].fig5(None, None, None), r"path|log_ref", pending="hrc/figures/paths.py")
-case("figures.paths.damping_plot", "sigmas a string", lambda: FG["paths"].damping_plot("abc", [0.1]), r"sigmas",
-     pending="hrc/figures/paths.py")
-case("figures.paths.tracking_plot", "logs a list", lambda: FG["paths"].tracking_plot([1]), r"logs", pending="hrc/figures/paths.py")
+case("figures.mpc.closed_loop", "runs a list", lambda: FG["mpc"].closed_loop([1]), r"runs")
+case("figures.mpc.plan", "res None", lambda: FG["mpc"].plan(None, 0.0, np.zeros(15), np.zeros(15)), r"\bres\b")
+case("figures.mpc.comparison", "df None", lambda: FG["mpc"].comparison(None), r"\bdf\b")
+case("figures.mpc.trust_plan", "res None", lambda: FG["mpc"].trust_plan(None, 0.55), r"\bres\b")
+case("figures.overview.control_framework", "ax a string", lambda: FG["overview"].control_framework("ax"), r"\bax\b")
+case("figures.paths.fig3", "library a list", lambda: FG["paths"].fig3([1]), r"library")
+case("figures.paths.fig4", "density None", lambda: FG["paths"].fig4({}, None), r"density|library")
+case("figures.paths.reach_profile", "density None", lambda: FG["paths"].reach_profile(None, path()), r"density")
+case("figures.paths.exposure_plot", "density None", lambda: FG["paths"].exposure_plot({}, None), r"density|library")
+case("figures.paths.tracking_summary", "log None", lambda: FG["paths"].tracking_summary(None), r"\blog\b")
+case("figures.paths.fig5", "path None", lambda: FG["paths"].fig5(None, None, None), r"path|log_ref")
+case("figures.paths.damping_plot", "sigmas a string", lambda: FG["paths"].damping_plot("abc", [0.1]), r"sigmas")
+case("figures.paths.tracking_plot", "logs a list", lambda: FG["paths"].tracking_plot([1]), r"logs")
 case("figures.study.fig12", "study_df None", lambda: FG["study"].fig12(None), r"study_df|\bdf\b")
-case("figures.study.power_plot", "pc None", lambda: FG["study"].power_plot(None), r"\bpc\b", pending="hrc/figures/study.py")
+case("figures.study.power_plot", "pc None", lambda: FG["study"].power_plot(None), r"\bpc\b")
 case("figures.trust.replay_log", "participant a string", lambda: FG["trust"].replay_log("anna"), r"participant")
-case("figures.trust.regions", "log None", lambda: FG["trust"].regions(None), r"\blog\b", pending="hrc/figures/trust.py")
-case("figures.trust.fig11", "log None", lambda: FG["trust"].fig11(None), r"\blog\b", pending="hrc/figures/trust.py")
-case("figures.trust.fig_v_ref", "samples a list", lambda: FG["trust"].fig_v_ref([1]), r"samples", pending="hrc/figures/trust.py")
-case("figures.trust.fig_identification", "err None", lambda: FG["trust"].fig_identification(None), r"\berr\b",
-     pending="hrc/figures/trust.py")
+case("figures.trust.regions", "log None", lambda: FG["trust"].regions(None), r"\blog\b")
+case("figures.trust.fig11", "log None", lambda: FG["trust"].fig11(None), r"\blog\b")
+case("figures.trust.fig_v_ref", "samples a list", lambda: FG["trust"].fig_v_ref([1]), r"samples")
+case("figures.trust.fig_identification", "err None", lambda: FG["trust"].fig_identification(None), r"\berr\b")
 case("figures.study.condition_panels", "df None", lambda: FG["study"].condition_panels(None, [("v_avg", "v", None)]), r"\bdf\b")
 
 # ---- the trial's blocks (split from hrc/trial.py in da0f0c5)

@@ -10,6 +10,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.patches import Circle, Polygon
 
+from .. import _checks
+from . import _args
+
 _AX = {"top": (0, 1), "side": (0, 2)}
 _LABELS = {"shared_ws": "shared workspace", "robot_bin": "robot bin", "human_bin": "human bin",
            "human_ws": "worker's place point"}
@@ -79,8 +82,12 @@ def draw_model(ax, sim, view: str = "top", groups=(0, 1), skip=("floor",)):
 
 
 def layout(sim, params=None, figsize=(12, 5.5)):
-    """Top and side views of the cell with its points, Baxter, the worker and the gripper site."""
-    params = params or sim.params
+    """Top and side views of the cell with its points, Baxter, the worker and the gripper site.
+
+    ``sim``: an :class:`hrc.cell.CellSim` (its ``physics``, ``ee_pos()``, ``arm`` and ``params``);
+    ``params`` defaults to ``sim.params``."""
+    _args.has(sim, "sim", ("physics", "ee_pos", "arm", "params"), "a cell simulation (hrc.cell.CellSim)")
+    params = sim.params if params is None else _checks.params(params)
     c = params.cell
     fig, (top, side) = plt.subplots(1, 2, figsize=figsize, gridspec_kw={"width_ratios": [1.1, 1]})
     for ax, view in ((top, "top"), (side, "side")):
@@ -113,8 +120,21 @@ def layout(sim, params=None, figsize=(12, 5.5)):
 
 
 def step_response(t, qdot, cmd, joint_names, tol=0.05, figsize=(9, 4)):
-    """Measured joint velocities after a step in the command, with the ±tol band around it."""
-    t, qdot, cmd = np.asarray(t), np.asarray(qdot), np.asarray(cmd)
+    """Measured joint velocities after a step in the command, with the ±tol band around it.
+
+    ``t``: (K,) times (s), ``qdot``: (K, >= n) velocities, ``cmd``: (>= n,) commands of the n
+    ``joint_names``; ``tol`` >= 0, the relative band."""
+    t = _args.array(t, "t", 1, what="a 1-D array of times (s)")
+    if len(t) == 0:
+        raise ValueError("t is empty: must hold at least one time")
+    if isinstance(joint_names, str) or not hasattr(joint_names, "__len__"):
+        raise ValueError(f"joint_names = {joint_names!r} is invalid: must be a sequence of joint names")
+    n = len(joint_names)
+    qdot = _args.array(qdot, "qdot", 2, rows=len(t), min_cols=n)
+    cmd = _args.array(cmd, "cmd", 1)
+    if len(cmd) < n:
+        raise ValueError(f"cmd has {len(cmd)} values: must have one per joint name ({n})")
+    tol = _checks.nonnegative(tol, "tol")
     fig, ax = plt.subplots(figsize=figsize)
     for k, name in enumerate(joint_names):
         line, = ax.plot(t * 1e3, qdot[:, k], label=name)

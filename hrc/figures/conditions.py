@@ -4,11 +4,22 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
+from . import _args
 from .emotion import FACE_COLORS  # one palette for the faces in every figure
+
+_RESULT = "a trial result (hrc.trial.TrialResult)"
+
+
+def _results(results) -> dict:
+    _args.mapping(results, "results", "TrialResult")
+    for cond, res in results.items():
+        _args.has(res, f"results[{cond!r}]", ("log", "measures"), _RESULT)
+    return results
 
 
 def progress_panels(results: dict, axes=None):
     """S_R and S_H against time, one panel per condition (``results``: condition -> TrialResult)."""
+    _results(results)
     if axes is None:
         _, axes = plt.subplots(1, len(results), figsize=(4 * len(results), 3.2), sharey=True)
     for ax, (cond, res) in zip(np.atleast_1d(axes), results.items()):
@@ -26,7 +37,9 @@ def progress_panels(results: dict, axes=None):
 
 
 def velocity_and_trust(results: dict, axes=None):
-    """Commanded path velocity v (top) and computed trust T (bottom) for every condition."""
+    """Commanded path velocity v (top) and computed trust T (bottom) for every condition
+    (``results``: condition -> TrialResult)."""
+    _results(results)
     if axes is None:
         _, axes = plt.subplots(2, 1, figsize=(10, 5), sharex=True)
     for cond, res in results.items():
@@ -41,7 +54,11 @@ def velocity_and_trust(results: dict, axes=None):
 
 
 def face_timeline(res, ax=None):
-    """The face shown on Baxter's screen over a C4 trial, as coloured bands."""
+    """The face shown on Baxter's screen over a C4 trial (``res``: a TrialResult), as coloured bands."""
+    _args.has(res, "res", ("log",), _RESULT)
+    _args.table(res.log, "res.log", ("t", "emotion"), "a trial log")
+    if len(res.log) == 0:
+        raise ValueError("res.log is empty: must hold at least one tick")
     if ax is None:
         _, ax = plt.subplots(figsize=(10, 1.2))
     lg = res.log

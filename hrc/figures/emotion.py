@@ -3,6 +3,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import _checks
+from . import _args
+
 FACE_COLORS = {"happy": "#fdd049", "worried": "#e34a33", "bored": "#6baed6"}
 
 
@@ -48,10 +51,15 @@ def rules_map(L_S: float, L_E: float = 0.5, I_S_max: float = 0.6):
 
 
 def eyes_follow(hands: dict, expression: str = "happy"):
-    """One face per named hand position (base frame, m): the pupils turn toward each."""
+    """One face per named hand position (base frame, m): the pupils turn toward each.
+    ``hands``: a dict {name: 3-D point or None (hand lost)}."""
     import matplotlib.pyplot as plt
 
     from .. import faces
+    from ..emotion import EXPRESSIONS
+
+    _args.mapping(hands, "hands", "hand position")
+    _checks.choice(expression, "expression", EXPRESSIONS)
 
     fig, axes = plt.subplots(1, len(hands), figsize=(3.6 * len(hands), 2.4))
     for ax, (name, p) in zip(np.atleast_1d(axes), hands.items()):
@@ -68,8 +76,12 @@ def timeline(log, L_S: float, L_E: float = 0.5):
     tracked hand (``tracking`` False, where the log holds I_S = 0) are gaps in I_S, marked below it."""
     import matplotlib.pyplot as plt
 
-    from ..emotion import EXPRESSIONS
+    from ..emotion import EXPRESSIONS, _check_thresholds
 
+    _args.table(log, "log", ("t", "I_S", "I_E", "emotion"), "a trial log")
+    if len(log) == 0:
+        raise ValueError("log is empty: must hold at least one tick")
+    _check_thresholds(L_S, L_E)                          # the rules of hrc.emotion: L_S > 0, L_E finite
     t = log["t"].to_numpy(float)
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 4), sharex=True)
     I_S = log["I_S"].to_numpy(float).copy()

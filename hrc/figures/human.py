@@ -4,6 +4,9 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
+from .. import _checks
+from . import _args
+
 
 def _ax(ax, figsize=(7, 3.2)):
     if ax is None:
@@ -12,9 +15,15 @@ def _ax(ax, figsize=(7, 3.2)):
 
 
 def hand_trace(t, P, S_H=None, phases=None, ax=None):
-    """Hand coordinates over time (and S_H on a twin axis), phases shaded."""
+    """Hand coordinates over time (and S_H on a twin axis), phases shaded. ``t``: (K,) times (s),
+    ``P``: (K, 3) hand positions (m), ``S_H`` and ``phases``: (K,) or None."""
+    t = _args.array(t, "t", 1, what="a 1-D array of times (s)")
+    P = _args.array(P, "P", 2, rows=len(t), min_cols=3, what="a (K, 3) array of hand positions (m)")
+    if S_H is not None:
+        _args.array(S_H, "S_H", 1, rows=len(t))
+    if phases is not None and np.shape(phases) != t.shape:
+        raise ValueError(f"phases has shape {np.shape(phases)}: must have one phase name per time step {t.shape}")
     ax = _ax(ax, (8, 3.2))
-    P = np.asarray(P)
     for d, name in enumerate("xyz"):
         ax.plot(t, P[:, d], lw=1, label=name)
     ax.set_xlabel("t [s]")
@@ -36,7 +45,13 @@ def hand_trace(t, P, S_H=None, phases=None, ax=None):
 
 
 def rls_convergence(t, theta, dtheta, eps=None, axes=None):
-    """θ̂(k) over time and the termination quantity ‖θ̂(k) − θ̂(k−1)‖ (log scale)."""
+    """θ̂(k) over time and the termination quantity ‖θ̂(k) − θ̂(k−1)‖ (log scale). ``t``: (K,),
+    ``theta``: (K, m), ``dtheta``: (K,); ``eps`` (> 0) or None."""
+    t = _args.array(t, "t", 1, what="a 1-D array of times (s)")
+    theta = _args.array(theta, "theta", 2, rows=len(t), what="a (K, m) array of estimates")
+    dtheta = _args.array(dtheta, "dtheta", 1, rows=len(t))
+    if eps is not None:
+        _checks.positive(eps, "eps")
     if axes is None:
         _, axes = plt.subplots(1, 2, figsize=(10, 3.2))
     a, b = axes
@@ -57,6 +72,13 @@ def rls_convergence(t, theta, dtheta, eps=None, axes=None):
 def forecast_errors(horizon_s, errors: dict, ax=None, ylabel="position error [m]"):
     """Median and 80 % band (10th to 90th percentile) of forecast error against look-ahead, one
     curve per entry of ``errors`` (name -> (K, N) errors)."""
+    horizon_s = _args.array(horizon_s, "horizon_s", 1, what="a 1-D array of look-ahead times (s)")
+    _args.mapping(errors, "errors", "(K, N) array of errors")
+    for name, err in errors.items():
+        err = _args.array(err, f"errors[{name!r}]", 2, what="a (K, N) array of errors")
+        if err.shape[1] != len(horizon_s):
+            raise ValueError(f"errors[{name!r}] has shape {err.shape}: must have one column per look-ahead "
+                             f"({len(horizon_s)})")
     ax = _ax(ax)
     for j, (name, err) in enumerate(errors.items()):
         err = np.abs(np.asarray(err))
@@ -72,7 +94,19 @@ def forecast_errors(horizon_s, errors: dict, ax=None, ylabel="position error [m]
 
 
 def velocity_estimates(t, v_true, estimates: dict, window=None, ax=None):
-    """The true hand velocity along one axis against estimates of it (name -> (K,) array)."""
+    """The true hand velocity along one axis against estimates of it (name -> (K,) array); ``t``
+    and ``v_true``: (K,); ``window``: (lo, hi) tick indices or None."""
+    t = _args.array(t, "t", 1, what="a 1-D array of times (s)")
+    _args.mapping(estimates, "estimates", "(K,) array of velocities")
+    for name, v in estimates.items():
+        _args.array(v, f"estimates[{name!r}]", 1, rows=len(t))
+    _args.array(v_true, "v_true", 1, rows=len(t))
+    if window is not None:
+        if np.shape(window) != (2,):
+            raise ValueError(f"window = {window!r} is invalid: must be (lo, hi) tick indices")
+        lo, hi = (_checks.integer(w, "window", 0) for w in window)
+        if lo >= hi:
+            raise ValueError(f"window = {window!r} is invalid: must have lo < hi")
     ax = _ax(ax, (9, 3.2))
     lo, hi = (0, len(t)) if window is None else window
     for j, (name, v) in enumerate(estimates.items()):
@@ -87,9 +121,22 @@ def velocity_estimates(t, v_true, estimates: dict, window=None, ax=None):
 
 def forecast_snapshot(t, P, frames, k, fc, fc_cv, every, Ts, axis=1, ax=None):
     """One forecast from frame k on one axis: true hand, mocap frames, RLS and the
-    constant-velocity baseline."""
+    constant-velocity baseline. ``t``: (K,), ``P``: (K, 3), ``frames``: K mocap frames (3-D or None),
+    ``k``: the frame index, ``fc`` and ``fc_cv``: (n, 3) forecasts every ``every`` ticks of ``Ts`` s."""
+    t = _args.array(t, "t", 1, what="a 1-D array of times (s)")
+    P = _args.array(P, "P", 2, rows=len(t), min_cols=3, what="a (K, 3) array of hand positions (m)")
+    k = _checks.integer(k, "k", 0)
+    if k >= len(P):
+        raise ValueError(f"k = {k} is invalid: must be a frame index < {len(P)}")
+    if not hasattr(frames, "__len__") or len(frames) <= k:
+        raise ValueError(f"frames has {len(frames) if hasattr(frames, '__len__') else 'no'} entries: "
+                         f"must hold the frames up to k = {k}")
+    fc = _args.array(fc, "fc", 2, min_cols=3, what="an (n, 3) array of forecast positions")
+    fc_cv = _args.array(fc_cv, "fc_cv", 2, min_cols=3, what="an (n, 3) array of forecast positions")
+    every = _checks.integer(every, "every", 1)
+    Ts = _checks.positive(Ts, "Ts", "s")
+    axis = _checks.choice(axis, "axis", (0, 1, 2))
     ax = _ax(ax)
-    P = np.asarray(P)
     lo, hi = max(0, k - 60), min(len(P), k + len(fc) * every + 20)
     ax.plot(t[lo:hi], P[lo:hi, axis], "k", lw=1.5, label="true hand")
     meas = [(t[m], frames[m][axis]) for m in range(lo, k + 1) if frames[m] is not None]

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import _checks
+from . import _args
+
 
 def _axes(ax=None, n=1, figsize=(7, 3)):
     import matplotlib.pyplot as plt
@@ -33,8 +36,13 @@ def fig6(r: int = 2, n_products: int = 1, ax=None):
 
 
 def closed_loop(runs: dict, figsize=(8, 5)):
-    """S_H and S_R (top) and v (bottom) of :func:`hrc.nmpc.closed_loop_toy` runs, one per label."""
+    """S_H and S_R (top) and v (bottom) of :func:`hrc.nmpc.closed_loop_toy` runs, one per label
+    (``runs``: label -> DataFrame with columns t, S_H, S_R, v)."""
     import matplotlib.pyplot as plt
+
+    _args.mapping(runs, "runs", "DataFrame of closed_loop_toy")
+    for label, df in runs.items():
+        _args.table(df, f"runs[{label!r}]", ("t", "S_H", "S_R", "v"), "a run of hrc.nmpc.closed_loop_toy")
 
     fig, (a1, a2) = plt.subplots(2, 1, figsize=figsize, sharex=True)
     first = next(iter(runs.values()))
@@ -54,8 +62,15 @@ def closed_loop(runs: dict, figsize=(8, 5)):
 
 
 def plan(res, S_R0: float, S_H, g, ax=None):
-    """One MPC plan: the planned v(k) and the predicted S_R(k) against the forecast S_H(k)."""
+    """One MPC plan: the planned v(k) and the predicted S_R(k) against the forecast S_H(k).
+    ``res``: an :class:`hrc.mpc_fallback.MPCResult` (its N inputs ``plan``); ``S_H``, ``g``: N values."""
     import matplotlib.pyplot as plt
+
+    _args.has(res, "res", ("plan",), "an MPC result (hrc.mpc_fallback.MPCResult)")
+    n = len(_args.array(res.plan, "res.plan", 1))
+    _checks.number(S_R0, "S_R0")
+    _args.array(S_H, "S_H", 1, rows=n, what=f"{n} forecast values, one per planned input")
+    _args.array(g, "g", 1, rows=n, what=f"{n} gains, one per planned input")
 
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(9, 3))
     k = np.arange(len(res.plan))
@@ -79,6 +94,10 @@ def comparison(df):
     the two costs, and the distribution of the relative gap."""
     import matplotlib.pyplot as plt
 
+    _args.table(df, "df", ("J_nlp", "J_cvx", "rel_gap"), "the table of hrc.mpc_reference.compare_with_nonlinear")
+    if len(df) == 0:
+        raise ValueError("df is empty: must hold at least one state")
+
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(9, 3.5))
     a1.loglog(df.J_nlp, df.J_cvx, ".", alpha=0.7)
     lo, hi = df[["J_nlp", "J_cvx"]].min().min(), df[["J_nlp", "J_cvx"]].max().max()
@@ -100,7 +119,13 @@ def comparison(df):
 
 
 def trust_plan(res, T_min: float, ax=None):
-    """Predicted trust T(k) of a trust-MPC plan against T_min (and the slack, if active)."""
+    """Predicted trust T(k) of a trust-MPC plan against T_min (and the slack, if active); ``res``:
+    an :class:`hrc.mpc_fallback.MPCResult` of eq. (23) (``predicted["T"]``, ``slack``)."""
+    _args.has(res, "res", ("predicted", "slack"), "an MPC result of eq. (23) (hrc.mpc_fallback.MPCResult)")
+    if not isinstance(res.predicted, dict) or "T" not in res.predicted:
+        raise ValueError("res.predicted has no 'T': must be the result of a trust MPC (eq. 23), which predicts T(k)")
+    _args.array(res.predicted["T"], 'res.predicted["T"]', 1)
+    _checks.number(T_min, "T_min")
     fig, ax = _axes(ax, figsize=(6, 3))
     T = res.predicted["T"]
     ax.plot(np.arange(len(T)), T, "o-", label="T(k) predicted")

@@ -13,6 +13,8 @@ import numpy as np
 from matplotlib.patches import FancyArrowPatch, FancyBboxPatch
 from matplotlib.path import Path
 
+from . import _args
+
 W, H = 2.2, 0.9
 """Width and height of a block (data units)."""
 _COL = (0.0, 3.2, 6.4, 9.6, 12.8)
@@ -76,7 +78,9 @@ def control_framework(ax=None):
     """Fig. 8 redrawn: the blocks of one control tick, labelled with the hrc module that owns each.
 
     Returns the axes; ``ax.hrc_edges`` holds ``(arrow path in data coordinates, label Text)`` per
-    arrow and ``ax.hrc_blocks`` the block rectangles, for the layout test."""
+    arrow and ``ax.hrc_blocks`` the block rectangles, for the layout test. ``ax``: a matplotlib
+    Axes to draw in, or None for a new figure."""
+    _args.axes(ax, "ax")
     if ax is None:
         _, ax = plt.subplots(figsize=(13, 5.4))
     blocks = {}

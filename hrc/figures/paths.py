@@ -11,9 +11,41 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
+from .. import _checks
 from ..params import DEFAULT, Params
+from . import _args
 
 GREEN, RED = "tab:green", "tab:red"
+
+MAX_PROFILE_POINTS = 100_000
+"""The most points :func:`reach_profile` and :func:`exposure_plot` evaluate along a path (each
+point compares every pilot sample: a larger ``n`` only costs time)."""
+
+_PATH = ("sample", "length", "position")
+_PATH_WHAT = "a path (hrc.paths.CubicPath)"
+_DENSITY = ("samples", "radius", "dims", "score", "level_for_mass")
+_DENSITY_WHAT = "a hand density (hrc.paths.HandDensity)"
+_LOG = ("t", "s", "p", "error", "done")
+_LOG_WHAT = "a run of Algorithm 1 (hrc.kinematics.MoveLog)"
+
+
+def _library(library, names=()) -> dict:
+    """``library``: a non-empty dict {name: path} holding ``names``."""
+    _args.mapping(library, "library", "path")
+    for name in names:
+        if name not in library:
+            raise ValueError(f"library has no path {name!r}: must hold {', '.join(map(repr, names))} "
+                             f"(it holds {', '.join(map(repr, library))})")
+    for name, p in library.items():
+        _args.has(p, f"library[{name!r}]", _PATH, _PATH_WHAT)
+    return library
+
+
+def _n_points(n) -> int:
+    n = _checks.integer(n, "n", 2)
+    if n > MAX_PROFILE_POINTS:
+        raise ValueError(f"n = {n} is invalid: must be <= MAX_PROFILE_POINTS = {MAX_PROFILE_POINTS}")
+    return n
 
 
 def _cell_marks(ax, params: Params) -> None:
@@ -34,7 +66,10 @@ def _top(ax):
 
 
 def fig3(library: dict, params: Params = DEFAULT, human_lines=None, ax=None):
-    """Fig. 3: the robot's candidate paths (green) and the human's reaches (red), top view."""
+    """Fig. 3: the robot's candidate paths (green) and the human's reaches (red), top view.
+    ``library``: {name: path} (:func:`hrc.paths.library`; the ``fwd_*`` paths are drawn)."""
+    _library(library)
+    params = _checks.params(params)
     ax = ax or plt.subplots(figsize=(6, 5))[1]
     for name, p in library.items():
         if not name.startswith("fwd"):
@@ -64,6 +99,12 @@ def fig4(library: dict, density, params: Params = DEFAULT, masses=(0.5, 0.8, 0.9
 
     The kernel density only draws the contours; the scores are :meth:`hrc.paths.HandDensity.score`,
     which counts pilot samples within ``density.radius`` of the path. Returns the two axes."""
+    _library(library, ("fwd_efficient", "fwd_safe"))
+    _args.has(density, "density", _DENSITY, _DENSITY_WHAT)
+    params = _checks.params(params)
+    masses = [_checks.probability(m, "masses") for m in np.atleast_1d(masses)]
+    n_dots = _checks.integer(n_dots, "n_dots", 1)
+    zoom = _checks.positive(zoom, "zoom", "m")
     if ax is None:
         fig, ax = plt.subplots(1, 2, figsize=(12, 4.4), gridspec_kw={"width_ratios": [1.6, 1]})
     fig = ax[0].figure
@@ -107,9 +148,13 @@ def reach_profile(density, path, n: int = 2000):
     density's ``dims``), at ``n`` points evenly spaced in arc length. Its mean is
     :meth:`~hrc.paths.HandDensity.score` (a mean per metre); ``f.mean() * path.length``, the integral
     of f over the path, is the exposure per trip: proportional to the time a random pilot hand spends
-    within reach of the gripper when the path is driven at constant speed."""
+    within reach of the gripper when the path is driven at constant speed.
+    ``n``: an integer in [2, MAX_PROFILE_POINTS]."""
+    _args.has(density, "density", _DENSITY, _DENSITY_WHAT)
+    _args.has(path, "path", _PATH, _PATH_WHAT)
+    n = _n_points(n)
     d = list(density.dims)
-    s = np.linspace(0.0, path.length, int(n))
+    s = np.linspace(0.0, path.length, n)
     pts = path.position(s)[:, d]
     r2 = density.radius ** 2
     f = np.array([np.mean(((density.samples[:, d] - p) ** 2).sum(axis=1) < r2) for p in pts])
@@ -118,7 +163,13 @@ def reach_profile(density, path, n: int = 2000):
 
 def exposure_plot(library: dict, density, names=("fwd_efficient", "fwd_safe"), ax=None, n: int = 2000):
     """Left: f(s) of :func:`reach_profile` for each path; right: the exposure accumulated along the
-    path, ∫_0^s f ds (m). Both paths start over the shared workspace, where nearly all of it lies."""
+    path, ∫_0^s f ds (m). Both paths start over the shared workspace, where nearly all of it lies.
+    ``library`` holds the paths ``names``; ``n`` as in :func:`reach_profile`."""
+    if isinstance(names, str):
+        raise ValueError(f"names = {names!r} is invalid: must be a sequence of path names, not one string")
+    _library(library, tuple(names))
+    _args.has(density, "density", _DENSITY, _DENSITY_WHAT)
+    n = _n_points(n)
     if ax is None:
         fig, ax = plt.subplots(1, 2, figsize=(11, 3.6))
     for name in names:
@@ -150,6 +201,13 @@ def tracking_summary(log, length: float | None = None, t_start: float = 0.1, s_e
     * ``steady``: everything between, the tracking error proper (max and RMS).
 
     Values in mm; ``length`` defaults to the largest s the run reached."""
+    _args.has(log, "log", _LOG, _LOG_WHAT)
+    if len(np.asarray(log.t)) == 0:
+        raise ValueError("log is empty: must hold at least one tick")
+    if length is not None:
+        _checks.positive(length, "length", "m")
+    _checks.nonnegative(t_start, "t_start", "s")
+    _checks.nonnegative(s_end, "s_end", "m")
     t, s, e = np.asarray(log.t), np.asarray(log.s), 1e3 * np.asarray(log.error)
     total = float(s.max()) if length is None else float(length)
     start, end = t < t_start, s >= total - s_end
@@ -167,6 +225,9 @@ def fig5(path, log_ref, log_comp, ax=None, zoom=None):
     """Fig. 5: the path followed with ρ2 = 0 (reference direction only) and with ρ1 = ρ2 = 0.5
     (compensated); left: top view, right: distance from the path along s (legend: the largest
     steady-state distance, see :func:`tracking_summary`)."""
+    _args.has(path, "path", _PATH, _PATH_WHAT)
+    _args.has(log_ref, "log_ref", _LOG, _LOG_WHAT)
+    _args.has(log_comp, "log_comp", _LOG, _LOG_WHAT)
     if ax is None:
         fig, ax = plt.subplots(1, 2, figsize=(11, 4))
     pts = path.sample(300)
@@ -191,9 +252,16 @@ def fig5(path, log_ref, log_comp, ax=None, zoom=None):
 
 
 def damping_plot(sigmas, lambdas, ax=None):
-    """Gain σ/(σ² + λ²) of the damped inverse along one singular direction, vs σ, per λ; 1/σ dashed."""
+    """Gain σ/(σ² + λ²) of the damped inverse along one singular direction, vs σ, per λ; 1/σ dashed.
+    ``sigmas``: singular values > 0 (a 1-D array); ``lambdas``: damping factors > 0."""
+    sigmas = _args.array(sigmas, "sigmas", 1, what="a 1-D array of singular values > 0")
+    if len(sigmas) == 0 or not np.all(np.isfinite(sigmas) & (sigmas > 0)):
+        raise ValueError(f"sigmas = {sigmas} is invalid: must be finite singular values > 0 (at least one)")
+    if isinstance(lambdas, str) or not hasattr(lambdas, "__iter__"):
+        raise ValueError(f"lambdas = {lambdas!r} is invalid: must be a sequence of damping factors > 0")
+    for lam in lambdas:
+        _checks.positive(lam, "lambdas")
     ax = ax or plt.subplots(figsize=(6, 4))[1]
-    sigmas = np.asarray(sigmas)
     ax.loglog(sigmas, 1 / sigmas, "k--", label=r"pseudo-inverse $1/\sigma$")
     for lam in lambdas:
         ax.loglog(sigmas, sigmas / (sigmas ** 2 + lam ** 2), label=fr"$\lambda$ = {lam}")
@@ -208,6 +276,10 @@ def damping_plot(sigmas, lambdas, ax=None):
 def tracking_plot(logs: dict, ax=None, t_start: float = 0.1):
     """Distance from the path vs time for several runs of Algorithm 1 (``{label: MoveLog}``); the
     start window of :func:`tracking_summary` is shaded, the legend gives each steady-state max."""
+    _args.mapping(logs, "logs", "MoveLog")
+    for label, log in logs.items():
+        _args.has(log, f"logs[{label!r}]", _LOG, _LOG_WHAT)
+    _checks.nonnegative(t_start, "t_start", "s")
     ax = ax or plt.subplots(figsize=(7, 4))[1]
     for label, log in logs.items():
         st = tracking_summary(log, t_start=t_start)

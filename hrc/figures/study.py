@@ -6,6 +6,7 @@ import numpy as np
 import pandas as pd
 
 from .. import stats
+from . import _args
 
 PANELS = (("workload", "workload (raw NASA-TLX)"), ("trust", "trust (Jian et al., 1-7)"),
           ("usability", "usability (IBM CSUQ, 1-7)"), ("velocity", "robot average velocity v_avg"),
@@ -63,7 +64,9 @@ def _significance_bars(ax, s: pd.DataFrame, ph: pd.DataFrame) -> None:
 
 
 def power_plot(pc: pd.DataFrame, ax=None):
-    """Power curves: chance that each omnibus test is significant against n participants."""
+    """Power curves: chance that each omnibus test is significant against n participants
+    (``pc``: the DataFrame of :func:`hrc.power.power_curve`, a column ``n`` and one per measure)."""
+    _args.table(pc, "pc", ("n",), "a power curve (hrc.power.power_curve)")
     if ax is None:
         _, ax = plt.subplots(figsize=(6, 3.8))
     for name, _ in PANELS:

@@ -10,9 +10,11 @@ import math
 import numpy as np
 import pandas as pd
 
+from .. import _checks
 from ..params import DEFAULT, Params
 from ..path_selection import choose_path_bwd, choose_path_fwd
 from ..trust import TrustState, load_v_ref
+from . import _args
 
 REGION_TEXT = {
     "A": "robot travels to its bin, the hand fetches the face plate",
@@ -97,6 +99,11 @@ def regions(log: pd.DataFrame, r: int = DEFAULT.task.r, tol: float = 1e-6) -> di
     A: S_R rises to 1/(2r) (to the robot bin); B: S_R held there (pick); C: rises to 1/r (back);
     D: held at 1/r (place); E: rises to 3/(2r) (off for the next part).
     """
+    _args.table(log, "log", ("t", "S_R"), "a trial log")
+    if len(log) == 0:
+        raise ValueError("log is empty: must hold at least one tick")
+    r = _checks.integer(r, "r", 1)
+    tol = _checks.nonnegative(tol, "tol")
     t, S = log["t"].to_numpy(), log["S_R"].to_numpy()
     q = 1.0 / (2 * r)
 
@@ -116,9 +123,12 @@ def fig11(log: pd.DataFrame, ax=None, r: int = DEFAULT.task.r, mark_regions: boo
     """Fig. 11: (a) S_R and S_H, (b) T, P_H and P_R against time, regions A–E shaded."""
     import matplotlib.pyplot as plt
 
-    for col in ("t", "S_R", "S_H", "T", "P_R", "P_H"):
-        if col not in log:
-            raise ValueError(f"log is missing column {col!r} (need t, S_R, S_H, T, P_R, P_H)")
+    _args.table(log, "log", ("t", "S_R", "S_H", "T", "P_R", "P_H"), "a trial log")
+    if len(log) == 0:
+        raise ValueError("log is empty: must hold at least one tick")
+    r = _checks.integer(r, "r", 1)
+    if t_max is not None:
+        _checks.number(t_max, "t_max")
     if ax is None:
         fig, ax = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
     else:
@@ -152,6 +162,10 @@ def fig_v_ref(samples: pd.DataFrame | None = None, ax=None, v_H_bar: float = DEF
     """v_ref(S) over one period with the experts' samples (``trust.expert_samples``) behind it."""
     import matplotlib.pyplot as plt
 
+    if samples is not None:
+        _args.table(samples, "samples", ("dS", "expert", "S_H", "v_along"), "the experts' samples (hrc.trust.expert_samples)")
+    v_H_bar = _checks.positive(v_H_bar, "v_H_bar", "m/s")
+
     if ax is None:
         _, ax = plt.subplots(figsize=(8, 3.5))
     if samples is not None:
@@ -170,6 +184,10 @@ def fig_v_ref(samples: pd.DataFrame | None = None, ax=None, v_H_bar: float = DEF
 def fig_identification(err: pd.DataFrame, ax=None):
     """Mean absolute error of a, b, c against the number of training trials (log-log)."""
     import matplotlib.pyplot as plt
+
+    _args.table(err, "err", ("n_trials", "err_a", "err_b", "err_c"), "an identification error table")
+    if len(err) == 0:
+        raise ValueError("err is empty: must hold at least one row")
 
     if ax is None:
         _, ax = plt.subplots(figsize=(6, 3.5))
