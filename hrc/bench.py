@@ -75,6 +75,16 @@ def _horizon_N(N, N_rec, name: str = "N") -> int:
     return N
 
 
+def _horizons(horizons) -> list[int]:
+    """Horizons to time: a non-empty list of integers in [1, 20] (the recorded horizon)."""
+    if isinstance(horizons, (str, bytes)) or not hasattr(horizons, "__iter__"):
+        raise ValueError(f"horizons = {horizons!r} is invalid: must be a non-empty list of horizons, e.g. (10, 15)")
+    horizons = [_horizon_N(N, 20, "each of horizons") for N in horizons]
+    if not horizons:
+        raise ValueError("horizons = [] is invalid: must be a non-empty list of horizons, e.g. (10, 15)")
+    return horizons
+
+
 def _with_N(params: Params, N: int, **mpc) -> Params:
     return dataclasses.replace(params, mpc=dataclasses.replace(params.mpc, N=int(N), **mpc))
 
@@ -205,12 +215,7 @@ def mpc_timings(horizons=(10, 15, 20), n_states: int | None = 100, methods=None,
     do-mpc's solves are not checked, so its row always shows 0.  ``horizons``: integers in [1, 20]
     (the recorded horizon); ``n_states`` None or >= 1; ``repeat`` in [1, MAX_STEPS]: all checked
     before a trial is recorded."""
-    if isinstance(horizons, (str, bytes)) or not hasattr(horizons, "__iter__"):
-        raise ValueError(f"horizons = {horizons!r} is invalid: must be a non-empty list of horizons, e.g. (10, 15)")
-    horizons = [_horizon_N(N, 20, "each of horizons") for N in horizons]
-    if not horizons:
-        raise ValueError("horizons = [] is invalid: must be a non-empty list of horizons, e.g. (10, 15)")
-    n_states, repeat = _n_ticks(n_states, "n_states"), _count(repeat, "repeat")
+    horizons, n_states, repeat = _horizons(horizons), _n_ticks(n_states, "n_states"), _count(repeat, "repeat")
     methods = list(methods or ("cvxpy+clarabel", "cvxpy+osqp", "direct", "do-mpc"))
     rows = []
     for problem in ("eq15", "eq23"):
