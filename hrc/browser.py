@@ -30,7 +30,7 @@ FLAGS = (
     "--no-first-run",
     "--no-default-browser-check",
     "--proxy-server=127.0.0.1:9",                        # nothing may leave the machine: a dead proxy
-    "--host-resolver-rules=MAP * ~NOTFOUND, EXCLUDE localhost",  # and no name resolves off loopback
+    "--host-resolver-rules=MAP * ~NOTFOUND, EXCLUDE localhost, EXCLUDE 127.0.0.1",  # no name off loopback
 )
 """Flags that give a working WebGL context in a container without a GPU (checked on Chromium 156)."""
 

@@ -221,8 +221,7 @@ class Session:
 def chromium():
     from playwright.sync_api import sync_playwright
 
-    flags = [f for f in browser.FLAGS if f != "--headless" and not f.startswith("--host-resolver-rules")]
-    flags.append("--host-resolver-rules=MAP * ~NOTFOUND, EXCLUDE localhost, EXCLUDE 127.0.0.1")  # still offline
+    flags = [f for f in browser.FLAGS if f != "--headless"]          # offline: nothing resolves off loopback
     with sync_playwright() as p:
         b = p.chromium.launch(executable_path=browser.CHROMIUM, args=flags, headless=True)
         yield b
@@ -265,7 +264,10 @@ def _play(page, chase_gripper=False, timeout=150.0):
         if st is None:
             time.sleep(0.05)
             continue
-        if chase_gripper and seen_stop is None and st["stop"] and st["hand_est"] is not None:
+        # the page draws the face and the banner from the state it last got: wait (chasing on) until
+        # one reading has the stop, the worried face and the banner together, however loaded the machine
+        if chase_gripper and seen_stop is None and st["stop"] and st["hand_est"] is not None and (
+                now["worried_face"] and now["banner"]):
             seen_stop = now
         ph = st["phase"]
         if chase_gripper and seen_stop is None and st["robot_phase"] != "done":
