@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import dataclasses
-import importlib
 import os
 import signal
 import threading
@@ -380,26 +379,3 @@ def population_robustness(seeds, n_participants: int = 20, workers: int = 2, exe
         t = t[t["test"]].assign(seed=int(s))
         out.append(t[["seed", "measure", "quantity", "group", "agree"]])
     return pd.concat(out, ignore_index=True)
-
-
-# --------------------------------------------------------------------------- names that moved
-_MOVED = {
-    "questionnaires": ("Instrument", "QUESTIONNAIRES"),
-    "response": ("MODEL_PATH", "FLAG_CONDITIONS", "FLAGS", "EXPERIENCE", "ITEM_NOISE", "TLX_OFFSETS",
-                 "SHARE_EXPERIENCE", "SLOPE_FLAG", "POOLED_FLAGS", "features", "feature_scaling", "experience_index",
-                 "pooled_scaling", "load_model", "save_model", "answer_questionnaires", "rescore", "_identity_model",
-                 "_answer_scores"),
-    "calibration": ("ms_error_of", "gg_epsilon_of", "latent_covariance", "paper_targets", "fit_variances",
-                    "fit_pooled_variances", "calibrate_within", "calibrate", "effect_decomposition"),
-    "power": ("fast_decision", "MAX_DRAWS", "agreement_rates", "POWER_SEED_KEY", "REPLICATES_IN_FLIGHT",
-              "power_seeds", "replicate_decisions", "power_curve"),
-}
-"""Where the questionnaire, response-model and power names of the former ``hrc.study`` live now; the
-old spelling ``hrc.study.<name>`` still finds them (read-only) until every caller has moved."""
-
-
-def __getattr__(name: str):
-    for module, names in _MOVED.items():
-        if name in names:
-            return getattr(importlib.import_module(f"hrc.{module}"), name)
-    raise AttributeError(f"module 'hrc.study' has no attribute {name!r}")

@@ -16,7 +16,7 @@ import pandas as pd
 import pytest
 
 from hrc import __main__ as cli
-from hrc import emotion, human, paths, stats, study, trial
+from hrc import emotion, human, paths, questionnaires, stats, study, trial
 from hrc import params as P
 
 NAN, INF = math.nan, math.inf
@@ -201,7 +201,7 @@ CASES = [
     ("stats: eta2p from a negative F", lambda: stats.eta2p_from_F(-1.0, 3, 15), ValueError, r"F = -1.0"),
     ("trust: report off its scale", lambda: _trust().report_to_unit(150), ValueError, r"report = 150"),
     ("trust: scale with hi <= lo", lambda: _trust().unit_to_report(0.5, (10, 0)), ValueError, r"scale"),
-    ("study: score a scalar", lambda: study.QUESTIONNAIRES["trust"].score(3), ValueError, r"12 items"),
+    ("study: score a scalar", lambda: questionnaires.QUESTIONNAIRES["trust"].score(3), ValueError, r"12 items"),
     ("study: model not a response model", lambda: study.run_study(2, model={}), ValueError, r"model is invalid"),
     ("nmpc: unknown cvxpy solver", lambda: _mpc(backend="cvxpy", solver="FOO"), ValueError, r"solver = 'FOO'"),
     ("nmpc: solver with the direct backend", lambda: _mpc(backend="direct", solver="OSQP"), ValueError,

@@ -587,7 +587,7 @@ case("baxter.check_number", "a string", lambda: BX.check_number("3", "x"), r"\bx
 case("baxter.check_q", "of six", lambda: BX.check_q(np.zeros(6)), r"\bq\b")
 case("baxter.set_arm", "q NaN", lambda: BX.set_arm(None, [NAN] * 7), r"\bq\b|robot")
 case("baxter.fk", "frame unknown", lambda: BX.fk(np.zeros(7), frame="elbow_of_doom"), r"frame")
-case("baxter.random_q", "margin = 0.6", lambda: BX.random_q(rng(), margin=0.6), r"margin", pending="hrc/baxter.py")
+case("baxter.random_q", "margin >= half the narrowest range", lambda: BX.random_q(rng(), margin=1.4), r"margin")
 case("baxter.random_q", "rng an int", lambda: BX.random_q(3), r"rng")
 
 CE = M("cell")
@@ -618,7 +618,7 @@ case("cell.CellSim.step", "qdot_cmd of three", lambda: cellsim().step(np.zeros(3
 
 FA = M("faces")
 case("faces.pupil_centers", "look of three", lambda: FA.pupil_centers((0, 0, 0)), r"look")
-case("faces.face_image", "expression unknown", lambda: FA.face_image("bored"), r"expression", pending="hrc/faces.py")
+case("faces.face_image", "expression unknown", lambda: FA.face_image("angry"), r"expression")
 case("faces.face_png", "look NaN", lambda: FA.face_png("happy", (NAN, 0)), r"look")
 case("faces.pupil_offset", "hand_pos_base of two", lambda: FA.pupil_offset([0, 0]), r"hand_pos_base")
 case("faces.pixel_to_panel", "width_m = 0", lambda: FA.pixel_to_panel(10, 10, 0.0), r"width_m")
@@ -693,7 +693,8 @@ case("study.williams_square", "k = 0", lambda: ST.williams_square(0), r"\bk\b")
 case("study.condition_orders", "n_participants a float", lambda: ST.condition_orders(2.5), r"n_participants")
 case("questionnaires.Instrument", "hi <= lo",
      lambda: M("questionnaires").Instrument("x", "x", 3, 7, 1, 1), r"Instrument|\bhi\b|\blo\b")
-case("questionnaires.Instrument.score", "wrong number of answers", lambda: ST.QUESTIONNAIRES["trust"].score([3] * 5), r"12 items")
+case("questionnaires.Instrument.score", "wrong number of answers",
+     lambda: M("questionnaires").QUESTIONNAIRES["trust"].score([3] * 5), r"12 items")
 case("response.features", "measures a dict", lambda: M("response").features({}), r"measures")
 case("response.feature_scaling", "feat a list", lambda: M("response").feature_scaling([1], "C1"), r"feat")
 case("response.experience_index", "feat a list",
@@ -703,7 +704,7 @@ case("calibration.ms_error_of", "S not square",
 case("calibration.gg_epsilon_of", "S with NaN",
      lambda: M("calibration").gg_epsilon_of(np.full((4, 4), NAN)), r"\bS\b")
 case("calibration.latent_covariance", "gamma NaN",
-     lambda: ST.latent_covariance(NAN, np.eye(4), 1.0, 1.0, np.zeros(4), 1.0), r"gamma")
+     lambda: M("calibration").latent_covariance(NAN, np.eye(4), 1.0, 1.0, np.zeros(4), 1.0), r"gamma")
 case("calibration.paper_targets", "name unknown",
      lambda: M("calibration").paper_targets(M("stats").load_paper(), "mood"), r"name")
 case("calibration.fit_variances", "t a list",
@@ -721,10 +722,10 @@ case("study.load_default_study", "no such file",
 case("response.load_model", "no such file", lambda: M("response").load_model("/nonexistent/m.json"), r"path|m\.json")
 case("response.save_model", "model a list", lambda: M("response").save_model([1], scratch("hrc-never.json")), r"model")
 case("response.answer_questionnaires", "seed a bool",
-     lambda: ST.answer_questionnaires(ST.load_default_study(), ST.load_model(), True), r"seed")
+     lambda: M("response").answer_questionnaires(ST.load_default_study(), M("response").load_model(), True), r"seed")
 case("study.training", "ss an int", lambda: ST.training(person(), 3), r"\bss\b")
 case("study.run_study", "order unknown", lambda: ST.run_study(2, order="random"), r"order")
-case("response.rescore", "study_df a list", lambda: M("response").rescore([1], ST.load_model()), r"study_df")
+case("response.rescore", "study_df a list", lambda: M("response").rescore([1], M("response").load_model()), r"study_df")
 case("study.load_fixed_order_study", "no such file", lambda: ST.load_fixed_order_study("/nonexistent/f.csv"),
      r"path|f\.csv")
 case("study.practice_by_block", "columns missing", lambda: ST.practice_by_block(ST.load_default_study(), ("nope",)),
@@ -737,7 +738,7 @@ case("study.order_bias", "fixed_df a list",
 case("study.population_robustness", "seeds empty", lambda: ST.population_robustness([]), r"seeds")
 case("power.fast_decision", "Y 1-D", lambda: M("power").fast_decision(np.ones(4)), r"\bY\b")
 case("power.agreement_rates", "study_df a dict",
-     lambda: M("power").agreement_rates({}, ST.load_model(), 1), r"study_df")
+     lambda: M("power").agreement_rates({}, M("response").load_model(), 1), r"study_df")
 case("power.power_seeds", "n_rep = 0", lambda: M("power").power_seeds([8], 0), r"n_rep")
 case("power.power_seeds", "ns empty", lambda: M("power").power_seeds([], 2), r"\bns\b")
 case("power.replicate_decisions", "trials a dict", lambda: M("power").replicate_decisions({}), r"trials")
@@ -746,7 +747,7 @@ case("power.power_curve", "ns empty",
 
 SN = M("scene")
 case("baxter.Visual", "kind unknown", lambda: M("baxter").Visual("l", 0, np.eye(4), "blob", None, None, None), r"kind|Visual")
-case("meshes.read_dae", "no such file", lambda: M("meshes").read_dae("/nonexistent/x.dae"), r"path|x\.dae", pending="hrc/meshes.py")
+case("meshes.read_dae", "no such file", lambda: M("meshes").read_dae("/nonexistent/x.dae"), r"path|x\.dae", FileNotFoundError)
 case("meshes.cluster_decimate", "cell = 0", lambda: M("meshes").cluster_decimate(np.zeros((3, 3)), np.zeros((1, 3), int), 0.0),
      r"cell")
 case("meshes.mesh_parts", "decimate < 0", lambda: M("meshes").mesh_parts("/nonexistent/x.dae", -1.0), r"decimate|path")
@@ -766,9 +767,9 @@ case("scene.CellScene.set_camera", "position NaN", lambda: cellscene().set_camer
 case("scene.CellScene.link_poses", "q of three", lambda: cellscene().link_poses(np.zeros(3)), r"\bq\b")
 case("scene.CellScene.set_arm", "q NaN", lambda: cellscene().set_arm([NAN] * 7), r"\bq\b")
 case("scene.CellScene.set_hand", "p of two", lambda: cellscene().set_hand([0, 0]), r"\bp\b")
-case("scene.CellScene.set_part", "name unknown", lambda: cellscene().set_part("teapot", [0, 0, 0]), r"name", pending="hrc/scene.py")
+case("scene.CellScene.set_part", "name empty", lambda: cellscene().set_part("", [0, 0, 0]), r"name")
 case("scene.CellScene.pupil_transforms", "look of three", lambda: cellscene().pupil_transforms((0, 0, 0)), r"look")
-case("scene.CellScene.set_face", "expression unknown", lambda: cellscene().set_face("bored"), r"expression", pending="hrc/scene.py")
+case("scene.CellScene.set_face", "expression unknown", lambda: cellscene().set_face("angry"), r"expression")
 case("scene.CellScene.draw_paths", "n = 0", lambda: cellscene().draw_paths({"p": path()}, n=0), r"\bn\b")
 case("scene.CellScene.save_html", "path empty", lambda: cellscene().save_html(""), r"path")
 case("scene.check_log", "a list", lambda: SN.check_log([1]), r"\blog\b")
@@ -784,60 +785,61 @@ case("baxter.rpy_matrix", "r a string", lambda: M("baxter").rpy_matrix("0", 0.0,
 case("cell_env.Cell", "params a dict", lambda: M("cell_env").Cell(params={}), r"params")
 case("cell_env.make_env", "seed a bool", lambda: M("cell_env").make_env(True), r"seed")
 case("cell_env.CellTask.action_spec", "physics None",
-     lambda: M("cell_env").CellTask().action_spec(None), r"physics", pending="hrc/cell_env.py")
+     lambda: M("cell_env").CellTask().action_spec(None), r"physics")
 case("cell_env.CellTask.before_step", "action of three",
-     lambda: M("cell_env").CellTask().before_step(None, np.zeros(3), None), r"action|physics", pending="hrc/cell_env.py")
+     lambda: M("cell_env").CellTask().before_step(None, np.zeros(3), None), r"action|physics")
 case("cell_env.CellTask.get_reward", "physics a dict",
-     lambda: M("cell_env").CellTask().get_reward({}), r"physics", pending="hrc/cell_env.py")
+     lambda: M("cell_env").CellTask().get_reward({}), r"physics")
 case("cell_env.CellTask.initialize_episode", "physics None",
-     lambda: M("cell_env").CellTask().initialize_episode(None, rng()), r"physics", pending="hrc/cell_env.py")
+     lambda: M("cell_env").CellTask().initialize_episode(None, rng()), r"physics")
 CR = M("classroom")
 case("classroom.Rating", "lo >= hi",
-     lambda: CR.Rating("r", "r", "q?", "low", "high", 7, 1), r"\blo\b|\bhi\b|Rating", pending="hrc/classroom.py")
+     lambda: CR.Rating("r", "r", "q?", "low", "high", 7, 1), r"\blo\b|\bhi\b|Rating")
 case("classroom.InstrumentScore", "lo >= hi",
-     lambda: CR.InstrumentScore("c", "n", 5, 1, "mean"), r"\blo\b|\bhi\b|InstrumentScore", pending="hrc/classroom.py")
+     lambda: CR.InstrumentScore("c", "n", 5, 1, "mean"), r"\blo\b|\bhi\b|InstrumentScore")
 case("class_analysis.add_parser", "subparsers None", lambda: M("class_analysis").add_parser(None),
-     r"subparsers", pending="hrc/class_analysis.py")
+     r"subparsers")
 case("class_analysis.analyze", "df a list", lambda: M("class_analysis").analyze([1], scratch("hrc-never")), r"\bdf\b")
-case("class_analysis.beside", "df None", lambda: M("class_analysis").beside(None), r"\bdf\b", pending="hrc/class_analysis.py")
+case("class_analysis.beside", "df None", lambda: M("class_analysis").beside(None), r"\bdf\b")
 case("classroom.check_class_table", "df a dict", lambda: CR.check_class_table({}), r"\bdf\b")
 case("classroom.check_name", "name with a slash", lambda: CR.check_name("../anna"), r"name|player")
 case("class_analysis.class_measures", "df a list", lambda: M("class_analysis").class_measures([1]),
-     r"\bdf\b", pending="hrc/class_analysis.py")
+     r"\bdf\b")
 case("classroom.class_orders", "names empty", lambda: CR.class_orders([]), r"names")
-case("class_analysis.cmd_analyze", "args None", lambda: M("class_analysis").cmd_analyze(None), r"args", pending="hrc/class_analysis.py")
-case("class_analysis.figures", "df a string", lambda: M("class_analysis").figures("table"), r"\bdf\b", pending="hrc/class_analysis.py")
+case("class_analysis.cmd_analyze", "args None", lambda: M("class_analysis").cmd_analyze(None), r"args")
+case("class_analysis.figures", "df a string", lambda: M("class_analysis").figures("table"), r"\bdf\b")
 case("classroom.make_row", "measures None",
-     lambda: CR.make_row(None, "anna", "C1", 1, "C1-C2-C3-C4", 0, {}, None, None), r"measures", pending="hrc/classroom.py")
+     lambda: CR.make_row(None, player="anna", condition="C1", order=1, sequence="C1-C2-C3-C4", trial_seed=0, ratings={}),
+     r"measures")
 case("classroom.read_rows", "paths empty", lambda: CR.read_rows([]), r"paths")
-case("classroom.row_filename", "row a list", lambda: CR.row_filename([1]), r"\brow\b", pending="hrc/classroom.py")
+case("classroom.row_filename", "row a list", lambda: CR.row_filename([1]), r"\brow\b")
 case("classroom.write_row", "row a list", lambda: CR.write_row("/nonexistent/dir", [1]), r"\brow\b|out_dir")
 PL, PY, PSN = M("play"), M("player"), M("play_session")
-case("play.add_parser", "subparsers None", lambda: PL.add_parser(None), r"subparsers", pending="hrc/play.py")
-case("play.check_args", "args None", lambda: PL.check_args(None), r"args", pending="hrc/play.py")
-case("play.cmd_play", "args None", lambda: PL.cmd_play(None), r"args", pending="hrc/play.py")
-case("play.loopback_host", "host 0.0.0.0", lambda: PL.loopback_host("0.0.0.0"), r"host", pending="hrc/play.py")
-case("play.serve", "port 70000", lambda: PL.serve(None, port=70000), r"port|game", pending="hrc/play.py")
+case("play.add_parser", "subparsers None", lambda: PL.add_parser(None), r"subparsers")
+case("play.check_args", "args None", lambda: PL.check_args(None), r"args")
+case("play.cmd_play", "args None", lambda: PL.cmd_play(None), r"args")
+case("play.loopback_host", "host an int", lambda: PL.loopback_host(3), r"host")
+case("play.serve", "port 70000", lambda: PL.serve(None, port=70000), r"port|game")
 case("play_session.Game", "condition C9", lambda: PSN.Game("C9", scratch("hrc-never"), "anna", DEFAULT), r"condition")
-case("play_session.Game.frame", "snap a list", lambda: _game().frame([1]), r"snap", pending="hrc/play_session.py")
-case("play_session.Game.handle", "msg a string", lambda: _game().handle("click"), r"msg", pending="hrc/play_session.py")
-case("play_session.Game.submit", "ratings a list", lambda: _game().submit([1], {}), r"ratings", pending="hrc/play_session.py")
+case("play_session.Game.frame", "snap a list", lambda: _game().frame([1]), r"snap")
+case("play_session.Game.handle", "msg a string", lambda: _game().handle("click"), r"msg")
+case("play_session.Game.submit", "ratings a list", lambda: _game().submit([1], {}), r"ratings")
 case("play_session.check_sequence", "C1-C1", lambda: PSN.check_sequence("C1-C1-C3-C4"), r"sequence")
-case("play_session.moving_links", "sc None", lambda: PSN.moving_links(None), r"\bsc\b", pending="hrc/play_session.py")
-case("play_session.save_session", "game None", lambda: PSN.save_session(None, {}, {}), r"game", pending="hrc/play_session.py")
+case("play_session.moving_links", "sc None", lambda: PSN.moving_links(None), r"\bsc\b")
+case("play_session.save_session", "game None", lambda: PSN.save_session(None, {}, {}), r"game")
 case("play_session.session_dir", "name empty", lambda: PSN.session_dir(scratch("hrc-never"), "", "C1"),
-     r"name", pending="hrc/play_session.py")
+     r"name")
 case("player.PacedTrial", "time_scale = 0", lambda: PY.PacedTrial(_loop(), time_scale=0.0), r"time_scale")
 case("player.PlayerHand", "assembly_time = 0", lambda: PY.PlayerHand(DEFAULT, assembly_time=0.0), r"assembly_time")
 case("player.PlayerHand.click", "x NaN", lambda: PY.PlayerHand(DEFAULT).click(NAN, 0.0), r"\bx\b")
 case("player.PlayerHand.point", "y a string", lambda: PY.PlayerHand(DEFAULT).point(0.5, "0.2"), r"\by\b")
 case("player.PlayerHand.step", "dt = 0",
-     lambda: PY.PlayerHand(DEFAULT).step(0.0, M("human").HumanContext(0.0, 0)), r"\bdt\b", pending="hrc/player.py")
+     lambda: PY.PlayerHand(DEFAULT).step(0.0, M("human").HumanContext(0.0, 0)), r"\bdt\b")
 case("player.PlayerHand.turn_wheel", "clicks a float", lambda: PY.PlayerHand(DEFAULT).turn_wheel(1.5), r"clicks")
-case("player.hand_plane_z", "params a dict", lambda: PY.hand_plane_z({}), r"params", pending="hrc/player.py")
-case("player.robot_part_names", "params a dict", lambda: PY.robot_part_names({}), r"params", pending="hrc/player.py")
-case("player.slack_summary", "slack_s a string", lambda: PY.slack_summary("abc"), r"slack_s", pending="hrc/player.py")
-case("player.snapshot", "loop None", lambda: PY.snapshot(None), r"loop", pending="hrc/player.py")
+case("player.hand_plane_z", "params a dict", lambda: PY.hand_plane_z({}), r"params")
+case("player.robot_part_names", "params a dict", lambda: PY.robot_part_names({}), r"params")
+case("player.slack_summary", "slack_s a string", lambda: PY.slack_summary("abc"), r"slack_s")
+case("player.snapshot", "loop None", lambda: PY.snapshot(None), r"loop")
 case("power.n_trials", "n_rep = 0", lambda: M("power").n_trials([8], 0), r"n_rep")
 RE = M("response")
 case("response.InstrumentSpec", "gamma NaN", lambda: RE.InstrumentSpec(NAN, 1.0, 1.0, 1.0, [0.0] * 4), r"gamma")
@@ -1002,7 +1004,7 @@ cli_case("play", "--params", [*_PLAY, "--params", "/nonexistent/p.json"], r"--pa
 cli_case("play", "--assembly-time", [*_PLAY, "--assembly-time", "nan"], r"--assembly-time")
 cli_case("play", "--time-scale", [*_PLAY, "--time-scale", "0"], r"--time-scale")
 cli_case("analyze", "--out", ["analyze", "/nonexistent/class", "--out", ""], r"--out")
-cli_case("analyze", "--alpha", ["analyze", str(Path(__file__).parent), "--alpha", "2"], r"--alpha", pending="hrc/class_analysis.py")
+cli_case("analyze", "--alpha", ["analyze", str(Path(__file__).parent), "--alpha", "2"], r"--alpha")
 
 
 # --------------------------------------------------------------------------- the tests

@@ -39,7 +39,7 @@ def test_row_columns_are_the_study_tables_then_ratings_and_player():
 
 
 def test_instrument_ranges_are_the_synthetic_studys():
-    """Raw TLX 0-100, Jian 1-7, CSUQ 1-7 (as hrc.study.QUESTIONNAIRES scores them)."""
+    """Raw TLX 0-100, Jian 1-7, CSUQ 1-7 (as hrc.questionnaires.QUESTIONNAIRES scores them)."""
     got = {c: (i.lo, i.hi) for c, i in classroom.INSTRUMENTS.items()}
     assert got == {"workload_tlx": (0.0, 100.0), "trust_jian": (1.0, 7.0), "usability_ibm": (1.0, 7.0)}
     for r in classroom.RATINGS.values():

@@ -10,7 +10,7 @@ import pytest
 from test_bad_input import CLIFailed, run_cli, tidy
 
 from hrc import __main__ as cli
-from hrc import _checks, human, nmpc, paths, stats, study, trial, trust
+from hrc import _checks, human, nmpc, paths, power, response, stats, study, trial, trust
 from hrc.params import DEFAULT
 
 POIS = [[0.6, 0.3, 0.0], [0.55, 0.5, 0.05], [0.45, 0.7, 0.0]]
@@ -155,7 +155,7 @@ def test_alpha_checked_everywhere(alpha):
     df = tidy(4)
     Y = df.pivot(index="participant", columns="condition", values="v_avg").to_numpy()
     for call in (lambda: stats.rm_anova(df, "v_avg", alpha=alpha), lambda: stats.posthoc(df, "v_avg", alpha=alpha),
-                 lambda: stats.decisions_numpy(Y, alpha), lambda: study.fast_decision(Y, alpha),
+                 lambda: stats.decisions_numpy(Y, alpha), lambda: power.fast_decision(Y, alpha),
                  lambda: stats.anova_table(df, {"v": "v_avg"}, alpha=alpha)):
         with pytest.raises(ValueError, match="alpha"):
             call()
@@ -182,15 +182,15 @@ def test_params_as_dict():
 
 
 def test_incomplete_model_refused():
-    model = study.load_model()
+    model = response.load_model()
     broken = {**model, "instruments": {k: {"gamma": 1.0} for k in model["instruments"]}}
     with pytest.raises(ValueError, match="model is invalid.*lacks"):
         study.run_study(2, 0, model=broken, progress=False)
     df = study.load_default_study()
     with pytest.raises(ValueError, match="model is invalid"):
-        study.rescore(df, broken)
+        response.rescore(df, broken)
     with pytest.raises(ValueError, match="model is invalid"):
-        study.agreement_rates(df, broken, n_draws=1)
+        power.agreement_rates(df, broken, n_draws=1)
 
 
 @pytest.mark.parametrize("coeffs", [(0.8, 0.1), (0.8, 0.1, 0.1, 0.0), "abc", (-0.5, 0.1, 0.1)])
@@ -204,7 +204,7 @@ def test_trust_coeffs_must_be_three_in_the_domain(coeffs):
     lambda: study.run_study(2, True, progress=False),
     lambda: human.population(2, True),
     lambda: human.population_member(0, 2, True),
-    lambda: study.rescore(None, study.load_model(), seed=True),
+    lambda: response.rescore(None, response.load_model(), seed=True),
 ])
 def test_bool_seed_refused(call):
     with pytest.raises(ValueError, match="seed"):
@@ -240,4 +240,4 @@ def test_population_recovery_refuses_bool_seed():
 @pytest.mark.parametrize("n_draws", [10 ** 9, True, 2.0])
 def test_agreement_rates_draws_bounded(n_draws):
     with pytest.raises(ValueError, match="n_draws"):
-        study.agreement_rates(study.load_default_study(), study.load_model(), n_draws=n_draws)
+        power.agreement_rates(study.load_default_study(), response.load_model(), n_draws=n_draws)
