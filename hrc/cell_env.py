@@ -24,7 +24,7 @@ first use, so ``import hrc.cell`` (the trial loop's path) stays light.
 from __future__ import annotations
 
 import numpy as np
-from dm_control import composer
+from dm_control import composer, mjcf
 from dm_control.composer.observation import observable
 from dm_env import specs
 
@@ -52,6 +52,14 @@ class Cell(composer.Entity):
     @property
     def mjcf_model(self):
         return self._mjcf_root
+
+
+def _check_physics(physics) -> None:
+    """Composer hands the task hooks an ``mjcf.Physics`` (or a weak proxy of one); anything else
+    (None, a dict) is named here instead of failing inside ``physics.bind``."""
+    if not isinstance(physics, mjcf.Physics):
+        raise ValueError(f"physics = {physics!r:.80} is invalid: must be a dm_control mjcf.Physics "
+                         f"(the environment's physics), not {_checks._what(physics)}")
 
 
 class CellTask(composer.Task):
@@ -106,10 +114,12 @@ class CellTask(composer.Task):
         return self._obs
 
     def action_spec(self, physics):
+        _check_physics(physics)
         return specs.BoundedArray(shape=(7,), dtype=np.float64, minimum=-self._vmax, maximum=self._vmax,
                                   name="\t".join(baxter.joints(self.arm)))
 
     def initialize_episode(self, physics, random_state):
+        _check_physics(physics)
         c = self._cell
         physics.bind(c.arm_joints).qpos = baxter.NEUTRAL
         physics.bind(c.idle_joints).qpos = baxter.NEUTRAL
@@ -117,11 +127,13 @@ class CellTask(composer.Task):
         physics.bind(c.hand).mocap_pos = self.params.cell.human_ws
 
     def before_step(self, physics, action, random_state):
+        _check_physics(physics)
         _, qadr, act, _ = self._ids(physics)
         d = physics.data
         d.ctrl[act] = safe_qdot(action, d.qpos[qadr], self._lower, self._upper, self._vmax, self.control_timestep)
 
     def get_reward(self, physics):
+        _check_physics(physics)
         return 0.0
 
 

@@ -7,6 +7,7 @@ paper and beside the synthetic study.
 """
 from __future__ import annotations
 
+import argparse
 import textwrap
 import warnings
 from pathlib import Path
@@ -25,6 +26,19 @@ RATING_MEASURES = {f"rating_{k}": r.column for k, r in RATINGS.items()}
 _INSTRUMENT_NAMES = {"workload_tlx": "workload", "trust_jian": "trust", "usability_ibm": "usability"}
 
 
+def _check_df(df, name: str = "df") -> None:
+    """A class table given to the analysis: a DataFrame with the row columns of :mod:`hrc.classroom`
+    (what :func:`check_class_table` returns); anything else is named before any statistics."""
+    from .classroom import ROW_COLUMNS
+
+    if not isinstance(df, pd.DataFrame):
+        raise ValueError(f"{name} = {df!r:.80} is invalid: must be a pandas DataFrame of classroom rows "
+                         f"(hrc.classroom.check_class_table), not {_checks._what(df)}")
+    missing = [c for c in ROW_COLUMNS if c not in df.columns]
+    if missing:
+        raise ValueError(f"{name} is invalid: lacks column(s) {', '.join(missing)} (rows written by hrc play have them all)")
+
+
 
 
 def class_measures(df: pd.DataFrame, skipped: dict | None = None) -> dict:
@@ -34,6 +48,9 @@ def class_measures(df: pd.DataFrame, skipped: dict | None = None) -> dict:
     the same rating), which goes into ``skipped`` (name -> reason) when a dict is given."""
     from . import stats
 
+    _check_df(df)
+    if skipped is not None and not isinstance(skipped, dict):
+        raise ValueError(f"skipped = {skipped!r:.80} is invalid: must be a dict (it receives name -> reason) or None")
     present = {_INSTRUMENT_NAMES[c]: c for c in INSTRUMENTS if np.isfinite(df[c].to_numpy(float)).all()}
     out = {}
     for name, col in {**OBJECTIVE, **present, **RATING_MEASURES}.items():
@@ -59,6 +76,7 @@ def beside(df: pd.DataFrame, synthetic: pd.DataFrame | None = None, paper: dict 
     Columns: measure, quantity, paper, synthetic, class."""
     from . import stats, study
 
+    _check_df(df)
     synthetic = study.load_default_study() if synthetic is None else synthetic
     paper = stats.load_paper() if paper is None else paper
     rows = []
@@ -88,6 +106,7 @@ def figures(df: pd.DataFrame, paper: dict | None = None) -> dict:
     from . import stats
     from .figures import study as fstudy
 
+    _check_df(df)
     paper = stats.load_paper() if paper is None else paper
     measures = class_measures(df)
     names = _paper_measures(measures)
@@ -198,10 +217,21 @@ def _report(df, measures, skipped, anova, post, repro, synth, alpha) -> str:
 
 
 # --------------------------------------------------------------------------- command line
+def _alpha(text: str) -> float:
+    """argparse type of ``--alpha``: a number strictly between 0 and 1 (the message names the option)."""
+    try:
+        return _checks.probability(float(text), "--alpha")
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--alpha must be a number strictly between 0 and 1, got {text!r}") from None
+
+
 def add_parser(subparsers):
     """Add ``analyze`` to the ``hrc`` command line (``subparsers`` from ``add_subparsers``)."""
     from .__main__ import HelpFormatter, _example, _out_dir
 
+    if not isinstance(subparsers, argparse._SubParsersAction):
+        raise ValueError(f"subparsers = {subparsers!r:.80} is invalid: must be what ArgumentParser.add_subparsers() "
+                         f"returns, not {_checks._what(subparsers)}")
     help = ("analyse a class's own rows written by hrc play: repeated-measures ANOVA with Mauchly's test, the "
             "Greenhouse-Geisser correction and partial eta squared, Bonferroni post hoc, Fig. 12, the class beside "
             "the paper and the synthetic study")
@@ -213,7 +243,7 @@ def add_parser(subparsers):
                         "conditions, at least 2 players")
     a.add_argument("--out", type=_out_dir, default=Path("out/analyze"), metavar="DIR",
                    help="folder for anova.csv, posthoc.csv, fig12.png, ratings.png, report.md (created)")
-    a.add_argument("--alpha", type=float, default=0.05, metavar="A",
+    a.add_argument("--alpha", type=_alpha, default=0.05, metavar="A",
                    help="significance level of every test: number strictly between 0 and 1, no unit")
     a.set_defaults(func=cmd_analyze)
     return a
@@ -225,6 +255,9 @@ def cmd_analyze(args) -> int:
 
     from . import stats
 
+    if not isinstance(args, argparse.Namespace) or not all(hasattr(args, k) for k in ("files", "out", "alpha")):
+        raise ValueError(f"args = {args!r:.80} is invalid: must be the argparse.Namespace of `hrc analyze` "
+                         "(with files, out and alpha)")
     try:
         res = analyze(read_rows(args.files), args.out, alpha=args.alpha)
     except (ValueError, OSError) as err:

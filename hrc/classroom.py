@@ -71,6 +71,11 @@ class Rating:
     lo: int = 1
     hi: int = 7
 
+    def __post_init__(self):
+        lo = _checks.integer(self.lo, "Rating.lo")
+        hi = _checks.integer(self.hi, "Rating.hi")
+        if hi <= lo:                                        # an answer range of at least two values
+            raise ValueError(f"Rating.hi = {hi} is invalid: must be > Rating.lo = {lo}")
 
 RATINGS = {
     "effort": Rating("effort", "rating_effort",
@@ -103,6 +108,9 @@ class InstrumentScore:
     hi: float
     scoring: str
 
+    def __post_init__(self):
+        lo = _checks.number(self.lo, "InstrumentScore.lo")
+        _checks.number(self.hi, "InstrumentScore.hi", f"must be finite and > InstrumentScore.lo = {lo}", lambda x: x > lo)
 
 def _instruments() -> dict:
     try:
@@ -252,6 +260,9 @@ def make_row(measures: dict, *, player: str, condition: str, order: int, sequenc
 
 def row_filename(row: dict) -> str:
     """``<player>_<condition>.csv``."""
+    if not isinstance(row, dict) or "player" not in row or "condition" not in row:
+        raise ValueError(f"row = {row!r:.80} is invalid: must be a dict with 'player' and 'condition' "
+                         "(a row from hrc.classroom.make_row)")
     return f"{row['player']}_{row['condition']}.csv"
 
 

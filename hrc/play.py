@@ -34,6 +34,7 @@ from pathlib import Path
 import tornado.web
 import tornado.websocket
 
+from . import _checks
 from .conditions import CONDITIONS
 from .play_session import CAMERA, Game, check_sequence, session_dir  # noqa: F401  (hrc.play.Game, ...)
 
@@ -48,6 +49,8 @@ _ASSETS = ("index.html", "play.js", "play.css")
 
 def loopback_host(host: str | None) -> bool:
     """Whether a ``Host`` header (``name`` or ``name:port``, IPv6 in brackets) names this machine's loopback."""
+    if host is not None and not isinstance(host, str):
+        raise ValueError(f"host = {host!r:.80} is invalid: must be a Host header (a str) or None, not {_checks._what(host)}")
     if not host:
         return False
     host = host.strip().lower()
@@ -206,6 +209,13 @@ async def _serve_async(game: Game, port: int, on_ready=None) -> None:
 def serve(game: Game, port: int = 0, on_ready=None) -> None:
     """Serve ``game`` on 127.0.0.1:``port`` (0: a free port) until its row is saved, the loop fails or
     :meth:`Game.close` is called; ``on_ready(game)`` is called once it listens (``game.url``, ``game.address``)."""
+    if not isinstance(game, Game):
+        raise ValueError(f"game = {game!r:.80} is invalid: must be an hrc.play.Game, not {_checks._what(game)}")
+    port = _checks.integer(port, "port", 0)
+    if not (port == 0 or 1024 <= port <= 65535):
+        raise ValueError(f"port = {port} is invalid: must be 0 (a free port) or in 1024 .. 65535")
+    if on_ready is not None and not callable(on_ready):
+        raise ValueError(f"on_ready = {on_ready!r:.80} is invalid: must be callable (called with the game) or None")
     asyncio.run(_serve_async(game, port, on_ready))
 
 
@@ -250,6 +260,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     """Add ``play`` to the subcommands of ``python -m hrc``."""
     from .__main__ import HelpFormatter, _example
 
+    if not isinstance(subparsers, argparse._SubParsersAction):
+        raise ValueError(f"subparsers = {subparsers!r:.80} is invalid: must be what ArgumentParser.add_subparsers() "
+                         f"returns, not {_checks._what(subparsers)}")
     p = subparsers.add_parser(
         "play", help="be the worker: play one condition in the browser (the mouse is your hand) and save your ratings",
         description=textwrap.fill("Be the worker: a local page (127.0.0.1 only) shows the cell in 3D; the mouse over the table is "
@@ -286,10 +299,21 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     return p
 
 
+_ARGS = ("condition", "out", "name", "sequence", "port", "seed", "params", "assembly_time", "time_scale")
+"""The attributes of ``hrc play``'s namespace (its options)."""
+
+
+def _check_namespace(args) -> None:
+    if not isinstance(args, argparse.Namespace) or not all(hasattr(args, k) for k in _ARGS):
+        raise ValueError(f"args = {args!r:.80} is invalid: must be the argparse.Namespace of `hrc play` "
+                         f"(with {', '.join(_ARGS)})")
+
+
 def check_args(args):
     """The checks before any work; returns the parameters."""
     from .params import DEFAULT, Params
 
+    _check_namespace(args)
     params = DEFAULT
     if args.params is not None:
         if not Path(args.params).is_file():
@@ -316,6 +340,7 @@ def check_args(args):
 
 def cmd_play(args, on_ready=None) -> int:
     """``hrc play``: 0 when the row is saved, 2 on bad input (one line on stderr), 130 on Ctrl-C."""
+    _check_namespace(args)
     try:
         params = check_args(args)
         game = Game(args.condition, args.out, args.name, params, time_scale=args.time_scale, seed=args.seed,

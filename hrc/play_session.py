@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import conditions, player
+from . import _checks, conditions, player
 from .conditions import CONDITIONS
 
 __all__ = ["CAMERA", "Game", "moving_links", "check_sequence", "session_dir", "save_session"]
@@ -49,7 +49,10 @@ class _Forward:
 def moving_links(sc) -> list[str]:
     """Links of ``sc`` (a :class:`hrc.scene.CellScene`) whose pose depends on the working arm's joints."""
     from . import baxter
+    from .scene import CellScene
 
+    if not isinstance(sc, CellScene):
+        raise ValueError(f"sc = {sc!r:.80} is invalid: must be an hrc.scene.CellScene, not {_checks._what(sc)}")
     a, b = sc.link_poses(baxter.NEUTRAL), sc.link_poses(baxter.NEUTRAL + 0.3)
     return [n for n in sc.link_names if not np.allclose(a[n], b[n], atol=1e-9)]
 
@@ -129,6 +132,9 @@ class Game:
     # -- the page's requests
     def handle(self, msg: dict) -> dict | None:
         """One message from the page; returns a reply for that page only (or None)."""
+        if not isinstance(msg, dict):
+            raise ValueError(f"msg = {msg!r:.80} is invalid: must be a dict (the page's JSON object), "
+                             f"not {_checks._what(msg)}")
         kind = msg.get("type")
         try:
             if kind == "move":
@@ -165,6 +171,9 @@ class Game:
 
     # -- the loop's frames, on the server thread
     def frame(self, snap: dict) -> None:
+        if not isinstance(snap, dict) or not _SNAP_KEYS <= snap.keys():
+            raise ValueError(f"snap = {snap!r:.80} is invalid: must be a dict from hrc.player.snapshot "
+                             f"(with {', '.join(sorted(_SNAP_KEYS))})")
         sc = self.scene
         poses = sc.link_poses(snap["q"])
         for n in self.moving:
@@ -217,6 +226,7 @@ class Game:
 
     # -- the form
     def submit(self, ratings: dict, instruments: dict) -> dict:
+        _check_answers(ratings, instruments)
         if self.status != "form":
             return {"type": "error", "message": f"nothing to submit now (the trial is {self.status})"}
         paths = save_session(self, ratings, instruments)
@@ -225,6 +235,19 @@ class Game:
         print("saved: " + ", ".join(str(p) for p in paths), flush=True)
         self.finished.set()
         return {"type": "saved", "status": self.status, "files": [str(p) for p in paths]}
+
+
+_SNAP_KEYS = frozenset({"q", "hand", "hand_est", "parts", "expression", "products_done", "c_h", "carrying"})
+"""What :meth:`Game.frame` reads of a snapshot (:func:`hrc.player.snapshot` has them all)."""
+
+
+def _check_answers(ratings, instruments) -> None:
+    if not isinstance(ratings, dict):
+        raise ValueError(f"ratings = {ratings!r:.80} is invalid: must be a dict of the answers by name "
+                         f"(hrc.classroom.RATINGS), not {_checks._what(ratings)}")
+    if instruments is not None and not isinstance(instruments, dict):
+        raise ValueError(f"instruments = {instruments!r:.80} is invalid: must be a dict of scores by column "
+                         f"(hrc.classroom.INSTRUMENTS) or None, not {_checks._what(instruments)}")
 
 
 def _form_spec(classroom) -> dict:
@@ -250,6 +273,12 @@ def _atomic_write(path: Path, data: bytes) -> None:
 def session_dir(out: Path, name: str, condition: str) -> Path:
     """Folder of one played condition's recording, ``OUT/sessions/NAME_C4`` (``log.csv``, ``run.json``):
     beside, not among, the rows (``hrc analyze OUT`` reads every ``OUT/*.csv`` as a row)."""
+    from .classroom import check_name
+
+    if not isinstance(out, (str, os.PathLike)) or (isinstance(out, str) and not out.strip()):
+        raise ValueError(f"out = {out!r:.80} is invalid: must name a folder (a non-empty str or a path)")
+    check_name(name, "name")
+    _checks.choice(condition, "condition", CONDITIONS)
     return Path(out) / "sessions" / f"{name}_{condition}"
 
 
@@ -259,6 +288,11 @@ def save_session(game: Game, ratings: dict, instruments: dict) -> list[Path]:
     raises ValueError before anything is written."""
     from . import classroom
 
+    if not isinstance(game, Game):
+        raise ValueError(f"game = {game!r:.80} is invalid: must be an hrc.play.Game, not {_checks._what(game)}")
+    if game.result is None:
+        raise ValueError("game is invalid: its trial has not ended (no result to save yet)")
+    _check_answers(ratings, instruments)
     res, cond = game.result, game.cond
     ins = {k: v for k, v in (instruments or {}).items() if v is not None and v != ""}   # left empty: not filled
     ident = {"T_min": game.params.mpc.T_min} if cond.uses_trust else {}

@@ -45,6 +45,7 @@ WS_RADIUS = 0.10
 def hand_plane_z(params: Params = DEFAULT) -> float:
     """Height (m, base frame) of the plane the mouse moves the hand on: the worker's spot in the
     shared workspace and the human bin's grasp point (``params.cell.human_ws[2]``), 5 cm above the table."""
+    params = _checks.params(params)
     return float(params.cell.human_ws[2])
 
 
@@ -140,6 +141,8 @@ class PlayerHand:
 
     def step(self, dt: float, ctx) -> np.ndarray:
         """Advance by ``dt`` s: follow the mouse (at most :data:`HAND_SPEED`), act on clicks, assemble."""
+        if not (dt.__class__ is float and 0.0 < dt < math.inf):   # the tick's own float passes at no cost
+            dt = _checks.positive(dt, "dt", "s")
         d = self._target - self._pos
         n = float(np.linalg.norm(d))
         reach = HAND_SPEED * dt
@@ -171,6 +174,11 @@ class PlayerHand:
 
 def snapshot(loop) -> dict:
     """What the page needs of one tick of ``loop`` (an :class:`hrc.trial.TrialLoop`): plain numbers."""
+    from .trial import TrialLoop
+
+    if not isinstance(loop, TrialLoop) or not hasattr(loop, "robot_part_names"):
+        raise ValueError(f"loop = {loop!r:.80} is invalid: must be the hrc.trial.TrialLoop a PacedTrial runs "
+                         f"(it sets loop.robot_part_names), not {_checks._what(loop)}")
     hand, robot, ts = loop.hand, loop.robot, loop.tstate
     cur, nxt = screen.robot_parts(robot.parts_delivered, robot.phase, loop.params)
     parts = {name: loop.cell.part_pos(name).tolist() for name in loop.robot_part_names}
@@ -193,7 +201,11 @@ def snapshot(loop) -> dict:
 
 def slack_summary(slack_s) -> dict:
     """Median and 1st percentile of the per-tick slack (ms), and the share of ticks that missed their deadline."""
-    s = np.asarray(slack_s, dtype=float)
+    s = np.asarray(slack_s)
+    if s.size and (s.dtype.kind not in "iuf" or s.ndim != 1 or not np.isfinite(s).all()):
+        raise ValueError(f"slack_s = {slack_s!r:.80} is invalid: must be a 1-D sequence of finite numbers "
+                         "(the per-tick slack, s)")
+    s = s.astype(float)
     if s.size == 0:
         return {"ticks": 0, "slack_median_ms": math.nan, "slack_p01_ms": math.nan, "late_fraction": math.nan}
     return {"ticks": int(s.size), "slack_median_ms": float(np.median(s) * 1e3),
@@ -265,5 +277,6 @@ class PacedTrial(threading.Thread):
 
 def robot_part_names(params: Params) -> list[str]:
     """Names of the parts the robot delivers, in delivery order (``hrc.trial._Robot.part_name``)."""
+    params = _checks.params(params)
     kinds = ("i_drive", "switch_row")
     return [f"{kinds[k % 2]}_{k // 2}" for k in range(params.task.N_p * params.task.r)]

@@ -425,6 +425,7 @@ def synthetic_log(duration: float = 12.0, rate: float = 20.0, params: Params = D
     import pandas as pd
 
     _checks.number(duration, "duration", "must be > 0 and <= 3600 (s)", lambda x: 0 < x <= 3600)
+    params = _checks.params(params)
     _checks.number(rate, "rate", f"must be > 0 and <= {MAX_FPS} (rows per second)", lambda x: 0 < x <= MAX_FPS)
     seed = _checks.seed(seed)
     rng = np.random.default_rng(seed)
