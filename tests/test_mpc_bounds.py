@@ -1,0 +1,92 @@
+"""The loop-count bounds and checks of issue 19 in the MPC modules, the benchmarks and the power curve:
+each refused at the boundary (before any loop, trial or solve), each valid value still accepted."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hrc import bench, bench_direct, mpc_model, mpc_reference, nmpc, power
+from hrc.params import DEFAULT
+
+
+def test_human_progress_toy_by_hand_and_its_bound():
+    # rate 0.25: two steps of 0.25 reach half a product, then a pause of one step, then moving again
+    np.testing.assert_array_equal(nmpc.human_progress_toy(3, rate=0.25, pause=1), [0.0, 0.25, 0.5, 0.5])
+    with pytest.raises(ValueError, match=r"n_steps = 1000001 is invalid: must be <= MAX_TOY_STEPS = 1000000"):
+        nmpc.human_progress_toy(nmpc.MAX_TOY_STEPS + 1)
+    with pytest.raises(ValueError, match=r"pause = 0 is invalid"):      # pause 0 would never resume
+        nmpc.human_progress_toy(5, pause=0)
+    with pytest.raises(ValueError, match=r"n_steps"):
+        nmpc.closed_loop_toy(n_steps=10, S_H=[0.0, 0.1])                 # fewer values than steps
+
+
+def test_sample_trust_states_bound_and_count():
+    assert len(mpc_reference.sample_trust_states(3, np.random.default_rng(0))) == 3
+    with pytest.raises(ValueError, match=r"n = 100001 is invalid: must be <= MAX_STATES = 100000"):
+        mpc_reference.sample_trust_states(mpc_reference.MAX_STATES + 1, np.random.default_rng(0))
+    with pytest.raises(ValueError, match=r"rng = 0 is invalid"):
+        mpc_reference.sample_trust_states(1, 0)
+
+
+def test_nonlinear_trust_solve_names_the_missing_keys():
+    st = mpc_reference.sample_trust_states(1, np.random.default_rng(1))[0]
+    del st["vh"], st["g"]
+    with pytest.raises(ValueError, match=r"state = .* is invalid: .*\(missing: vh, g\)"):
+        mpc_reference.nonlinear_trust_solve(st)
+
+
+def test_trust_mpc_refuses_coefficients_outside_the_model():
+    mpc, N = nmpc.TrustMPC(DEFAULT), DEFAULT.mpc.N
+    st = dict(S_R0=0.0, S_H0=0.0, S_H=np.zeros(N), vh=np.zeros(N), T0=0.8, P_R0=1.0, P_H0=1.0, g=np.zeros(N))
+    with pytest.raises(ValueError, match=r"a \+ b \+ c = 1\.2 must be <= 1"):
+        mpc.solve(**st, a=0.8, b=0.2, c=0.2)
+    with pytest.raises(ValueError, match=r"a = 1\.0 is invalid"):            # a = 1: trust never forgets
+        mpc.solve(**st, a=1.0, b=0.0, c=0.0)
+    assert not mpc.solve(**st, a=0.8, b=0.1, c=0.1).fallback
+
+
+def test_trust_rollout_checks_its_inputs_and_still_follows_eq20():
+    N, g = 3, np.zeros(3)
+    # g = 0 everywhere: S_R stays, P_R is held at P_R0 = 1; v_ref not needed for T with b = c = 0
+    roll = mpc_model.trust_rollout(np.ones(N), 0.0, 0.0, np.zeros(N), np.zeros(N), 0.5, 1.0, 1.0, 0.5, 0.0, 0.0, g)
+    np.testing.assert_allclose(roll["T"], [0.5, 0.25, 0.125, 0.0625])      # T(k) = 0.5 T(k-1)
+    np.testing.assert_array_equal(roll["P_R"], [1.0, 1.0, 1.0, 1.0])
+    with pytest.raises(ValueError, match=r"S_H has shape \(2,\)"):
+        mpc_model.trust_rollout(np.ones(N), 0.0, 0.0, np.zeros(2), np.zeros(N), 0.5, 1.0, 1.0, 0.5, 0.0, 0.0, g)
+    with pytest.raises(ValueError, match=r"a = nan is invalid"):
+        mpc_model.trust_rollout(np.ones(N), 0.0, 0.0, np.zeros(N), np.zeros(N), 0.5, 1.0, 1.0, np.nan, 0.0, 0.0, g)
+    with pytest.raises(ValueError, match=r"slack = -1\.0 is invalid"):
+        mpc_model.trust_cost(np.ones(N), roll, slack=-1.0)
+
+
+def test_held_P_R_by_hand():
+    np.testing.assert_array_equal(mpc_model.held_P_R([0.0, 0.3, 0.0]), [True, False, True])
+    with pytest.raises(ValueError, match=r"g = .* is invalid: must be >= 0"):
+        mpc_model.held_P_R([0.1, -0.1])
+
+
+def test_power_n_rep_bound():
+    assert len(power.power_seeds([8], 3)[8]) == 3
+    assert power.n_trials([8, 12], 2) == 4 * 20 * 2
+    with pytest.raises(ValueError, match=r"n_rep = 100001 is invalid: must be <= MAX_REPLICATES = 100000"):
+        power.power_seeds([8], power.MAX_REPLICATES + 1)
+    with pytest.raises(ValueError, match=r"n_rep = 1000000000 is invalid"):
+        power.power_curve(None, ns=[8], n_rep=10**9, resimulate=True)
+
+
+@pytest.mark.parametrize("call, pattern", [
+    (lambda: bench.phri_inputs(0), r"N = 0 is invalid: must be an integer >= 1"),
+    (lambda: bench.trust_inputs(15, n=0), r"n = 0 is invalid"),
+    (lambda: bench.mpc_timings(horizons=(15,), repeat=0), r"repeat = 0 is invalid"),
+    (lambda: bench.mpc_timings(horizons=()), r"horizons = \[\] is invalid"),
+    (lambda: bench.quick_tables(n_states=0), r"n_states = 0 is invalid"),
+    (lambda: bench.clik_timings(n_steps=bench.MAX_STEPS + 1), r"n_steps = 1000001 is invalid: must be <= 1000000"),
+    (lambda: bench_direct.update_cost(15, repeat=0), r"repeat = 0 is invalid"),
+    (lambda: bench_direct.direct_split("eq23", N=21), r"N must be <= N_rec = 20"),
+])
+def test_bench_checks_come_before_the_recorded_trial(call, pattern):
+    """Each of these would record a 15-30 s trial before failing, were it checked after."""
+    bench.record_mpc_inputs.cache_clear()
+    with pytest.raises(ValueError, match=pattern):
+        call()
+    assert bench.record_mpc_inputs.cache_info().currsize == 0       # no trial was recorded
