@@ -17,7 +17,7 @@
   ``on_frame`` about every ``frame_dt`` wall seconds; drawing happens elsewhere.
 
 A real hand cannot jump: the hand follows the mouse at most :data:`HAND_SPEED` m/s, below the
-3 m/s that the motion capture's outlier rule (``hrc.trial._HandTracker``) allows a hand.
+3 m/s that the motion capture's outlier rule (``hrc.tracking.HandTracker``) allows a hand.
 """
 from __future__ import annotations
 
@@ -276,7 +276,7 @@ class PacedTrial(threading.Thread):
 
 
 def robot_part_names(params: Params) -> list[str]:
-    """Names of the parts the robot delivers, in delivery order (``hrc.trial._Robot.part_name``)."""
+    """Names of the parts the robot delivers, in delivery order (``hrc.sequencer.Sequencer.part_name``)."""
     params = _checks.params(params)
     kinds = ("i_drive", "switch_row")
     return [f"{kinds[k % 2]}_{k // 2}" for k in range(params.task.N_p * params.task.r)]
