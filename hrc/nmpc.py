@@ -371,8 +371,11 @@ class TrustMPC(_FallbackAPI):
             return failed
         sigma = float(sigma)
         sigma = sigma if sigma > 1e-7 else 0.0
-        roll = trust_rollout(plan, x["S_R0"], x["S_H0"], x["S_H"], x["vh"], x["T0"], x["P_R0"], x["P_H0"],
-                             x["a"], x["b"], x["c"], x["g"], params=self.params, v_ref=self.v_ref)
+        try:      # the predictions; a trust the simulator drove out of [0, 1] (P_H < 0 is allowed) falls back too
+            roll = trust_rollout(plan, x["S_R0"], x["S_H0"], x["S_H"], x["vh"], x["T0"], x["P_R0"], x["P_H0"],
+                                 x["a"], x["b"], x["c"], x["g"], params=self.params, v_ref=self.v_ref)
+        except ValueError as exc:
+            return self._fb._fallback(f"error: {exc}", t0)
         return MPCResult(float(plan[0]), plan.copy(), status, time.perf_counter() - t0, False, sigma, roll)
 
 

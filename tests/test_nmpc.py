@@ -397,3 +397,20 @@ def test_mpc_modules_stay_small_and_nmpc_keeps_every_public_name():
     assert nmpc.MPCResult is mpc_fallback.MPCResult
     assert nmpc.compare_with_nonlinear is mpc_reference.compare_with_nonlinear
     assert set(nmpc.__all__) <= set(dir(nmpc))
+
+
+@pytest.mark.parametrize("backend", ["cvxpy", "direct"])
+def test_trust_out_of_its_range_falls_back_and_never_raises(backend):
+    """Eq. (21) lets P_H go below 0, so the simulator's T can leave [0, 1]: the trust MPC then
+    reports a fallback (logged, the previous plan shifted), as for any solver fault, not a crash
+    in the middle of a trial."""
+    from hrc import mpc_reference
+
+    m = nmpc.TrustMPC(DEFAULT, backend=backend)
+    state = dict(mpc_reference.sample_trust_states(1, np.random.default_rng(0))[0])
+    first = m.solve(**state)
+    assert not first.fallback
+    state["T0"] = -0.05
+    res = m.solve(**state)
+    assert res.fallback and "T0" in res.status
+    assert res.v == pytest.approx(first.plan[1], abs=1e-12)      # the previous plan, shifted by one tick
