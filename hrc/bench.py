@@ -295,7 +295,7 @@ _GROUPS = (  # (group, substrings of the code's file name), first match wins
     ("human", ("hrc/human.py", "hrc/progress.py")),
     ("trust, emotion", ("hrc/trust.py", "hrc/emotion.py", "hrc/path_selection.py")),
     ("logging (tidy log, events)", ("pandas",)),
-    ("trial loop", ("hrc/trial.py",)),
+    ("trial loop", ("hrc/trial.py", "hrc/sequencer.py", "hrc/speed.py", "hrc/tracking.py", "hrc/events.py")),
 )
 
 
