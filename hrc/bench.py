@@ -290,7 +290,7 @@ def clik_timings(n_steps: int = 300, backends=("numpy", "placo")) -> pd.DataFram
 _GROUPS = (  # (group, substrings of the code's file name), first match wins
     ("MPC", ("hrc/nmpc.py", "hrc/mpc_", "cvxpy", "clarabel", "osqp", "scipy/sparse")),
     ("CLIK", ("hrc/kinematics.py", "placo", "pinocchio", "hrc/paths.py")),
-    ("physics", ("hrc/cell.py", "dm_control", "mujoco")),
+    ("physics", ("hrc/cell.py", "hrc/cell_model.py", "dm_control", "mujoco")),
     ("RLS", ("hrc/rls.py", "filterpy")),
     ("human", ("hrc/human.py", "hrc/progress.py")),
     ("trust, emotion", ("hrc/trust.py", "hrc/emotion.py", "hrc/path_selection.py")),
