@@ -10,6 +10,8 @@ import logging
 
 import pandas as pd
 
+from . import _checks
+
 log = logging.getLogger("hrc.trial")   # the events are the trial's: logged under its name
 
 __all__ = ["Events"]
@@ -22,6 +24,12 @@ class Events:
         self.rows: list[tuple] = []
 
     def add(self, t: float, kind: str, detail: str = "") -> None:
+        """Append the event ``kind`` (a word such as ``"pick"``) at time ``t`` (s, finite) with its ``detail``."""
+        _checks.number(t, "t", "must be a finite time in s")       # fast path for a float
+        if not isinstance(kind, str) or not kind:
+            raise ValueError(f"kind = {kind!r} is invalid: must be a non-empty string (e.g. 'pick')")
+        if not isinstance(detail, str):
+            raise ValueError(f"detail = {detail!r:.80} is invalid: must be a string")
         self.rows.append((round(t, 4), kind, detail))
         log.debug("t=%.2f %s %s", t, kind, detail)
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import baxter, path_selection, paths, progress
+from . import _checks, baxter, path_selection, paths, progress
 from .events import Events
 from .params import Params
 
@@ -28,6 +28,10 @@ def initial_q(params: Params):
     if err > 1e-4:
         raise RuntimeError(f"the start of the forward path is not reachable (IK error {err:.2e})")
     return q
+
+
+def _check_T_avg(T_avg) -> None:
+    _checks.number(T_avg, "T_avg", "must be a finite number (an average of trust values)")   # fast path: a float
 
 
 class Sequencer:
@@ -62,7 +66,9 @@ class Sequencer:
         return "fwd_efficient" if forward else "bwd_efficient"
 
     def start_path(self, T_avg: float, q) -> None:
-        """Choose the next path (even c_r: at the shared workspace, next stop the robot bin) and start CLIK on it."""
+        """Choose the next path (even c_r: at the shared workspace, next stop the robot bin) with the
+        trust average ``T_avg`` and start CLIK on it from the joint angles ``q`` (checked by CLIK)."""
+        _check_T_avg(T_avg)
         self.key = self._path_key(self.c_r, T_avg)
         self.path = self.library[self.key]
         self.clik.start(self.path, q)
@@ -83,8 +89,17 @@ class Sequencer:
 
     def gains(self, N: int, T_avg: float) -> np.ndarray:
         """Gains of eq. (13) over the MPC horizon (``nmpc.gain_vector``): zero while pausing; the
-        pause and the next path are the ones Algorithm 2 would take with the trust of now."""
-        from . import nmpc
+        pause and the next path are the ones Algorithm 2 would take with the trust of now.
+
+        ``N`` is the horizon, an integer in [1, ``hrc.rls.MAX_HORIZON``] (the longest hand forecast)."""
+        from . import nmpc, rls
+
+        if N.__class__ is not int or not 1 <= N <= rls.MAX_HORIZON:   # fast path: an int in range
+            N = _checks.integer(N, "N", 1)
+            if N > rls.MAX_HORIZON:
+                raise ValueError(f"N = {N!r} is invalid: the horizon must be <= MAX_HORIZON = {rls.MAX_HORIZON} "
+                                 "(hrc.rls.MAX_HORIZON)")
+        _check_T_avg(T_avg)
 
         if self.phase == "done":
             return np.zeros(N)
@@ -106,7 +121,10 @@ class Sequencer:
         return f"{robot_parts[k % len(robot_parts)]}_{k // len(robot_parts)}"
 
     def tick(self, q, v: float, stop: bool, T_avg: float, t: float):
-        """One 100 Hz tick (lines 7-16 of Algorithm 2): returns the joint velocity command."""
+        """One 100 Hz tick (lines 7-16 of Algorithm 2) at ``t`` s, from the joint angles ``q``, at the
+        path velocity ``v`` (finite; normalised), or stopped (``stop``): the joint velocity command."""
+        _checks.number(v, "v", "must be a finite normalised path velocity")   # fast path: a float
+        _checks.number(t, "t", "must be a finite time in s")
         dt = self.params.control.Ts_clik
         if self.phase == "done":
             return np.zeros(7)

@@ -33,7 +33,27 @@ def make_mpc(condition: Condition, params: Params):
     two arguments and returns an object with that class's ``solve`` and ``fail_next``."""
     from . import nmpc
 
-    return nmpc.TrustMPC(params) if conditions.get(condition).uses_trust else nmpc.PHRIMPC(params)
+    cond = conditions.get(condition)     # a Condition or its name; anything else names `condition`
+    params = _checks.params(params)
+    return nmpc.TrustMPC(params) if cond.uses_trust else nmpc.PHRIMPC(params)
+
+
+def _check_loop(loop, name: str = "loop") -> None:
+    """``loop`` must be the :class:`hrc.trial.TrialLoop` whose speed is decided."""
+    from .trial import TrialLoop
+
+    if not isinstance(loop, TrialLoop):
+        raise ValueError(f"{name} = {loop!r:.80} is invalid: must be the hrc.trial.TrialLoop whose speed is decided, "
+                         f"not {_checks._what(loop)}")
+
+
+def _check_rng(rng) -> None:
+    if not isinstance(rng, np.random.Generator):
+        raise ValueError(f"rng = {rng!r:.80} is invalid: must be a numpy Generator (np.random.default_rng(seed))")
+
+
+def _check_line(line) -> None:
+    _checks.vector(line, 3, "line", "a 3-D direction (the reference line's unit vector)")  # fast path: float64
 
 
 class WheelSpeed:
@@ -47,6 +67,7 @@ class WheelSpeed:
     def __init__(self, loop: TrialLoop, rng: np.random.Generator, mpc_factory=None):
         from . import human
 
+        _check_loop(loop)
         self.wheel = human.SpeedWheel(loop.participant, rng, loop.params)
         self.hand_pays = isinstance(loop.hand, human.WheelHand)  # a wheel turn costs the worker task time
         self.player = getattr(loop.hand, "wheel_speed", None)   # a real hand on the wheel (hrc.play)
@@ -65,6 +86,9 @@ class WheelSpeed:
         return self.wheel.update(0.0, 0.0, 0.0, 0.0)
 
     def decide(self, L: TrialLoop, line: np.ndarray) -> float:
+        """v at the loop ``L``'s time: the wheel's (``line``, the reference line's direction, unused)."""
+        _check_loop(L, "L")
+        _check_line(line)
         if self.player is not None:
             return self._played(L.t, L.v)
         n_changes = len(self.wheel.changes)
@@ -84,6 +108,11 @@ class MPCSpeed:
     wheel = None
 
     def __init__(self, loop: TrialLoop, rng: np.random.Generator, mpc_factory=None):
+        _check_loop(loop)
+        _check_rng(rng)
+        if mpc_factory is not None and not callable(mpc_factory):
+            raise ValueError(f"mpc_factory = {mpc_factory!r:.80} is invalid: must be callable as "
+                             "mpc_factory(condition, params) (or None: make_mpc)")
         self.ctrl = (mpc_factory or make_mpc)(loop.cond, loop.params)
         self.solve_times: list[float] = []
         self.fallbacks = self.slack_ticks = 0
@@ -92,6 +121,9 @@ class MPCSpeed:
         return 0.0
 
     def decide(self, L: TrialLoop, line: np.ndarray) -> float:
+        """v from the MPC at the loop ``L``'s tick; ``line`` is the reference line's unit vector î_h."""
+        _check_loop(L, "L")
+        _check_line(line)
         N, h = L.params.mpc.N, L.params.task.h
         if L.tracker.last is None:  # no valid frame yet: hold S_H, no hand motion predicted
             fc = np.tile(L.p0, (N, 1))

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from . import _checks
 from .events import Events
 from .params import Params
 
@@ -23,10 +24,22 @@ TRACKING_LOST_FRAMES = 3
 class HandTracker:
     """Motion capture + hand-velocity filter + RLS, with the fault injection and the 'tracking lost' rule.
 
-    ``faults`` is the trial's :class:`hrc.trial.Faults` (dropout, blackout, outliers, NaN frames)."""
+    ``faults`` is the trial's :class:`hrc.trial.Faults` (dropout, blackout, outliers, NaN frames;
+    None: no faults); ``events`` the trial's :class:`hrc.events.Events`."""
 
     def __init__(self, params: Params, rng: np.random.Generator, faults, events: Events):
         from . import human, rls
+        from .trial import Faults
+
+        params = _checks.params(params)
+        if not isinstance(rng, np.random.Generator):
+            raise ValueError(f"rng = {rng!r:.80} is invalid: must be a numpy Generator (np.random.default_rng(seed))")
+        if faults is None:
+            faults = Faults()
+        elif not isinstance(faults, Faults):
+            raise ValueError(f"faults = {faults!r:.80} is invalid: must be an hrc.trial.Faults (or None)")
+        if not isinstance(events, Events):
+            raise ValueError(f"events = {events!r:.80} is invalid: must be an hrc.events.Events")
 
         self.mocap = human.Mocap(params.mocap, rng)
         self.dt = params.control.Ts_clik  # one motion-capture frame per control tick
@@ -66,8 +79,14 @@ class HandTracker:
         return True
 
     def tick(self, t: float, p_true: np.ndarray):
-        """One frame of the true hand position ``p_true``: the estimate after it (None if lost)."""
-        p = self._corrupt(t, self.mocap.measure(p_true))
+        """One frame (at ``t`` s) of the true hand position ``p_true`` (a 3-D point, m): the estimate
+        after it (None if lost)."""
+        _checks.number(t, "t", "must be a finite time in s")       # fast path: a float
+        try:
+            frame = self.mocap.measure(p_true)  # hrc.human.Mocap checks the point (a finite 3-vector)
+        except ValueError as e:
+            raise ValueError(f"p_true = {p_true!r:.80} is invalid: must be a 3-D point (m) ({e})") from None
+        p = self._corrupt(t, frame)
         if self._plausible(t, p):
             self.last, self.age = np.asarray(p, float), 0
             self.rls.update(self.last)
@@ -93,7 +112,9 @@ class HandTracker:
         return self.rls.position
 
     def velocity_along(self, line: np.ndarray) -> float:
-        """v_h(k) of eq. (21): the measured (filtered) hand velocity along î_h; 0 while the hand is unknown."""
+        """v_h(k) of eq. (21): the measured (filtered) hand velocity along î_h (``line``, a 3-D unit
+        vector); 0 while the hand is unknown."""
+        line = _checks.vector(line, 3, "line", "a 3-D direction")  # fast path: a float64 vector
         if self.estimate() is None:
             return 0.0
         return float(line @ self.rls.measured_velocity)

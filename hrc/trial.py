@@ -85,16 +85,43 @@ class TrialResult:
     seed: int
     participant: object = field(repr=False, default=None)
 
+    def __post_init__(self) -> None:
+        for name, want in (("log", "the per-tick log (a pandas DataFrame, LOG_COLUMNS)"),
+                           ("events", "the event log (a pandas DataFrame: t, kind, detail)")):
+            value = getattr(self, name)
+            if not isinstance(value, pd.DataFrame):
+                raise ValueError(f"TrialResult: {name} = {value!r:.80} is invalid: must be {want}, "
+                                 f"not {_checks._what(value)}")
+        if not isinstance(self.measures, dict):
+            raise ValueError(f"TrialResult: measures = {self.measures!r:.80} is invalid: must be a dict")
+        if not isinstance(self.condition, str):
+            raise ValueError(f"TrialResult: condition = {self.condition!r:.80} is invalid: must be a condition name "
+                             "(a str such as 'C1')")
+        _checks.seed(self.seed, "TrialResult: seed")
+
 
 # --------------------------------------------------------------------------- the log, declared once
-class Column(NamedTuple):
-    """One column of the trial log: its name, unit ("1": dimensionless, "-": a label), meaning,
-    and how the loop fills it at the end of a tick (``get(loop)``)."""
-
+class _ColumnFields(NamedTuple):
     name: str
     unit: str
     description: str
     get: Callable
+
+
+class Column(_ColumnFields):
+    """One column of the trial log: its name, unit ("1": dimensionless, "-": a label), meaning,
+    and how the loop fills it at the end of a tick (``get(loop)``): three non-empty strings and a
+    callable."""
+
+    __slots__ = ()
+
+    def __new__(cls, name: str, unit: str, description: str, get: Callable):
+        for arg, value in (("name", name), ("unit", unit), ("description", description)):
+            if not isinstance(value, str) or not value:
+                raise ValueError(f"Column: {arg} = {value!r:.80} is invalid: must be a non-empty string")
+        if not callable(get):
+            raise ValueError(f"Column {name!r}: get = {get!r:.80} is invalid: must be callable as get(loop)")
+        return super().__new__(cls, name, unit, description, get)
 
 
 def _xyz(prefix: str, what: str, vec: Callable) -> tuple[Column, ...]:
@@ -159,6 +186,12 @@ class TrialLoop:
         from . import cell as cellmod
         from . import human
 
+        if not isinstance(cond, Condition):
+            raise ValueError(f"cond = {cond!r:.80} is invalid: must be an hrc.conditions.Condition, not "
+                             f"{_checks._what(cond)} (hrc.conditions.get(name) gives one; run_trial takes names)")
+        params = _checks.params(params)
+        _checks.seed(seed, "seed")
+        _check_parts(participant, human_model, faults, mpc_factory)
         self.participant, self.cond, self.params, self.seed = participant, cond, params, int(seed)
         self.faults = faults = faults or Faults()
         c = params.control
@@ -235,7 +268,8 @@ class TrialLoop:
         return self.human_done_t is not None and self.robot_done_t is not None
 
     def tick(self, k: int) -> bool:
-        """Tick ``k`` (t = k Ts_clik); returns whether the trial is over (robot and worker done)."""
+        """Tick ``k`` (an integer >= 0, t = k Ts_clik); returns whether the trial is over (robot and worker done)."""
+        _checks.integer(k, "k", 0)                  # fast path: an int >= 0
         self.t = k * self.params.control.Ts_clik
         self.sense()
         if k % self.per_mpc == 0:
@@ -245,7 +279,9 @@ class TrialLoop:
         return self.finished
 
     def run(self, max_time: float) -> TrialResult:
-        """Tick until both are done or ``max_time`` s have passed; the log, measures and events."""
+        """Tick until both are done or ``max_time`` s (at least one tick, Ts_clik) have passed; the
+        log, measures and events."""
+        _check_max_time(max_time, self.params)
         wall0 = time.perf_counter()
         for k in range(int(round(max_time / self.params.control.Ts_clik))):
             if self.tick(k):
@@ -254,7 +290,10 @@ class TrialLoop:
 
     def result(self, max_time: float, wall_time: float) -> TrialResult:
         """The :class:`TrialResult` of the ticks run so far (a ``timeout`` event unless finished);
-        :meth:`run` calls it, and so does a caller that paces the ticks itself (:mod:`hrc.play`)."""
+        :meth:`run` calls it, and so does a caller that paces the ticks itself (:mod:`hrc.play`).
+        ``max_time`` (s, > 0) is the limit the ticks ran under; ``wall_time`` (s, >= 0) what they took."""
+        _checks.positive(max_time, "max_time", "s")
+        _checks.nonnegative(wall_time, "wall_time", "s")
         if not self.finished:
             self.events.add(self.t, "timeout", f"trial stopped at max_time = {max_time} s")
         frame = pd.DataFrame(self.rows, columns=list(COLUMN_NAMES))
@@ -295,15 +334,15 @@ def _measures(rows: pd.DataFrame, ev: pd.DataFrame, params: Params, condition: s
     }
 
 
-def _check_args(participant, condition, seed, params, max_time, human_model, faults) -> Condition:
-    from . import human
-
-    cond = conditions.get(condition)
-    if not isinstance(params, Params):
-        raise ValueError(f"params = {params!r} is invalid: must be an hrc.params.Params")
-    _checks.seed(seed, "seed")     # an integer >= 0, not a bool
+def _check_max_time(max_time, params: Params) -> None:
     baxter.check_number(max_time, "max_time", f"must be a finite number >= Ts_clik = {params.control.Ts_clik} s "
                         "(one control tick)", lambda x: x >= params.control.Ts_clik)
+
+
+def _check_parts(participant, human_model, faults, mpc_factory) -> None:
+    """The trial's participant or hand model, its faults and its MPC factory (run_trial's and TrialLoop's)."""
+    from . import human
+
     if human_model is None and not isinstance(participant, human.Participant):
         raise ValueError(f"participant = {participant!r} is invalid: must be an hrc.human.Participant "
                          "(or pass human_model)")
@@ -312,6 +351,18 @@ def _check_args(participant, condition, seed, params, max_time, human_model, fau
                          "(step(dt, ctx), line, c_h, phase, done, products_done)")
     if faults is not None and not isinstance(faults, Faults):
         raise ValueError(f"faults = {faults!r} is invalid: must be an hrc.trial.Faults (or None)")
+    if mpc_factory is not None and not callable(mpc_factory):
+        raise ValueError(f"mpc_factory = {mpc_factory!r:.80} is invalid: must be callable as "
+                         "mpc_factory(condition, params) (or None: make_mpc)")
+
+
+def _check_args(participant, condition, seed, params, max_time, human_model, faults, mpc_factory) -> Condition:
+    cond = conditions.get(condition)
+    if not isinstance(params, Params):
+        raise ValueError(f"params = {params!r} is invalid: must be an hrc.params.Params")
+    _checks.seed(seed, "seed")     # an integer >= 0, not a bool
+    _check_max_time(max_time, params)
+    _check_parts(participant, human_model, faults, mpc_factory)
     return cond
 
 
@@ -333,7 +384,7 @@ def run_trial(participant, condition: str, seed: int, params: Params = DEFAULT, 
     C2-C4 (default :func:`make_mpc`): a hook for measuring or instrumenting the controller
     (``hrc.bench.recording_mpc_factory``) without touching :mod:`hrc.nmpc`.
     """
-    cond = _check_args(participant, condition, seed, params, max_time, human_model, faults)
+    cond = _check_args(participant, condition, seed, params, max_time, human_model, faults, mpc_factory)
     if trust_coeffs is not None:
         trust.check_coeffs(trust_coeffs, "trust_coeffs")    # three numbers (a, b, c) in TrustState's domain
     loop = TrialLoop(participant, cond, seed, params, trust_coeffs=trust_coeffs, faults=faults,

@@ -671,15 +671,15 @@ case("bench.quick_tables", "a horizon above N_rec", lambda: BE.quick_tables(hori
 
 TR = M("trial")
 case("trial.Faults", "dropout = 1.5", lambda: TR.Faults(dropout=1.5), r"dropout")
-case("trial.TrialResult", "log a list", lambda: TR.TrialResult([1], {}, None, "C1", 0, None), r"log|TrialResult", pending="hrc/trial.py")
-case("trial.Column", "unit not a string", lambda: TR.Column("t", 3, "time", None), r"unit|Column", pending="hrc/trial.py")
-case("trial.TrialLoop", "cond a string", lambda: TR.TrialLoop(person(), "C2", 0, DEFAULT), r"cond", pending="hrc/trial.py")
-case("trial.TrialLoop.tick", "k < 0", lambda: _loop().tick(-1), r"\bk\b", pending="hrc/trial.py")
-case("trial.TrialLoop.run", "max_time = 0", lambda: _loop().run(0.0), r"max_time", pending="hrc/trial.py")
+case("trial.TrialResult", "log a list", lambda: TR.TrialResult([1], {}, None, "C1", 0, None), r"log|TrialResult")
+case("trial.Column", "unit not a string", lambda: TR.Column("t", 3, "time", None), r"unit|Column")
+case("trial.TrialLoop", "cond a string", lambda: TR.TrialLoop(person(), "C2", 0, DEFAULT), r"cond")
+case("trial.TrialLoop.tick", "k < 0", lambda: _loop().tick(-1), r"\bk\b")
+case("trial.TrialLoop.run", "max_time = 0", lambda: _loop().run(0.0), r"max_time")
 case("trial.run_trial", "products_before < 0", lambda: TR.run_trial(person(), "C2", 0, products_before=-1),
      r"products_before")
 case("trial.run_trial", "mpc_factory not callable", lambda: TR.run_trial(person(), "C2", 0, mpc_factory=3),
-     r"mpc_factory", pending="hrc/trial.py")
+     r"mpc_factory")
 
 
 def _loop():
@@ -856,7 +856,7 @@ case("resume.describe", "fn not callable", lambda: RS.describe(3), r"\bfn\b")
 case("resume.params_hash", "params a dict", lambda: RS.params_hash({}), r"params")
 case("resume.trial_key", "condition C9", lambda: RS.trial_key(0, "C9"), r"condition")
 case("resume.write_atomic", "text a number", lambda: RS.write_atomic(scratch("hrc-never.txt"), 3), r"text")
-case("trial.TrialLoop.result", "max_time NaN", lambda: _loop().result(NAN, 0.0), r"max_time", pending="hrc/trial.py")
+case("trial.TrialLoop.result", "max_time NaN", lambda: _loop().result(NAN, 0.0), r"max_time")
 case("trust.load_v_ref", "no such file", lambda: M("trust").load_v_ref("/nonexistent/v.json"), r"v\.json|path")
 case("viewer.hex_color", "rgb of two", lambda: M("viewer").hex_color((0.1, 0.2)), r"rgb")
 case("viewer.start_server", "zmq_port a string", lambda: M("viewer").start_server("6000"), r"zmq_port")
@@ -918,34 +918,34 @@ case("figures.study.condition_panels", "df None", lambda: FG["study"].condition_
 # ---- the trial's blocks (split from hrc/trial.py in da0f0c5)
 EV, SQ, SP, TK = M("events"), M("sequencer"), M("speed"), M("tracking")
 case("events.Events.add", "t NaN",
-     lambda: EV.Events().add(NAN, "stop"), r"\bt\b", pending="hrc/events.py")
+     lambda: EV.Events().add(NAN, "stop"), r"\bt\b")
 case("sequencer.initial_q", "params a dict", lambda: SQ.initial_q({}), r"params")
 case("sequencer.Sequencer", "params a dict", lambda: SQ.Sequencer(None, {}, False, EV.Events()), r"params|cell")
 case("sequencer.Sequencer.start_path", "T_avg a string",
-     lambda: _sequencer().start_path("0.7", np.zeros(7)), r"T_avg", pending="hrc/sequencer.py")
+     lambda: _sequencer().start_path("0.7", np.zeros(7)), r"T_avg")
 case("sequencer.Sequencer.gains", "N = 0",
-     lambda: _sequencer().gains(0, 0.7), r"\bN\b", pending="hrc/sequencer.py")
+     lambda: _sequencer().gains(0, 0.7), r"\bN\b")
 case("sequencer.Sequencer.tick", "v NaN",
-     lambda: _sequencer().tick(np.zeros(7), NAN, False, 0.7, 0.0), r"\bv\b", pending="hrc/sequencer.py")
-case("speed.make_mpc", "condition a string",
-     lambda: SP.make_mpc("C2", DEFAULT), r"condition", pending="hrc/speed.py")
+     lambda: _sequencer().tick(np.zeros(7), NAN, False, 0.7, 0.0), r"\bv\b")
+case("speed.make_mpc", "condition C9",
+     lambda: SP.make_mpc("C9", DEFAULT), r"condition")
 case("speed.WheelSpeed", "rng an int", lambda: SP.WheelSpeed(_loop(), 3), r"rng")
 case("speed.WheelSpeed.decide", "line of two",
-     lambda: SP.WheelSpeed(_loop(), rng()).decide(_loop(), np.zeros(2)), r"line", pending="hrc/speed.py")
+     lambda: SP.WheelSpeed(_loop(), rng()).decide(_loop(), np.zeros(2)), r"line")
 case("speed.MPCSpeed", "mpc_factory not callable",
-     lambda: SP.MPCSpeed(_loop(), rng(), mpc_factory=3), r"mpc_factory", pending="hrc/speed.py")
+     lambda: SP.MPCSpeed(_loop(), rng(), mpc_factory=3), r"mpc_factory")
 case("speed.MPCSpeed.decide", "L None",
-     lambda: SP.MPCSpeed(_loop(), rng()).decide(None, np.zeros(3)), r"\bL\b", pending="hrc/speed.py")
+     lambda: SP.MPCSpeed(_loop(), rng()).decide(None, np.zeros(3)), r"\bL\b")
 case("speed.PHRISpeed", "loop None",
-     lambda: SP.PHRISpeed(None, rng()), r"loop", pending="hrc/speed.py")
+     lambda: SP.PHRISpeed(None, rng()), r"loop")
 case("speed.TrustSpeed", "loop None",
-     lambda: SP.TrustSpeed(None, rng()), r"loop", pending="hrc/speed.py")
+     lambda: SP.TrustSpeed(None, rng()), r"loop")
 case("tracking.HandTracker", "params a dict",
-     lambda: TK.HandTracker({}, rng(), None, EV.Events()), r"params", pending="hrc/tracking.py")
+     lambda: TK.HandTracker({}, rng(), None, EV.Events()), r"params")
 case("tracking.HandTracker.tick", "p_true of two",
-     lambda: _tracker().tick(0.0, np.zeros(2)), r"p_true", pending="hrc/tracking.py")
+     lambda: _tracker().tick(0.0, np.zeros(2)), r"p_true")
 case("tracking.HandTracker.velocity_along", "line a string",
-     lambda: _tracker().velocity_along("x"), r"line", pending="hrc/tracking.py")
+     lambda: _tracker().velocity_along("x"), r"line")
 
 
 def _sequencer():
