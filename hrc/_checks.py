@@ -83,6 +83,15 @@ def integer(value, name: str, minimum: int | None = None) -> int:
     return int(value)
 
 
+def count(value, name: str, lo: int, hi: int, limit: str | None = None) -> int:
+    """A size or loop count: an integer in [``lo``, ``hi``]; ``limit`` names the documented upper
+    bound in the message (e.g. "MAX_SAMPLES = 1000000 points"; default: the number)."""
+    n = integer(value, name, lo)
+    if n > hi:
+        raise ValueError(f"{name} = {value!r} is invalid: must be <= {limit or hi}")
+    return n
+
+
 def vector(x, size: int, name: str, what: str | None = None, *, nonneg: bool = False,
            broadcast: bool = False) -> np.ndarray:
     """``x`` as a finite float vector of ``size`` values (``what`` describes them in the message,

@@ -56,10 +56,7 @@ MAX_STEPS = 1_000_000
 
 def _count(value, name: str, maximum: int = MAX_STEPS) -> int:
     """A loop count: an integer in [1, maximum]."""
-    n = _checks.integer(value, name, 1)
-    if n > maximum:
-        raise ValueError(f"{name} = {value!r} is invalid: must be <= {maximum}")
-    return n
+    return _checks.count(value, name, 1, maximum)
 
 
 def _n_ticks(n, name: str = "n") -> int | None:

@@ -136,9 +136,7 @@ MAX_POPULATION = 1_000_000
 
 
 def _check_population(n, seed) -> tuple[int, int]:
-    n = _checks.integer(n, "n", 1)
-    if n > MAX_POPULATION:
-        raise ValueError(f"n = {n!r} is invalid: must be <= MAX_POPULATION = {MAX_POPULATION} participants")
+    n = _checks.count(n, "n", 1, MAX_POPULATION, f"MAX_POPULATION = {MAX_POPULATION} participants")
     return n, _checks.seed(seed, "seed")
 
 
@@ -536,8 +534,7 @@ def pilot_hand_samples(rng: np.random.Generator, n: int, params: Params = DEFAUL
     from .params import MAX_PILOT
 
     _check_rng(rng)
-    if _checks.integer(n, "n", 1) > MAX_PILOT:
-        raise ValueError(f"n = {n!r} is invalid: at most MAX_PILOT = {MAX_PILOT} samples (hrc.params)")
+    _checks.count(n, "n", 1, MAX_PILOT, f"MAX_PILOT = {MAX_PILOT} samples (hrc.params)")
     pilot = mean_participant(params)
     dt = 1.0 / params.mocap.rate
     ctx = HumanContext(0.0, 10 ** 9, np.array(params.cell.shared_ws, dtype=float), "happy")

@@ -26,10 +26,7 @@ a Python loop turn; a comparison solves two MPCs for each)."""
 
 
 def _n_states(n, name: str) -> int:
-    n = _checks.integer(n, name, 1)
-    if n > MAX_STATES:
-        raise ValueError(f"{name} = {n!r} is invalid: must be <= MAX_STATES = {MAX_STATES}")
-    return n
+    return _checks.count(n, name, 1, MAX_STATES, f"MAX_STATES = {MAX_STATES}")
 
 
 def nonlinear_trust_solve(state: dict, params: Params = DEFAULT, v_ref: Callable | None = None,

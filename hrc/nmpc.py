@@ -387,10 +387,7 @@ turn; the closed loop solves an MPC at each, about a millisecond)."""
 
 
 def _toy_steps(n_steps) -> int:
-    n = _checks.integer(n_steps, "n_steps", 1)
-    if n > MAX_TOY_STEPS:
-        raise ValueError(f"n_steps = {n_steps!r} is invalid: must be <= MAX_TOY_STEPS = {MAX_TOY_STEPS}")
-    return n
+    return _checks.count(n_steps, "n_steps", 1, MAX_TOY_STEPS, f"MAX_TOY_STEPS = {MAX_TOY_STEPS}")
 
 
 def human_progress_toy(n_steps: int, rate: float = 0.006, pause: int = 20) -> np.ndarray:

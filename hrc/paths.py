@@ -118,10 +118,7 @@ MAX_SAMPLES = 1_000_000
 
 
 def _n_points(n) -> int:
-    n = _checks.integer(n, "n", 2)
-    if n > MAX_SAMPLES:
-        raise ValueError(f"n = {n!r} is invalid: at most MAX_SAMPLES = {MAX_SAMPLES} points")
-    return n
+    return _checks.count(n, "n", 2, MAX_SAMPLES, f"MAX_SAMPLES = {MAX_SAMPLES} points")
 
 
 def _s_array(s) -> np.ndarray:

@@ -54,9 +54,7 @@ def agreement_rates(study_df: pd.DataFrame, model: ResponseModel, n_draws: int =
     _table(study_df, "study_df", ("participant", "condition"))
     model = _check_model(model)
     seed = _checks.seed(seed, "seed")
-    n_draws = _checks.integer(n_draws, "n_draws", 1)       # not a bool; bounded (a draw is ~1 ms per instrument)
-    if n_draws > MAX_DRAWS:
-        raise ValueError(f"n_draws = {n_draws} is invalid: must be <= MAX_DRAWS = {MAX_DRAWS}")
+    n_draws = _checks.count(n_draws, "n_draws", 1, MAX_DRAWS, f"MAX_DRAWS = {MAX_DRAWS}")   # a draw: ~1 ms per instrument
     d = study_df.sort_values(["participant", "condition"], kind="stable").reset_index(drop=True)
     P = d["participant"].nunique()
     if len(d) != P * len(CONDITIONS) or (d.groupby("participant")["condition"].nunique() != len(CONDITIONS)).any():
@@ -120,10 +118,7 @@ REPLICATES_IN_FLIGHT = 8
 
 def _check_n_rep(n_rep) -> int:
     """Replicates: an integer in [1, MAX_REPLICATES]."""
-    n = _checks.integer(n_rep, "n_rep", 1)
-    if n > MAX_REPLICATES:
-        raise ValueError(f"n_rep = {n_rep!r} is invalid: must be <= MAX_REPLICATES = {MAX_REPLICATES}")
-    return n
+    return _checks.count(n_rep, "n_rep", 1, MAX_REPLICATES, f"MAX_REPLICATES = {MAX_REPLICATES}")
 
 
 def _check_ns(ns) -> list[int]:

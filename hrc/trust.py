@@ -153,10 +153,8 @@ def expert_samples(params: Params = DEFAULT, seed: int = 0, n_products: int = 6,
 
     params = _checks.params(params)
     seed = _checks.seed(seed)
-    n_products = _checks.integer(n_products, "n_products", 1)
-    if n_products > MAX_EXPERT_PRODUCTS:
-        raise ValueError(f"n_products = {n_products!r} is invalid: at most MAX_EXPERT_PRODUCTS = "
-                         f"{MAX_EXPERT_PRODUCTS} (each expert is simulated tick by tick)")
+    n_products = _checks.count(n_products, "n_products", 1, MAX_EXPERT_PRODUCTS,
+                               f"MAX_EXPERT_PRODUCTS = {MAX_EXPERT_PRODUCTS} (each expert is simulated tick by tick)")
     dt = params.control.Ts_clik if dt is None else _checks.number(
         dt, "dt", "must be a time step in (0, 0.1] s", lambda x: 0 < x <= 0.1)
     p = dataclasses.replace(params, task=dataclasses.replace(params.task, N_p=int(n_products)))
@@ -405,10 +403,7 @@ MAX_REPS = 10_000
 
 
 def _check_n_trials(n, name: str) -> int:
-    n = _checks.integer(n, name, 2)
-    if n > MAX_TRIALS:
-        raise ValueError(f"{name} = {n!r} is invalid: at most MAX_TRIALS = {MAX_TRIALS} products per training block")
-    return n
+    return _checks.count(n, name, 2, MAX_TRIALS, f"MAX_TRIALS = {MAX_TRIALS} products per training block")
 
 
 def _check_n_trials_list(n_trials_list) -> list[int]:
@@ -632,9 +627,7 @@ def identification_error(participant, n_trials_list, n_rep: int, rng: np.random.
 
     truth = np.array(_abc(participant))
     n_trials_list = _check_n_trials_list(n_trials_list)
-    n_rep = _checks.integer(n_rep, "n_rep", 1)
-    if n_rep > MAX_REPS:
-        raise ValueError(f"n_rep = {n_rep!r} is invalid: at most MAX_REPS = {MAX_REPS} blocks per length")
+    n_rep = _checks.count(n_rep, "n_rep", 1, MAX_REPS, f"MAX_REPS = {MAX_REPS} blocks per length")
     if not isinstance(rng, np.random.Generator):
         raise ValueError(f"rng = {rng!r:.80} is invalid: must be a numpy.random.Generator")
     _checks.choice(method, "method", METHODS)

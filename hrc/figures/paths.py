@@ -42,10 +42,7 @@ def _library(library, names=()) -> dict:
 
 
 def _n_points(n) -> int:
-    n = _checks.integer(n, "n", 2)
-    if n > MAX_PROFILE_POINTS:
-        raise ValueError(f"n = {n} is invalid: must be <= MAX_PROFILE_POINTS = {MAX_PROFILE_POINTS}")
-    return n
+    return _checks.count(n, "n", 2, MAX_PROFILE_POINTS, f"MAX_PROFILE_POINTS = {MAX_PROFILE_POINTS}")
 
 
 def _cell_marks(ax, params: Params) -> None:
