@@ -92,6 +92,19 @@ def count(value, name: str, lo: int, hi: int, limit: str | None = None) -> int:
     return n
 
 
+def table(df, name: str, columns=(), what: str = "a pandas DataFrame", hint: str = ""):
+    """``df`` if it is a pandas DataFrame holding every one of ``columns``; otherwise a ValueError
+    naming ``name``, ``what`` it must be, and the missing columns (``hint`` says where they come from)."""
+    import pandas as pd
+
+    if not isinstance(df, pd.DataFrame):
+        raise ValueError(f"{name} = {df!r:.80} is invalid: must be {what}, not {_what(df)}")
+    missing = [c for c in columns if c not in df.columns]
+    if missing:
+        raise ValueError(f"{name} is invalid: it lacks the column(s) {', '.join(map(repr, missing))}{hint}")
+    return df
+
+
 def vector(x, size: int, name: str, what: str | None = None, *, nonneg: bool = False,
            broadcast: bool = False) -> np.ndarray:
     """``x`` as a finite float vector of ``size`` values (``what`` describes them in the message,

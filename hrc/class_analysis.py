@@ -31,12 +31,8 @@ def _check_df(df, name: str = "df") -> None:
     (what :func:`check_class_table` returns); anything else is named before any statistics."""
     from .classroom import ROW_COLUMNS
 
-    if not isinstance(df, pd.DataFrame):
-        raise ValueError(f"{name} = {df!r:.80} is invalid: must be a pandas DataFrame of classroom rows "
-                         f"(hrc.classroom.check_class_table), not {_checks._what(df)}")
-    missing = [c for c in ROW_COLUMNS if c not in df.columns]
-    if missing:
-        raise ValueError(f"{name} is invalid: lacks column(s) {', '.join(missing)} (rows written by hrc play have them all)")
+    _checks.table(df, name, ROW_COLUMNS, "a pandas DataFrame of classroom rows (hrc.classroom.check_class_table)",
+                  " (rows written by hrc play have them all)")
 
 
 

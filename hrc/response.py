@@ -178,13 +178,7 @@ epsilon: a shared participant effect alone leaves the conditions exchangeable (s
 
 def _table(df, name: str, columns=()) -> pd.DataFrame:
     """``df`` if it is a DataFrame holding ``columns``; else a ValueError naming ``name`` and what lacks."""
-    if not isinstance(df, pd.DataFrame):
-        raise ValueError(f"{name} = {df!r:.60} is invalid: must be a pandas DataFrame (a study table), "
-                         f"not {type(df).__name__}")
-    missing = [c for c in columns if c not in df.columns]
-    if missing:
-        raise ValueError(f"{name} is invalid: it lacks the column(s) {', '.join(map(repr, missing))}")
-    return df
+    return _checks.table(df, name, columns, "a pandas DataFrame (a study table)")
 
 
 MEASURE_COLUMNS = ("condition", "assembly_time_s", "wheel_changes", "wait_human_s", "wait_robot_s", "rms_sync",
