@@ -45,11 +45,16 @@ def _int_at_least(name: str, lo: int = 0, why: str = ""):
 
 def _seconds(name: str):
     """An argparse type: a finite number of seconds > 0 (the message names the option)."""
+    return _positive(name, "a number of seconds")
+
+
+def _positive(name: str, what: str = "a number"):
+    """An argparse type: a finite number > 0 (the message names the option and ``what`` it is)."""
     def parse(text: str) -> float:
         try:
             val = float(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be a number of seconds, got {text!r}") from None
+            raise argparse.ArgumentTypeError(f"{name} must be {what}, got {text!r}") from None
         if not (val > 0 and val < float("inf")):
             raise argparse.ArgumentTypeError(f"{name} must be a finite number > 0, got {text!r}")
         return val

@@ -23,7 +23,6 @@ from __future__ import annotations
 import argparse
 import asyncio
 import json
-import math
 import os
 import re
 import sys
@@ -220,18 +219,6 @@ def serve(game: Game, port: int = 0, on_ready=None) -> None:
 
 
 # --------------------------------------------------------------------------- the command line
-def _positive(option: str):
-    def parse(text: str) -> float:
-        try:
-            val = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{option} must be a number, got {text!r}") from None
-        if not (val > 0 and math.isfinite(val)):
-            raise argparse.ArgumentTypeError(f"{option} must be a finite number > 0, got {text!r}")
-        return val
-    return parse
-
-
 def _port(text: str) -> int:
     try:
         val = int(text)
@@ -258,7 +245,7 @@ def _out(text: str) -> Path:
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
     """Add ``play`` to the subcommands of ``python -m hrc``."""
-    from .__main__ import HelpFormatter, _example
+    from .__main__ import HelpFormatter, _example, _positive
 
     if not isinstance(subparsers, argparse._SubParsersAction):
         raise ValueError(f"subparsers = {subparsers!r:.80} is invalid: must be what ArgumentParser.add_subparsers() "
