@@ -4,7 +4,7 @@ placo (pinocchio) loads the URDF as it is. This module is the one reader of the 
 parsed once (:func:`urdf_root`, cached) and what the other modules need is read from that tree here:
 the joint :func:`limits`, the link :func:`visuals` the meshcat scene draws (``hrc.scene``), the
 collision radii and the mesh-free URDF text MuJoCo compiles (:func:`collision_radii`,
-:func:`mujoco_urdf`, for ``hrc.cell_mjcf``). The experiment uses one arm, ``ARM``; the other stays
+:func:`mujoco_urdf`, for ``hrc.cell_model.cell_mjcf``). The experiment uses one arm, ``ARM``; the other stays
 at ``NEUTRAL``.
 
 ``ARM = "left"``: in our cell (Fig. 3) the robot bin sits on Baxter's left and the worker
