@@ -3,7 +3,7 @@
 This is the only module that knows every block of Fig. 8. One tick of the loop (100 Hz,
 :class:`TrialLoop`):
 
-    sense:  hand (human) -> motion capture -> RLS -> S_H ;  q -> FK -> S_R ;  I_S, I_E -> face, stop
+    sense:  hand (human) -> motion capture -> RLS -> S_H ;  paths done, s -> S_R (eq. 12) ;  I_S, I_E -> face, stop
     decide: every Ts_mpc (10 Hz): the speed source -> v, then the trust simulator (P_R, P_H, T)
     act:    CLIK(path, v or 0 when stopped) -> qdot -> physics (5 steps of 2 ms) -> one log row
 
