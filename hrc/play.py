@@ -83,6 +83,12 @@ def _send(socket, data, binary: bool = False) -> None:
         fut.add_done_callback(lambda f: f.cancelled() or f.exception())
 
 
+CSP = ("default-src 'self'; script-src 'self'; connect-src 'self'; img-src 'self' data: blob:; "
+       "style-src 'self' 'unsafe-inline'; frame-ancestors 'none'; base-uri 'none'; form-action 'none'")
+"""The page's Content-Security-Policy: only this server's own scripts and websocket ('self' covers
+ws:// to the same host and port), textures from data: and blob: URLs (the faces), no framing."""
+
+
 class _Guarded(tornado.web.RequestHandler):
     """Every page request: refused unless its Host is a loopback name (DNS rebinding); no caching."""
 
@@ -93,6 +99,7 @@ class _Guarded(tornado.web.RequestHandler):
     def set_default_headers(self):
         self.set_header("Cache-Control", "no-store")
         self.set_header("X-Content-Type-Options", "nosniff")
+        self.set_header("Content-Security-Policy", CSP)
 
 
 class _Page(_Guarded):

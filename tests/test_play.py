@@ -228,12 +228,22 @@ def chromium():
         b.close()
 
 
+def _wait(page, expression: str, timeout: float) -> None:
+    """Poll ``expression`` until it is true. page.evaluate runs through the DevTools protocol, which the
+    page's Content-Security-Policy does not govern; wait_for_function evaluates a string inside the page,
+    which the policy (no 'unsafe-eval') rightly refuses."""
+    t_end = time.monotonic() + timeout
+    while not page.evaluate(expression):
+        assert time.monotonic() < t_end, f"not true within {timeout} s: {expression}"
+        time.sleep(0.05)
+
+
 def _open(chromium, session):
     page = chromium.new_page(viewport={"width": 960, "height": 640})
     errors = []
     page.on("pageerror", lambda e: errors.append(str(e)))
     page.goto(session.url)
-    page.wait_for_function("window.hrcPlay && hrcPlay.ready()", timeout=60000)
+    _wait(page, "window.hrcPlay && hrcPlay.ready()", 60)
     return page, errors
 
 
@@ -288,7 +298,7 @@ def _submit(page, ratings):
     page.click("#instruments-box summary")          # the optional paper scores are folded away
     page.fill("#ins-trust_jian", "4.5")
     page.click("#submit")
-    page.wait_for_function("hrcPlay.status() === 'saved'", timeout=30000)
+    _wait(page, "hrcPlay.status() === 'saved'", 30)
 
 
 def _check_row(session, condition, ratings):
@@ -358,6 +368,19 @@ def test_server_refuses_foreign_host_and_origin(c1_session):
     assert _upgrade(s.port, f"evil.example:{s.port}", own) == 403
 
 
+def test_page_carries_a_strict_content_security_policy(c1_session):
+    """Scripts and connections only from the page's own server (the browser tests play whole trials
+    under this policy); no framing, no inline or eval'd script."""
+    c = http.client.HTTPConnection("127.0.0.1", c1_session.port, timeout=30)
+    c.request("GET", "/")
+    policy = c.getresponse().getheader("Content-Security-Policy")
+    c.close()
+    rules = dict(r.strip().split(" ", 1) for r in policy.split(";"))
+    assert rules["script-src"] == "'self'" and rules["connect-src"] == "'self'" and rules["default-src"] == "'self'"
+    assert rules["frame-ancestors"] == "'none'"
+    assert "unsafe" not in rules["script-src"]
+
+
 @needs_browser
 def test_c2_played_in_the_browser_saves_a_finished_row(chromium, tmp_path):
     s = Session(tmp_path, "C2")
@@ -425,10 +448,10 @@ def test_c1_mouse_wheel_is_the_wrist_wheel(chromium, c1_session):
     _move(page, *init["ws"])
     for _ in range(4):                      # four notches up: 0.7 -> 1.0, the last one at the limit
         page.mouse.wheel(0, -100)
-    page.wait_for_function("hrcPlay.state() && hrcPlay.state().v_cmd === 1", timeout=60000)
+    _wait(page, "hrcPlay.state() && hrcPlay.state().v_cmd === 1", 60)
     for _ in range(2):                      # two down: 0.8
         page.mouse.wheel(0, 100)
-    page.wait_for_function("hrcPlay.state() && Math.abs(hrcPlay.state().v_cmd - 0.8) < 1e-9", timeout=60000)
+    _wait(page, "hrcPlay.state() && Math.abs(hrcPlay.state().v_cmd - 0.8) < 1e-9", 60)
     assert page.evaluate("hrcPlay.state().wheel") == pytest.approx(0.8)
     assert errors == []
     page.close()
