@@ -612,7 +612,10 @@ class SpeedWheel:
 
     ``competitive``: dials v high at the start and leaves it. ``distracted``: sets it once and
     only rarely looks again. ``careful``: glances at the screen every few seconds (more often when
-    attentive) and clicks toward S_R ≈ S_H. Every change is logged in ``changes`` as (t, v).
+    attentive) and clicks toward S_R ≈ S_H. Every real change is logged in ``changes`` as (t, v):
+    the initial setting (the first touch, before the trial starts) is not a change, so a worker
+    who dials v once and leaves it logs none (issue 28: the count is a feature of the trial, not
+    an indicator of C1).
     """
 
     def __init__(self, participant: Participant, rng: np.random.Generator, params: Params = DEFAULT):
@@ -635,10 +638,10 @@ class SpeedWheel:
             _checks.number(val, name)
         hp, style = self.hp, self.participant.wheel_style
         new = v
-        if self._next_check is None:          # first touch: the initial setting
-            new = self.participant.wheel_start
+        if self._next_check is None:          # first touch: the initial setting, not a change
             self._next_check = math.inf if style == "competitive" else t + self._interval()
-        elif t >= self._next_check:
+            return float(self.participant.wheel_start)
+        if t >= self._next_check:
             gap = S_R - S_H
             if gap > hp.wheel_tol:
                 new = v - hp.wheel_step

@@ -59,7 +59,7 @@ def _check_line(line) -> None:
 class WheelSpeed:
     """C1: the participant sets v on Baxter's wrist wheel (:class:`hrc.human.SpeedWheel`), or, when
     the hand model has a ``wheel_speed()`` method (a person playing, :mod:`hrc.play`), v is what
-    that returns (a wheel turned by a real hand: each change is logged in ``wheel.changes``)."""
+    that returns (a wheel turned by a real hand: each change after the first setting is logged in ``wheel.changes``)."""
 
     solve_times: tuple = ()
     fallbacks = slack_ticks = 0
@@ -76,7 +76,7 @@ class WheelSpeed:
 
     def _played(self, t: float, v_prev: float | None) -> float:
         v = _checks.in_range(self.player(), "wheel_speed()", 0.0, 1.0, "normalised path velocity")
-        if v_prev is None or abs(v - v_prev) > 1e-12:
+        if v_prev is not None and abs(v - v_prev) > 1e-12:   # the first setting is not a change
             self.wheel.changes.append((float(t), v))
         return v
 

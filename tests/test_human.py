@@ -183,18 +183,18 @@ def _wheel(style, S_R, S_H, seconds=120.0, start=0.7):
 
 def test_wheel_styles():
     w, v = _wheel("competitive", 2.0, 0.0, start=1.0)
-    assert w.changes == [(0.0, 1.0)] and v == 1.0
-    # careful: robot far ahead -> clicks down one step at a time to the floor
+    assert w.changes == [] and v == 1.0           # dialled once before the start: no change
+    # careful: robot far ahead -> clicks down one step at a time to the floor, from the start 0.7
     w, v = _wheel("careful", 2.0, 0.0)
-    vs = [c[1] for c in w.changes]
-    assert vs[0] == 0.7 and vs[-1] == DEFAULT.human.wheel_v_min == v
+    vs = [0.7] + [c[1] for c in w.changes]
+    assert vs[1] == pytest.approx(0.6) and vs[-1] == DEFAULT.human.wheel_v_min == v
     np.testing.assert_allclose(-np.diff(vs), DEFAULT.human.wheel_step, atol=1e-9)
-    # careful, robot behind -> up to 1
+    # careful, robot behind -> up to 1: 0.8, 0.9, 1.0 (three clicks of 0.1)
     w, v = _wheel("careful", 0.0, 2.0)
-    assert v == 1.0 and len(w.changes) == 4
-    # careful and in sync: only the initial setting
+    assert v == 1.0 and len(w.changes) == 3
+    # careful and in sync: the initial setting only, which is not a change
     w, v = _wheel("careful", 1.0, 1.02)
-    assert len(w.changes) == 1
+    assert w.changes == [] and v == 0.7
     # distracted: far fewer changes than careful over the same two minutes
     wd, _ = _wheel("distracted", 2.0, 0.0)
     wc, _ = _wheel("careful", 2.0, 0.0)

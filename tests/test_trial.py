@@ -265,7 +265,7 @@ def test_c1_wheel_from_the_hand_model_sets_v():
     # v is decided at t = 0, 0.1, ..., and held in between: the turn at t = 1 s shows from the tick at 1.0 s
     assert set(np.round(lg.loc[lg["t"] < 1.0 - 1e-9, "v"], 12)) == {0.4}
     assert set(np.round(lg.loc[lg["t"] >= 1.0 - 1e-9, "v"], 12)) == {0.8}
-    assert res.measures["wheel_changes"] == 2    # the first setting (0.4) and the turn to 0.8
+    assert res.measures["wheel_changes"] == 1    # the turn to 0.8 (the first setting, 0.4, is not a change)
 
 
 def test_c1_wheel_speed_out_of_range_is_refused():
