@@ -11,7 +11,10 @@ They solve the very problems the cvxpy formulation states, without cvxpy's per-s
 
 Clarabel runs at ``params.mpc.solver_tol`` (1e-13): at its default 1e-8 the plans of eq. (23)
 are only ~1e-3 accurate (the |.| kinks of eqs. (21)-(22) are weakly active, where an interior
-point converges like sqrt(tolerance)).
+point converges like sqrt(tolerance)).  Its iterative refinement of each KKT solve is switched
+off (issue 29): it cost ~40 % of a solve, and without it the plans stay within 5e-6 of the exact
+optimum of each convex pass (an active-set solve, DAQP) on the passes of a recorded C3 trial,
+as they did with it; ``tests/test_mpc_bounds.py`` holds every plan to 1e-5 of that reference.
 """
 from __future__ import annotations
 
@@ -293,6 +296,7 @@ class _TrustConic:
         st = clarabel.DefaultSettings()
         st.verbose = False
         st.presolve_enable = False                              # keep the pattern: data updates allowed
+        st.iterative_refinement_enable = False                  # ~40 % of a solve; plans stay < 1e-5 of exact
         for k, val in _clarabel_tols(tol).items():
             setattr(st, k, val)
         self._settings = st

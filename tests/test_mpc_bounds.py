@@ -90,3 +90,54 @@ def test_bench_checks_come_before_the_recorded_trial(call, pattern):
     with pytest.raises(ValueError, match=pattern):
         call()
     assert bench.record_mpc_inputs.cache_info().currsize == 0       # no trial was recorded
+
+
+# --------------------------------------------------------------------------- issue 29: exact enough
+def _recorded_passes(max_time: float = 12.0):
+    """Every convex pass of eq. (23) the direct backend solved in the first ``max_time`` s of a C3
+    trial: (the pass's conic QP, Clarabel's x), as the loop solved it."""
+    from hrc import human, mpc_direct, trial
+
+    passes, orig = [], mpc_direct._TrustConic.solve
+
+    def recording(self):
+        status, x = orig(self)
+        A = self._A.copy()
+        A.data[:] = self._Adata
+        passes.append((self, A, self._b.copy(), status, x))
+        return status, x
+
+    mpc_direct._TrustConic.solve = recording
+    try:
+        trial.run_trial(human.population(20, 0)[3], "C3", seed=0, max_time=max_time)
+    finally:
+        mpc_direct._TrustConic.solve = orig
+    return passes
+
+
+def test_trust_plans_within_1e5_of_the_exact_optimum_of_each_pass():
+    """The owner's rule of issue 29: every eq. (23) plan of the loop's solver (Clarabel, no
+    iterative refinement) is within 1e-5 of the exact optimum of its convex pass, found here by an
+    active-set method (DAQP, cold: it ends on an exact vertex of the KKT conditions), on the
+    passes of a recorded C3 trial. The reference is checked on its own: feasible to 1e-9 and no
+    costlier than Clarabel's point."""
+    daqp = pytest.importorskip("daqp")
+    passes = _recorded_passes()
+    assert len(passes) >= 100                      # 12 s of a C3 trial: 120 MPC ticks, some with two passes
+    worst = 0.0
+    for conic, A, b, status, x in passes:
+        assert status in ("optimal", "optimal_inaccurate") and x is not None    # Solved / AlmostSolved: both accepted by the loop
+        n_eq, n_in = conic.n_eq, conic.n_in
+        H, f = conic._P.toarray(), conic._q
+        sense = np.r_[np.full(n_eq, 5), np.zeros(n_in)].astype(np.int32)       # 5: equality rows
+        lower = np.r_[b[:n_eq], np.full(n_in, -1e30)]
+        x_ref, _, flag, _ = daqp.solve(H, f, A.toarray(), b, lower, sense, eps_prox=-1.0)
+        assert flag == 1
+        x_ref = np.asarray(x_ref)
+        r = A @ x_ref - b
+        assert np.max(np.abs(r[:n_eq])) < 1e-9 and np.max(r[n_eq:]) < 1e-9      # the reference is feasible
+        cost = lambda z: 0.5 * z @ H @ z + f @ z                               # noqa: E731
+        assert cost(x_ref) <= cost(x) + 1e-9                                    # ... and optimal
+        v = slice(conic.off["v"], conic.off["v"] + conic.N)
+        worst = max(worst, float(np.max(np.abs(x[v] - x_ref[v]))))
+    assert worst < 1e-5, f"a plan is {worst:.2e} from the exact optimum of its pass"
