@@ -48,10 +48,13 @@ student: $(STAMP)
 	$(BIN)/python -m hrc.booktools student _build/student
 	@echo "student: _build/student/chapters/*.ipynb, _build/student/html/index.html"
 
-# JupyterLab on chapters/, on 127.0.0.1 only; --allow-root is added when run as root; prints the URL with its token.
+# JupyterLab on the student edition (_build/lab/student: no solutions, plain Jupyter markdown, written first
+# if missing or stale, a student's edited notebook kept); EDITION=instructor serves a copy with the solutions.
+# Never chapters/. On 127.0.0.1 only; --allow-root is added when run as root; prints the URL with its token.
 LAB_PORT ?= 8888
+EDITION ?= student
 lab: $(STAMP)
-	$(BIN)/python -m hrc.lab --port $(LAB_PORT)
+	$(BIN)/python -m hrc.lab --port $(LAB_PORT) --edition $(EDITION)
 
 study: $(STAMP)
 	$(BIN)/python -m hrc study --out out/study

@@ -413,9 +413,14 @@ def _fresh_folder(path, name: str, chapters: Path) -> Path:
     return p
 
 
-def write_student_notebooks(out_dir: Path, chapters: Path = CHAPTERS) -> list[Path]:
+def write_student_notebooks(out_dir: Path, chapters: Path = CHAPTERS, plain: bool = True) -> list[Path]:
     """Write the student edition of every chapter to ``out_dir`` (old notebooks there removed);
-    raise SystemExit if any solution text or code survives."""
+    raise SystemExit if any solution text or code survives. With ``plain`` (the default) the
+    notebooks are in plain Jupyter markdown (:func:`plain_notebook`: what JupyterLab, VS Code and
+    nbviewer render with no extension); without it they keep MyST's directives (the source of
+    the student book)."""
+    if not isinstance(plain, bool):
+        raise ValueError(f"plain = {plain!r} is invalid: must be True or False")
     import nbformat
 
     chapters = _folder(chapters, "chapters")
@@ -427,6 +432,8 @@ def write_student_notebooks(out_dir: Path, chapters: Path = CHAPTERS) -> list[Pa
     for path in sorted(Path(chapters).glob("*.ipynb")):
         nb = nbformat.read(path, as_version=4)
         snb = student_notebook(nb, path.name)
+        if plain:
+            snb = plain_notebook(snb, path.name, "student")
         found = leaks(solution_fragments(nb, path.name), notebook_text(snb))
         problems += [f"  {path.name}: {f}" for f in found]
         nbformat.write(nbformat.from_dict(snb), out_dir / path.name)
@@ -461,20 +468,21 @@ def student(out: str | Path, book: bool = True) -> None:
         raise ValueError(f"book = {book!r} is invalid: must be True or False")
     out = _fresh_folder(out, "out", CHAPTERS)
     notebooks = write_student_notebooks(out / "chapters")
-    print(f"student notebooks: {len(notebooks)} chapters in {out / 'chapters'}")
+    print(f"student notebooks: {len(notebooks)} chapters in {out / 'chapters'} (plain Jupyter markdown: "
+          "JupyterLab, VS Code and nbviewer render them with no extension)")
     if not book:
         return
     src = out / "src"
     src.mkdir(parents=True, exist_ok=True)
+    link = src / "chapters"
+    if link.is_symlink() or link.exists():
+        link.unlink() if link.is_symlink() else shutil.rmtree(link)
+    write_student_notebooks(link, plain=False)       # the book is built from the MyST form
     index = (BOOK_CONF / "index.md").read_text()
     title, _, rest = index.partition("\n")
     (src / "index.md").write_text(
         f"{title} (student edition)\n\nThis edition has the exercises without their solutions; run the "
         "chapters with `make lab` and let the check cells tell you when an answer is right.\n" + rest)
-    link = src / "chapters"
-    if link.is_symlink() or link.exists():
-        link.unlink() if link.is_symlink() else shutil.rmtree(link)
-    link.symlink_to(Path("..") / "chapters", target_is_directory=True)
     env = dict(os.environ, HRC_EDITION="student")
     cmd = [sys.executable, "-m", "sphinx", "-b", "html", "-q", "-c", str(BOOK_CONF), str(src), str(out / "html")]
     proc = subprocess.run(cmd, env=env)
@@ -487,7 +495,253 @@ def student(out: str | Path, book: bool = True) -> None:
     print(f"student book: {out / 'html' / 'index.html'} (no solution text on its pages)")
 
 
-USAGE = "usage: python -m hrc.booktools check HTML_DIR | student OUT_DIR [--no-book]"
+# ---------------------------------------------------------------------------- plain Jupyter markdown
+
+_CHAPTER = re.compile(r"^(\d+)_")
+_EQ_LABEL = re.compile(r"\$\$(?P<body>(?:(?!\$\$).)+?)\$\$[ \t]*\(eq-(?P<label>[\w-]+)\)", re.S)
+_ROLE = re.compile(r"\{(?P<role>ref|numref|eq|doc)\}`(?P<arg>[^`]+)`")
+_LINK = re.compile(r"\[(?P<text>[^\]]*)\]\(#(?P<label>[\w:.-]+)\)")
+_TARGET = re.compile(r"^\((?P<label>[\w:.-]+)\)=\s*$", re.M)
+_OPTION = re.compile(r"^\s*:[\w-]+:.*$")
+MYST_ONLY = {
+    "directive (:::)": re.compile(r"^\s*:::", re.M),
+    "directive (```{...})": re.compile(r"^\s*```+\s*\{", re.M),
+    "equation label (eq-...)": re.compile(r"\(eq-[\w-]+\)"),
+    "role ({ref}, {eq}, {numref})": re.compile(r"\{(?:ref|numref|eq|doc|term|math)\}`"),
+    "cross reference [](#...)": re.compile(r"\]\(#"),
+}
+"""What only MyST understands: must not be left in a plain notebook (:func:`plain_notebook`)."""
+
+
+_FENCED_CODE = re.compile(r"^[ \t]*```(?!\s*\{)[^\n]*\n[\s\S]*?^[ \t]*```[ \t]*$", re.M)
+
+
+def _without_code(text: str) -> str:
+    """Markdown with its fenced code blocks left out (code may well quote MyST syntax)."""
+    return _FENCED_CODE.sub("", text)
+
+
+def chapter_number(name: str) -> int:
+    """The chapter number of a notebook named ``NN_title.ipynb`` (``04_...`` -> 4)."""
+    m = _CHAPTER.match(Path(str(name)).name)
+    if not m:
+        raise ValueError(f"name = {name!r} is invalid: a chapter notebook is named NN_title.ipynb")
+    return int(m.group(1))
+
+
+def exercise_numbers(nb, chapter: int) -> dict[str, str]:
+    """``{label: "4.2"}``: the exercises of chapter ``chapter`` numbered in order, as the book does."""
+    _checks.integer(chapter, "chapter", 0)
+    labels = []
+    for cell in _cells(nb):
+        if cell.get("cell_type") == "markdown":
+            labels += re.findall(r"\{exercise\}.*\n\s*:label:\s*(\S+)", _source(cell))
+    return {label: f"{chapter}.{k}" for k, label in enumerate(labels, 1)}
+
+
+def _targets(nb) -> dict[str, str]:
+    """``{label: heading text}`` of every ``(label)=`` target followed by a heading."""
+    out = {}
+    for cell in _cells(nb):
+        if cell.get("cell_type") == "markdown":
+            for m in re.finditer(r"^\(([\w:.-]+)\)=\s*\n+#+\s*(.+)$", _source(cell), re.M):
+                out[m.group(1)] = m.group(2).strip()
+    return out
+
+
+def _ref_text(label: str, numbers: dict, targets: dict) -> str:
+    label = label.strip()
+    if label in numbers:
+        return f"Exercise {numbers[label]}"
+    m = re.fullmatch(r"eq-(\d+)", label)
+    if m:
+        return f"eq. ({m.group(1)})"
+    if label in targets:
+        return targets[label]
+    return label.split("/")[-1].replace("-", " ").replace("_", " ")
+
+
+def _inline(text: str, numbers: dict, targets: dict) -> str:
+    """Labels, roles and links of MyST as plain markdown (code spans and fences left alone)."""
+    def eq(m):
+        label, body = m.group("label"), m.group("body").strip()
+        return f"$$ {body} \\tag{{{label}}} $$" if label.isdigit() else f"$$ {body} $$"
+
+    def role(m):
+        kind, arg = m.group("role"), m.group("arg")
+        shown = re.fullmatch(r"(?P<text>.*?)\s*<(?P<label>[^>]+)>", arg, re.S)
+        label = shown.group("label") if shown else arg
+        if kind == "eq":
+            n = re.fullmatch(r"eq-(\d+)", label.strip())
+            return f"({n.group(1)})" if n else f"({label.strip()})"
+        if shown and shown.group("text"):
+            text = shown.group("text")
+            if kind == "numref" and "{number}" in text:
+                text = text.replace("{number}", numbers.get(label, label))
+            return text
+        return _ref_text(label, numbers, targets)
+
+    def link(m):
+        return m.group("text") or _ref_text(m.group("label"), numbers, targets)
+
+    pieces = re.split(r"(^[ \t]*```[\s\S]*?^[ \t]*```[ \t]*$)", text, flags=re.M)   # fenced code stays as is
+    for i in range(0, len(pieces), 2):
+        piece = _EQ_LABEL.sub(eq, pieces[i])
+        piece = _TARGET.sub("", piece)
+        piece = _ROLE.sub(role, piece)
+        pieces[i] = _LINK.sub(link, piece)
+    return re.sub(r"\n{3,}", "\n\n", "".join(pieces)).strip("\n")
+
+
+def _body(lines: list[str]) -> str:
+    """A directive's content: its option lines (``:label:``, ``:class:``) dropped."""
+    k = 0
+    while k < len(lines) and _OPTION.match(lines[k]):
+        k += 1
+    return "\n".join(lines[k:]).strip("\n")
+
+
+def _plain_cell(text: str, numbers: dict, targets: dict, state: dict) -> str:
+    """One markdown cell with its top-level directives rewritten (see :func:`plain_notebook`)."""
+    lines = text.split("\n")
+    out, at = [], 0
+    for info, a, b in _blocks(text):
+        kind = _directive(info)
+        if kind is None:
+            continue
+        out.append("\n".join(lines[at:a]))
+        at = b
+        inner = lines[a + 1:b]
+        if inner and re.match(r"^\s*(:::+|```+)\s*$", inner[-1]):
+            inner = inner[:-1]
+        title = info[len(kind) + 2:].strip()
+        body = _plain_cell(_body(inner), numbers, targets, state)
+        if kind == "exercise":
+            label = next((m.group(1) for line in inner for m in [re.match(r"^\s*:label:\s*(\S+)", line)] if m), "")
+            number = numbers.get(label, "")
+            out.append(f"#### Exercise {number} — {title}" + (f"\n\n{body}" if body else ""))
+        elif kind in ("solution", "solution-start"):
+            label = title.split()[0] if title else ""
+            state["open"] = label
+            head = f"#### Solution to Exercise {numbers.get(label, label)} (instructor edition)"
+            out.append(head + (f"\n\n{body}" if body else ""))
+            if kind == "solution":
+                out.append(f"*End of the solution to Exercise {numbers.get(label, label)}.*")
+        elif kind == "solution-end":
+            label = state.pop("open", "")
+            out.append(f"*End of the solution to Exercise {numbers.get(label, label)}.*")
+        else:                                      # note, admonition, tip...: a quoted block with its title
+            head = title or kind.replace("-", " ").capitalize()
+            quoted = "\n".join("> " + line if line else ">" for line in body.split("\n"))
+            out.append(f"> **{head}**\n>\n{quoted}")
+    out.append("\n".join(lines[at:]))
+    return _inline("\n\n".join(part.strip("\n") for part in out if part.strip()), numbers, targets)
+
+
+def plain_notebook(nb, name: str, edition: str = "student"):
+    """A copy of ``nb`` in markdown that plain JupyterLab, VS Code and nbviewer render with no
+    extension: exercise directives become headings numbered as in the book ("Exercise 4.2 —
+    title"), the paper's equation labels ``$$ ... $$ (eq-15)`` become ``\tag{15}``, cross
+    references become text, any other directive a quoted block. The student edition must come
+    from :func:`student_notebook` (no solution left); the instructor edition keeps its
+    solutions, each under "Solution to Exercise 4.2 (instructor edition)" and closed by a line
+    of its own, and gets a first cell that says so. Raises ValueError if MyST syntax remains
+    (:data:`MYST_ONLY`)."""
+    if edition not in ("student", "instructor"):
+        raise ValueError(f"edition = {edition!r} is invalid: must be 'student' or 'instructor'")
+    numbers, targets = exercise_numbers(nb, chapter_number(name)), _targets(nb)
+    if edition == "student" and solution_cells(nb, name):
+        raise ValueError(f"{name}: the student edition is made from student_notebook(nb): solutions remain")
+    out = copy.deepcopy(nb)
+    state: dict = {}
+    for cell in out["cells"]:
+        if cell["cell_type"] == "markdown":
+            cell["source"] = _plain_cell(_source(cell), numbers, targets, state)
+        if cell["cell_type"] == "code":
+            cell["outputs"], cell["execution_count"] = [], None
+    problems = [f"{name}, cell {i}: {kind}" for i, cell in enumerate(out["cells"]) if cell["cell_type"] == "markdown"
+                for kind, pat in MYST_ONLY.items() if pat.search(_without_code(_source(cell)))]
+    if problems:
+        raise ValueError("MyST syntax left in a plain notebook:\n  " + "\n  ".join(problems[:20]))
+    if edition == "instructor":
+        import nbformat
+
+        note = nbformat.v4.new_markdown_cell(
+            "> **Instructor edition.** The solutions are shown: each one follows its exercise under "
+            "\"Solution to Exercise N.k (instructor edition)\". Students open the edition without them "
+            "(`make lab`). This copy renders in plain JupyterLab; the sources are in `chapters/`.")
+        out["cells"].insert(0, note)
+    out.setdefault("metadata", {})["hrc_edition"] = edition
+    return out
+
+
+def cells_digest(nb) -> str:
+    """SHA-256 of a notebook's cell types and sources (not outputs or metadata): what a student edits."""
+    import hashlib
+    import json
+
+    cells = [[c.get("cell_type"), _source(c)] for c in _cells(nb)]
+    return hashlib.sha256(json.dumps(cells, ensure_ascii=False).encode()).hexdigest()
+
+
+LAB = ROOT / "_build" / "lab"
+"""Where ``make lab`` keeps the notebooks it serves (``student/``, ``instructor/``): outside
+``chapters/``, so neither a student's work nor JupyterLab's autosave ever touches the sources."""
+
+
+def lab_edition(edition: str = "student", out_dir=None, chapters: Path = CHAPTERS, quiet: bool = False) -> Path:
+    """Bring ``out_dir`` (default ``_build/lab/EDITION``) up to date with the chapters, for ``make lab``.
+
+    A notebook is (re)written when it is missing or older than its chapter. A notebook the
+    student has edited (its cells differ from what was written, :func:`cells_digest` in its
+    metadata) is never overwritten: it is kept, and the fresh chapter is written beside it as
+    ``NN_title.updated.ipynb``, with a message. Running cells or JupyterLab's autosave of the
+    kernel metadata is not an edit. Returns the folder."""
+    import nbformat
+
+    if edition not in ("student", "instructor"):
+        raise ValueError(f"edition = {edition!r} is invalid: must be 'student' or 'instructor'")
+    chapters = _folder(chapters, "chapters")
+    out_dir = _fresh_folder(LAB / edition if out_dir is None else out_dir, "out_dir", chapters)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    say = (lambda *a: None) if quiet else (lambda *a: print(*a, flush=True))
+    written = kept = 0
+    for path in sorted(Path(chapters).glob("*.ipynb")):
+        target = out_dir / path.name
+        if target.exists() and target.stat().st_mtime >= path.stat().st_mtime:
+            continue
+        nb = nbformat.read(path, as_version=4)
+        src = student_notebook(nb, path.name) if edition == "student" else nb
+        fresh = plain_notebook(src, path.name, edition)
+        if edition == "student":
+            found = leaks(solution_fragments(nb, path.name), notebook_text(fresh))
+            if found:
+                raise SystemExit(f"solution text survives in the student edition of {path.name}: {found[:3]}")
+        digest = cells_digest(fresh)
+        fresh["metadata"]["hrc_lab"] = {"source": f"chapters/{path.name}", "cells_sha256": digest}
+        if target.exists():
+            old = nbformat.read(target, as_version=4)
+            written_as = old.metadata.get("hrc_lab", {}).get("cells_sha256")
+            if written_as == digest:               # nothing new in the chapter: keep the file (and its outputs)
+                os.utime(target)
+                continue
+            if written_as != cells_digest(old):    # the student changed it: keep their work
+                beside = target.with_name(f"{path.stem}.updated.ipynb")
+                nbformat.write(nbformat.from_dict(fresh), beside)
+                os.utime(target)
+                say(f"hrc.lab: {target.name} has your edits and its chapter has changed: your file is kept; "
+                    f"the updated chapter is {beside.name}")
+                kept += 1
+                continue
+        nbformat.write(nbformat.from_dict(fresh), target)
+        written += 1
+    say(f"hrc.lab: the {edition} edition in {out_dir} ({written} notebooks written, {kept} kept with your edits)")
+    return out_dir
+
+
+USAGE = ("usage: python -m hrc.booktools check HTML_DIR | student OUT_DIR [--no-book] | lab [student|instructor]\n"
+         "  student OUT_DIR --no-book: the student notebooks in OUT_DIR/chapters (plain Jupyter markdown, seconds)\n"
+         "  lab EDITION: bring _build/lab/EDITION up to date (what make lab runs; a student's edits are kept)")
 
 if __name__ == "__main__":
     args = sys.argv[1:]
@@ -495,5 +749,7 @@ if __name__ == "__main__":
         check(args[1])
     elif args[:1] == ["student"] and len(args) in (2, 3) and args[2:] in ([], ["--no-book"]):
         student(args[1], book=args[2:] != ["--no-book"])
+    elif args[:1] == ["lab"] and len(args) <= 2 and args[1:] in ([], ["student"], ["instructor"]):
+        lab_edition(args[1] if len(args) == 2 else "student")
     else:
         raise SystemExit(USAGE)

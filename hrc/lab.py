@@ -1,4 +1,12 @@
-"""Start JupyterLab on the chapters (what make lab runs): python -m hrc.lab [--port P] [--no-browser].
+"""Start JupyterLab on the student edition (what make lab runs): python -m hrc.lab [--edition E] [--port P] [--no-browser].
+
+``make lab`` (``--edition student``, the default) serves ``_build/lab/student``: the chapters
+without their solutions, in plain Jupyter markdown, written first if missing or older than their
+chapter (seconds; ``hrc.booktools.lab_edition``). ``make lab EDITION=instructor`` serves
+``_build/lab/instructor``, a copy of the chapters with their solutions shown. Both folders lie
+outside ``chapters/``: a student's work, and JupyterLab's autosave, never touch the sources. A
+notebook the student has edited is never overwritten: when its chapter changes, the new version
+is written beside it as ``NN_title.updated.ipynb``. ``--notebook-dir DIR`` serves DIR as it is.
 
 The server listens on 127.0.0.1 only, with a fresh random token. It gets --allow-root when, and
 only when, it runs as root (as it does in most containers, where JupyterLab otherwise refuses to
@@ -21,6 +29,8 @@ from pathlib import Path
 
 HOST = "127.0.0.1"
 CHAPTERS = Path(__file__).resolve().parent.parent / "chapters"
+LAB = Path(__file__).resolve().parent.parent / "_build" / "lab"
+EDITIONS = ("student", "instructor")
 
 
 def _port(port, name: str, allow_zero: bool = False) -> int:
@@ -58,7 +68,7 @@ def free_port(host: str = HOST) -> int:
         return s.getsockname()[1]
 
 
-def command(port: int, root_dir: Path = CHAPTERS, *, open_browser: bool = True, extra=()) -> list[str]:
+def command(port: int, root_dir: Path = LAB / "student", *, open_browser: bool = True, extra=()) -> list[str]:
     """The jupyter lab command line: 127.0.0.1, exactly ``port`` (no silent move to another one),
     ``root_dir`` as the notebook folder, and --allow-root only when running as root."""
     _port(port, "port")
@@ -121,8 +131,18 @@ def main(argv=None) -> int:
     ap.add_argument("--port", type=int, default=8888,
                     help="TCP port on 127.0.0.1; if it is taken, a free one is used instead (default: 8888)")
     ap.add_argument("--no-browser", action="store_true", help="do not open a web browser")
-    ap.add_argument("--notebook-dir", type=Path, default=CHAPTERS, help="folder to serve (default: chapters/)")
+    ap.add_argument("--edition", choices=EDITIONS, default="student",
+                    help="student: the chapters without solutions (default); instructor: with them. Served from "
+                         "_build/lab/EDITION, brought up to date first (a student's edited notebook is kept)")
+    ap.add_argument("--notebook-dir", type=Path, default=None,
+                    help="serve this folder as it is instead of an edition")
     args, extra = ap.parse_known_args(argv)
+    if args.notebook_dir is None:
+        from .booktools import lab_edition
+
+        args.notebook_dir = lab_edition(args.edition, LAB / args.edition)
+    elif not args.notebook_dir.is_dir():
+        ap.error(f"--notebook-dir {args.notebook_dir}: no such folder")
     port = args.port
     if not port_is_free(port):
         port = free_port()
@@ -134,7 +154,8 @@ def main(argv=None) -> int:
     signal.signal(signal.SIGTERM, lambda *_: proc.terminate())
     try:
         if wait_ready(proc, port, token):
-            print(f"\nJupyterLab is serving {args.notebook_dir} at\n\n    {url(port, token)}\n\n"
+            what = f"the {args.edition} edition in " if args.notebook_dir == LAB / args.edition else ""
+            print(f"\nJupyterLab is serving {what}{args.notebook_dir} at\n\n    {url(port, token)}\n\n"
                   "Open that URL (it carries the token). Stop with Ctrl-C.\n", flush=True)
         elif proc.poll() is None:
             print(f"hrc.lab: JupyterLab did not answer on port {port}; see its log above", file=sys.stderr)

@@ -267,3 +267,55 @@ def test_the_student_edition_refuses_to_overwrite_the_chapters(out, monkeypatch)
     with pytest.raises(ValueError, match=r"out_dir"):
         booktools.write_student_notebooks(out)
     assert sorted(p.name for p in (ROOT / "chapters").glob("*.ipynb")) == before
+
+
+# --------------------------------------------------------------------------- plain Jupyter markdown
+def test_myst_is_rewritten_as_plain_jupyter_markdown():
+    """Exercise headings numbered as in the book, the paper's equation numbers as \\tag, references
+    as text, other directives as quoted blocks; the instructor's solutions marked as such."""
+    nb = _demo()
+    nb.cells.insert(1, new_markdown_cell(
+        "(sec-demo)=\n## The demo section\n\n$$ v = 1 $$ (eq-15)\n\n$$ w = 2 $$ (eq-mine)\n\n"
+        "See {eq}`eq-15`, {ref}`sec-demo`, [](#ex-04-write), {numref}`Exercise {number} <ex-04-quick>` and "
+        "[the section](#sec-demo).\n\n:::{note} Careful\nA note.\n:::\n\n```python\nx = '(eq-1)'\n```"))
+    snb = booktools.plain_notebook(booktools.student_notebook(nb), "04_demo.ipynb")
+    text = [c.source for c in snb.cells]
+    assert text[1] == ("## The demo section\n\n$$ v = 1 \\tag{15} $$\n\n$$ w = 2 $$\n\nSee (15), The demo section, "
+                       "Exercise 4.2, Exercise 4.1 and the section.\n\n> **Careful**\n>\n> A note.\n\n"
+                       "```python\nx = '(eq-1)'\n```")
+    assert "#### Exercise 4.1 — Quick\n\nWhat is one plus one?" in text
+    assert "#### Exercise 4.2 — Write it\n\nWrite `double`." in text
+    assert snb.metadata["hrc_edition"] == "student"
+    inb = booktools.plain_notebook(nb, "04_demo.ipynb", "instructor")
+    itext = "\n".join(c.source for c in inb.cells)
+    assert inb.cells[0].source.startswith("> **Instructor edition.**")
+    assert "#### Solution to Exercise 4.1 (instructor edition)\n\nIt is two" in itext
+    assert "#### Solution to Exercise 4.2 (instructor edition)\n\nThe reference multiplies" in itext
+    assert itext.count("*End of the solution to Exercise 4.") == 2
+    with pytest.raises(ValueError, match="solutions remain"):
+        booktools.plain_notebook(nb, "04_demo.ipynb", "student")
+    with pytest.raises(ValueError, match="NN_title"):
+        booktools.plain_notebook(nb, "demo.ipynb")
+
+
+@pytest.mark.parametrize("path", CHAPTERS, ids=[p.name for p in CHAPTERS])
+def test_every_student_notebook_is_plain_jupyter_markdown(path):
+    """What JupyterLab, VS Code and nbviewer render with no extension: no directive, no (eq-...)
+    label, every exercise a heading "Exercise N.k — title", every labelled paper equation tagged."""
+    import re
+
+    nb = _read(path)
+    snb = booktools.plain_notebook(_student(path), path.name)
+    md = "\n".join(c["source"] for c in snb["cells"] if c["cell_type"] == "markdown")
+    for kind, pat in booktools.MYST_ONLY.items():
+        assert not pat.search(booktools._without_code(md)), f"{kind} left in {path.name}"
+    n = int(path.name[:2])
+    headings = re.findall(r"^#### Exercise (\d+\.\d+) — \S", md, re.M)
+    assert headings == [f"{n}.{k}" for k in range(1, len(_exercise_labels(nb)) + 1)]
+    labelled = re.findall(r"\$\$[^$]+\$\$\s*\(eq-(\d+)\)", notebook_md(nb))
+    assert re.findall(r"\\tag\{(\d+)\}", md) == labelled
+    assert "Solution to Exercise" not in md
+
+
+def notebook_md(nb) -> str:
+    return "\n".join(c["source"] for c in nb["cells"] if c["cell_type"] == "markdown")
