@@ -44,7 +44,8 @@ STUDY_COLUMNS = (
     "participant", "condition", "order", "sequence", "trial_seed", "a_hat", "b_hat", "c_hat", "T_min", "wheel_style",
     "finished", "v_avg", "assembly_time_s", "robot_time_s", "wheel_changes", "wait_human_s", "wait_robot_s", "rms_sync",
     "safety_stops", "time_stopped_s", "time_worried_s", "time_bored_s", "min_distance_m", "mean_trust",
-    "mpc_solve_ms_median", "mpc_fallbacks", "trust_slack_ticks", "mocap_dropped_frames", "n_events", "wall_time_s",
+    "mpc_solve_ms_median", "mpc_fallbacks", "trust_slack_ticks", "trust_binding_share", "trust_relaxed_share",
+    "mocap_dropped_frames", "n_events", "wall_time_s",
     "workload_tlx", "trust_jian", "usability_ibm",
 )
 """The columns of the synthetic study table (``hrc/assets/study_default.csv``), in its order."""

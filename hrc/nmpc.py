@@ -299,6 +299,7 @@ class TrustMPC(_FallbackAPI):
             if xs is None:
                 return status, None, None, 0.0
             o, N = cz.off, self.N
+            self._T_model = xs[o["T"]: o["T"] + N].copy()       # the convex pass's T(1..N) (binding, hrc.speed)
             return status, xs[o["v"]: o["v"] + N], xs[o["S"]: o["S"] + N + 1], xs[o["sig"]]
         if self.N > 1:
             self._par["vr0"].value, self._par["vr1"].value = vr0, vr1
@@ -308,6 +309,7 @@ class TrustMPC(_FallbackAPI):
         plan = self.v.value
         if plan is None:
             return self.problem.status, None, None, 0.0
+        self._T_model = np.array(self.T.value, dtype=float)    # the convex pass's T(1..N) (binding, hrc.speed)
         return self.problem.status, plan, self.S_R.value, self.sigma.value
 
     def _inputs(self, S_R0, S_H0, S_H, vh, T0, P_R0, P_H0, a, b, c, g):
@@ -376,6 +378,9 @@ class TrustMPC(_FallbackAPI):
                                  x["a"], x["b"], x["c"], x["g"], params=self.params, v_ref=self.v_ref)
         except ValueError as exc:
             return self._fb._fallback(f"error: {exc}", t0)
+        # T(0..N) of the convex pass the plan solves (hypograph T, v_ref on its tangent): the numbers
+        # the constraint T >= T_min - sigma holds on, so hrc.speed.constraint_state reads its binding here
+        roll["T_model"] = np.r_[x["T0"], self._T_model]
         return MPCResult(float(plan[0]), plan.copy(), status, time.perf_counter() - t0, False, sigma, roll)
 
 

@@ -9,7 +9,9 @@ by :meth:`hrc.trial.TrialLoop.decide` every ``Ts_mpc`` (10 Hz):
   the (softened) trust constraint T >= T_min.
 
 Each has ``first()`` (v before the first decision), ``decide(loop, line)`` and the bookkeeping the
-trial's measures read: ``wheel``, ``solve_times``, ``fallbacks``, ``slack_ticks``.
+trial's measures read: ``wheel``, ``solve_times``, ``fallbacks``, ``slack_ticks``, ``binding_ticks``,
+``relaxed_ticks`` (the last two: how eq. (23)'s trust constraint stood at each solve,
+:func:`constraint_state`; 0 in C1 and C2, which have no trust constraint).
 """
 from __future__ import annotations
 
@@ -24,7 +26,8 @@ from .params import Params
 if TYPE_CHECKING:
     from .trial import TrialLoop
 
-__all__ = ["make_mpc", "WheelSpeed", "MPCSpeed", "PHRISpeed", "TrustSpeed", "SPEED_SOURCES"]
+__all__ = ["make_mpc", "WheelSpeed", "MPCSpeed", "PHRISpeed", "TrustSpeed", "SPEED_SOURCES", "constraint_state",
+           "SLACK_TOL", "BIND_TOL"]
 
 
 def make_mpc(condition: Condition, params: Params):
@@ -36,6 +39,47 @@ def make_mpc(condition: Condition, params: Params):
     cond = conditions.get(condition)     # a Condition or its name; anything else names `condition`
     params = _checks.params(params)
     return nmpc.TrustMPC(params) if cond.uses_trust else nmpc.PHRIMPC(params)
+
+
+SLACK_TOL = 1e-6
+"""Slack sigma above which eq. (23)'s trust constraint counts as *relaxed* (chosen: the threshold the
+trial's ``trust_slack`` events and ``trust_slack_ticks`` always used; :class:`hrc.nmpc.TrustMPC`
+already reports sigma <= 1e-7 as 0, and the two backends agree on sigma to 1e-5)."""
+
+BIND_TOL = 1e-9
+"""Distance T(k) - T_min (k = 2..N, in the convex pass the plan solves) at or under which the trust
+constraint counts as *binding* (chosen, from the solver tolerance: Clarabel stops when the duality
+gap is under ``MPCParams.solver_tol`` = 1e-13, so at an active row the primal distance times the
+multiplier is of that order, distance <= 1e-13 / lambda; any multiplier above 1e-4, i.e. a constraint
+whose removal changes the cost by more than 1e-4 per unit of T_min, then lies within 1e-9. Measured
+on study participant 0's C3 trial at T_min = 0.65 and 0.70: the tight rows lie within 5e-15, the
+nearest non-tight one at 6e-4, so any tolerance between 1e-14 and 1e-4 gives the same count)."""
+
+
+def constraint_state(res, T_min: float, slack_tol: float = SLACK_TOL, bind_tol: float = BIND_TOL) -> str:
+    """How the trust constraint T(k) >= T_min of eq. (23) stood at one solve ``res`` (an
+    :class:`hrc.mpc_fallback.MPCResult` of :class:`hrc.nmpc.TrustMPC`):
+
+    * ``"fallback"``: no solution (the previous plan shifted was applied);
+    * ``"relaxed"``: the slack sigma > ``slack_tol``: no plan meets T >= T_min, the soft constraint
+      gave way (e.g. T(1), fixed by the past, is already under T_min);
+    * ``"binding"``: sigma = 0 and the constraint is tight at the optimum: min over k = 2..N of
+      T(k) - T_min <= ``bind_tol``, T from the convex pass the plan solves (``predicted["T_model"]``;
+      a result without it, from a replacement MPC, is read on the exact rollout ``predicted["T"]``).
+      k = 1 is left out: T(1) = a T(0) + b P_R(0) + c P_H(0) is fixed by the past, so it cannot
+      shape the plan;
+    * ``"inactive"``: neither: the plan would be the same without the constraint.
+    """
+    T_min = _checks.number(T_min, "T_min", "must be a finite trust threshold")
+    if getattr(res, "fallback", True):
+        return "fallback"
+    if res.slack > slack_tol:
+        return "relaxed"
+    pred = res.predicted or {}
+    T = pred.get("T_model", pred.get("T"))
+    if T is None or len(T) < 3:            # no step the plan shapes (N = 1) or no prediction
+        return "inactive"
+    return "binding" if float(np.min(np.asarray(T)[2:])) - T_min <= bind_tol else "inactive"
 
 
 def _check_loop(loop, name: str = "loop") -> None:
@@ -62,7 +106,7 @@ class WheelSpeed:
     that returns (a wheel turned by a real hand: each change after the first setting is logged in ``wheel.changes``)."""
 
     solve_times: tuple = ()
-    fallbacks = slack_ticks = 0
+    fallbacks = slack_ticks = binding_ticks = relaxed_ticks = 0
 
     def __init__(self, loop: TrialLoop, rng: np.random.Generator, mpc_factory=None):
         from . import human
@@ -115,7 +159,7 @@ class MPCSpeed:
                              "mpc_factory(condition, params) (or None: make_mpc)")
         self.ctrl = (mpc_factory or make_mpc)(loop.cond, loop.params)
         self.solve_times: list[float] = []
-        self.fallbacks = self.slack_ticks = 0
+        self.fallbacks = self.slack_ticks = self.binding_ticks = self.relaxed_ticks = 0
 
     def first(self) -> float:
         return 0.0
@@ -167,10 +211,13 @@ class TrustSpeed(MPCSpeed):
         vh_fc = np.zeros(N) if L.p_hat is None else np.r_[L.v_h, np.diff(fc, axis=0) @ line / Ts]
         ts, (a, b, c) = L.tstate, L.coeffs
         res = self.ctrl.solve(L.S_R, L.S_H, S_H_fc, vh_fc, ts.T, ts.P_R, ts.P_H, a, b, c, g)
-        if res.slack > 1e-6 and not self._slack_prev:
+        if res.slack > SLACK_TOL and not self._slack_prev:
             L.events.add(L.t, "trust_slack", f"T >= T_min relaxed by {res.slack:.3f}")
-        self._slack_prev = res.slack > 1e-6
+        self._slack_prev = res.slack > SLACK_TOL
         self.slack_ticks += int(self._slack_prev)
+        state = constraint_state(res, L.params.mpc.T_min)
+        self.binding_ticks += state == "binding"
+        self.relaxed_ticks += state == "relaxed"
         return res
 
 

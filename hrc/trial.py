@@ -299,7 +299,8 @@ class TrialLoop:
         frame = pd.DataFrame(self.rows, columns=list(COLUMN_NAMES))
         ev, sp = self.events.frame(), self.speed
         measures = _measures(frame, ev, self.params, self.cond.name, sp.wheel, self.human_done_t, self.robot_done_t,
-                             self.finished, list(sp.solve_times), sp.fallbacks, sp.slack_ticks, self.tracker.dropped)
+                             self.finished, list(sp.solve_times), sp.fallbacks, sp.slack_ticks, self.tracker.dropped,
+                             binding_ticks=sp.binding_ticks, relaxed_ticks=sp.relaxed_ticks)
         measures["wall_time_s"] = float(wall_time)
         return TrialResult(log=frame, measures=measures, events=ev, condition=self.cond.name, seed=self.seed,
                            participant=self.participant)
@@ -307,8 +308,17 @@ class TrialLoop:
 
 def _measures(rows: pd.DataFrame, ev: pd.DataFrame, params: Params, condition: str, wheel,
               human_done_t: float | None, robot_done_t: float | None, finished: bool,
-              solve_times: list, fallbacks: int, slack_ticks: int, dropped: int) -> dict:
+              solve_times: list, fallbacks: int, slack_ticks: int, dropped: int, *,
+              binding_ticks: int = 0, relaxed_ticks: int = 0) -> dict:
+    """The trial's measures from its log ``rows``, events ``ev`` and the speed source's bookkeeping.
+
+    ``trust_binding_share`` and ``trust_relaxed_share`` are the shares of the trial's MPC solves
+    (one per 10 Hz tick) at which eq. (23)'s trust constraint was binding or relaxed
+    (:func:`hrc.speed.constraint_state`). C1 and C2 have no trust constraint, so no tick of theirs
+    binds or relaxes it: both are 0.0 there (0 ticks of the trial's ticks; not NaN, so the study
+    and class tables stay finite, as their checks require; read them per condition, C3 and C4)."""
     dt = params.control.Ts_clik
+    n_solves = len(solve_times)
     moving = rows["robot_phase"].eq("move") & (rows["t"] <= (robot_done_t if robot_done_t is not None else np.inf))
     return {
         "condition": condition,
@@ -329,6 +339,8 @@ def _measures(rows: pd.DataFrame, ev: pd.DataFrame, params: Params, condition: s
         "mpc_solve_ms_median": float(np.median(solve_times) * 1e3) if solve_times else 0.0,
         "mpc_fallbacks": int(fallbacks),
         "trust_slack_ticks": int(slack_ticks),
+        "trust_binding_share": float(binding_ticks / n_solves) if n_solves else 0.0,
+        "trust_relaxed_share": float(relaxed_ticks / n_solves) if n_solves else 0.0,
         "mocap_dropped_frames": int(dropped),
         "n_events": int(len(ev)),
     }

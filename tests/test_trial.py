@@ -400,3 +400,64 @@ def test_speed_source_of_each_condition(people):
     assert kinds == {"C1": speed.WheelSpeed, "C2": speed.PHRISpeed, "C3": speed.TrustSpeed, "C4": speed.TrustSpeed}
     assert trial.make_mpc is speed.make_mpc and trial.SPEED_SOURCES is speed.SPEED_SOURCES
     assert trial.TRACKING_LOST_FRAMES == tracking.TRACKING_LOST_FRAMES == 3
+
+
+# --------------------------------------------------------------------------- eq. (23): binding or relaxed
+def _two_step(T_min, backend, **state):
+    """eq. (23) with N = 2 and a constant reference pace v_ref = 0.2 (so the SCP tangent is exact)."""
+    import dataclasses
+
+    from hrc import nmpc
+
+    p = dataclasses.replace(DEFAULT, mpc=dataclasses.replace(DEFAULT.mpc, N=2, T_min=T_min))
+    mpc = nmpc.TrustMPC(p, v_ref=lambda S: np.full(np.shape(S), 0.2), v_ref_slope=lambda S: np.zeros(np.shape(S)),
+                        backend=backend)
+    st = dict(S_R0=0.30, S_H0=0.50, S_H=[0.55, 0.60], vh=[0.2, 0.2], T0=0.8, P_R0=1.0, P_H0=1.0,
+              a=0.8, b=0.1, c=0.1, g=[0.0125, 0.0125])
+    st.update(state)
+    return mpc.solve(**st)
+
+
+@pytest.mark.parametrize("backend", ["direct", "cvxpy"])
+def test_trust_constraint_binding_worked_by_hand(backend):
+    """A state whose constraint is active by construction, N = 2. T(1) = 0.8 0.8 + 0.1 + 0.1 = 0.84
+    is fixed. The robot lags by 0.2 (gap -0.2) and the worker moves at the reference pace 0.2, so
+    P_H(1) = 1 and P_R(1) = 1 - 0.5 0.2 - 0.5 |v(0) - 0.2|: T(2) = 0.8 0.84 + 0.1 P_R(1) + 0.1
+    = 0.862 - 0.05 |v(0) - 0.2|. Without the constraint the lag makes v(0) = 1 (T(2) = 0.822);
+    T_min = 0.83 allows |v(0) - 0.2| <= 0.64, so the optimum is v(0) = 0.84 with T(2) = T_min
+    exactly and no slack: binding. T_min = 0 leaves v(0) = 1: inactive."""
+    from hrc import speed
+
+    free = _two_step(0.0, backend)
+    assert free.v == pytest.approx(1.0, abs=1e-6)
+    assert free.predicted["T"][2] == pytest.approx(0.822, abs=1e-9)
+    assert speed.constraint_state(free, 0.0) == "inactive"
+    res = _two_step(0.83, backend)
+    assert res.v == pytest.approx(0.84, abs=1e-6) and res.plan[1] == pytest.approx(1.0, abs=1e-6)
+    assert res.slack == 0.0
+    assert res.predicted["T_model"][2] == pytest.approx(0.83, abs=1e-9)
+    assert res.predicted["T"][2] == pytest.approx(0.83, abs=1e-6)
+    assert speed.constraint_state(res, 0.83) == "binding"
+    assert speed.constraint_state(res, 0.83 - 1e-4) == "inactive"       # 1e-4 away: not tight
+
+
+@pytest.mark.parametrize("backend", ["direct", "cvxpy"])
+def test_trust_constraint_relaxed_when_infeasible_without_slack(backend):
+    """T(0) = 0.2, P(0) = 0.3: T(1) = 0.16 + 0.03 + 0.03 = 0.22 is fixed below T_min = 0.55, so no
+    plan meets the hard constraint; the soft one gives way by sigma = 0.55 - 0.22 = 0.33 (T(2) =
+    0.176 + 0.1 P_R(1) + 0.1 >= 0.22 for any v(0)): relaxed."""
+    from hrc import speed
+
+    res = _two_step(0.55, backend, T0=0.2, P_R0=0.3, P_H0=0.3)
+    assert not res.fallback
+    assert res.slack == pytest.approx(0.33, abs=1e-6)
+    assert speed.constraint_state(res, 0.55) == "relaxed"
+
+
+def test_binding_and_relaxed_shares_in_the_measures(c2, c3):
+    """C2 has no trust constraint: both shares 0.0. In C3 the relaxed share counts the solves the
+    trial's trust_slack_ticks counted (one solve every 10th tick)."""
+    assert c2.measures["trust_binding_share"] == 0.0 and c2.measures["trust_relaxed_share"] == 0.0
+    m, n = c3.measures, len(range(0, len(c3.log), 10))
+    assert 0.0 <= m["trust_binding_share"] <= 1.0
+    assert m["trust_relaxed_share"] * n == pytest.approx(m["trust_slack_ticks"], abs=1e-9)
