@@ -251,23 +251,11 @@ def cmd_study(args) -> int:
 
 
 def _study_report(df) -> tuple:
-    """The ANOVA table and reproduction.md of a study table (paper beside package, robustness)."""
-    from hrc import power, response, stats
+    """The ANOVA table and reproduction.md of a study table (the honest scoreboard of
+    ``hrc.power.reproduction_report``, paper beside package, robustness)."""
+    from hrc import power, stats
 
-    paper = stats.load_paper_results()
-    anova = stats.anova_table(df)
-    table = stats.reproduction_table(df, paper)
-    rates = (power.agreement_rates(df, response.load_model(), paper=paper)
-             .pivot(index="decision", columns="measure", values="agree_share").reset_index())
-    board = stats.scoreboard(table)
-    head = (f"# Paper and package\n\nEmergent decisions (not targeted by any calibration): "
-            f"{board.loc['emergent', 'agree']} of {board.loc['emergent', 'decisions']} as in the paper. "
-            f"Decisions the response model's calibration targets (questionnaire omnibus and sphericity): "
-            f"{board.loc['calibrated', 'agree']} of {board.loc['calibrated', 'decisions']}.\n\n")
-    report = (head + stats.to_markdown(table) + "\n## How robust is each questionnaire decision?\n\n"
-              "Share of 200 fresh draws of the answers (same trials) whose decision agrees with the paper "
-              "(`hrc.power.agreement_rates`).\n\n" + stats.to_markdown(rates))
-    return anova, report
+    return stats.anova_table(df), power.reproduction_report(df)
 
 
 KEPT_TRIALS = "trials"

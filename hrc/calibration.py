@@ -34,6 +34,7 @@ from .response import (
     _pooled_raw,
     _raw_index,
     _table,
+    draw_scores,
     experience_index,
     feature_scaling,
     features,
@@ -213,53 +214,112 @@ def calibrate_within(study_features: pd.DataFrame, paper: dict | None = None, sh
     return ResponseModel.from_dict(model)
 
 
-def fit_pooled_variances(t: dict, gamma: float, R_z: np.ndarray, item_var: float) -> dict:
-    """sd(u), sd(v) and one common tau of ``latent_covariance`` from three of the paper's second
-    moments: MS_error (through F), the Greenhouse-Geisser epsilon and the mean within-condition
-    variance (scipy ``least_squares`` on log-variances, relative residuals)."""
+def fit_pooled_variances(t: dict, gamma: float, R_z: np.ndarray, item_var: float, start: dict | None = None) -> dict:
+    """sd(u), sd(v) and the per-condition tau of ``latent_covariance`` from six of the paper's second
+    moments: MS_error (through F), the Greenhouse-Geisser epsilon and the four within-condition
+    variances (scipy ``least_squares`` on log-variances, relative residuals, those of MS_error and
+    epsilon weighted by ``PRIORITY``; six coefficients for six targets, met exactly where the bounds
+    allow, a compromise where they do not). ``start`` (a previous result) warm-starts the search.
+    ``fit`` holds the moments reached on the latent scale (``var``: the model's variance per condition)."""
     from scipy.optimize import least_squares
 
     t, R_z = _targets(t), _square(R_z, "R_z")
-    k = len(CONDITIONS)
+    _checks.nonnegative(gamma, "gamma")
+    _checks.nonnegative(item_var, "item_var")
+    k, g = len(CONDITIONS), _slope_column()
+    base, J, G = gamma ** 2 * R_z + item_var * np.eye(k), np.ones((k, k)), np.outer(g, g)
+    var_t = np.asarray(t["var"], float)
 
     def cov(x):
-        su2, sv2, t2 = np.exp(x)
-        return latent_covariance(gamma, R_z, math.sqrt(su2), math.sqrt(sv2), np.full(k, math.sqrt(t2)), item_var)
+        e = np.exp(x)
+        return base + e[0] * J + e[1] * G + np.diag(e[2:])
 
     def resid(x):
-        S = cov(x)
-        return [ms_error_of(S) / t["ms_error"] - 1.0, gg_epsilon_of(S) / t["epsilon"] - 1.0,
-                float(np.mean(np.diag(S))) / float(np.mean(t["var"])) - 1.0]
+        D = _CENTER @ cov(x) @ _CENTER
+        tr = np.trace(D)
+        return np.concatenate([[PRIORITY * (tr / (k - 1) / t["ms_error"] - 1.0),
+                                PRIORITY * (tr ** 2 / ((k - 1) * np.sum(D * D)) / t["epsilon"] - 1.0)],
+                               np.diag(cov(x)) / var_t - 1.0])
 
-    v0 = float(t["var"].mean())
-    r = least_squares(resid, np.log([0.3 * v0, 0.2 * v0, 0.3 * v0]), bounds=(np.log(1e-12 * v0), np.log(10 * v0)),
-                      xtol=1e-14, ftol=1e-14, gtol=1e-14)
+    v0 = float(np.mean(var_t))
+    lo, hi = np.log(1e-6 * v0), np.log(10 * v0)        # sd 0.001 of the spread counts as none
+    if start is None:
+        x0 = np.log([0.3 * v0, 0.2 * v0] + [0.3 * v0] * k)
+    else:
+        x0 = np.log(np.maximum([start["sigma_u"] ** 2, start["sigma_v"] ** 2]
+                               + [start["tau"][c] ** 2 for c in CONDITIONS], 1e-6 * v0))
+        x0 = np.clip(x0, lo + 1e-9, hi - 1e-9)
+    r = least_squares(resid, x0, bounds=(lo, hi), xtol=1e-10, ftol=1e-10, gtol=1e-10, max_nfev=200)
     S = cov(r.x)
-    su2, sv2, t2 = np.exp(r.x)
+    su2, sv2 = np.exp(r.x[:2])
     return {"sigma_u": float(math.sqrt(su2)), "sigma_v": float(math.sqrt(sv2)),
-            "tau": dict.fromkeys(CONDITIONS, float(math.sqrt(t2))),
+            "tau": dict(zip(CONDITIONS, map(float, np.sqrt(np.exp(r.x[2:]))))),
             "fit": {"ms_error": ms_error_of(S), "epsilon": gg_epsilon_of(S),
                     "var": dict(zip(CONDITIONS, map(float, np.diag(S))))}}
 
 
+PRIORITY = 3.0
+"""Weight of the MS_error (F) and epsilon residuals against each variance's in
+:func:`fit_pooled_variances` (chosen: the paper's tests are decided by F and epsilon, so where the
+model cannot meet all six moments the spreads give way first)."""
+REFINE_DRAWS = 100
+"""Answer draws per refinement pass of :func:`calibrate` (chosen: the mean MS_error of 100 draws has
+a relative Monte Carlo error near 2 %, below the 5-10 % the rounding and clipping move it)."""
+
+
+def realised_moments(name: str, model: ResponseModel, feat: pd.DataFrame, part, cond, rng: np.random.Generator,
+                     n_draws: int = REFINE_DRAWS) -> dict:
+    """What a model's *scored* answers do (rounded, clipped, scored like the instrument), over
+    ``n_draws`` fresh draws on the same trials: the condition means and within-condition variances
+    (mean over draws), MS_error (mean), and the F and Greenhouse-Geisser epsilon (medians), the
+    quantities the paper prints. The latent moments of ``fit`` are what the model aims at before
+    rounding and clipping; these are what its answers give."""
+    from .stats import decisions_batch
+
+    sc = draw_scores(name, model, feat, part, cond, rng, n_draws)
+    order = np.lexsort((np.asarray(cond).astype(str), np.asarray(part).astype(str)))
+    n = len(np.unique(np.asarray(part).astype(str)))
+    Y = sc[:, order].reshape(n_draws, n, len(CONDITIONS))
+    dec = decisions_batch(Y)
+    return {"mean": Y.mean(axis=(0, 1)), "var": Y.var(axis=1, ddof=1).mean(axis=0),
+            "ms_error": float(dec["ms_error"].mean()), "F": float(np.median(dec["F"])),
+            "epsilon": float(np.median(dec["epsilon"]))}
+
+
 def calibrate(study_features: pd.DataFrame, paper: dict | None = None, share: float = SHARE_EXPERIENCE,
-              refine: int = 6, seed: int = 12345) -> ResponseModel:
+              refine: int = 8, seed: int = 12345, feat: pd.DataFrame | None = None) -> ResponseModel:
     """Fit the pooled response model to the paper's Section VI-B numbers (the shipped model).
 
     Per instrument the latent score of participant i in condition c is
-        eta = b0 + b_D display + b_F faces + gamma z_ic + u_i + v_i g_c + tau e_ic,
+        eta = b0 + b_D display + b_F faces + gamma z_ic + u_i + v_i g_c + tau_c e_ic,
     z the experience index standardised on the *pooled* table (one set of fixed feature weights,
     ``EXPERIENCE``, across all conditions), so what a controller does to the trials moves the
     condition means. gamma^2 = ``share`` x the paper's mean within-condition variance (chosen, not
     fitted). Fitted: (b0, b_D, b_F) to the four condition means by least squares (three
     coefficients for four means, so C1 against C2 is a test of the lived experience), and
-    (sd u, sd v, tau) to MS_error = MS_condition / F, epsilon and the mean spread
-    (``fit_pooled_variances``): six coefficients for seven targets. ``refine`` passes of simulated
-    answers correct the mean targets for rounding and clipping. Each instrument's ``mean_fit``
-    holds the model's condition means (simulated) beside the paper's.
+    (sd u, sd v, tau_C1..C4) to MS_error = MS_condition / F, epsilon and the four within-condition
+    variances (``fit_pooled_variances``): nine coefficients for ten targets.
+
+    The targets are the paper's numbers, which are numbers of *scored* answers; rounding to the
+    scale's grid and clipping at its ends shrink the variances of the latent scale (most where a
+    mean is near a scale end, as trust and usability in C4). So ``refine`` passes draw
+    ``REFINE_DRAWS`` answer sets of the model (``realised_moments``) and move the latent targets by
+    what the answers miss: the means by the difference, the variances and MS_error by the ratio of
+    the latent fit to the realised value, epsilon by the difference of the latent and the median
+    realised epsilon. ``refine=0`` fits the latent scale only. Each instrument's ``mean_fit`` holds
+    the model's condition means beside the paper's, and ``fit["realised"]`` what its answers give
+    (means, variances, mean MS_error, median F and epsilon over fresh draws) beside the latent fit.
+
+    ``feat`` (optional) replaces ``features(study_features)``: the null models of
+    ``hrc.power.decision_classes`` fit on the features with the lived experience removed.
     """
     paper = load_paper() if paper is None else paper
-    feat, part, cond = _calibration_table(study_features, share)
+    feat0, part, cond = _calibration_table(study_features, share)
+    if feat is not None:
+        feat = _table(feat, "feat", tuple(feat0.columns))
+        if len(feat) != len(feat0):
+            raise ValueError(f"feat is invalid: must hold one row per row of study_features ({len(feat0)})")
+    feat = feat0 if feat is None else feat
     scaling = pooled_scaling(feat)
     flags = np.array([[float(c in FLAG_CONDITIONS[f]) for f in POOLED_FLAGS] for c in CONDITIONS])
     Xbar = np.column_stack([np.ones(len(CONDITIONS)), flags])
@@ -274,20 +334,27 @@ def calibrate(study_features: pd.DataFrame, paper: dict | None = None, share: fl
         R_z, zbar = np.cov(Zw, rowvar=False, ddof=0), Zw.mean(axis=0)
         gamma = math.sqrt(share * t["var"].mean())
         item_var = (ITEM_NOISE[name] ** 2 + ins.step ** 2 / 12) / ins.n_items
-        spec = {"gamma": gamma, "z_sd": z_sd, **fit_pooled_variances(t, gamma, R_z, item_var)}
-        target = t["mean"].copy()
+        aim = {**t, "mean": t["mean"].copy(), "var": t["var"].copy()}
         for it in range(refine + 1):
-            beta = np.linalg.lstsq(Xbar, target - gamma * zbar, rcond=None)[0]
+            spec = {"gamma": gamma, "z_sd": z_sd,
+                    **fit_pooled_variances(aim, gamma, R_z, item_var, start=spec if it else None)}
+            beta = np.linalg.lstsq(Xbar, aim["mean"] - gamma * zbar, rcond=None)[0]
             spec["beta"] = dict(zip(("intercept",) + POOLED_FLAGS, map(float, beta)))
             trial_model = ResponseModel(**{**model, "instruments": {name: InstrumentSpec(**spec)}})
-            sims = np.stack([_answer_scores(name, trial_model, feat, part, cond, np.random.default_rng([seed, it, r]))[0]
-                             for r in range(40)])
-            got = np.array([sims[:, cond == c].mean() for c in CONDITIONS])
+            got = realised_moments(name, trial_model, feat, part, cond, np.random.default_rng([seed, it]))
             if it == refine:
                 break
-            target = target + (t["mean"] - got)
+            lat = spec["fit"]
+            aim["mean"] = aim["mean"] + (t["mean"] - got["mean"])
+            aim["var"] = t["var"] * np.array([lat["var"][c] for c in CONDITIONS]) / got["var"]
+            aim["ms_error"] = t["ms_error"] * lat["ms_error"] / got["ms_error"]
+            aim["epsilon"] = float(np.clip(t["epsilon"] + lat["epsilon"] - got["epsilon"],
+                                           1.0 / (len(CONDITIONS) - 1) + 1e-3, 1.0))
+        spec["fit"]["realised"] = {"mean": dict(zip(CONDITIONS, map(float, got["mean"]))),
+                                   "var": dict(zip(CONDITIONS, map(float, got["var"]))),
+                                   **{q: got[q] for q in ("ms_error", "F", "epsilon")}}
         spec["mean_fit"] = {"paper": dict(zip(CONDITIONS, map(float, t["mean"]))),
-                            "model": dict(zip(CONDITIONS, map(float, got))),
+                            "model": dict(zip(CONDITIONS, map(float, got["mean"]))),
                             "experience": dict(zip(CONDITIONS, map(float, gamma * zbar)))}
         model["instruments"][name] = spec
     return ResponseModel.from_dict(model)

@@ -347,3 +347,178 @@ def _bootstrap_curve(study_df, ns, n_rep, seed, executor, model, measures) -> pd
     else:
         out = list(executor.map(_power_task, tasks))
     return pd.DataFrame(out).sort_values("n").reset_index(drop=True)
+
+
+# --------------------------------------------------------------------------- the honest scoreboard
+CLASS_DRAWS = 200
+"""Answer draws per model of :func:`decision_classes` (chosen: a share of 0.5 then has a Monte Carlo
+error of 0.035, and the whole scoreboard runs in seconds)."""
+CLASS_PERMUTATIONS = 4
+"""Permutations of the permuted null model (each refitted; the draws are split among them)."""
+EFFECT_FLAG_RATIO = 2.0
+"""A physics effect size (F) is flagged when it differs from the paper's by more than this factor
+(either way)."""
+CLASSES = ("calibrated", "fitted", "emergent", "not reproduced")
+"""The classes of a questionnaire decision (:func:`decision_classes`)."""
+
+
+def _model_shares(name: str, model: ResponseModel, feat: pd.DataFrame, part, cond, want: dict, rng,
+                  n_draws: int) -> np.ndarray:
+    """Per decision of ``want`` (omnibus, sphericity, the pairs in all_pairs order): how many of
+    ``n_draws`` answer draws of ``model`` on ``feat`` agree with the paper."""
+    from .response import draw_scores
+    from .stats import decisions_batch
+
+    sc = draw_scores(name, model, feat, part, cond, rng, n_draws)
+    P = len(np.unique(np.asarray(part).astype(str)))
+    dec = decisions_batch(sc.reshape(n_draws, P, len(CONDITIONS)))
+    got = np.column_stack([dec["significant"], dec["sphericity_violated"], dec["pairs"]])
+    return (got == np.array(list(want.values()))[None, :]).sum(axis=0)
+
+
+def decision_classes(study_df: pd.DataFrame, model: ResponseModel | None = None, paper: dict | None = None,
+                     n_draws: int = CLASS_DRAWS, n_perm: int = CLASS_PERMUTATIONS, seed: int = 0) -> pd.DataFrame:
+    """Every decision of Section VI-B, classed against a null model (issue 28).
+
+    A questionnaire decision (omnibus, sphericity, each Bonferroni pair) is *calibrated* when it is a
+    target of the response model's fit (the omnibus test: the means and MS_error through F; the
+    sphericity test: epsilon). Every pair is classed by how often it agrees with the paper over
+    ``n_draws`` answer draws (same trials) of three models:
+
+    * ``experience``: ``model`` (default the shipped one) on the study's features;
+    * ``null: participant mean``: refitted (``calibration.calibrate``, same targets) on the features with
+      the lived experience removed, each participant's features replaced by their own mean over the
+      conditions (``response.null_features``), and answered from them;
+    * ``null: permuted``: refitted on features whose four trials are permuted across the conditions
+      within each participant (``n_perm`` permutations, each refitted, the draws split among them).
+
+    *fitted*: agrees in most draws (share > 0.5) of either null model: the targets and the flags
+    give it without the experience. *emergent*: agrees in most draws with the experience and fails
+    in most draws of both nulls. *not reproduced*: agrees in at most half the draws of every model.
+    Physics decisions (velocity, assembly time) have no answer draws: their class is ``physics``
+    and ``shipped`` says whether the table agrees. ``shipped`` is the table's own verdict throughout
+    (``stats.reproduction_table``), the shares are over fresh draws.
+    """
+    from . import calibration
+    from .response import null_features
+    from .stats import MEASURES, SUBJECTIVE, all_pairs, reproduction_table
+
+    paper = load_paper() if paper is None else paper
+    _table(study_df, "study_df", ("participant", "condition"))
+    model = _check_model(load_model() if model is None else model)
+    seed = _checks.seed(seed, "seed")
+    n_draws = _checks.count(n_draws, "n_draws", 2, MAX_DRAWS, f"MAX_DRAWS = {MAX_DRAWS}")
+    n_perm = _checks.count(n_perm, "n_perm", 1, 100, "100")
+    d = study_df.sort_values(["participant", "condition"], kind="stable").reset_index(drop=True)
+    P = d["participant"].nunique()
+    if len(d) != P * len(CONDITIONS) or (d.groupby("participant")["condition"].nunique() != len(CONDITIONS)).any():
+        raise ValueError("study_df must hold every condition once per participant")
+    feat, part, cond = features(d), d["participant"].to_numpy(), d["condition"].astype(str).to_numpy()
+    table = reproduction_table(d, paper)
+    verdict = {(r.measure, r.quantity): (bool(r.agree), r.paper) for r in table[table["test"].astype(bool)].itertuples()}
+    ss = np.random.SeedSequence([seed, 0x5C0E])
+    s_exp, s_mean, s_perm = ss.spawn(3)
+    null_mean = null_features(feat, part, "participant_mean")
+    m_mean = calibration.calibrate(d, paper, feat=null_mean)
+    perms = []
+    for s in s_perm.spawn(n_perm):
+        rng = np.random.default_rng(s)
+        f = null_features(feat, part, "permuted", rng)
+        perms.append((f, calibration.calibrate(d, paper, feat=f), rng))
+    per_perm = [n_draws // n_perm + (j < n_draws % n_perm) for j in range(n_perm)]
+    rows = []
+    for name in SUBJECTIVE:
+        pm = paper["measures"][name]
+        sig = {tuple(sorted(q)) for q in pm["bonferroni_pairs"]}
+        want = {"omnibus significant": bool(pm["significant"]), "sphericity violated": bool(pm["sphericity_violated"]),
+                **{f"Bonferroni {a}-{b} significant": (a, b) in sig for a, b in all_pairs()}}
+        exp = _model_shares(name, model, feat, part, cond, want, np.random.default_rng(s_exp.spawn(1)[0]), n_draws)
+        mean = _model_shares(name, m_mean, null_mean, part, cond, want, np.random.default_rng(s_mean.spawn(1)[0]),
+                             n_draws)
+        perm = sum(_model_shares(name, m, f, part, cond, want, rng, k) for (f, m, rng), k in zip(perms, per_perm)
+                   if k > 0)
+        for j, (q, w) in enumerate(want.items()):
+            a, b, c = exp[j] / n_draws, mean[j] / n_draws, perm[j] / n_draws
+            if q in ("omnibus significant", "sphericity violated"):
+                cls = "calibrated"
+            elif max(b, c) > 0.5:
+                cls = "fitted"
+            elif a > 0.5:
+                cls = "emergent"
+            else:
+                cls = "not reproduced"
+            rows.append({"measure": name, "decision": q, "paper": w, "shipped": verdict[(name, q)][0],
+                         "experience": a, "null: participant mean": b, "null: permuted": c, "class": cls})
+    for name in MEASURES:
+        if name in SUBJECTIVE:
+            continue
+        for (m, q), (ok, pv) in verdict.items():
+            if m == name:
+                rows.append({"measure": name, "decision": q, "paper": pv, "shipped": ok, "experience": np.nan,
+                             "null: participant mean": np.nan, "null: permuted": np.nan, "class": "physics"})
+    return pd.DataFrame(rows)
+
+
+def class_counts(classes: pd.DataFrame) -> pd.DataFrame:
+    """The honest scoreboard: per class (calibrated, fitted, emergent, not reproduced, physics) the
+    number of decisions and how many agree with the paper in the shipped table."""
+    _table(classes, "classes", ("class", "shipped"))
+    rows = []
+    for cls in (*CLASSES, "physics"):
+        sub = classes[classes["class"] == cls]
+        rows.append({"class": cls, "decisions": len(sub), "agree in the shipped table": int(sub["shipped"].sum())})
+    return pd.DataFrame(rows).set_index("class")
+
+
+def physics_effects(study_df: pd.DataFrame, paper: dict | None = None) -> pd.DataFrame:
+    """The physics measures' effect sizes beside the paper's: F and partial eta squared, their ratio
+    (package / paper) and a flag when F differs by more than ``EFFECT_FLAG_RATIO`` either way.
+    A decision can agree with the paper at an effect size far from the paper's."""
+    from .stats import SUBJECTIVE, MEASURES, rm_anova
+
+    paper = load_paper() if paper is None else paper
+    rows = []
+    for name, col in MEASURES.items():
+        if name in SUBJECTIVE:
+            continue
+        a, pm = rm_anova(study_df, col), paper["measures"][name]
+        ratio = a["F"] / pm["F"]
+        rows.append({"measure": name, "F paper": pm["F"], "F package": a["F"], "F ratio": ratio,
+                     "eta2p paper": pm["eta2p"], "eta2p package": a["eta2p"],
+                     "flag": bool(ratio > EFFECT_FLAG_RATIO or ratio < 1 / EFFECT_FLAG_RATIO)})
+    return pd.DataFrame(rows).set_index("measure")
+
+
+def reproduction_report(study_df: pd.DataFrame, model: ResponseModel | None = None, paper: dict | None = None,
+                        n_draws: int = CLASS_DRAWS, seed: int = 0) -> str:
+    """``reproduction.md`` of ``hrc study``: the honest scoreboard (three counts of the questionnaire
+    decisions, decision by decision, the physics apart with its effect sizes), then the full table
+    of every number beside the paper's, then how robust each questionnaire decision is."""
+    from .stats import reproduction_table, to_markdown
+
+    paper = load_paper() if paper is None else paper
+    model = _check_model(load_model() if model is None else model)
+    classes = decision_classes(study_df, model, paper, n_draws=n_draws, seed=seed)
+    counts = class_counts(classes)
+    q = {c: int(counts.loc[c, "decisions"]) for c in counts.index}
+    ag = {c: int(counts.loc[c, "agree in the shipped table"]) for c in counts.index}
+    eff = physics_effects(study_df, paper)
+    flagged = ", ".join(f"{m} (F {r['F package']:.3g} against {r['F paper']:.3g})" for m, r in eff.iterrows()
+                        if r["flag"]) or "none"
+    head = (f"# Paper and package\n\n## The honest scoreboard\n\nQuestionnaire decisions ({sum(q[c] for c in CLASSES)}), "
+            f"classed by a null model (`hrc.power.decision_classes`, {n_draws} answer draws per model): "
+            f"**calibrated** {q['calibrated']} (targets of the response model's fit; {ag['calibrated']} agree), "
+            f"**fitted** {q['fitted']} (they agree in most draws of a null model with the lived experience "
+            f"removed or permuted; {ag['fitted']} agree in the shipped table), "
+            f"**emergent** {q['emergent']} (agree in most draws with the experience and fail in most draws of "
+            f"both nulls; {ag['emergent']} agree in the shipped table), not reproduced {q['not reproduced']}. "
+            f"Physics decisions, counted apart: {ag['physics']} of {q['physics']} agree; effect sizes more than "
+            f"{EFFECT_FLAG_RATIO:g}x from the paper's: {flagged}.\n\n")
+    table = reproduction_table(study_df, paper)
+    rates = (agreement_rates(study_df, model, paper=paper)
+             .pivot(index="decision", columns="measure", values="agree_share").reset_index())
+    return (head + to_markdown(classes) + "\n### Physics effect sizes\n\n" + to_markdown(eff.reset_index())
+            + "\n## Every number beside the paper's\n\n" + to_markdown(table)
+            + "\n## How robust is each questionnaire decision?\n\n"
+            "Share of 200 fresh draws of the answers (same trials) whose decision agrees with the paper "
+            "(`hrc.power.agreement_rates`).\n\n" + to_markdown(rates))

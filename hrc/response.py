@@ -182,8 +182,24 @@ def _table(df, name: str, columns=()) -> pd.DataFrame:
 
 
 MEASURE_COLUMNS = ("condition", "assembly_time_s", "wheel_changes", "wait_human_s", "wait_robot_s", "rms_sync",
-                   "safety_stops", "time_worried_s", "time_bored_s", "mean_trust")
+                   "safety_stops", "time_worried_s", "mean_trust")
 """The trial measures ``features`` reads."""
+
+BY_CONSTRUCTION = {
+    "wheel_changes": "0 outside C1 by construction: only C1 has a wheel. Within C1 it counts real changes "
+                     "(the initial setting is not one), so it varies with the worker's wheel style; its C1 "
+                     "level follows the chosen wheel parameters (HumanParams wheel_*, p_competitive), not the "
+                     "paper, and it is the feature behind most of the C2 - C1 workload and usability "
+                     "differences (calibration.effect_decomposition)",
+    "worried_seen": "0 outside C4 by construction: only C4 shows the robot's faces. Within C4 it is the share "
+                    "of the trial a worried face was shown (a bored face is not counted: it says the robot "
+                    "is waiting, not that the hand is unsafe, and gives no reason to distrust the robot)",
+    "display": "a flag, 1 in C3 and C4 by construction (what was shown: the trust and performance display)",
+    "faces": "a flag, 1 in C4 by construction (what was shown: the robot's faces)",
+}
+"""Every term of the response model that is zero outside some conditions by construction, and why
+it stays (chapter 10 prints this). Every other experience feature (waiting, RMS of S_R - S_H,
+safety stops, computed trust) is measured the same way in every condition."""
 
 
 def features(measures: pd.DataFrame) -> pd.DataFrame:
@@ -197,8 +213,7 @@ def features(measures: pd.DataFrame) -> pd.DataFrame:
         "wait_robot": m["wait_robot_s"].astype(float) / T,
         "rms_sync": m["rms_sync"].astype(float),
         "safety_stops": m["safety_stops"].astype(float),
-        "worried_seen": np.where(c.isin(FLAG_CONDITIONS["faces"]),
-                                 (m["time_worried_s"].astype(float) + m["time_bored_s"].astype(float)) / T, 0.0),
+        "worried_seen": np.where(c.isin(FLAG_CONDITIONS["faces"]), m["time_worried_s"].astype(float) / T, 0.0),
         "mean_trust": m["mean_trust"].astype(float),
         **{f: c.isin(FLAG_CONDITIONS[f]).astype(float) for f in FLAGS},
     }, index=m.index)
@@ -280,6 +295,70 @@ def _answer_scores(name: str, model: ResponseModel, feat: pd.DataFrame, part, co
         raw[:, idx] = ins.lo + ins.hi - raw[:, idx]
     ans = np.clip(ins.lo + ins.step * np.rint((raw - ins.lo) / ins.step), ins.lo, ins.hi)
     return ins.score(ans), ans
+
+
+def draw_scores(name: str, model: ResponseModel, feat: pd.DataFrame, part, cond, rng: np.random.Generator,
+                n_draws: int) -> np.ndarray:
+    """``n_draws`` independent answer draws of one instrument at once, scored: an (n_draws, rows)
+    array. The same model as :func:`_answer_scores` (participant effects per participant and draw,
+    noise, item noise, rounding, clipping, reversal), drawn in one batch for the calibration's
+    refinement and the null-model scoreboard (``hrc.power.decision_classes``); its stream differs
+    from ``_answer_scores``', which the shipped answers use."""
+    n_draws = _checks.count(n_draws, "n_draws", 1, 100_000, "100000")
+    ins, spec = QUESTIONNAIRES[name], model.instruments[name]
+    cond = np.asarray(cond).astype(str)
+    flags = tuple(FLAGS if model.flags is None else model.flags)
+    b = spec.beta
+    X = np.column_stack([np.ones(len(feat))] + [feat[f].to_numpy(float) for f in flags])
+    fixed = X @ np.array([b["intercept"]] + [b[f] for f in flags])
+    if model.kind == "pooled":
+        z = _pooled_raw(feat, name, model.scaling) / spec.z_sd if spec.z_sd else np.zeros(len(feat))
+    else:
+        z = experience_index(feat, name, cond, model.scaling, spec.z_sd)
+    uniq, inv = np.unique(np.asarray(part).astype(str), return_inverse=True)
+    u = rng.normal(0.0, spec.sigma_u, (n_draws, len(uniq)))[:, inv]
+    v = rng.normal(0.0, spec.sigma_v, (n_draws, len(uniq)))[:, inv] * feat[SLOPE_FLAG].to_numpy(float)
+    tau = np.array([spec.tau[c] for c in cond])
+    eta = fixed + spec.gamma * z + u + v + tau * rng.normal(0.0, 1.0, (n_draws, len(feat)))
+    offs = np.array(TLX_OFFSETS) if name == "workload" else np.zeros(ins.n_items)
+    raw = eta[:, :, None] + offs + rng.normal(0.0, ITEM_NOISE[name], (n_draws, len(feat), ins.n_items))
+    if ins.reverse:
+        idx = np.array(ins.reverse) - 1
+        raw[:, :, idx] = ins.lo + ins.hi - raw[:, :, idx]
+    return ins.score(np.clip(ins.lo + ins.step * np.rint((raw - ins.lo) / ins.step), ins.lo, ins.hi))
+
+
+NULL_MODELS = ("participant_mean", "permuted")
+"""The null models of the scoreboard (``null_features``): the lived experience removed (each
+participant's features replaced by their own mean over the conditions), or scrambled (each
+participant's trials permuted across the conditions)."""
+
+
+def null_features(feat: pd.DataFrame, part, how: str, rng: np.random.Generator | None = None) -> pd.DataFrame:
+    """The features of a null model: the experience features (``EXPERIENCE``'s) of every participant
+    replaced by their own mean over the conditions (``how="participant_mean"``: who they are stays,
+    what the conditions did to them goes), or their four trials permuted across the conditions at
+    random (``"permuted"``, needs ``rng``). The flags (what was shown) stay with the condition."""
+    _checks.choice(how, "how", NULL_MODELS)
+    used = sorted({f for w in EXPERIENCE.values() for f in w})
+    feat = _table(feat, "feat", used)
+    part = np.asarray(part).astype(str)
+    if part.shape != (len(feat),):
+        raise ValueError(f"part is invalid: must hold one participant per row of feat ({len(feat)})")
+    out = feat.copy()
+    vals = feat[used].to_numpy(float)
+    if how == "participant_mean":
+        means = pd.DataFrame(vals).groupby(part).transform("mean").to_numpy()
+        out[used] = means
+        return out
+    if not isinstance(rng, np.random.Generator):
+        raise ValueError("rng is invalid: the permuted null model needs a numpy Generator")
+    new = vals.copy()
+    for p in np.unique(part):
+        rows = np.flatnonzero(part == p)
+        new[rows] = vals[rng.permutation(rows)]
+    out[used] = new
+    return out
 
 
 POOLED_FLAGS = ("display", "faces")

@@ -38,9 +38,13 @@ MEASURES = {
 SUBJECTIVE = ("workload", "trust", "usability")
 """The questionnaire measures, whose condition means, F and epsilon the response model is fitted to."""
 CALIBRATED_DECISIONS = ("omnibus significant", "sphericity violated")
-"""Decisions of a questionnaire measure that follow largely from the calibration: the omnibus test
-(means and MS_error through F are targets) and Mauchly's test (epsilon is a target). Every other
-decision (all of the objective measures', and the questionnaires' post-hoc pairs) is emergent."""
+"""Decisions of a questionnaire measure that are targets of the response model's fit: the omnibus
+test (means and MS_error through F) and Mauchly's test (epsilon). The questionnaires' post-hoc pairs
+are not targets, but whether one *emerges* from the simulation or is *fitted* (given by the targets
+and the flags without any lived experience) takes a null model: ``hrc.power.decision_classes``.
+The objective measures' decisions (physics) are counted apart."""
+DECISION_GROUPS = ("calibrated", "questionnaire pair", "physics")
+"""The groups of :func:`decision_group`, as the scoreboard counts them."""
 
 ALPHA = 0.05
 ASSETS = Path(str(importlib.resources.files("hrc") / "assets"))
@@ -210,6 +214,62 @@ def decisions_numpy(Y: np.ndarray, alpha: float = ALPHA, conditions=CONDITIONS) 
     return {"sphericity_violated": violated, "significant": bool(p < alpha), "pairs": pairs}
 
 
+def decisions_batch(Ys, alpha: float = ALPHA) -> dict:
+    """:func:`decisions_numpy` for a stack of tables at once: ``Ys`` is draws x participants x
+    conditions (n >= 2, k >= 2). Returns arrays over the draws:
+    ``F``, ``eta2p``, ``ms_error``, ``epsilon`` (GG), ``sphericity_violated``, ``significant`` and
+    ``pairs`` (draws x pairs, :func:`all_pairs` order), decided exactly as ``decisions_numpy``
+    decides one table (tested equal). Vectorised for the null-model scoreboard's hundreds of draws."""
+    alpha = _alpha(alpha)
+    Y = np.asarray(Ys, float)
+    if Y.ndim != 3 or Y.shape[0] < 1 or Y.shape[1] < 2 or Y.shape[2] < 2 or not np.isfinite(Y).all():
+        raise ValueError(f"Ys is invalid: must be a finite draws x participants x conditions array with at least "
+                         f"2 participants and 2 conditions, got shape {Y.shape}")
+    D, n, k = Y.shape
+    g = Y.mean(axis=(1, 2), keepdims=True)
+    ss_cond = n * ((Y.mean(axis=1, keepdims=True) - g) ** 2).sum(axis=(1, 2))
+    ss_subj = k * ((Y.mean(axis=2, keepdims=True) - g) ** 2).sum(axis=(1, 2))
+    ss_err = ((Y - g) ** 2).sum(axis=(1, 2)) - ss_cond - ss_subj
+    if not (ss_err > 0).all():
+        raise ValueError("Ys is invalid: a table has no error variance (the F test is undefined)")
+    df1, df2 = k - 1, (n - 1) * (k - 1)
+    F = (ss_cond / df1) / (ss_err / df2)
+    Yc = Y - Y.mean(axis=1, keepdims=True)
+    S = np.einsum("dni,dnj->dij", Yc, Yc) / (n - 1)
+    C = np.eye(k) - np.full((k, k), 1.0 / k)
+    Sc = C @ S @ C
+    tr = np.trace(Sc, axis1=1, axis2=2)
+    eps = tr ** 2 / ((k - 1) * np.einsum("dij,dji->d", Sc, Sc))
+    testable = n > k - 1
+    if k > 2 and testable:
+        p = k - 1
+        Q, _ = np.linalg.qr(C)
+        M = Q[:, :p]
+        T = M.T @ S @ M
+        W = np.linalg.det(T) / (np.trace(T, axis1=1, axis2=2) / p) ** p
+        f = 1 - (2 * p * p + p + 2) / (6 * p * (n - 1))
+        with np.errstate(divide="ignore"):
+            chi2 = np.where(W > 0, -(n - 1) * f * np.log(np.where(W > 0, W, 1.0)), np.inf)
+        dof = p * (p + 1) // 2 - 1
+        p1 = _sps.chi2.sf(chi2, dof)
+        w2 = (p + 2) * (p - 1) * (p - 2) * (2 * p**3 + 6 * p**2 + 3 * k + 2) / (288 * ((n - 1) * p * f) ** 2)
+        violated = (p1 + w2 * (_sps.chi2.sf(chi2, dof + 4) - p1)) < alpha
+    else:                                   # k = 2: spherical; n <= k - 1: untestable, corrected (as rm_anova)
+        violated = np.zeros(D, bool)
+    correct = violated | (k > 2 and not testable)
+    p_f = np.where(correct, _sps.f.sf(F, df1 * eps, df2 * eps), _sps.f.sf(F, df1, df2))
+    pairs = []
+    m = k * (k - 1) // 2
+    for i, j in itertools.combinations(range(k), 2):
+        d = Y[:, :, i] - Y[:, :, j]
+        sd, mu = d.std(axis=1, ddof=1), d.mean(axis=1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = np.where(sd > 0, mu / (sd / math.sqrt(n)), np.where(mu != 0, np.inf, 0.0))
+        pairs.append(np.minimum(1.0, m * 2 * _sps.t.sf(np.abs(t), n - 1)) < alpha)
+    return {"F": F, "eta2p": ss_cond / (ss_cond + ss_err), "ms_error": ss_err / df2, "epsilon": eps,
+            "sphericity_violated": violated, "significant": p_f < alpha, "pairs": np.column_stack(pairs)}
+
+
 # --------------------------------------------------------------------------- the pipeline
 def rm_anova(df: pd.DataFrame, dv: str, alpha: float = ALPHA) -> dict:
     """One-way RM-ANOVA of measure ``dv`` over condition (pingouin), Section VI-B.
@@ -367,8 +427,8 @@ def reproduction_table(study_df: pd.DataFrame, paper: dict | None = None, alpha:
 
     Columns: measure, quantity, paper, package, test (True for a decision: omnibus significance,
     sphericity, each Bonferroni pair, and for v_avg the 'mean within paper mean +- 2 spread' check),
-    agree (same decision; None for plain numbers), group ('calibrated' or 'emergent' for a
-    decision, see :func:`decision_group`). The paper's 'SD' is set beside the package's SE
+    agree (same decision; None for plain numbers), group ('calibrated', 'questionnaire pair' or
+    'physics' for a decision, see :func:`decision_group`). The paper's 'SD' is set beside the package's SE
     (see the notes in the JSON); the paper's Mauchly df is the printed 2, the package's is 5.
     """
     alpha = _alpha(alpha)
@@ -423,17 +483,22 @@ def reproduction_table(study_df: pd.DataFrame, paper: dict | None = None, alpha:
 
 def decision_group(measure: str, quantity: str) -> str:
     """'calibrated' for a questionnaire's omnibus and sphericity decisions (targets of the response
-    model's fit), 'emergent' for every other decision."""
+    model's fit), 'questionnaire pair' for its Bonferroni pairs (fitted or emergent: the null model
+    of ``hrc.power.decision_classes`` says which), 'physics' for every decision about an objective
+    measure (velocity, assembly time), which comes from the simulation."""
     if not (isinstance(measure, str) and isinstance(quantity, str)):
         raise ValueError(f"measure = {measure!r}, quantity = {quantity!r} are invalid: must be strings")
-    return "calibrated" if measure in SUBJECTIVE and quantity in CALIBRATED_DECISIONS else "emergent"
+    if measure not in SUBJECTIVE:
+        return "physics"
+    return "calibrated" if quantity in CALIBRATED_DECISIONS else "questionnaire pair"
 
 
 def scoreboard(table: pd.DataFrame) -> pd.DataFrame:
-    """Decisions agreeing with the paper, per group (emergent first: the headline) and in all."""
+    """Decisions agreeing with the paper, per group of :func:`decision_group` and in all (which of
+    the questionnaire pairs are emergent: ``hrc.power.class_counts``)."""
     t = _decisions(table, ("test", "group", "agree"))
     rows = []
-    for g in ("emergent", "calibrated"):
+    for g in DECISION_GROUPS:
         sub = t[t["group"] == g]
         rows.append({"group": g, "decisions": len(sub), "agree": int(sub["agree"].sum())})
     rows.append({"group": "all", "decisions": len(t), "agree": int(t["agree"].sum())})

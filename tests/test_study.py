@@ -424,8 +424,8 @@ def test_effect_decomposition_adds_up(model):
 
 def test_scoreboard_groups():
     assert stats.decision_group("trust", "omnibus significant") == "calibrated"
-    assert stats.decision_group("trust", "Bonferroni C1-C2 significant") == "emergent"
-    assert stats.decision_group("velocity", "omnibus significant") == "emergent"
+    assert stats.decision_group("trust", "Bonferroni C1-C2 significant") == "questionnaire pair"
+    assert stats.decision_group("velocity", "omnibus significant") == "physics"
 
 
 def test_response_model_is_a_frozen_record_of_its_asset(tmp_path):
