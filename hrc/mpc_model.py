@@ -23,7 +23,7 @@ import numpy as np
 from hrc import _checks
 from hrc.params import DEFAULT, Params
 
-__all__ = ["progress_gain", "gain_vector", "held_P_R", "trust_rollout", "trust_cost"]
+__all__ = ["progress_gain", "equal_effect_scale", "gain_vector", "held_P_R", "trust_rollout", "trust_cost"]
 
 _number = _checks.number
 
@@ -40,6 +40,26 @@ def progress_gain(length: float, params: Params = DEFAULT) -> float:
     length = _checks.positive(length, "length", "m")
     params = _checks.params(params)
     return params.control.Ts_mpc * params.control.v_phys / (2 * params.task.r * length)
+
+
+def equal_effect_scale(params: Params = DEFAULT, length: float | None = None) -> float:
+    """The gap scale at which eq. (15)'s two terms have equal effect at typical values (Section IV-A):
+    ``g sqrt((N + 1)(2N + 1) / 6)``, g the gain of eq. (13) on a path of ``length`` m (default: the
+    efficient path of ``hrc.paths.library``, the one C1 and C2 always take).
+
+    A speed deviation dv from the human's pace, held over the horizon, opens the gap g k dv at step
+    k = 1..N of eq. (13); its root mean square over the horizon is ``g sqrt(sum k^2 / N) |dv|``.
+    Weighing the gap in units of that number makes the gap it opens cost, with Q = R, exactly what
+    the deviation itself costs: following the human (no gap, speed term N R dv^2) and ignoring them
+    (full speed, the gap term) are equally expensive, whatever dv, so neither term dominates. The
+    rule uses only the MPC's own model (N, T_s, v_phys, r, the path), no trial outcome."""
+    params = _checks.params(params)
+    if length is None:
+        from hrc import paths
+
+        length = paths.library(params)["fwd_efficient"].length
+    N = params.mpc.N
+    return progress_gain(length, params) * math.sqrt((N + 1) * (2 * N + 1) / 6.0)
 
 
 def gain_vector(length: float, remaining: float, params: Params = DEFAULT, *,

@@ -368,6 +368,7 @@ class TrustMPC(_FallbackAPI):
             status, plan, sigma = self._scp(x)
         except Exception as exc:                               # noqa: BLE001
             return self._fb._fallback(f"error: {type(exc).__name__}: {exc}", t0)
+        previous = self._fb._plan
         plan, failed = self._fb.finish(status, plan, t0)
         if failed is not None:
             return failed
@@ -377,6 +378,7 @@ class TrustMPC(_FallbackAPI):
             roll = trust_rollout(plan, x["S_R0"], x["S_H0"], x["S_H"], x["vh"], x["T0"], x["P_R0"], x["P_H0"],
                                  x["a"], x["b"], x["c"], x["g"], params=self.params, v_ref=self.v_ref)
         except ValueError as exc:
+            self._fb._plan = previous          # this tick's plan is no solution: shift the previous one
             return self._fb._fallback(f"error: {exc}", t0)
         # T(0..N) of the convex pass the plan solves (hypograph T, v_ref on its tangent): the numbers
         # the constraint T >= T_min - sigma holds on, so hrc.speed.constraint_state reads its binding here

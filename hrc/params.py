@@ -124,9 +124,9 @@ class MPCParams:
     """The pHRI MPC of eq. (15) and the trust-constrained MPC of eq. (23)."""
 
     N: int = _f(15, "chosen: 1.5 s of look-ahead at 10 Hz, about two reaches of the hand or one robot path at full speed", "N")
-    Q: float = _f(1.0, "paper (Section IV-A) asks for equal Q and R; here Q weighs the progress gap in units of S_scale, so its effective weight on the unscaled gap is Q / S_scale^2 = 400 R", "Q")
+    Q: float = _f(1.0, "paper (Section IV-A): equal Q and R, so that adaptability and efficiency have equal effects; Q weighs the progress gap in units of S_scale, so its effective weight on the unscaled gap is Q / S_scale^2 = 29.7 R at S_scale = 0.1835", "Q")
     R: float = _f(1.0, "paper (Section IV-A)", "R")
-    S_scale: float = _f(0.05, "chosen: the progress gap is weighed in units of 0.05 (a fifth of one path at r = 2); the paper-literal Q = R on the unscaled gap (S_scale = 1) lets speed win and the robot does not synchronise (chapter 04)", "S_scale")
+    S_scale: float = _f(0.1835, "chosen by the paper's equal-effect principle (Section IV-A), from the MPC's own model and no trial outcome (hrc.mpc_model.equal_effect_scale): a speed deviation dv held over the horizon opens the gap g k dv at step k of eq. (13), whose rms over k = 1..N is g sqrt((N+1)(2N+1)/6) dv; measuring the gap in that unit makes, with Q = R, the gap a deviation opens cost what the deviation costs. g = Ts v_phys / (2 r l) on the efficient path (l = 0.4954 m: g = 0.02018), N = 15: 0.1835 (recompute it if N, Ts, v_phys, r or the paths change). Runnable alternatives: 0.05, the earlier choice (effective gap weight 400 R: stop-and-go, issue 28), and 1, the paper-literal unscaled gap", "S_scale")
     W: float = _f(1.0, "chosen: trust weighted like progress and speed", "W")
     v_bar_R: float = _f(1.0, "paper (Section IV-A): normalised maximal path velocity", "v_bar_R")
     T_min: float = _f(0.55, "chosen: below the trust of a lagging but moving robot", "T_min")

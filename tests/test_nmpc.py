@@ -7,12 +7,14 @@ the nonlinear model.
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
 from scipy.optimize import lsq_linear
 
-from hrc import nmpc
+from hrc import nmpc, paths
+from hrc.mpc_model import equal_effect_scale
 from hrc.params import DEFAULT, Params
 
 
@@ -140,16 +142,62 @@ def test_Q_vs_R_behaviour():
     N = DEFAULT.mpc.N
     g = np.full(N, nmpc.progress_gain(0.8, P03))
     S_H = np.full(N, 0.52)                                   # human pauses just ahead of the robot
+    S_scale = equal_effect_scale(P03, 0.8)                  # the equal-effect unit for this gain
     v = {}
     for name, (Q, R) in {"Q>>R": (100.0, 1.0), "Q=R": (1.0, 1.0), "Q<<R": (0.01, 1.0)}.items():
-        v[name] = nmpc.PHRIMPC(_params(Q=Q, R=R)).solve(0.5, S_H, g).plan
-    assert v["Q<<R"].min() > 0.9                            # close to v_bar: ignores the human
+        v[name] = nmpc.PHRIMPC(_params(Q=Q, R=R, S_scale=S_scale)).solve(0.5, S_H, g).plan
+    assert v["Q<<R"].min() > 0.95                           # close to v_bar: ignores the human
     assert v["Q>>R"][0] > 0.9                               # full speed to the human's progress ...
-    assert np.max(v["Q>>R"][4:10]) < 1e-2                   # ... then a stop: stop-and-go
-    assert 0.2 < v["Q=R"].min() and v["Q=R"].max() < 0.9    # equal weights: a smooth slow-down
+    assert np.max(v["Q>>R"][4:10]) < 0.05                   # ... then a stop: stop-and-go
+    assert 0.2 < v["Q=R"].min() and v["Q=R"].max() < 0.95   # equal weights: a smooth slow-down
     # the plan of the stiff controller reaches S_H and stays there
     S_end = 0.5 + np.cumsum(g * v["Q>>R"])[-1]
-    assert S_end == pytest.approx(0.52, abs=5e-3)
+    assert S_end == pytest.approx(0.52, abs=1e-2)
+
+
+def test_equal_effect_scale_by_hand():
+    """The rule of params.mpc.S_scale: g sqrt((N+1)(2N+1)/6), worked by hand."""
+    # v_phys = 0.3 m/s, l = 0.8 m: g = 0.1 * 0.3 / (2 * 2 * 0.8) = 0.009375; N = 15:
+    # sum k^2 = 15 * 16 * 31 / 6 = 1240, sqrt(1240 / 15) = 9.092121; S = 0.085239
+    assert equal_effect_scale(P03, 0.8) == pytest.approx(0.009375 * 9.092121, rel=1e-6)
+    assert equal_effect_scale(P03, 0.8) == pytest.approx(0.0852386, abs=1e-7)
+    # the default: the efficient path, v_phys = 0.4 m/s, N = 15; params holds it to 4 digits
+    length = paths.library(DEFAULT)["fwd_efficient"].length
+    rule = 0.1 * DEFAULT.control.v_phys / (4 * length) * math.sqrt(1240 / 15)
+    assert equal_effect_scale(DEFAULT) == pytest.approx(rule, rel=1e-12)
+    assert DEFAULT.mpc.S_scale == pytest.approx(rule, abs=5e-5)
+    assert DEFAULT.mpc.Q == DEFAULT.mpc.R                    # the paper's equal weights
+
+
+def test_equal_effect_costs_of_a_hand_state():
+    """At the rule's S_scale and Q = R, following the human and ignoring them cost the same.
+
+    Synchronised (S_R(0) = S_H(0) = 1), on a 0.8 m path at v_phys = 0.3 (g = 0.009375), N = 15,
+    the human moving at the pace v_H = 0.4 (S_H(k) = 1 + 0.4 g k). Following (v = 0.4): no gap,
+    speed term 15 * 0.6^2 = 5.4. Full speed: no speed term, gap 0.6 g k, gap term
+    (Q / S^2) 0.36 g^2 sum k^2 = 0.36 * 15 = 5.4 (S^2 = g^2 sum k^2 / 15). With an unscaled gap
+    (S = 1) full speed would cost 0.36 * 0.009375^2 * 1240 = 0.0392 only."""
+    N, g0 = 15, 0.009375
+    S = equal_effect_scale(P03, 0.8)
+    mpc = nmpc.PHRIMPC(_params(Q=1.0, R=1.0, S_scale=S))
+    g = np.full(N, g0)
+    S_H = 1.0 + 0.4 * g0 * np.arange(1, N + 1)
+    P, q = mpc.qp(1.0, S_H, g)
+    const = (1.0 / S ** 2) * np.sum((1.0 - S_H) ** 2) + N * 1.0      # qS |S_R(0) - S_H|^2 + R N v_bar^2
+
+    def cost(v):
+        return 0.5 * v @ P @ v + q @ v + const
+
+    assert cost(np.full(N, 0.4)) == pytest.approx(5.4, rel=1e-9)
+    assert cost(np.full(N, 1.0)) == pytest.approx(5.4, rel=1e-9)
+    literal = nmpc.PHRIMPC(_params(Q=1.0, R=1.0, S_scale=1.0))
+    P1, q1 = literal.qp(1.0, S_H, g)
+    c1 = np.sum((1.0 - S_H) ** 2) + N
+    assert 0.5 * np.ones(N) @ P1 @ np.ones(N) + q1 @ np.ones(N) + c1 == pytest.approx(0.36 * g0 ** 2 * 1240, rel=1e-9)
+    # and the constant plan the controller would pick if it had to hold one speed is the midpoint
+    # of the two: d/dv [15 (v - 1)^2 + 15 (v - 0.4)^2] = 0 at v = 0.7
+    vs = np.linspace(0.0, 1.0, 1001)
+    assert vs[np.argmin([cost(np.full(N, x)) for x in vs])] == pytest.approx(0.7, abs=1e-3)
 
 
 def test_fallback_on_forced_failure():

@@ -8,6 +8,51 @@ from .. import _checks
 from . import _args
 
 
+V_STOP, V_MOVE = 0.05, 0.2
+"""Thresholds of :func:`smoothness` (normalised v): a stop is v < V_STOP after v >= V_MOVE."""
+
+
+def smoothness(log, params=None) -> dict:
+    """How smooth the commanded path speed of one trial is (Section IV-A's "stops ... nonsmooth").
+
+    ``log`` is a trial's per-tick log (:attr:`hrc.trial.TrialResult.log`). Counted on the MPC ticks
+    (every ``Ts_mpc / Ts_clik``-th row, the ticks where v is decided) on which the robot is on a
+    path (``robot_phase == "move"``) and not in a protective stop: picks, places, the robot done and
+    safety stops are left out, whatever v says there. A *stop* is v falling below ``V_STOP`` = 0.05
+    after v was at least ``V_MOVE`` = 0.2 (hysteresis: dithering around 0.05 counts once; the state
+    carries across pauses, so a robot that leaves a pick at v < 0.05 after arriving at speed has
+    stopped). Returns ``stops_per_min`` (stops per minute of on-path MPC ticks), ``mid_share`` (share of
+    those ticks with V_STOP < v < 0.95 v_bar_R, neither stopped nor flat out), ``low_share``,
+    ``high_share`` (v <= V_STOP, v >= 0.95), ``rms_sync`` (products, all rows, as the trial's measure)
+    and ``v_avg`` (mean v over rows on a path, as the trial's measure), and ``ticks``."""
+    from hrc.params import DEFAULT
+
+    params = DEFAULT if params is None else _checks.params(params)
+    _args.table(log, "log", ("robot_phase", "stop", "v", "S_R", "S_H"), "a trial log (hrc.trial.TrialResult.log)")
+    if len(log) == 0:
+        raise ValueError("log is empty: must hold at least one tick of a trial")
+    c = params.control
+    every = int(round(c.Ts_mpc / c.Ts_clik))
+    ticks = log.iloc[::every]
+    on = ticks[ticks["robot_phase"].eq("move") & ~ticks["stop"].astype(bool)]
+    v = on["v"].to_numpy(dtype=float)
+    stops, moving = 0, False
+    for x in v:
+        if moving and x < V_STOP:
+            stops, moving = stops + 1, False
+        elif x >= V_MOVE:
+            moving = True
+    minutes = len(v) * c.Ts_mpc / 60.0
+    vb = params.mpc.v_bar_R
+    share = (lambda m: float(np.mean(m))) if len(v) else (lambda m: float("nan"))
+    path_rows = log["robot_phase"].eq("move")
+    return {"stops_per_min": stops / minutes if minutes else float("nan"), "stops": stops, "ticks": len(v),
+            "mid_share": share((v > V_STOP) & (v < 0.95 * vb)), "low_share": share(v <= V_STOP),
+            "high_share": share(v >= 0.95 * vb),
+            "rms_sync": float(np.sqrt(np.mean((log["S_R"] - log["S_H"]) ** 2))),
+            "v_avg": float(log.loc[path_rows, "v"].mean()) if path_rows.any() else 0.0}
+
+
 def _axes(ax=None, n=1, figsize=(7, 3)):
     import matplotlib.pyplot as plt
 
