@@ -13,6 +13,13 @@ A trial's folder is its record: ``params.json`` (``hrc.params.Params.to_json``) 
 (``hrc.resume``): Ctrl-C prints one line (``interrupted: K of N trials kept in DIR; rerun to resume``)
 and exits with 130; the same command then runs only the missing trials and writes the same files,
 byte for byte; a rerun with other arguments into the same --out is refused.
+
+Signals: SIGTERM is handled like Ctrl-C (SIGINT) by every subcommand (:func:`interruptible`): the
+running command unwinds (a pool's workers are ended, a staging folder or temporary file is removed,
+finished trials stay kept), one line says what happened, and the exit code is 128 + the signal
+(130 for SIGINT, 143 for SIGTERM). Work is bounded at the door: every count option has an upper
+bound (:data:`LIMITS`), ``--max-time`` at most :data:`MAX_TRIAL_TIME`, and the connection to a
+``--scheduler`` a deadline (:data:`SCHEDULER_TIMEOUT_S`).
 """
 from __future__ import annotations
 
@@ -22,23 +29,44 @@ import dataclasses
 import json
 import os
 import shutil
+import signal
 import sys
 import tempfile
 import textwrap
+import threading
 from pathlib import Path
 
 from .conditions import CONDITIONS
 
 
+MAX_TRIAL_TIME = 3600.0
+"""The longest ``--max-time`` (simulated s): an hour, 30 times the longest trial of the default study."""
+SCHEDULER_TIMEOUT_S = 30.0
+"""Deadline (s) for a ``--scheduler`` to answer (connection and handshake), and again for a worker to join."""
+LIMITS = {"--participants": 1000, "--population": 1_000_000, "--reps": 10_000, "--ns": 1000,
+          "--products": 1000, "--harmonics": 50, "--seed": 2 ** 63 - 1}
+"""Upper bound of each count option (its help says it): a study of 1000 participants is 4000 trials,
+about a day on two cores; a population is drawn lazily (hrc.human.MAX_POPULATION); 10 000 replicates
+give a Monte Carlo error of 0.005; v_ref's fit is of a few hundred samples per product and a few harmonics."""
+
+
 def _int_at_least(name: str, lo: int = 0, why: str = ""):
-    """An argparse type: an integer >= ``lo`` (the message names the option and says why)."""
+    """An argparse type: an integer >= ``lo`` and <= the option's bound in :data:`LIMITS` (the message
+    names the option and says why)."""
+    hi = LIMITS.get(name, LIMITS["--seed"] if "seed" in name else None)
+
     def parse(text: str) -> int:
+        if len(text.strip()) > 25:            # int() of a thousand digits is slow and no count is that big
+            raise argparse.ArgumentTypeError(f"{name} must be an integer of at most 20 digits, "
+                                             f"got {len(text.strip())} characters")
         try:
             val = int(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be an integer, got {text!r}") from None
+            raise argparse.ArgumentTypeError(f"{name} must be an integer, got {text[:40]!r}") from None
         if val < lo:
             raise argparse.ArgumentTypeError(f"{name} must be >= {lo}{why}, got {val}")
+        if hi is not None and val > hi:
+            raise argparse.ArgumentTypeError(f"{name} must be <= {hi} (hrc.__main__.LIMITS), got {val}")
         return val
     return parse
 
@@ -54,7 +82,7 @@ def _positive(name: str, what: str = "a number"):
         try:
             val = float(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be {what}, got {text!r}") from None
+            raise argparse.ArgumentTypeError(f"{name} must be {what}, got {text[:40]!r}") from None
         if not (val > 0 and val < float("inf")):
             raise argparse.ArgumentTypeError(f"{name} must be a finite number > 0, got {text!r}")
         return val
@@ -151,10 +179,12 @@ def _trial_params(args):
     if args.params is not None:
         if not Path(args.params).is_file():
             raise ValueError(f"--params {args.params} is invalid: no such file (a params.json, e.g. an earlier trial's)")
-        params = Params.from_json(Path(args.params).read_text(), source=f"--params {args.params}")
+        params = Params.from_json(Path(args.params).read_bytes(), source=f"--params {args.params}")
     _check_max_time(args.max_time, params)
     if args.html is not None:
         _check_file(args.html, "--html", args.out)
+        if Path(args.html).parent.is_dir() and not os.access(Path(args.html).parent, os.W_OK | os.X_OK):
+            raise ValueError(f"--html {args.html} is invalid: cannot write in {Path(args.html).parent}")
         if Path(args.html).parent.resolve() == Path(args.out).resolve() and Path(args.html).name in TRIAL_FILES:
             raise ValueError(f"--html {args.html} is invalid: {Path(args.html).name} is one of the trial's own files")
     return params
@@ -235,7 +265,7 @@ def cmd_study(args) -> int:
                                  progress=sys.stderr.isatty())
         except resume.ManifestMismatch as err:
             raise ValueError(_mismatch(err, args.out, STUDY_OPTIONS)) from None
-        anova, report = _study_report(df)
+        anova, report = _study_report(df, args.max_time)
         with atomic_dir(args.out) as stage:
             wall_clock = [c for c in ("wall_time_s", "mpc_solve_ms_median") if c in df.columns]
             df.drop(columns=wall_clock).to_csv(stage / "study.csv", index=False)  # byte-reproducible
@@ -250,12 +280,42 @@ def cmd_study(args) -> int:
     return 0
 
 
-def _study_report(df) -> tuple:
+def _study_report(df, max_time: float | None = None) -> tuple:
     """The ANOVA table and reproduction.md of a study table (the honest scoreboard of
-    ``hrc.power.reproduction_report``, paper beside package, robustness)."""
+    ``hrc.power.reproduction_report``, paper beside package, robustness). When a measure's F test is
+    undefined (no error variance: with a short --max-time every trial is cut before it finishes, so
+    every assembly time is --max-time), the run is a quick check: the report says so, names the
+    measures left out and why, and holds the ANOVA of the others (or none)."""
     from hrc import power, stats
 
+    defined, skipped = {}, {}
+    for name, col in stats.MEASURES.items():
+        try:
+            stats.rm_anova(df, col)
+            defined[name] = col
+        except ValueError as err:
+            skipped[name] = str(err)
+    if skipped:
+        return _quick_report(df, defined, skipped, max_time)
     return stats.anova_table(df), power.reproduction_report(df)
+
+
+def _quick_report(df, defined: dict, skipped: dict, max_time) -> tuple:
+    """reproduction.md and anova.csv of a quick check (see :func:`_study_report`)."""
+    import pandas as pd
+
+    from hrc import stats
+
+    cut = int((~df["finished"].astype(bool)).sum()) if "finished" in df.columns else 0
+    lines = ["# A quick check, not the study\n",
+             f"{cut} of {len(df)} trials were cut at --max-time {max_time:g} s before they finished "
+             "(the default study's trials take about 27-115 s), so this run checks that the pipeline runs; "
+             "it is not set beside the paper. Not analysed (their F test is undefined):\n"]
+    lines += [f"- {name}: {why}" for name, why in skipped.items()]
+    anova = stats.anova_table(df, defined) if defined else pd.DataFrame(columns=["name", "F", "p", "significant"])
+    if defined:
+        lines += ["\n## Repeated-measures ANOVA of the others\n", stats.to_markdown(anova)]
+    return anova, "\n".join(lines)
 
 
 KEPT_TRIALS = "trials"
@@ -276,17 +336,65 @@ def _mismatch(err, out, options: dict) -> str:
 
 
 def _interrupted(keep: Path, total: int, out) -> int:
-    """Ctrl-C: one line saying what is kept, exit code 130 (128 + SIGINT), no traceback."""
+    """Ctrl-C or SIGTERM: one line saying what is kept, exit code 128 + the signal, no traceback."""
     from hrc import resume
 
-    print(f"interrupted: {resume.count_kept(keep)} of {total} trials kept in {out}; rerun to resume", file=sys.stderr)
-    return 130
+    print(f"interrupted{_signal_note()}: {resume.count_kept(keep)} of {total} trials kept in {out}; "
+          "rerun to resume", file=sys.stderr)
+    return interrupt_code()
+
+
+_GOT = {"signal": None}
+"""The signal that interrupted the command (None: none yet, or Ctrl-C through Python's own handler)."""
+_MAIN_PID = os.getpid()
+
+
+def _on_signal(signum, frame) -> None:
+    """SIGTERM (and SIGINT) in the command's process: raise KeyboardInterrupt, once, so that the command
+    unwinds as after Ctrl-C. A process forked from it (a pool worker) ends as the signal would end it."""
+    if os.getpid() != _MAIN_PID:
+        signal.signal(signum, signal.SIG_DFL)
+        os.kill(os.getpid(), signum)
+        return
+    _GOT["signal"] = signum
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)      # the clean-up itself is not interrupted again
+    raise KeyboardInterrupt(signal.Signals(signum).name)
+
+
+def interrupt_code() -> int:
+    """The exit code after an interruption: 128 + the signal (130 for Ctrl-C, 143 for SIGTERM)."""
+    return 128 + (_GOT["signal"] or signal.SIGINT)
+
+
+def _signal_note() -> str:
+    sig = _GOT["signal"]
+    return "" if sig in (None, signal.SIGINT) else f" ({signal.Signals(sig).name})"
+
+
+@contextlib.contextmanager
+def interruptible():
+    """Within: SIGTERM and SIGINT raise KeyboardInterrupt in the main thread (:func:`_on_signal`);
+    the previous handlers are put back after (so a test that calls :func:`main` keeps its own)."""
+    global _MAIN_PID
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    _MAIN_PID, _GOT["signal"] = os.getpid(), None
+    old = {s: signal.signal(s, _on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
+    try:
+        yield
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
 
 
 def _check_max_time(max_time: float, params) -> None:
     if max_time < params.control.Ts_clik:
         raise ValueError(f"--max-time {max_time} is invalid: must be >= Ts_clik = {params.control.Ts_clik} s "
                          "(one control tick)")
+    if max_time > MAX_TRIAL_TIME:
+        raise ValueError(f"--max-time {max_time:g} is invalid: must be <= {MAX_TRIAL_TIME:g} s (MAX_TRIAL_TIME: "
+                         "an hour of simulated time, 30 times the longest trial of the default study)")
 
 
 def cmd_calibrate(args) -> int:
@@ -361,6 +469,8 @@ def cmd_figures(args) -> int:
 def _int_list(name: str, lo: int, why: str = ""):
     """An argparse type: comma-separated distinct integers >= ``lo``, e.g. 8,12,16."""
     def parse(text: str) -> list[int]:
+        if len(text) > 1000:
+            raise argparse.ArgumentTypeError(f"{name} must be at most 50 sizes, got {len(text)} characters")
         parts = [s.strip() for s in text.split(",")]
         try:
             vals = [int(s) for s in parts]
@@ -368,7 +478,10 @@ def _int_list(name: str, lo: int, why: str = ""):
             raise argparse.ArgumentTypeError(f"{name} must be comma-separated integers, e.g. 8,12, got {text!r}") \
                 from None
         if any(v < lo for v in vals):
-            raise argparse.ArgumentTypeError(f"{name} must all be >= {lo}{why}, got {text!r}")
+            raise argparse.ArgumentTypeError(f"{name} must all be >= {lo}{why}, got {text[:60]!r}")
+        if any(v > LIMITS[name] for v in vals) or len(vals) > 50:
+            raise argparse.ArgumentTypeError(f"{name} must be at most 50 sizes, each <= {LIMITS[name]} "
+                                             f"(hrc.__main__.LIMITS), got {text[:60]!r}")
         if len(set(vals)) != len(vals):
             raise argparse.ArgumentTypeError(f"{name} must be distinct, got {text!r}")
         return vals
@@ -404,8 +517,13 @@ def _power_executor(stack: contextlib.ExitStack, scheduler: str | None, workers:
             if scheduler is not None:
                 raise ValueError("--scheduler needs dask.distributed (pip install distributed)") from None
     if scheduler is not None:
-        client = stack.enter_context(distributed.Client(scheduler, timeout="30s"))
-        client.wait_for_workers(1, timeout=60)
+        _probe_scheduler(scheduler, SCHEDULER_TIMEOUT_S)     # a deadline: Client() alone can wait forever
+        client = stack.enter_context(distributed.Client(scheduler, timeout=f"{SCHEDULER_TIMEOUT_S:g}s"))
+        try:
+            client.wait_for_workers(1, timeout=SCHEDULER_TIMEOUT_S)
+        except (TimeoutError, OSError):
+            raise ValueError(f"--scheduler {scheduler}: no worker joined within {SCHEDULER_TIMEOUT_S:g} s "
+                             "(start dask workers with hrc installed)") from None
         threads = sum(client.nthreads().values())
         return client.get_executor(), f"the dask cluster at {scheduler} ({threads} worker threads)", threads
     if workers == 1:
@@ -416,6 +534,37 @@ def _power_executor(stack: contextlib.ExitStack, scheduler: str | None, workers:
         return stack.enter_context(distributed.Client(cluster)).get_executor(), \
             f"a dask LocalCluster of {workers} workers", workers
     return stack.enter_context(cf.ProcessPoolExecutor(max_workers=workers)), f"{workers} local worker processes", workers
+
+
+def _probe_scheduler(address: str, timeout: float) -> None:
+    """ValueError unless a dask scheduler answers at ``address`` within ``timeout`` seconds: a TCP
+    connection, the comm handshake and one ``identity`` call, all under one deadline (a server that
+    accepts connections and never answers would otherwise hang ``distributed.Client``)."""
+    import asyncio
+
+    from distributed.comm import connect
+
+    async def ask():
+        comm = await connect(address, timeout=timeout)
+        try:
+            await comm.write({"op": "identity", "reply": True})
+            return await comm.read()
+        finally:
+            comm.abort()
+
+    async def within():
+        return await asyncio.wait_for(ask(), timeout)
+
+    try:
+        reply = asyncio.run(within())
+    except (asyncio.TimeoutError, TimeoutError):
+        raise ValueError(f"--scheduler {address} is invalid: no dask scheduler answered within {timeout:g} s "
+                         "(SCHEDULER_TIMEOUT_S)") from None
+    except (OSError, ValueError, TypeError) as err:
+        raise ValueError(f"--scheduler {address} is invalid: cannot reach a dask scheduler there "
+                         f"({str(err)[:120]})") from None
+    if not isinstance(reply, dict) or reply.get("type") != "Scheduler":
+        raise ValueError(f"--scheduler {address} is invalid: what answered there is not a dask scheduler")
 
 
 def cmd_power(args) -> int:
@@ -669,13 +818,18 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = parser().parse_args(argv)
-    try:
-        if getattr(args, "out", None) is not None:
-            _check_out(Path(args.out))
-        return args.func(args)
-    except (ValueError, OSError) as err:  # bad input or an unwritable path: one clear line, no traceback
-        print(f"error: {err}", file=sys.stderr)
-        return 2
+    with interruptible():                 # SIGTERM as Ctrl-C: unwind, one line, 128 + the signal
+        try:
+            if getattr(args, "out", None) is not None:
+                _check_out(Path(args.out))
+            return args.func(args)
+        except (ValueError, OSError) as err:  # bad input or an unwritable path: one clear line, no traceback
+            print(f"error: {err}", file=sys.stderr)
+            return 2
+        except KeyboardInterrupt:
+            print(f"interrupted{_signal_note() or ' (Ctrl-C)'}: stopped; no half-written file is left",
+                  file=sys.stderr)
+            return interrupt_code()
 
 
 if __name__ == "__main__":

@@ -9,13 +9,16 @@ Model (16): the next hand velocity is a linear combination of recent velocities 
 matrix); each tick brings a 3-vector measurement. The recursion (18) is a Kalman filter whose
 state θ never moves (F = I, Q = 0), measured through H = Φᵀ with unit noise R = I: filterpy's
 ``KalmanFilter.update`` is exactly (18) with K = FΦ(I + ΦᵀFΦ)⁻¹ (the 3×3 inverse replacing the
-paper's scalar one). A forgetting factor λ < 1 is filterpy's fading memory, α² = 1/λ.
+paper's scalar one). A forgetting factor λ < 1 is filterpy's fading memory, α² = 1/λ. Both filters
+of this module run on :class:`LinearKF`, filterpy's operations written out (the same numbers
+without its per-call bookkeeping, a third of the RLS time of a trial tick); filterpy stays the
+reference the tests hold it to.
 
 Measuring v_h(k). The paper's regressand is "the velocity of the hand"; a motion-capture system
 gives positions. ``RLSParams.velocity`` chooses how the velocity is obtained:
 
 - ``"kalman"`` (default): :class:`HandVelocityKF`, a constant-velocity Kalman filter on the mocap
-  positions (also filterpy), whose process noise is the peak acceleration of a fast reach of the
+  positions (also a :class:`LinearKF`), whose process noise is the peak acceleration of a fast reach of the
   hand model and
   whose measurement noise is the tracker's jitter. Φ then holds the filtered positions and
   velocities; a dropped frame is bridged by the filter's prediction.
@@ -32,7 +35,6 @@ import math
 from typing import TYPE_CHECKING
 
 import numpy as np
-from filterpy.kalman import KalmanFilter
 
 from . import _checks
 from .params import DEFAULT, Params, RLSParams
@@ -77,8 +79,43 @@ def constant_velocity_forecast(p, v, N: int, Ts: float) -> np.ndarray:
     return check_vector(p, 3, "p", "a 3-D point")[None, :] + m * Ts * check_vector(v, 3, "v", "a 3-D velocity")[None, :]
 
 
+class LinearKF:
+    """A linear Kalman filter: the operations of filterpy's ``KalmanFilter.predict`` and ``update``
+    written out, in the same order (so the same numbers, bit for bit), without what the loop
+    never reads (the saved priors and posteriors, the likelihoods, the deep copy of z).
+
+    ``x`` (dim_x, 1) state, ``P`` covariance, ``F`` transition, ``Q`` process noise, ``H``
+    measurement, ``R`` measurement noise, ``alpha`` fading memory (P is scaled by alpha² at each
+    predict). ``tests/test_rls.py`` holds it to filterpy's ``KalmanFilter``, the reference."""
+
+    def __init__(self, dim_x: int, dim_z: int) -> None:
+        self.x = np.zeros((dim_x, 1))
+        self.P, self.F, self.Q = np.eye(dim_x), np.eye(dim_x), np.eye(dim_x)
+        self.H, self.R = np.zeros((dim_z, dim_x)), np.eye(dim_z)
+        self._I = np.eye(dim_x)
+        self.alpha = 1.0
+
+    def predict(self) -> None:
+        """x = F x, P = alpha² F P Fᵀ + Q."""
+        F = self.F
+        self.x = F @ self.x
+        self.P = self.alpha ** 2 * ((F @ self.P) @ F.T) + self.Q
+
+    def update(self, z: np.ndarray, H: np.ndarray | None = None) -> None:
+        """The measurement ``z`` (dim_z, 1) through ``H`` (default ``self.H``): the gain
+        K = P Hᵀ (H P Hᵀ + R)⁻¹, x += K (z − H x), and P in Joseph's form (I − K H) P (I − K H)ᵀ + K R Kᵀ."""
+        H = self.H if H is None else H
+        R = self.R
+        y = z - H @ self.x
+        PHT = self.P @ H.T
+        K = PHT @ np.linalg.inv(H @ PHT + R)
+        self.x = self.x + K @ y
+        I_KH = self._I - K @ H
+        self.P = (I_KH @ self.P) @ I_KH.T + (K @ R) @ K.T
+
+
 class HandVelocityKF:
-    """Constant-velocity Kalman filter on the mocap positions: p̂_h(k), v̂_h(k) (filterpy).
+    """Constant-velocity Kalman filter on the mocap positions: p̂_h(k), v̂_h(k) (:class:`LinearKF`).
 
     State (x, y, z, ẋ, ẏ, ż); transition p ← p + T_s v; the acceleration is white noise of
     standard deviation ``accel_sd`` per axis (filterpy's discrete white-noise model, a piecewise
@@ -93,7 +130,7 @@ class HandVelocityKF:
         Ts, accel_sd = _checks.positive(Ts, "Ts", "s"), _checks.positive(accel_sd, "accel_sd", "m/s^2")
         noise, v0_sd = _checks.nonnegative(noise, "noise", "m"), _checks.positive(v0_sd, "v0_sd", "m/s")
         self.Ts, self.accel_sd, self.noise, self.v0_sd = float(Ts), float(accel_sd), float(noise), float(v0_sd)
-        kf = KalmanFilter(dim_x=6, dim_z=3)
+        kf = LinearKF(dim_x=6, dim_z=3)
         kf.F = np.block([[np.eye(3), Ts * np.eye(3)], [np.zeros((3, 3)), np.eye(3)]])
         kf.H = np.hstack([np.eye(3), np.zeros((3, 3))])
         kf.Q = Q_discrete_white_noise(dim=2, dt=Ts, var=accel_sd ** 2, block_size=3, order_by_dim=False)
@@ -157,7 +194,7 @@ class HandRLS:
         self.i, self.j = params.i, params.j
         self.n = self.i + self.j + 1
         self.vkf = velocity_kf(full, self.Ts) if params.velocity == "kalman" else None
-        kf = KalmanFilter(dim_x=self.n, dim_z=3)
+        kf = LinearKF(dim_x=self.n, dim_z=3)
         kf.x = np.zeros((self.n, 1))                # θ̂(0) = 0
         kf.P = params.F0 * np.eye(self.n)           # F(0)
         kf.F = np.eye(self.n)                       # θ is constant ...
@@ -256,7 +293,7 @@ class HandRLS:
             before = self.kf.x[:, 0].copy()
             if self.params.forgetting < 1.0:
                 self.kf.predict()
-            self.kf.update(v.reshape(3, 1), H=self._phi.T.copy())
+            self.kf.update(v.reshape(3, 1), H=self._phi.T.copy())   # contiguous, as filterpy's (same bits)
             self.dtheta = float(np.linalg.norm(self.kf.x[:, 0] - before))
             self.n_updates += 1
         self._shift(p, v)

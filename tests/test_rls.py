@@ -241,3 +241,33 @@ def test_runaway_forecast_falls_back_to_constant_velocity():
     rls.kf.x[:, 0] = [-50.0, 0.0, 1e3, -1e3]           # an absurd, unstable θ̂
     fc = rls.forecast(15, every=10)
     assert np.isfinite(fc).all()
+
+
+@pytest.mark.parametrize("forgetting", [1.0, 0.97])
+def test_linear_kf_is_filterpys_kalman_filter_bit_for_bit(forgetting):
+    """hrc.rls.LinearKF writes filterpy's KalmanFilter.predict/update out (issue 29): the same
+    numbers, bit for bit, for the hand-velocity filter and for eq. (18) with forgetting; filterpy
+    is the reference."""
+    from filterpy.kalman import KalmanFilter
+
+    from hrc.rls import LinearKF
+
+    rng = np.random.default_rng(29)
+    vkf = velocity_kf(DEFAULT).kf                                  # 6 states, constant velocity
+    n = 4                                                          # eq. (18): i = 2, j = 1
+    for dim_x, setup in ((6, vkf), (n, None)):
+        ours, ref = LinearKF(dim_x, 3), KalmanFilter(dim_x=dim_x, dim_z=3)
+        for f in (ours, ref):
+            if setup is not None:
+                f.F, f.H, f.Q, f.R = setup.F.copy(), setup.H.copy(), setup.Q.copy(), setup.R.copy()
+            else:
+                f.F, f.Q, f.R = np.eye(n), np.zeros((n, n)), np.eye(3)
+                f.alpha = 1.0 / np.sqrt(forgetting)
+            f.x = np.zeros((dim_x, 1))
+            f.P = 1e3 * np.eye(dim_x)
+        for _ in range(200):
+            ours.predict(), ref.predict()
+            z = rng.normal(size=(3, 1))
+            H = None if setup is not None else rng.normal(size=(n, 3)).T.copy()
+            ours.update(z, H=H), ref.update(z, H=H)
+            assert np.array_equal(ours.x, ref.x) and np.array_equal(ours.P, ref.P)
