@@ -83,6 +83,28 @@ def _exercise_numbers_by_chapter(app, env):
     return []
 
 
+def _merge_streams_on_a_copy():
+    """MyST-NB's ``nb_merge_streams`` merges a cell's stdout pieces *in place*: the first stream
+    output gets the text of the others, which stay. The executed notebook it then writes (the
+    page's download) shows every printout after the first flush twice. Merge on a copy instead:
+    the page shows each line once, the notebook keeps its outputs as the kernel sent them."""
+    import copy
+
+    from myst_nb.core import render, utils
+
+    if getattr(render.coalesce_streams, "_hrc_copy", False):
+        return
+
+    def coalesce_streams(outputs):
+        return utils.coalesce_streams(copy.deepcopy(outputs))
+
+    coalesce_streams._hrc_copy = True
+    render.coalesce_streams = coalesce_streams
+
+
+_merge_streams_on_a_copy()
+
+
 def setup(app):
     app.connect("doctree-resolved", _paper_equation_numbers)
     app.connect("env-get-updated", _exercise_numbers_by_chapter, priority=900)

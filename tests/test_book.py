@@ -56,3 +56,33 @@ def test_scanner_catches_a_cdn_script(tmp_path):
     assert len(hits) == 2
     with pytest.raises(SystemExit, match="2 external references"):
         booktools.check(tmp_path)
+
+
+@pytest.mark.book
+def test_merged_streams_show_each_printout_once(tmp_path):
+    """A cell that prints, flushes, then prints again sends two stdout streams. The page shows them
+    merged (``nb_merge_streams``), each line once, and the executed notebook MyST-NB writes beside
+    the build keeps them as sent: MyST-NB's in-place merge used to leave the second line twice
+    (the duplicated printouts of chapters 01, 03 and 05 in the read of 2026-12-22)."""
+    import json
+
+    import nbformat
+    from nbformat.v4 import new_code_cell, new_markdown_cell, new_notebook
+
+    src = tmp_path / "src"
+    (src / "chapters").mkdir(parents=True)
+    (src / "index.md").write_text("# Demo\n\n```{toctree}\n:glob:\nchapters/*\n```\n")
+    nb = new_notebook(cells=[new_markdown_cell("# 4. Demo"), new_code_cell(
+        "import sys, time\nprint('alpha line'); sys.stdout.flush(); time.sleep(1.5)\nprint('beta line')")])
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+    nbformat.write(nb, src / "chapters" / "04_demo.ipynb")
+    out = tmp_path / "build" / "html"
+    env = {"HRC_BOOK_EXECUTE": "force", "PATH": "/usr/bin:/bin", "HOME": str(tmp_path)}
+    proc = subprocess.run([sys.executable, "-m", "sphinx", "-b", "html", "-q", "-c", str(ROOT / "hrc_book"),
+                           str(src), str(out)], capture_output=True, text=True, env=env, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    page = "".join(booktools.visible_text((out / "chapters" / "04_demo.html").read_text(), only_outputs=True))
+    assert page.count("alpha line") == 1 and page.count("beta line") == 1, page
+    executed = json.loads((tmp_path / "build" / "jupyter_execute" / "chapters" / "04_demo.ipynb").read_text())
+    text = "".join("".join(o.get("text", "")) for o in executed["cells"][1]["outputs"])
+    assert text.count("beta line") == 1, executed["cells"][1]["outputs"]
