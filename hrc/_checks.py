@@ -183,3 +183,89 @@ def params(value, name: str = "params"):
         return value
     hint = "; build one from a dict with hrc.params.Params.from_dict(d)" if isinstance(value, dict) else ""
     raise ValueError(f"{name} = {value!r:.80} is invalid: must be an hrc.params.Params, not {_what(value)}{hint}")
+
+
+# --------------------------------------------------------------------------- the door for JSON from outside
+MAX_JSON_BYTES = 1_000_000
+"""The largest JSON document read from outside (a ``--params`` file, a kept trial, a manifest): a
+params.json is about 7 kB, a kept trial about 1 kB."""
+MAX_JSON_DEPTH = 16
+"""The deepest nesting of arrays and objects accepted (params.json nests 3 deep, the path table 4)."""
+MAX_INT_DIGITS = 20
+"""The most digits of an integer in JSON from outside (a 64-bit seed has 20)."""
+MAX_MESSAGE = 80
+"""The most characters of a value echoed in a message (:func:`short`)."""
+_JSON_STRINGS = __import__("re").compile(r'"(?:[^"\\]|\\.)*"', __import__("re").S)
+
+
+def short(value, limit: int = MAX_MESSAGE) -> str:
+    """``repr(value)`` cut to ``limit`` characters, for a message that names a value (a million-element
+    list or a 10 MB string is not echoed whole)."""
+    import reprlib
+
+    r = reprlib.Repr()
+    r.maxlist = r.maxtuple = r.maxdict = r.maxset = 8
+    r.maxlevel, r.maxstring, r.maxother, r.maxlong = 3, limit, limit, limit
+    text = r.repr(value)
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
+def _json_int(text: str) -> int:
+    digits = len(text.lstrip("-"))
+    if digits > MAX_INT_DIGITS:
+        raise ValueError(f"an integer of {digits} digits (at most {MAX_INT_DIGITS})")
+    return int(text)
+
+
+def _json_float(text: str) -> float:
+    x = float(text)
+    if not math.isfinite(x):
+        raise ValueError(f"{short(text, 30)} is not a finite number (overflows a double)")
+    return x
+
+
+def _json_constant(name: str):
+    raise ValueError(f"{name} is not a finite number")
+
+
+def _nan_only(name: str) -> float:
+    if name != "NaN":
+        raise ValueError(f"{name} is not a finite number")
+    return math.nan
+
+
+def json_document(data, source: str, max_bytes: int = MAX_JSON_BYTES, max_depth: int = MAX_JSON_DEPTH,
+                  allow_nan: bool = False):
+    """Parse JSON that comes from outside (a file, a socket): ``data`` as bytes (UTF-8) or str.
+
+    The one door for such JSON: its size (``max_bytes``), its nesting depth (``max_depth``, found
+    before parsing, so nothing recurses), integers of at most :data:`MAX_INT_DIGITS` digits, finite
+    numbers only (no NaN, Infinity or 1e400). Anything else is a ``ValueError`` that starts with
+    ``source`` (the option and the file, e.g. ``"--params p.json"``), says what is allowed, and
+    is short. ``allow_nan`` lets NaN through (a kept trial's measure may be one). Returns the parsed
+    value (its shape is the caller's to check)."""
+    if isinstance(data, (bytes, bytearray, memoryview)):
+        data = bytes(data)
+        if len(data) > max_bytes:
+            raise ValueError(f"{source}: is {len(data)} bytes, more than the {max_bytes} allowed")
+        try:
+            data = data.decode("utf-8")
+        except UnicodeDecodeError as err:
+            raise ValueError(f"{source}: is not UTF-8 text (byte {err.start} is {data[err.start]:#04x}); "
+                             "save it as UTF-8 JSON") from None
+    if not isinstance(data, str):
+        raise ValueError(f"{source}: JSON text must be a str or bytes, not {_what(data)}")
+    if len(data) > max_bytes:
+        raise ValueError(f"{source}: is {len(data)} characters, more than the {max_bytes} allowed")
+    depth = 0
+    for ch in "".join(ch for ch in _JSON_STRINGS.sub("", data) if ch in "[]{}"):
+        depth += 1 if ch in "[{" else -1
+        if depth > max_depth:
+            raise ValueError(f"{source}: nests arrays or objects more than {max_depth} deep")
+    import json
+
+    try:
+        return json.loads(data, parse_int=_json_int, parse_float=_json_float,
+                          parse_constant=_nan_only if allow_nan else _json_constant)
+    except ValueError as err:        # a syntax error (JSONDecodeError), or a number refused above
+        raise ValueError(f"{source}: not valid JSON ({short(str(err), 120).strip(chr(39))})") from None

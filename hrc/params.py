@@ -25,28 +25,86 @@ def _f(default: Any, source: str, symbol: str | None = None, unit: str = "") -> 
     return field(default=default, metadata={"source": source, "symbol": symbol, "unit": unit})
 
 
+def _short(value: Any) -> str:
+    """``repr(value)`` cut short (``hrc._checks.short``: a million-element tuple is not echoed whole)."""
+    from ._checks import short
+
+    return short(value)
+
+
 def _check(ok: bool, name: str, rule: str, value: Any) -> None:
     if not ok:
-        raise ValueError(f"{name} = {value!r} is invalid: {rule}")
+        raise ValueError(f"{name} = {_short(value)} is invalid: {rule}")
 
 
 def _is_number(v: Any) -> bool:
     return isinstance(v, numbers.Real) and not isinstance(v, bool)
 
 
+MAX_MAGNITUDE = 1e6
+"""No float parameter of this model, in its SI unit, is larger than a million in magnitude (the largest
+default is kv_servo = 1000): a bound at the door, so that 1e308 cannot overflow deep in the loop."""
+MAX_TUPLE = 16
+"""The longest tuple a parameter holds (a point has 3 entries, the path table a few rows)."""
+
+WORK_BOUNDS: dict[str, tuple[float, float, str]] = {
+    "TaskParams.N_p": (1, 10_000, "consoles in one block of work (a trial, or the training block of n_training "
+                                  "products); a trial is cut at its max_time anyway"),
+    "TaskParams.h": (1, 10, "parts the worker fetches per console"),
+    "TaskParams.r": (1, 10, "parts the robot fetches per console; each is a pick, two paths and a place"),
+    "TaskParams.n_training": (1, 10_000, "products of the training block; identification is linear in them "
+                                         "and 10 000 are far more than any session"),
+    "ControlParams.dt_physics": (1e-4, 0.01, "s; below 0.1 ms a 600 s trial is over six million MuJoCo steps, "
+                                             "above 10 ms Baxter's velocity servo is no longer stable"),
+    "ControlParams.Ts_clik": (1e-3, 0.1, "s; a CLIK tick runs MPC, RLS and the trust update: 1 kHz at most, 10 Hz "
+                                         "at least for a reach of ~1 m/s"),
+    "ControlParams.Ts_mpc": (1e-3, 2.0, "s; one solve per tick at most, one every 2 s at least"),
+    "MPCParams.N": (1, 200, "steps of look-ahead; 200 are 20 s at 10 Hz, longer than a robot path, and the "
+                            "condensed QP grows as N^2"),
+    "MPCParams.scp_iters": (1, 20, "linearisation passes per solve; two settle it"),
+    "RLSParams.i": (1, 20, "past velocities in the regressor of eq. (17)"),
+    "RLSParams.j": (1, 20, "past positions in the regressor of eq. (17)"),
+    "PathSelectionParams.avg_window": (1, 10_000, "MPC ticks in T_avg; 10 000 are 1000 s at 10 Hz, longer "
+                                                  "than a trial"),
+    "MocapParams.rate": (1.0, 1000.0, "Hz; PhaseSpace's cameras run at up to 960 Hz"),
+    "MocapParams.dropout_burst": (1.0, 1000.0, "frames; an occlusion of 10 s at 100 Hz"),
+    "PathPlanParams.n_pilot": (10, 200_000, "hand samples of the pilot study, simulated one by one "
+                                            "(MAX_PILOT, 100 times the default)"),
+}
+"""The range of every parameter that sets an amount of work (ticks, solver size, samples, loop
+counts): ``"Group.field": (lo, hi, why)``. Checked by every group on construction (and so on
+``--params``), and said in the parameter table's source column (:meth:`Params.rows`)."""
+
+
+def _bound_text(key: str) -> str:
+    lo, hi, why = WORK_BOUNDS[key]
+    return f"bounded to [{lo:g}, {hi:g}]: {why}"
+
+
 def _finite(obj: Any) -> None:
     """Every numeric field (one whose default is a number or a tuple of numbers) must hold a
-    finite number: no NaN, no inf, and no string, None or bool in its place."""
+    finite number: no NaN, no inf, and no string, None or bool in its place; a float at most
+    :data:`MAX_MAGNITUDE` in size, a tuple at most :data:`MAX_TUPLE` long; and a field of
+    :data:`WORK_BOUNDS` within its range."""
+    group = type(obj).__name__
     for f in dataclasses.fields(obj):
         val, default = getattr(obj, f.name), f.default
+        name = f"{group}.{f.name}"
+        if isinstance(val, tuple):
+            _check(len(val) <= MAX_TUPLE, name, f"must hold at most {MAX_TUPLE} entries, not {len(val)}", val)
         numeric = _is_number(default) or (isinstance(default, tuple) and all(map(_is_number, default)))
         if not numeric:
             continue
-        name = f"{type(obj).__name__}.{f.name}"
         vals = val if isinstance(val, tuple) else (val,)
         _check(isinstance(val, tuple) == isinstance(default, tuple) and all(map(_is_number, vals)), name,
                "must be a number" if not isinstance(default, tuple) else "must be a tuple of numbers", val)
-        _check(all(math.isfinite(v) for v in vals), name, "must be finite", val)
+        _check(all(isinstance(v, int) or math.isfinite(v) for v in vals), name, "must be finite", val)
+        if not isinstance(default, int):     # an integer is never converted to float (10**400 would overflow)
+            _check(all(abs(v) <= MAX_MAGNITUDE for v in vals), name,
+                   f"must be at most {MAX_MAGNITUDE:g} in magnitude (MAX_MAGNITUDE, SI units)", val)
+        if name in WORK_BOUNDS:
+            lo, hi, why = WORK_BOUNDS[name]
+            _check(lo <= val <= hi, name, f"must lie in [{lo:g}, {hi:g}] ({why})", val)
 
 
 def _positive(obj: Any, *names: str) -> None:
@@ -216,6 +274,10 @@ class EmotionParams:
         _positive(self, "L_S", "L_E")
 
 
+PATH_KINDS = ("safe", "efficient")
+"""The kinds of path ``hrc.paths.library`` builds (``fwd_<kind>``, ``bwd_<kind>``): what a path table may name."""
+
+
 @dataclass(frozen=True)
 class PathSelectionParams:
     """Trust lookup table of Section III-A: T_avg below the threshold selects the safe path.
@@ -249,6 +311,8 @@ class PathSelectionParams:
                        and not isinstance(row[0], bool) and math.isfinite(row[0])
                        and isinstance(row[1], str) and row[1].isidentifier(),
                        "PathSelectionParams.table", "rows must be (finite T_low, identifier kind)", row)
+                _check(row[1] in PATH_KINDS, "PathSelectionParams.table",
+                       f"a row's kind must be one of {', '.join(PATH_KINDS)} (the paths of hrc.paths.library)", row)
             lows = [row[0] for row in t]
             _check(all(x < y for x, y in zip(lows, lows[1:])), "PathSelectionParams.table",
                    "thresholds T_low must be strictly increasing", lows)
@@ -452,9 +516,11 @@ class Params:
         for group in dataclasses.fields(self):
             obj = getattr(self, group.name)
             for f in dataclasses.fields(obj):
+                key, source = f"{type(obj).__name__}.{f.name}", f.metadata.get("source", "")
+                if key in WORK_BOUNDS:
+                    source = f"{source}; {_bound_text(key)}"
                 yield {"group": group.name, "name": f.name, "symbol": f.metadata.get("symbol") or "",
-                       "value": getattr(obj, f.name), "unit": f.metadata.get("unit", ""),
-                       "source": f.metadata.get("source", "")}
+                       "value": getattr(obj, f.name), "unit": f.metadata.get("unit", ""), "source": source}
 
     def table(self):
         """The parameter table as a pandas DataFrame."""
@@ -503,7 +569,7 @@ class Params:
         groups = {g.name: g.default_factory for g in dataclasses.fields(cls)}
         unknown = sorted(set(data) - set(groups))
         if unknown:
-            raise ValueError(f"{source}: unknown parameter group(s) {unknown}; the groups are {sorted(groups)}")
+            raise ValueError(f"{source}: unknown parameter group(s) {_short(unknown)}; the groups are {sorted(groups)}")
         built = {}
         for name, values in data.items():
             kind = groups[name]
@@ -513,7 +579,7 @@ class Params:
             fields = {f.name: f for f in dataclasses.fields(kind)}
             unknown = sorted(set(values) - set(fields))
             if unknown:
-                raise ValueError(f"{source}: unknown field(s) {[f'{name}.{u}' for u in unknown]}; "
+                raise ValueError(f"{source}: unknown field(s) {_short([f'{name}.{u}' for u in unknown])}; "
                                  f"{name} has {sorted(fields)}")
             kw = {key: _from_json_value(val, fields[key].type, f"{source}: {name}.{key}")
                   for key, val in values.items()}
@@ -526,13 +592,11 @@ class Params:
     @classmethod
     def from_json(cls, text: str, source: str = "params") -> Params:
         """:meth:`from_dict` of JSON text (``source`` names it in errors, e.g. the file's path)."""
+        from ._checks import json_document
+
         if not isinstance(text, (str, bytes, bytearray)):
             raise ValueError(f"{source}: JSON text must be a str, got {type(text).__name__}")
-        try:
-            data = json.loads(text, parse_constant=_no_constant)
-        except ValueError as err:  # a syntax error, or NaN / Infinity
-            raise ValueError(f"{source}: not valid JSON ({err})") from None
-        return cls.from_dict(data, source)
+        return cls.from_dict(json_document(text, source), source)   # size, depth, digits, finite: at the door
 
 
 def _to_json_value(v: Any) -> Any:
@@ -550,7 +614,7 @@ _JSON_TYPES = {"int": "an integer", "float": "a number", "str": "a string", "tup
 def _from_json_value(v: Any, annotation: str, where: str) -> Any:
     """A JSON value checked against a field's annotation, lists turned (recursively) into tuples."""
     def bad():
-        return ValueError(f"{where} = {v!r} is invalid: must be {_JSON_TYPES[annotation]}")
+        return ValueError(f"{where} = {_short(v)} is invalid: must be {_JSON_TYPES[annotation]}")
 
     if annotation not in _JSON_TYPES:  # pragma: no cover - a new kind of field needs a rule here
         raise TypeError(f"{where}: no JSON rule for a field of type {annotation!r}")
@@ -559,8 +623,9 @@ def _from_json_value(v: Any, annotation: str, where: str) -> Any:
             raise bad()
         return v
     if annotation == "float":
-        if not _is_number(v):
-            raise bad()
+        if not _is_number(v) or (isinstance(v, int) and abs(v) > MAX_MAGNITUDE):   # 10**400 cannot be a float
+            raise bad() if not _is_number(v) else ValueError(
+                f"{where} = {_short(v)} is invalid: must be at most {MAX_MAGNITUDE:g} in magnitude (MAX_MAGNITUDE)")
         return float(v)
     if annotation == "str":
         if not isinstance(v, str):

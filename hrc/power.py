@@ -4,7 +4,10 @@
 agree with the paper's. ``power_curve``: the chance that each omnibus test is significant with n
 participants, by bootstrap of the simulated study (cheap) or with ``resimulate=True`` from new
 participants, every replicate a fresh population run through ``hrc.study.run_study``
-(``power_seeds``, ``replicate_decisions``).
+(``power_seeds``, ``replicate_decisions``). ``decision_classes``: the honest scoreboard, each
+questionnaire decision classed calibrated / fitted / emergent against null models refitted with the
+lived experience removed or permuted (``class_counts``; the physics apart, ``physics_effects``), and
+``reproduction_report``, the ``reproduction.md`` that ``hrc study`` writes.
 """
 from __future__ import annotations
 

@@ -8,6 +8,14 @@ trial file is either whole or absent. Opened again with the same manifest, the s
 kept trials and the run does only the missing ones; opened with a different manifest it refuses,
 naming the first argument that differs (:class:`ManifestMismatch`).
 
+Kept trials are verified on reading (issue 31). Each file holds, beside the measures, what
+determines its trial: the manifest's fingerprint (:func:`fingerprint`), the trial's key and its
+identity (participant, condition, seed, as the caller gives them). A file that is not JSON, is JSON
+of another shape, belongs to another run, to another trial or to another condition is named in a
+warning (logger ``hrc``) and run again; nothing else is touched, so nothing valid is lost. A
+manifest that cannot be read is refused naming the file. The manifest is written with the first
+kept trial, not before: a command refused before any trial ran leaves nothing behind.
+
 Floats round-trip exactly: JSON holds Python floats as ``repr`` does (the shortest string that reads
 back as the same double), and a run that keeps its trials builds its table from the records as
 read back, so a resumed run's table equals an uninterrupted one byte for byte.
@@ -17,6 +25,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
+import logging
 import os
 import re
 import tempfile
@@ -27,6 +36,9 @@ from . import _checks
 
 MANIFEST = "manifest.json"
 """The file of a store that holds the arguments its trials were run with."""
+FORMAT = "hrc.resume/2"
+"""The ``format`` of a kept trial file: ``{"format", "manifest_sha256", "key", "identity", "measures"}``."""
+_LOG = logging.getLogger("hrc")
 _KEY = re.compile(r"[A-Za-z0-9_.-]*")
 """What a trial key or key prefix may hold: a plain file name, no folder separators."""
 
@@ -55,19 +67,30 @@ class ManifestMismatch(ValueError):
                          f"now; rerun with the same arguments to resume, or use another folder")
 
 
-def write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` whole or not at all (temporary file beside it, fsync, ``os.replace``)."""
+def file_mode() -> int:
+    """The mode a new file gets from the user's umask (0o666 & ~umask): what ``open()`` would give it.
+    (``tempfile.mkstemp`` makes 0600 files; a row or a kept trial is not a secret.)"""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
+def write_atomic(path: Path, text: str | bytes) -> None:
+    """Write ``text`` (str as UTF-8, or bytes) to ``path`` whole or not at all (temporary file beside
+    it, fsync, ``os.replace``), with the mode of the user's umask (:func:`file_mode`); the temporary
+    file is removed however this ends (an error, Ctrl-C, SIGTERM through ``hrc``'s handler)."""
     if not isinstance(path, (str, os.PathLike)) or not str(path).strip():
         raise ValueError(f"path = {path!r} is invalid: must name a file (a non-empty path)")
-    if not isinstance(text, str):
-        raise ValueError(f"text = {text!r:.60} is invalid: must be a str")
+    if not isinstance(text, (str, bytes)):
+        raise ValueError(f"text = {text!r:.60} is invalid: must be a str or bytes")
     path = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(text.encode("utf-8") if isinstance(text, str) else text)
             fh.flush()
             os.fsync(fh.fileno())
+            os.fchmod(fh.fileno(), file_mode())
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -92,6 +115,20 @@ def params_hash(params) -> str:
     return hashlib.sha256(params.to_json().encode("utf-8")).hexdigest()
 
 
+def fingerprint(manifest: dict) -> str:
+    """sha256 of a manifest (its JSON with sorted keys): what every kept trial of its run carries."""
+    return hashlib.sha256(json.dumps(manifest, sort_keys=True).encode("utf-8")).hexdigest()
+
+
+def _read_json(path: Path, what: str):
+    """A kept file's JSON through the one door (``hrc._checks.json_document``); OSError named too."""
+    try:
+        data = path.read_bytes()
+    except OSError as err:
+        raise ValueError(f"{path}: cannot be read ({err.strerror or type(err).__name__})") from None
+    return _checks.json_document(data, f"{what} {path}", allow_nan=True)
+
+
 class TrialStore:
     """One JSON file per finished trial under ``folder`` (created), checked against ``manifest``.
 
@@ -104,23 +141,27 @@ class TrialStore:
         if not isinstance(manifest, dict) or not manifest:
             raise ValueError(f"manifest = {manifest!r:.60} is invalid: must be a non-empty dict of the run's arguments")
         self.manifest = json.loads(json.dumps(manifest))        # as it reads back from the file
-        self.folder.mkdir(parents=True, exist_ok=True)
+        self.sha256 = fingerprint(self.manifest)
         path = self.folder / MANIFEST
         if path.exists():
-            kept = json.loads(path.read_text(encoding="utf-8"))
+            kept = _read_json(path, "the manifest")
+            if not isinstance(kept, dict) or not kept:
+                raise ValueError(f"{path} is not a manifest of kept trials (a JSON object of the run's arguments), "
+                                 f"it holds {_checks._what(kept)}: delete {self.folder} to start over, or use "
+                                 "another folder")
             for key in [*kept, *(k for k in self.manifest if k not in kept)]:
                 if kept.get(key) != self.manifest.get(key):
                     raise ManifestMismatch(self.folder, key, kept.get(key), self.manifest.get(key))
         elif self.count():
             raise ValueError(f"{self.folder} holds trial files but no {MANIFEST}: they cannot be matched to "
                              "this run's arguments; use another folder")
-        else:
-            write_atomic(path, json.dumps(self.manifest, indent=2) + "\n")
+        # no manifest yet: it is written with the first kept trial (save), so a refused run leaves nothing
 
     def view(self, prefix: str) -> TrialStore:
         """The part of this store whose keys start with ``prefix`` (same folder and manifest)."""
         part = object.__new__(TrialStore)
         part.folder, part.manifest, part.prefix = self.folder, self.manifest, self.prefix + _check_key(prefix, "prefix")
+        part.sha256 = self.sha256
         return part
 
     def path(self, key: str) -> Path:
@@ -129,22 +170,73 @@ class TrialStore:
             raise ValueError("key = '' is invalid: must name a trial, e.g. P03_C2")
         return self.folder / f"{self.prefix}{_check_key(key)}.json"
 
-    def load(self, key: str) -> dict | None:
-        """The kept record of trial ``key``, or None when it has not finished."""
+    def load(self, key: str, identity: dict | None = None) -> dict | None:
+        """The kept record of trial ``key``, or None when it has not finished, or when its file is not
+        a kept trial of this run, of this key and of this ``identity`` (then a warning names the file
+        and why, and the trial runs again)."""
         path = self.path(key)
-        return json.loads(path.read_text(encoding="utf-8")) if path.exists() else None
+        if not path.exists():
+            return None
+        why = self._problem(path, key, _identity(identity))
+        if why is None:
+            return self._measures
+        _LOG.warning("%s is not a kept trial of this run (%s): it is run again", path, why)
+        return None
 
-    def save(self, key: str, record: dict) -> dict:
-        """Keep ``record`` as trial ``key`` (atomically); returns it as it reads back."""
+    def _problem(self, path: Path, key: str, identity: dict) -> str | None:
+        """Why the file ``path`` is not the kept trial ``key`` of this run (None: it is; its measures
+        are then in ``self._measures``)."""
+        try:
+            doc = _read_json(path, "kept trial")
+        except ValueError as err:
+            return str(err).split(": ", 1)[-1]
+        if not isinstance(doc, dict) or doc.get("format") != FORMAT:
+            return f"not a {FORMAT} record: {_checks._what(doc)}" + ("" if not isinstance(doc, dict) else
+                                                                     f" with format {doc.get('format')!r}")
+        if doc.get("manifest_sha256") != self.sha256:
+            return "it was kept by a run with other arguments (manifest fingerprint differs)"
+        if doc.get("key") != self.prefix + key:
+            return f"it holds trial {_checks.short(doc.get('key'), 40)}, not {self.prefix + key}"
+        if doc.get("identity") != identity:
+            return f"its trial was {_checks.short(doc.get('identity'), 120)}, not {_checks.short(identity, 120)}"
+        measures = doc.get("measures")
+        if not isinstance(measures, dict) or not measures or not all(isinstance(k, str) for k in measures):
+            return "its measures are not a JSON object"
+        bad = [k for k, v in measures.items() if not (v is None or isinstance(v, (bool, int, float, str)))]
+        if bad:
+            return f"measure {_checks.short(bad[0], 40)} is not a number, a bool or a string"
+        if "condition" in identity and "condition" in measures and measures["condition"] != identity["condition"]:
+            return f"its measures are of condition {_checks.short(measures['condition'], 20)}, not {identity['condition']}"
+        self._measures = measures
+        return None
+
+    def save(self, key: str, record: dict, identity: dict | None = None) -> dict:
+        """Keep ``record`` as trial ``key`` of ``identity`` (atomically, with this run's fingerprint);
+        returns it as it reads back. The first save writes the manifest."""
         if not isinstance(record, dict):
             raise ValueError(f"record = {record!r:.60} is invalid: must be a dict of the trial's measures")
-        text = json.dumps(record, allow_nan=True)
-        write_atomic(self.path(key), text + "\n")
-        return json.loads(text)
+        path = self.path(key)
+        doc = {"format": FORMAT, "manifest_sha256": self.sha256, "key": self.prefix + key,
+               "identity": _identity(identity), "measures": record}
+        text = json.dumps(doc, allow_nan=True)
+        self.folder.mkdir(parents=True, exist_ok=True)
+        if not (self.folder / MANIFEST).exists():
+            write_atomic(self.folder / MANIFEST, json.dumps(self.manifest, indent=2) + "\n")
+        write_atomic(path, text + "\n")
+        return json.loads(text)["measures"]
 
     def count(self) -> int:
         """Trials kept in this part of the store."""
         return count_kept(self.folder, self.prefix)
+
+
+def _identity(identity) -> dict:
+    """A trial's identity as it reads back from JSON (participant, condition, seed...; {} when not given)."""
+    if identity is None:
+        return {}
+    if not isinstance(identity, dict):
+        raise ValueError(f"identity = {identity!r:.60} is invalid: must be a dict (participant, condition, seed) or None")
+    return json.loads(json.dumps(identity))
 
 
 def count_kept(folder: str | Path, prefix: str = "") -> int:

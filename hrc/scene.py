@@ -314,9 +314,10 @@ def decimate_log(log, fps: float):
 
 def _check_record(log, max_frames) -> None:
     check_log(log)
-    bad = set(log["emotion"]) - set(EXPRESSIONS)
+    bad = set(log["emotion"]) - set(EXPRESSIONS) - {""}
     if bad:
-        raise ValueError(f"log['emotion'] has values {sorted(bad)}: must be in {EXPRESSIONS}")
+        raise ValueError(f"log['emotion'] has values {sorted(bad)}: must be in {EXPRESSIONS} "
+                         "('' in every row: a condition without faces, C1-C3)")
     if not (isinstance(max_frames, int) and max_frames >= 2):
         raise ValueError(f"max_frames = {max_frames!r} is invalid: must be an integer >= 2")
 
@@ -345,7 +346,10 @@ def record_trial(log, params: Params = DEFAULT, paths: dict | None = None, fps: 
     anim = Animation(default_framerate=fps)
     _Recorder(sc, frames).record(anim, fps)
     P0 = frames[["hand_x", "hand_y", "hand_z"]].to_numpy(float)[0]
-    sc.set_face(str(first["emotion"]), P0 if np.isfinite(P0).all() else None)
+    if (frames["emotion"] == "").all():           # C1-C3 show no face: the display stays dark
+        sc.vis[sc.ROOT]["face"].set_property("visible", False)
+    else:
+        sc.set_face(str(first["emotion"]), P0 if np.isfinite(P0).all() else None)
     sc.vis.set_animation(anim, play=True, repetitions=1)
     return sc
 

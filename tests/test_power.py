@@ -219,3 +219,120 @@ def test_bad_power_arguments():
     with pytest.raises(ValueError, match="no_such_column"):
         power.power_curve(None, ns=[2], n_rep=1, resimulate=True, measures={"x": "no_such_column"},
                           trial_fn=functools.partial(trial.run_trial, max_time=0.05))
+
+
+# --------------------------------------------------------------------------- the honest scoreboard
+from hrc import calibration, response  # noqa: E402
+
+
+def _measures_by_hand():
+    """Two participants' four trials, every measure the response model reads, written out."""
+    rows = []
+    for p in (0, 1):
+        for j, c in enumerate(stats.CONDITIONS):
+            rows.append({"participant": p, "condition": c, "assembly_time_s": 60.0 + 10 * p + j,
+                         "wheel_changes": (3 + p) if c == "C1" else 0, "wait_human_s": 6.0 + j, "wait_robot_s": 1.0 * p,
+                         "rms_sync": 0.2 + 0.1 * j + 0.05 * p, "safety_stops": j + p, "time_worried_s": 3.0,
+                         "time_bored_s": 5.0, "mean_trust": 0.6 + 0.05 * j})
+    return pd.DataFrame(rows)
+
+
+def test_face_exposure_counts_worried_time_only_and_the_wheel_its_changes():
+    m = _measures_by_hand()
+    f = response.features(m)
+    # worried_seen: 3 s of a worried face over the trial, in C4 only (the 5 s bored do not count)
+    np.testing.assert_allclose(f["worried_seen"], [0, 0, 0, 3 / 63, 0, 0, 0, 3 / 73])
+    np.testing.assert_allclose(f["wheel_changes"], [3, 0, 0, 0, 4, 0, 0, 0])
+    assert set(response.BY_CONSTRUCTION) == {"wheel_changes", "worried_seen", "display", "faces"}
+
+
+def test_null_features_by_hand():
+    m = _measures_by_hand()
+    f, part = response.features(m), m["participant"].to_numpy()
+    nm = response.null_features(f, part, "participant_mean")
+    # participant 0: wait_human 6, 7, 8, 9 s over 60..63 s; wheel 3 in C1 only -> 0.75 everywhere
+    np.testing.assert_allclose(nm["wheel_changes"], [0.75] * 4 + [1.0] * 4)
+    np.testing.assert_allclose(nm["rms_sync"], [0.35] * 4 + [0.40] * 4)
+    w0 = np.mean([6 / 60, 7 / 61, 8 / 62, 9 / 63])
+    np.testing.assert_allclose(nm["wait_human"][:4], [w0] * 4)
+    pd.testing.assert_frame_equal(nm[["display", "faces"]], f[["display", "faces"]])   # what was shown stays
+    pm = response.null_features(f, part, "permuted", np.random.default_rng(1))
+    for p in (0, 1):
+        rows = part == p
+        a = f.loc[rows, ["rms_sync", "wait_human"]].to_numpy()
+        b = pm.loc[rows, ["rms_sync", "wait_human"]].to_numpy()
+        assert sorted(map(tuple, a)) == sorted(map(tuple, b))       # the participant's own four trials
+    pd.testing.assert_frame_equal(pm[["display", "faces"]], f[["display", "faces"]])
+    with pytest.raises(ValueError, match="rng"):
+        response.null_features(f, part, "permuted")
+    with pytest.raises(ValueError, match="how"):
+        response.null_features(f, part, "share0")
+
+
+@pytest.fixture(scope="module")
+def scored():
+    """The shipped study's first 8 participants, and the shipped model."""
+    df = study.load_default_study()
+    return df[df["participant"] < 8].reset_index(drop=True), response.load_model()
+
+
+def test_realised_moments_are_those_of_the_scored_draws(scored):
+    """realised_moments against a second computation on the same draws: pingouin-free sums of
+    squares (rm_anova_numpy) and numpy variances, table by table."""
+    df, model = scored
+    d = df.sort_values(["participant", "condition"]).reset_index(drop=True)
+    feat, part, cond = response.features(d), d["participant"].to_numpy(), d["condition"].to_numpy()
+    got = calibration.realised_moments("trust", model, feat, part, cond, np.random.default_rng(4), n_draws=30)
+    sc = response.draw_scores("trust", model, feat, part, cond, np.random.default_rng(4), 30)
+    Ys = sc.reshape(30, 8, 4)
+    F = [stats.rm_anova_numpy(Y)["F"] for Y in Ys]
+    mse = [stats.rm_anova_numpy(Y)["SS_error"] / 21 for Y in Ys]
+    assert got["F"] == pytest.approx(np.median(F), rel=1e-10)
+    assert got["ms_error"] == pytest.approx(np.mean(mse), rel=1e-10)
+    np.testing.assert_allclose(got["mean"], Ys.mean(axis=(0, 1)), rtol=1e-12)
+    np.testing.assert_allclose(got["var"], np.mean([Y.var(axis=0, ddof=1) for Y in Ys], axis=0), rtol=1e-12)
+
+
+def test_the_fit_reaches_the_paper_on_the_scored_answers():
+    """The paper's F and epsilon are numbers of scored answers: the calibration's realised median F
+    (over fresh answer draws) is within 15 % of the paper's for every instrument, and trust's spread
+    shrinks from C1 to C4 as the paper's does (0.296, 0.225, 0.137, 0.136)."""
+    paper = stats.load_paper()
+    model = calibration.calibrate(study.load_default_study(), paper)
+    for name, spec in model.instruments.items():
+        assert spec.fit["realised"]["F"] == pytest.approx(paper["measures"][name]["F"], rel=0.15), name
+    v = model.instruments["trust"].fit["realised"]["var"]
+    assert v["C1"] > v["C2"] > max(v["C3"], v["C4"])
+
+
+def test_decision_classes_follow_their_rule(scored):
+    df, model = scored
+    paper = stats.load_paper()
+    cl = power.decision_classes(df, model, paper, n_draws=24, n_perm=2, seed=3)
+    q = cl[cl["class"] != "physics"]
+    assert len(q) == 24 and len(cl) == 24 + 19
+    calib = q["decision"].isin(stats.CALIBRATED_DECISIONS)
+    assert (q.loc[calib, "class"] == "calibrated").all() and calib.sum() == 6
+    for r in q[~calib].itertuples():
+        null = max(r[6], r[7])                       # the two null models' shares
+        want = "fitted" if null > 0.5 else ("emergent" if r.experience > 0.5 else "not reproduced")
+        assert r[8] == want
+    assert ((q[["experience", "null: participant mean", "null: permuted"]] * 24) % 1 == 0).all().all()
+    t = stats.reproduction_table(df, paper)
+    t = t[t["test"] & ~t["measure"].isin(stats.SUBJECTIVE)]
+    ph = cl[cl["class"] == "physics"]
+    assert list(ph["decision"]) == list(t["quantity"]) and list(ph["shipped"]) == list(t["agree"].astype(bool))
+    counts = power.class_counts(cl)
+    assert counts["decisions"].sum() == len(cl)
+    assert counts.loc["physics", "agree in the shipped table"] == int(t["agree"].sum())
+
+
+def test_physics_effects_by_hand(scored):
+    df, _ = scored
+    paper = stats.load_paper()
+    eff = power.physics_effects(df, paper)
+    for name, col in (("velocity", "v_avg"), ("assembly_time", "assembly_time_s")):
+        F = stats.anova_rm_statsmodels(df, col)["F"]                  # a second ANOVA
+        assert eff.loc[name, "F ratio"] == pytest.approx(F / paper["measures"][name]["F"], rel=1e-8)
+        assert eff.loc[name, "eta2p package"] == pytest.approx(stats.eta2p_from_F(F, 3, 21), rel=1e-8)
+        assert eff.loc[name, "flag"] == (not 0.5 <= F / paper["measures"][name]["F"] <= 2.0)

@@ -251,7 +251,7 @@ def test_cli_study_sigint_then_rerun_equals_an_uninterrupted_run(tmp_path, monke
     (lambda s: resume.describe(3), r"fn = 3 is invalid"),
     (lambda s: resume.params_hash({}), r"params = \{\} is invalid"),
     (lambda s: resume.count_kept(""), r"folder = '' is invalid"),
-    (lambda s: resume.write_atomic(s.folder / "x.json", b"bytes"), r"text = b'bytes' is invalid"),
+    (lambda s: resume.write_atomic(s.folder / "x.json", 3.5), r"text = 3.5 is invalid"),
     (lambda s: resume.TrialStore(s.folder, {}), r"manifest = \{\} is invalid"),
     (lambda s: s.load("../outside"), r"key = '../outside' is invalid"),
     (lambda s: s.save("P00_C1", [1.0]), r"record = \[1.0\] is invalid"),

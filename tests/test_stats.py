@@ -259,3 +259,39 @@ def test_constant_table_refused_despite_round_off():
     # an all-constant table: the residuals are round-off (~1e-32), not error variance
     with pytest.raises(ValueError, match="no error variance"):
         stats.check_Y(np.full((3, 4), 0.37))
+
+
+@pytest.mark.parametrize("n, k", [(20, 4), (6, 4), (3, 4), (2, 4), (5, 2), (4, 3)])
+def test_decisions_batch_equals_decisions_numpy_one_table_at_a_time(n, k):
+    """The vectorised decisions (the scoreboard's hundreds of draws) are decisions_numpy's, table by
+    table: omnibus (GG when violated or untestable), Mauchly and every Bonferroni pair; F, eta2p,
+    MS_error and epsilon equal the sums-of-squares formulas of rm_anova_numpy / gg_epsilon_numpy."""
+    rng = np.random.default_rng(100 * n + k)
+    Ys = (rng.normal(size=(60, n, k)) * rng.uniform(0.3, 3, size=k) + rng.normal(size=(60, n, 1))
+          + 0.6 * np.arange(k))
+    conds = [f"C{j + 1}" for j in range(k)]
+    b = stats.decisions_batch(Ys)
+    for d in range(len(Ys)):
+        one = stats.decisions_numpy(Ys[d], conditions=conds)
+        assert b["significant"][d] == one["significant"] and b["sphericity_violated"][d] == one["sphericity_violated"]
+        assert list(b["pairs"][d]) == list(one["pairs"].values())
+        r = stats.rm_anova_numpy(Ys[d])
+        assert b["F"][d] == pytest.approx(r["F"], rel=1e-10) and b["eta2p"][d] == pytest.approx(r["eta2p"], rel=1e-10)
+        assert b["ms_error"][d] == pytest.approx(r["SS_error"] / r["df2"], rel=1e-10)
+        assert b["epsilon"][d] == pytest.approx(stats.gg_epsilon_numpy(Ys[d]), rel=1e-10)
+    with pytest.raises(ValueError, match="Ys is invalid"):
+        stats.decisions_batch(Ys[:, :1])
+    with pytest.raises(ValueError, match="Ys is invalid"):
+        stats.decisions_batch(Ys[0])
+
+
+def test_decision_groups():
+    """Targets of the fit are 'calibrated'; a questionnaire's pairs wait for the null model; the
+    objective measures' decisions are 'physics', counted apart."""
+    assert stats.decision_group("workload", "sphericity violated") == "calibrated"
+    assert stats.decision_group("usability", "Bonferroni C3-C4 significant") == "questionnaire pair"
+    assert stats.decision_group("assembly_time", "sphericity violated") == "physics"
+    board = stats.scoreboard(stats.reproduction_table(fake_study()))
+    assert list(board.index) == [*stats.DECISION_GROUPS, "all"]
+    # 3 x (omnibus + sphericity), 3 x 6 pairs, velocity 8 + 3 mean checks and assembly time 8
+    assert list(board["decisions"]) == [6, 18, 19, 43]
