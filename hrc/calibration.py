@@ -1,7 +1,8 @@
 """Fitting the questionnaire response model (``hrc.response``) to the paper's Section VI-B numbers.
 
 ``calibrate`` fits the shipped pooled model: flags for what was shown to the condition means, the
-variances to MS_error = MS_condition / F, the Greenhouse-Geisser epsilon and the mean spread.
+variances to MS_error = MS_condition / F, the Greenhouse-Geisser epsilon and the four spreads, as
+the *scored* answers give them (``realised_moments``: rounding and clipping move them).
 ``calibrate_within`` keeps the earlier "by construction" model; ``effect_decomposition`` splits each
 condition's effect into lived experience and flags. The covariance algebra (``latent_covariance``,
 ``ms_error_of``, ``gg_epsilon_of``) says what a model implies before any answer is drawn.

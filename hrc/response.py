@@ -4,7 +4,10 @@ answers.
 Item answers are driven by an experience index of standardised trial features (``features``,
 ``EXPERIENCE``), flags for what was shown (``FLAGS``: autonomy, display, faces), participant effects
 (a shared one and a random slope on ``SLOPE_FLAG``) and noise, rounded and clipped to each
-instrument's scale and scored like the instrument (``hrc.questionnaires``). Two kinds of model share
+instrument's scale and scored like the instrument (``hrc.questionnaires``). Two experience
+features and both flags are zero outside some conditions by construction (only C1 has a wheel,
+only C4 shows faces): ``BY_CONSTRUCTION`` says which and why each stays. ``null_features`` removes
+or scrambles the lived experience for the null models of ``hrc.power.decision_classes``. Two kinds of model share
 this code: the pooled model (shipped, ``assets/response_model.json``; experience standardised over
 the whole table, so what a controller does moves the condition means) and the "within" model
 (standardised within each condition, kept for comparison). ``hrc.calibration`` fits both;
@@ -172,8 +175,9 @@ SHARE_EXPERIENCE = 0.25
 SLOPE_FLAG = "display"
 """The flag with a per-participant random slope (chosen): people differ in how much the trust and
 performance display and the trust-aware robot of C3/C4 matter to them (Section VI-C credits the
-display for the rise in trust). It is what lets the model reach the paper's Greenhouse-Geisser
-epsilon: a shared participant effect alone leaves the conditions exchangeable (sphericity)."""
+display for the rise in trust). With the per-condition residual sds (``calibration.calibrate``) it
+is one of two ways the model departs from sphericity toward the paper's Greenhouse-Geisser epsilon;
+the fit may set its sd to ~0 where unequal spreads alone do better (trust and usability)."""
 
 
 def _table(df, name: str, columns=()) -> pd.DataFrame:
