@@ -431,6 +431,11 @@ def cmd_calibrate(args) -> int:
     finally:
         for tmp in staged:
             tmp.unlink(missing_ok=True)
+    from hrc import reproducibility                 # what wrote these files: the checks across machines read it
+
+    roles = ["model"] + [r for r, p in (("study", args.save_study), ("fixed", args.save_fixed)) if p is not None]
+    arguments = {"participants": args.participants, "seed": args.seed}
+    print(f"wrote {reproducibility.write_provenance(targets[0], arguments, dict(zip(roles, targets)))}")
     return 0
 
 
