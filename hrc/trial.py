@@ -21,6 +21,7 @@ their units, declared once in :data:`LOG_COLUMNS`, the trial's measures and :fun
 """
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -172,6 +173,11 @@ COLUMN_NAMES: tuple[str, ...] = tuple(c.name for c in LOG_COLUMNS)
 _GETTERS = tuple(c.get for c in LOG_COLUMNS)
 
 
+def _norm(x: np.ndarray) -> float:
+    """|x|, as np.linalg.norm computes it for a float vector (sqrt of x.x), without its dispatch."""
+    return math.sqrt(x.dot(x))
+
+
 # --------------------------------------------------------------------------- the loop
 class TrialLoop:
     """The closed loop of one trial: its blocks, and the values that flow between them in one tick.
@@ -275,8 +281,20 @@ class TrialLoop:
         if k % self.per_mpc == 0:
             self.decide()
         self.act()
-        self.rows.append(tuple(get(self) for get in _GETTERS))
+        self.rows.append(self.log_row())
         return self.finished
+
+    def log_row(self) -> tuple:
+        """The tick's log row: the values of :data:`LOG_COLUMNS` in their order, written out in one
+        function (what the columns' ``get(loop)`` return, a few times cheaper than 41 calls a tick)."""
+        robot, ts, hand, ee, p = self.robot, self.tstate, self.hand, self.ee, self.p_true
+        tracked = self.p_hat is not None
+        d = ee - p
+        return (self.t, robot.phase, robot.key, robot.s, self.S_R, self.S_H, self.v, _norm(self.sent),
+                *ee, *p, *(self.p_hat if tracked else p), tracked, ts.T, ts.P_R, ts.P_H, ts.T_avg, self.v_h,
+                float(self.I_S) if tracked else 0.0, self.I_E, self.expr, self.expr if self.cond.faces else "",
+                self.stop, math.sqrt(d.dot(d)), robot.c_r, hand.c_h, robot.parts_delivered, hand.phase, self.status,
+                *self.q)
 
     def run(self, max_time: float) -> TrialResult:
         """Tick until both are done or ``max_time`` s (at least one tick, Ts_clik) have passed; the
