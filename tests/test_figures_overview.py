@@ -30,6 +30,13 @@ def test_mpc_receives_what_eqs_15_and_23_need():
         assert sym in labels
 
 
+def test_trust_gets_what_eqs_20_to_22_need():
+    """S_R, S_H, the robot's v and the hand's velocity along the line v_h (eq. (21); trial.py passes it)."""
+    labels = " ".join(lab for _, lab in _into("trust"))
+    for sym in ("S_R", "S_H", "$v$", "v_h"):
+        assert sym in labels, sym
+
+
 def test_emotion_gets_both_sides_and_stops_the_controller():
     labels = " ".join(lab for _, lab in _into("face"))
     assert "hat p_h" in labels and "S_H" in labels and "x" in labels and "S_R" in labels

@@ -112,6 +112,15 @@ def layout(sim, params=None, figsize=(12, 5.5)):
     top.set_xlim(-0.45, c.worker_x + 0.3)
     top.set_ylim(-0.75, 1.2)
     top.set_title("top view (base frame)")
+    m, d = sim.physics.model, sim.physics.data
+    for body, label, offset in (("display", "head screen (the face)", (0.25, 0.28)),
+                                ("sonar_ring", "sonar ring", (-0.3, 0.12))):
+        try:
+            pos = d.xpos[m.body(body).id]
+        except KeyError:                       # a model without Baxter's head
+            continue
+        side.annotate(label, (pos[0], pos[2]), xytext=(pos[0] + offset[0], pos[2] + offset[1]), fontsize=8,
+                      arrowprops=dict(arrowstyle="->", lw=0.8), zorder=6)
     side.set_xlim(-0.45, c.worker_x + 0.3)
     side.set_ylim(c.floor_z - 0.02, 1.05)
     side.set_title("side view, from Baxter's right (-y)")
