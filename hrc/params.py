@@ -285,21 +285,37 @@ class PathSelectionParams:
     ``table`` rows are ``(T_low, kind)`` sorted by ``T_low``: a row applies from its ``T_low``
     up to the next row's; T_avg under the first ``T_low`` takes the first (most cautious) row.
     ``kind`` names paths ``fwd_<kind>`` / ``bwd_<kind>`` of ``hrc.paths.library``. ``None`` is
-    a two-row table (chosen; the paper gives none): ``((0.0, "safe"), (T_safe, "efficient"))``.
+    a two-row table (chosen; the paper gives none): ``((0.0, "safe"), (split, "efficient"))``, the
+    split at ``T_min + margin`` when ``relative`` (T_min: the participant's own, ``MPCParams.T_min``),
+    else at ``T_safe``. A given ``table`` is absolute.
     """
 
-    T_safe: float = _f(0.65, "chosen: between T_min = 0.55 and the ~0.8 of a synchronised trial, so only a clear drop in trust picks the safe path", "T_avg threshold")
+    T_safe: float = _f(0.65, "chosen: between T_min = 0.55 and the ~0.8 of a synchronised trial, so only a clear drop in trust picks the safe path; the split when relative is False", "T_avg threshold")
     avg_window: int = _f(50, "chosen: T_avg is the mean of the last 5 s of MPC ticks", None)
-    table: tuple | None = _f(None, "chosen: None = two rows split at T_safe (the paper gives no table)", None)
+    table: tuple | None = _f(None, "chosen: None = two rows split at T_min + margin (relative) or T_safe (the paper gives no table)", None)
+    relative: bool = _f(True, "chosen: the split moves with the participant's own T_min (set by their training block), because trust lives on each participant's own scale (their identified a, b, c): one absolute split sends a participant whose trust lives below it onto the safe path at every path end and never moves one whose trust lives above it; the paper sets its thresholds per task and individual", None)
+    margin: float = _f(0.10, "chosen: the package's first split kept as a distance above the floor (0.65 = T_min 0.55 + 0.10 for the population participant): the slow lever (a path, chosen at each path end) turns while T_avg is still a tenth above the floor that the fast one (eq. (23), every 0.1 s) defends", "T_avg - T_min")
 
     @property
     def rows(self) -> tuple:
-        """The lookup table as ``((T_low, kind), ...)``, thresholds strictly increasing."""
-        return ((0.0, "safe"), (self.T_safe, "efficient")) if self.table is None else self.table
+        """The lookup table as ``((T_low, kind), ...)`` for the population's T_min
+        (``MPCParams().T_min``); :meth:`rows_for` gives a participant's."""
+        return self.rows_for(MPCParams().T_min)
+
+    def rows_for(self, T_min: float) -> tuple:
+        """The lookup table ``((T_low, kind), ...)``, thresholds strictly increasing, for a
+        participant whose trust floor is ``T_min`` (used only when ``relative`` and no ``table``)."""
+        if self.table is not None:
+            return self.table
+        split = round(T_min + self.margin, 12) if self.relative else self.T_safe    # 0.55 + 0.1 is 0.65, not 0.65000000000000002
+        return ((0.0, "safe"), (split, "efficient"))
 
     def __post_init__(self) -> None:
         _finite(self)
         _unit_interval(self, "T_safe")
+        _check(isinstance(self.relative, bool), "PathSelectionParams.relative", "must be True or False", self.relative)
+        _check(0.0 < self.margin < 1.0, "PathSelectionParams.margin", "must lie in (0, 1) (trust above T_min)",
+               self.margin)
         _check(isinstance(self.avg_window, int) and self.avg_window >= 1, "PathSelectionParams.avg_window",
                "must be an integer >= 1", self.avg_window)
         if self.table is not None:

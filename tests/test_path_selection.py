@@ -25,9 +25,22 @@ def test_default_table_switches_at_T_safe():
 
 
 def test_threshold_follows_params():
-    p = dataclasses.replace(DEFAULT, paths=PathSelectionParams(T_safe=0.4))
+    p = dataclasses.replace(DEFAULT, paths=PathSelectionParams(T_safe=0.4, relative=False))
     assert choose_path_fwd(0.45, p) == "fwd_efficient"
     assert choose_path_fwd(0.45) == "fwd_safe"  # under the default 0.65
+
+
+def test_relative_split_moves_with_the_participants_T_min():
+    """relative (the default): the split is the participant's T_min + margin. T_min = 0.30 puts it at
+    0.30 + 0.10 = 0.40, T_min = 0.70 at 0.80; the default T_min 0.55 at 0.65 = T_safe."""
+    low = dataclasses.replace(DEFAULT, mpc=dataclasses.replace(DEFAULT.mpc, T_min=0.30))
+    high = dataclasses.replace(DEFAULT, mpc=dataclasses.replace(DEFAULT.mpc, T_min=0.70))
+    assert DEFAULT.paths.rows_for(DEFAULT.mpc.T_min) == DEFAULT.paths.rows == ((0.0, "safe"), (0.65, "efficient"))
+    assert [path_kind(t, low) for t in (0.3999, 0.40, 0.6)] == ["safe", "efficient", "efficient"]
+    assert [path_kind(t, high) for t in (0.6, 0.7999, 0.80)] == ["safe", "safe", "efficient"]
+    assert list(table_frame(high)["T_avg below"])[0] == 0.80
+    absolute = dataclasses.replace(high, paths=PathSelectionParams(relative=False))
+    assert path_kind(0.7, absolute) == "efficient"          # T_safe = 0.65, whatever the T_min
 
 
 def test_three_row_table():
