@@ -115,13 +115,19 @@ class LinearKF:
 
 
 class HandVelocityKF:
-    """Constant-velocity Kalman filter on the mocap positions: p̂_h(k), v̂_h(k) (:class:`LinearKF`).
+    """Constant-velocity Kalman filter on the mocap positions: p̂_h(k), v̂_h(k).
 
     State (x, y, z, ẋ, ẏ, ż); transition p ← p + T_s v; the acceleration is white noise of
     standard deviation ``accel_sd`` per axis (filterpy's discrete white-noise model, a piecewise
     constant acceleration over one frame); measurement z = p + noise of ``noise`` m per axis.
     ``step(z)`` predicts one frame and, when ``z`` is not ``None``, updates with it. The first
     frame initialises the position at z with zero velocity of variance ``(v0_sd)^2``.
+
+    The three axes share F, Q, R, the start and the frames they are measured in, so the 6x6
+    covariance stays three copies of one 2x2 block [[P_pp, P_pv], [P_pv, P_vv]]: the filter runs
+    on that block in closed form (a handful of float operations a frame, issue 29). ``F``, ``H``,
+    ``Q``, ``R`` and ``P`` give the 6-state matrices it stands for; ``tests/test_rls.py`` holds it
+    to filterpy's 6-state ``KalmanFilter`` on the same frames.
     """
 
     def __init__(self, Ts: float, accel_sd: float, noise: float, v0_sd: float = 1.0):
@@ -130,13 +136,34 @@ class HandVelocityKF:
         Ts, accel_sd = _checks.positive(Ts, "Ts", "s"), _checks.positive(accel_sd, "accel_sd", "m/s^2")
         noise, v0_sd = _checks.nonnegative(noise, "noise", "m"), _checks.positive(v0_sd, "v0_sd", "m/s")
         self.Ts, self.accel_sd, self.noise, self.v0_sd = float(Ts), float(accel_sd), float(noise), float(v0_sd)
-        kf = LinearKF(dim_x=6, dim_z=3)
-        kf.F = np.block([[np.eye(3), Ts * np.eye(3)], [np.zeros((3, 3)), np.eye(3)]])
-        kf.H = np.hstack([np.eye(3), np.zeros((3, 3))])
-        kf.Q = Q_discrete_white_noise(dim=2, dt=Ts, var=accel_sd ** 2, block_size=3, order_by_dim=False)
-        kf.R = max(noise, 1e-6) ** 2 * np.eye(3)     # a floor keeps a perfect tracker well posed
-        self.kf = kf
+        q = Q_discrete_white_noise(dim=2, dt=Ts, var=accel_sd ** 2)    # [[T^4/4, T^3/2], [T^3/2, T^2]] σ_a²
+        self._q = (float(q[0, 0]), float(q[0, 1]), float(q[1, 1]))
+        self._r = max(noise, 1e-6) ** 2                                 # a floor keeps a perfect tracker well posed
+        self._p, self._v = np.zeros(3), np.zeros(3)
+        self._P = (self._r, 0.0, v0_sd ** 2)                            # (P_pp, P_pv, P_vv) of each axis
         self.started = False
+
+    # the 6-state matrices the closed form stands for (the reference filter's set-up)
+    @property
+    def F(self) -> np.ndarray:
+        return np.block([[np.eye(3), self.Ts * np.eye(3)], [np.zeros((3, 3)), np.eye(3)]])
+
+    @property
+    def H(self) -> np.ndarray:
+        return np.hstack([np.eye(3), np.zeros((3, 3))])
+
+    @property
+    def Q(self) -> np.ndarray:
+        return np.kron(np.array([[self._q[0], self._q[1]], [self._q[1], self._q[2]]]), np.eye(3))
+
+    @property
+    def R(self) -> np.ndarray:
+        return self._r * np.eye(3)
+
+    @property
+    def P(self) -> np.ndarray:
+        pp, pv, vv = self._P
+        return np.kron(np.array([[pp, pv], [pv, vv]]), np.eye(3))
 
     def step(self, z) -> None:
         """One frame: predict, then update with ``z`` (a finite 3-vector) unless it is ``None``."""
@@ -145,21 +172,28 @@ class HandVelocityKF:
         if not self.started:
             if z is None:
                 return
-            self.kf.x = np.r_[z, np.zeros(3)].reshape(6, 1)
-            self.kf.P = np.diag(np.r_[np.full(3, self.kf.R[0, 0]), np.full(3, self.v0_sd ** 2)])
+            self._p, self._v = z.copy(), np.zeros(3)
             self.started = True
             return
-        self.kf.predict()
-        if z is not None:
-            self.kf.update(z.reshape(3, 1))
+        T, (pp, pv, vv), (qpp, qpv, qvv) = self.Ts, self._P, self._q
+        self._p = self._p + T * self._v                                 # predict: x = F x
+        pp, pv, vv = pp + 2.0 * T * pv + T * T * vv + qpp, pv + T * vv + qpv, vv + qvv   # P = F P Fᵀ + Q
+        if z is not None:                                               # update with gain (k_p, k_v) = P Hᵀ / S
+            S = pp + self._r
+            kp, kv = pp / S, pv / S
+            y = z - self._p
+            self._p = self._p + kp * y
+            self._v = self._v + kv * y
+            pp, pv, vv = (1.0 - kp) * pp, (1.0 - kp) * pv, vv - kv * pv  # P = (I - K H) P
+        self._P = (pp, pv, vv)
 
     @property
     def position(self) -> np.ndarray:
-        return self.kf.x[:3, 0].copy()
+        return self._p.copy()
 
     @property
     def velocity(self) -> np.ndarray:
-        return self.kf.x[3:, 0].copy()
+        return self._v.copy()
 
 
 def velocity_kf(params: Params = DEFAULT, Ts: float | None = None) -> HandVelocityKF:

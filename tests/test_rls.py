@@ -253,7 +253,7 @@ def test_linear_kf_is_filterpys_kalman_filter_bit_for_bit(forgetting):
     from hrc.rls import LinearKF
 
     rng = np.random.default_rng(29)
-    vkf = velocity_kf(DEFAULT).kf                                  # 6 states, constant velocity
+    vkf = velocity_kf(DEFAULT)                                     # its 6-state F, H, Q, R
     n = 4                                                          # eq. (18): i = 2, j = 1
     for dim_x, setup in ((6, vkf), (n, None)):
         ours, ref = LinearKF(dim_x, 3), KalmanFilter(dim_x=dim_x, dim_z=3)
@@ -271,3 +271,31 @@ def test_linear_kf_is_filterpys_kalman_filter_bit_for_bit(forgetting):
             H = None if setup is not None else rng.normal(size=(n, 3)).T.copy()
             ours.update(z, H=H), ref.update(z, H=H)
             assert np.array_equal(ours.x, ref.x) and np.array_equal(ours.P, ref.P)
+
+
+def test_velocity_kf_closed_form_is_filterpys_six_state_filter():
+    """HandVelocityKF runs one 2x2 covariance block per axis in closed form (issue 29); filterpy's
+    6-state KalmanFilter on the same frames (dropped ones included) is the reference."""
+    from filterpy.kalman import KalmanFilter
+
+    P = _curved_noisy_track(300, seed=3)
+    Z = [p for p in P]
+    for k in (40, 41, 42, 43, 150, 220):
+        Z[k] = None
+    ours = velocity_kf(DEFAULT)
+    ref = KalmanFilter(dim_x=6, dim_z=3)
+    ref.F, ref.H, ref.Q, ref.R = ours.F, ours.H, ours.Q, ours.R
+    started = False
+    for z in Z:
+        ours.step(z)
+        if not started:
+            ref.x = np.r_[z, np.zeros(3)].reshape(6, 1)
+            ref.P = np.diag(np.r_[np.full(3, ref.R[0, 0]), np.full(3, ours.v0_sd ** 2)])
+            started = True
+        else:
+            ref.predict()
+            if z is not None:
+                ref.update(z.reshape(3, 1))
+        np.testing.assert_allclose(ours.position, ref.x[:3, 0], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(ours.velocity, ref.x[3:, 0], rtol=0, atol=1e-9)
+        np.testing.assert_allclose(ours.P, ref.P, rtol=1e-9, atol=1e-15)
