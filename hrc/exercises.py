@@ -134,6 +134,14 @@ def _where(exc: BaseException) -> str:
     return f" (in `{f.name}`, line {f.lineno}:{code})"
 
 
+def _raised_in(exc: BaseException) -> str | None:
+    """The name of the student's function that raised ``exc`` (the innermost frame of their code)."""
+    frames = [f for f in traceback.extract_tb(exc.__traceback__)
+              if f.filename != _HERE and "site-packages" not in f.filename
+              and f"{Path(_HERE).parent}" not in f.filename]
+    return frames[-1].name if frames and frames[-1].name != "<module>" else None
+
+
 def _fmt(x) -> str:
     if isinstance(x, str):
         return repr(x)
@@ -174,6 +182,10 @@ def _check(title: str, reference: str, fn, cases: Sequence[Case], compare: Calla
             got = fn(*copy.deepcopy(case.args))
         except NotImplementedError as exc:
             if i == 0:
+                raiser = _raised_in(exc)
+                if raiser and raiser != name:           # fn itself may be done: a stub it calls is not
+                    return _not_done(title, raiser, f"`{name}` calls `{raiser}`, which still raises "
+                                     "NotImplementedError", first=True)
                 return _not_done(title, name, "it still raises NotImplementedError")
             raise WrongAnswer(title, case.name, _message(
                 title, name, reference, case, f"`{name}` raised NotImplementedError on this case{_where(exc)}, "
@@ -200,9 +212,10 @@ def _check(title: str, reference: str, fn, cases: Sequence[Case], compare: Calla
     return Result(title, "passed", msg, len(cases))
 
 
-def _not_done(title: str, name: str, why: str) -> Result:
-    msg = (f"{title}: not done yet ({why}).\n"
-           f"Fill in `{name}` above, run its cell, then run this check again.")
+def _not_done(title: str, name: str, why: str, first: bool = False) -> Result:
+    todo = (f"Finish `{name}` first (its own exercise, above), run its cell, then run this check again."
+            if first else f"Fill in `{name}` above, run its cell, then run this check again.")
+    msg = f"{title}: not done yet ({why}).\n{todo}"
     print(msg)
     return Result(title, "not done", msg, 0)
 

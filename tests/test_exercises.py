@@ -260,3 +260,22 @@ def test_checks_are_deterministic(capsys):
 def test_every_checker_is_tested_here():
     names = {n[len("check_"):] for n in exercises.__all__ if n.startswith("check_")}
     assert names == set(CASES)
+
+
+def test_a_done_function_calling_an_unfinished_stub_names_the_stub(capsys):
+    """clik_tick written right on top of a damped_pinv still a stub: the check says that damped_pinv
+    is the one to finish (the read of 2026-12-22 found it blaming clik_tick)."""
+    from hrc import kinematics as kin
+
+    def damped_pinv(J, lam):
+        raise NotImplementedError("your code here")
+
+    def clik_tick(q, path, s, v, R_d, params):
+        J = kin.jacobian(q)
+        return damped_pinv(J, params.control.damping) @ np.zeros(6)
+
+    res = exercises.check_clik_tick(clik_tick)
+    out = capsys.readouterr().out
+    assert res.status == "not done"
+    assert "`clik_tick` calls `damped_pinv`, which still raises NotImplementedError" in out
+    assert "Finish `damped_pinv` first" in out and "Fill in `clik_tick`" not in out

@@ -82,6 +82,8 @@ def fig3(library: dict, params: Params = DEFAULT, human_lines=None, ax=None):
         ax.plot([], [], color=RED, label="human reach" if i == 0 else None)
     _cell_marks(ax, params)
     _top(ax)
+    lo, hi = ax.get_ylim()
+    ax.set_ylim(lo, hi + 0.08)                 # room above the human workspace for its label
     ax.legend(fontsize=8, loc="best")
     ax.set_title("Fig. 3: robot (green) and human (red) paths")
     return ax
