@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 
 from . import _checks
-from .classroom import INSTRUMENTS, RATINGS, _where, check_class_table, read_rows
+from .classroom import INSTRUMENTS, RATINGS, _where, check_class_table, partly_filled, read_rows
 from .conditions import CONDITIONS
 
 OBJECTIVE = {"velocity": "v_avg", "assembly_time": "assembly_time_s"}
@@ -60,6 +60,25 @@ def class_measures(df: pd.DataFrame, skipped: dict | None = None) -> dict:
     return out
 
 
+def posthoc(df: pd.DataFrame, col: str, alpha: float = 0.05) -> pd.DataFrame:
+    """``hrc.stats.posthoc`` with a pair whose paired differences are the same for every player (zero
+    variance: T = +-inf, p = 0 from the t formula) reported as undefined: T, p_unc and p_bonf NaN, not
+    significant. Such a pair says nothing about the spread of the effect, so no test is made."""
+    from . import stats
+
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", "x and y are equals", UserWarning)
+        warnings.filterwarnings("ignore", category=RuntimeWarning)
+        post = stats.posthoc(df, col, alpha=alpha)
+    w = stats.wide(df, col)
+    for i, r in post.iterrows():
+        d = (w[r["A"]] - w[r["B"]]).to_numpy(float)
+        if np.ptp(d) <= 1e-12 * max(1.0, float(np.abs(d).max())):
+            post.loc[i, ["T", "p_unc", "p_bonf"]] = np.nan
+            post.loc[i, "significant"] = False
+    return post
+
+
 def _paper_measures(measures: dict) -> list[str]:
     from .stats import MEASURES
 
@@ -80,7 +99,7 @@ def beside(df: pd.DataFrame, synthetic: pd.DataFrame | None = None, paper: dict 
         col, spec = stats.MEASURES[name], paper["measures"][name]
         got = {}
         for who, d in (("synthetic", synthetic), ("class", df)):
-            a, s, ph = stats.rm_anova(d, col), stats.condition_summary(d, col), stats.posthoc(d, col)
+            a, s, ph = stats.rm_anova(d, col), stats.condition_summary(d, col), posthoc(d, col)
             sig = "; ".join(f"{r.A}-{r.B}" for r in ph.itertuples() if r.significant) or "none"
             got[who] = {**{f"mean {c}": float(s.loc[c, "mean"]) for c in CONDITIONS}, "n": int(a["n"]),
                         "F": a["F"], "p (applied)": a["p"], "eta2p": a["eta2p"], "omnibus significant": a["significant"],
@@ -152,7 +171,7 @@ def analyze(df: pd.DataFrame, out_dir, alpha: float = 0.05) -> dict:
     with warnings.catch_warnings():      # a pair equal for every player: T and p undefined, reported as '-'
         warnings.filterwarnings("ignore", "x and y are equals", UserWarning)
         warnings.filterwarnings("ignore", category=RuntimeWarning)
-        post = pd.concat([stats.posthoc(df, c, alpha=alpha).assign(name=n) for n, c in measures.items()],
+        post = pd.concat([posthoc(df, c, alpha=alpha).assign(name=n) for n, c in measures.items()],
                          ignore_index=True)
         figs = figures(df, stats.load_paper())
     post = post[["name", *[c for c in post.columns if c != "name"]]]
@@ -183,7 +202,8 @@ def _report(df, measures, skipped, anova, post, repro, synth, alpha) -> str:
 
     n = df["player"].nunique()
     unfinished = df.loc[~df["finished"].astype(bool)]
-    missing = [c for c in INSTRUMENTS if _INSTRUMENT_NAMES[c] not in measures]
+    partly = partly_filled(df)
+    missing = [c for c in INSTRUMENTS if _INSTRUMENT_NAMES[c] not in measures and c not in partly]
     lines = [f"# A class's study: {n} players x {len(CONDITIONS)} conditions\n",
              f"Players: {', '.join(sorted(df['player'].unique()))}. Significance level {alpha:g}.",
              "Each measure: one-way repeated-measures ANOVA over C1..C4; Mauchly's test of sphericity; the "
@@ -194,15 +214,19 @@ def _report(df, measures, skipped, anova, post, repro, synth, alpha) -> str:
                      f"{_where(df, ~df['finished'].astype(bool))}.\n")
     if missing:
         lines.append("Not analysed, nobody filled them: " + ", ".join(INSTRUMENTS[c].name for c in missing) + ".\n")
+    for c, who in partly.items():
+        lines.append(f"Not analysed: {INSTRUMENTS[c].name} ({c}), filled for some rows and not others: missing for "
+                     f"{who} (fill them in later with hrc.classroom.complete_row(row_file, {{'{c}': score}}) and "
+                     "analyse again).\n")
     for name, why in skipped.items():
         lines.append(f"Not analysed: {name} ({why}).\n")
     lines += ["## Repeated-measures ANOVA\n", stats.to_markdown(anova[list(ANOVA_SHOWN)]),
               "## Bonferroni post hoc\n", stats.to_markdown(post)]
     if post["p_bonf"].isna().any():
-        lines.append("A '-' p: the two conditions gave every player the same score, so the paired t-test is "
-                     "undefined (counted as not significant).\n")
+        lines.append("A '-' p: the two conditions differ by the same amount for every player (zero variance of "
+                     "the differences, e.g. the same score), so the paired t-test is undefined (counted as not "
+                     "significant).\n")
     lines += [
-              "## Beside the paper\n",
               "## Beside the paper\n",
               f"The paper had 20 participants; this class has {n}. With few players a test that the paper found "
               "significant may well not be here: a different decision is not a failure to reproduce.\n",
@@ -245,6 +269,18 @@ def add_parser(subparsers):
     return a
 
 
+def _check_out_apart(files, out) -> None:
+    """Refuse an --out where rows are read (an input folder, or the folder of an input file): the
+    tables written there would be read as rows by every later analysis of it."""
+    where = Path(out).resolve()
+    for f in files:
+        f = Path(f)
+        folder = f if f.is_dir() else f.parent
+        if folder.resolve() == where:
+            raise ValueError(f"--out {out} is invalid: the rows are read from {folder}; write the analysis "
+                             "elsewhere (e.g. --out " + str(Path(out) / "analysis") + ")")
+
+
 def cmd_analyze(args) -> int:
     """``hrc analyze``: read the rows, analyse, print the ANOVA table; 2 and one line on bad input."""
     import sys
@@ -255,6 +291,7 @@ def cmd_analyze(args) -> int:
         raise ValueError(f"args = {args!r:.80} is invalid: must be the argparse.Namespace of `hrc analyze` "
                          "(with files, out and alpha)")
     try:
+        _check_out_apart(args.files, args.out)
         res = analyze(read_rows(args.files), args.out, alpha=args.alpha)
     except (ValueError, OSError) as err:
         print(f"error: {err}", file=sys.stderr)

@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from . import _checks
+from . import _checks, resume
 from .conditions import CONDITIONS
 
 # --------------------------------------------------------------------------- the columns
@@ -286,6 +286,7 @@ def write_row(out_dir, row: dict) -> Path:
     try:
         with os.fdopen(fd, "w", newline="") as fh:
             pd.DataFrame([row], columns=list(ROW_COLUMNS)).to_csv(fh, index=False)
+            os.fchmod(fh.fileno(), resume.file_mode())    # the user's umask, not mkstemp's 0600
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
@@ -373,8 +374,8 @@ def check_class_table(df: pd.DataFrame) -> pd.DataFrame:
     unknown condition or a bad player name; a player and condition given twice; fewer than 2 players;
     a player missing a condition; a player whose rows disagree on ``sequence`` or whose ``order`` is
     not the condition's position in it; a non-finite or negative measure; a rating that is not an
-    integer 1..7; an instrument score outside its range, or filled for some rows and not others (an
-    instrument nobody filled is simply left out of the analysis)."""
+    integer 1..7; an instrument score outside its range (an instrument nobody filled, or filled for some
+    rows and not others, is left out of the analysis: :func:`partly_filled`)."""
     if not isinstance(df, pd.DataFrame):
         raise ValueError(f"df = {type(df).__name__} is invalid: must be a pandas DataFrame of classroom rows "
                          "(hrc.classroom.read_rows)")
@@ -398,6 +399,42 @@ def check_class_table(df: pd.DataFrame) -> pd.DataFrame:
     _check_orders(df)
     _check_values(df)
     return df.sort_values(["player", "condition"], kind="stable").reset_index(drop=True)
+
+
+def partly_filled(df: pd.DataFrame) -> dict:
+    """The instruments (column -> whose rows lack it, as text) that a checked class table holds for some
+    rows and not others: not analysed until they are filled in (:func:`complete_row`)."""
+    out = {}
+    for c in INSTRUMENTS:
+        filled = np.isfinite(pd.to_numeric(df[c], errors="coerce").to_numpy(float))
+        if filled.any() and not filled.all():
+            out[c] = _where(df, ~filled)
+    return out
+
+
+def complete_row(path, instruments: dict) -> Path:
+    """Fill in, later, the paper instruments of a row written by ``hrc play`` (a form left blank): the
+    row file ``path`` (``NAME_C4.csv``) is read, each score of ``instruments`` (column -> score in its
+    range, :data:`INSTRUMENTS`) set, and the row written back atomically. Scores already there are
+    replaced. Returns the path."""
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"path = {str(path)!r} is invalid: no such row file (a NAME_COND.csv of hrc play)")
+    df = read_rows([path])
+    if len(df) != 1:
+        raise ValueError(f"{path}: holds {len(df)} rows, not one (a row file of hrc play)")
+    scores = {k: v for k, v in _instrument_scores(instruments).items() if not math.isnan(v)}
+    if not scores:
+        raise ValueError(f"instruments = {_checks.short(instruments)} is invalid: give at least one score of "
+                         f"{', '.join(INSTRUMENTS)}")
+    row = {c: df[c].iloc[0] for c in ROW_COLUMNS}
+    for c in ("order", "trial_seed", *RATING_COLUMNS, *COUNT_MEASURES):
+        row[c] = int(row[c])
+    row["finished"] = bool(row["finished"])
+    row.update(scores)
+    if path.name != row_filename(row):
+        raise ValueError(f"{path}: its row is {row_filename(row)}, not {path.name}")
+    return write_row(path.parent, row)
 
 
 def _check_balance(df: pd.DataFrame) -> None:
@@ -434,17 +471,27 @@ def _check_orders(df: pd.DataFrame) -> None:
                 raise ValueError(f"player {p}, condition {r.condition}: {e}") from None
 
 
+MAX_MEASURE = 1e6
+"""The largest value a row's measure may hold (a trial's longest time is its max_time, at most an hour =
+3600 s; counts such as safety_stops stay far below): 1e308 in a row is refused at the door, not overflowed
+deep in the statistics."""
+
+
 def _check_values(df: pd.DataFrame) -> None:
-    """Measures finite and >= 0, ratings integers 1..7, instruments in range and all-or-none (in place)."""
+    """Measures finite, >= 0 and <= MAX_MEASURE, ratings integers 1..7, instruments in range (in place).
+    An instrument filled for some rows and not others is kept as it is: the analysis leaves it out and
+    says whose rows lack it (:func:`partly_filled`; :func:`complete_row` fills one in later)."""
     for c in MEASURE_COLUMNS:
         if c == "finished":
             if not df[c].isin([True, False]).all():
                 raise ValueError(f"finished must be True or False in every row; not so for {_where(df, ~df[c].isin([True, False]))}")
             continue
         v = pd.to_numeric(df[c], errors="coerce")
-        bad = ~np.isfinite(v.to_numpy(float)) | (v < 0).to_numpy()
+        with np.errstate(over="ignore", invalid="ignore"):
+            bad = ~np.isfinite(v.to_numpy(float)) | (v < 0).to_numpy() | (v > MAX_MEASURE).to_numpy()
         if bad.any():
-            raise ValueError(f"measure {c} must be a finite number >= 0 in every row; not so for {_where(df, bad)}")
+            raise ValueError(f"measure {c} must be a finite number in [0, {MAX_MEASURE:g}] in every row; "
+                             f"not so for {_where(df, bad)}")
         df[c] = v
     for c in RATING_COLUMNS:
         v = pd.to_numeric(df[c], errors="coerce").to_numpy(float)
@@ -455,10 +502,7 @@ def _check_values(df: pd.DataFrame) -> None:
     for c, ins in INSTRUMENTS.items():
         v = pd.to_numeric(df[c], errors="coerce").to_numpy(float)
         filled = np.isfinite(v)
-        if filled.any() and not filled.all():
-            raise ValueError(f"instrument {c} ({ins.name}) is filled for some rows and not others: missing for "
-                             f"{_where(df, ~filled)} (fill them in, or leave the column empty for everybody)")
-        if filled.any() and ((v < ins.lo) | (v > ins.hi)).any():
+        if filled.any() and ((v[filled] < ins.lo) | (v[filled] > ins.hi)).any():
             raise ValueError(f"instrument {c} must lie in [{ins.lo:g}, {ins.hi:g}] ({ins.name}); not so for "
                              f"{_where(df, (v < ins.lo) | (v > ins.hi))}")
         df[c] = v

@@ -161,12 +161,12 @@ class _Socket(tornado.websocket.WebSocketHandler):
             _send(self, json.dumps(self.game.state))
 
     def on_message(self, message):
-        try:
-            msg = json.loads(message)
+        try:                                   # the one JSON door: size, depth, digits, finite numbers
+            msg = _checks.json_document(message, "the page's message", max_bytes=MAX_MESSAGE_BYTES, max_depth=4)
             if not isinstance(msg, dict):
-                raise ValueError("a message must be a JSON object")
+                raise ValueError(f"the page's message: must be a JSON object, not {_checks._what(msg)}")
         except ValueError as err:
-            _send(self, json.dumps({"type": "error", "message": f"bad message: {err}"}))
+            _send(self, json.dumps({"type": "error", "message": f"bad message: {_checks.short(str(err), 200)}"}))
             return
         reply = self.game.handle(msg)
         if reply is not None:
@@ -176,11 +176,17 @@ class _Socket(tornado.websocket.WebSocketHandler):
         self.hub.clients.discard(self)
 
 
+MAX_MESSAGE_BYTES = 64 * 1024
+"""The largest websocket message the page may send (its largest, the form, is under 1 kB); a larger one
+closes the connection (tornado's ``websocket_max_message_size``, code 1009) and is never echoed."""
+
+
 def _make_app(game: Game, port: int):
     hub = _Hub(port)
     game.broadcast = hub.broadcast
     return tornado.web.Application([(r"/", _Page), (r"/(meshcat\.js|play\.js|play\.css)", _Static),
-                                    (r"/ws", _Socket, {"game": game, "hub": hub})])
+                                    (r"/ws", _Socket, {"game": game, "hub": hub})],
+                                   websocket_max_message_size=MAX_MESSAGE_BYTES)
 
 
 async def _serve_async(game: Game, port: int, on_ready=None) -> None:
@@ -252,7 +258,7 @@ def _out(text: str) -> Path:
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
     """Add ``play`` to the subcommands of ``python -m hrc``."""
-    from .__main__ import HelpFormatter, _example, _positive
+    from .__main__ import HelpFormatter, _example, _int_at_least, _positive
 
     if not isinstance(subparsers, argparse._SubParsersAction):
         raise ValueError(f"subparsers = {subparsers!r:.80} is invalid: must be what ArgumentParser.add_subparsers() "
@@ -279,7 +285,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                         "gives each student a Williams order); the row's order is --condition's place in it")
     p.add_argument("--port", type=_port, default=0, metavar="P",
                    help="port on 127.0.0.1: 0 for a free one, or 1024 .. 65535")
-    p.add_argument("--seed", type=int, default=0, metavar="S", help="seed of the motion capture and physics streams, "
+    p.add_argument("--seed", type=_int_at_least("--seed"), default=0, metavar="S", help="seed of the motion capture and physics streams, "
                    "integer >= 0")
     p.add_argument("--params", type=Path, default=None, metavar="FILE",
                    help="parameters as JSON (e.g. {\"task\": {\"N_p\": 1}} for a one-console trial) "
@@ -312,8 +318,8 @@ def check_args(args):
     if args.params is not None:
         if not Path(args.params).is_file():
             raise ValueError(f"--params {args.params} is invalid: no such file")
-        params = Params.from_json(Path(args.params).read_text(), source=f"--params {args.params}")
-    if isinstance(args.seed, bool) or args.seed < 0:
+        params = Params.from_json(Path(args.params).read_bytes(), source=f"--params {args.params}")
+    if isinstance(args.seed, bool) or args.seed < 0 or args.seed > 2 ** 63 - 1:
         raise ValueError(f"--seed {args.seed} is invalid: must be an integer >= 0")
     out = Path(args.out)
     for p in (out, *out.parents):
@@ -343,9 +349,11 @@ def cmd_play(args, on_ready=None) -> int:
     except (ValueError, OSError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("stopped (Ctrl-C): no row written", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt:              # Ctrl-C, or SIGTERM through hrc.__main__.interruptible
+        from .__main__ import _signal_note, interrupt_code
+
+        print(f"stopped ({_signal_note().strip(' ()') or 'Ctrl-C'}): no row written", file=sys.stderr)
+        return interrupt_code()
     if game.status != "saved":
         print(f"error: the trial ended without a row ({game.status})", file=sys.stderr)
         return 1

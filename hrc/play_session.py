@@ -13,7 +13,6 @@ import base64
 import json
 import os
 import struct
-import tempfile
 import threading
 from pathlib import Path
 
@@ -136,6 +135,13 @@ class Game:
             raise ValueError(f"msg = {msg!r:.80} is invalid: must be a dict (the page's JSON object), "
                              f"not {_checks._what(msg)}")
         kind = msg.get("type")
+        if not isinstance(kind, str) or kind not in MESSAGES:
+            return {"type": "error", "message": f"unknown message type {_checks.short(kind, 40)}: the types are "
+                                                f"{', '.join(MESSAGES)}"}
+        missing = [k for k in MESSAGES[kind] if k not in msg]
+        if missing:
+            return {"type": "error", "message": f"a {kind} message needs {' and '.join(MESSAGES[kind])} "
+                                                f"({_FIELDS[kind]}); missing {', '.join(missing)}"}
         try:
             if kind == "move":
                 self.hand.point(msg["x"], msg["y"])
@@ -144,15 +150,17 @@ class Game:
             elif kind == "wheel":
                 if self.cond.autonomous:
                     return None                  # the wheel does nothing in C2-C4
-                self.hand.turn_wheel(int(np.sign(msg["clicks"])))
+                self.hand.turn_wheel(int(np.sign(_checks.number(msg["clicks"], "clicks"))))
             elif kind == "start":
                 self.start()
             elif kind == "submit":
                 return self.submit(msg.get("ratings") or {}, msg.get("instruments") or {})
-            else:
-                return {"type": "error", "message": f"unknown message type {kind!r}"}
         except (KeyError, TypeError, ValueError) as err:
-            return {"type": "error", "message": str(err)}
+            return {"type": "error", "message": _checks.short(str(err), 300).strip("'\"")}
+        except OSError as err:                   # --out not writable: the page is told; the form stays for a retry
+            return {"type": "error", "message": f"the row could not be written into {self.out} "
+                                                f"({err.strerror or type(err).__name__}); fix the folder and "
+                                                "submit again"}
         return None
 
     def close(self) -> None:
@@ -219,10 +227,13 @@ class Game:
               f"safety_stops={m['safety_stops']}; slack per tick: median {timing['slack_median_ms']:.2f} ms, "
               f"1st percentile {timing['slack_p01_ms']:.2f} ms ({timing['ticks']} ticks)", flush=True)
         ev = self.result.events
+        stops = player.stop_episodes(self.result.log, ev)
+        counts = {r: sum(1 for e in stops if e["reason"] == r) for r in ("hand too close", "tracking lost")}
         self.broadcast("state", {"type": "done", "status": self.status, "timing": timing,
                                  "measures": {k: m[k] for k in ("finished", "v_avg", "assembly_time_s", "safety_stops",
                                                                 "time_stopped_s", "min_distance_m")},
-                                 "safety_stops": ev.loc[ev["kind"] == "safety_stop", "t"].tolist()})
+                                 "safety_stops": ev.loc[ev["kind"] == "safety_stop", "t"].tolist(),
+                                 "stops": stops, "stop_counts": counts})
 
     # -- the form
     def submit(self, ratings: dict, instruments: dict) -> dict:
@@ -236,6 +247,11 @@ class Game:
         self.finished.set()
         return {"type": "saved", "status": self.status, "files": [str(p) for p in paths]}
 
+
+MESSAGES = {"move": ("x", "y"), "click": (), "wheel": ("clicks",), "start": (), "submit": ("ratings",)}
+"""The page's message types and the fields each must carry."""
+_FIELDS = {"move": "table coordinates in m, base frame", "click": "", "wheel": "wheel clicks, + faster",
+           "start": "", "submit": "the ratings by name, 1-7"}
 
 _SNAP_KEYS = frozenset({"q", "hand", "hand_est", "parts", "expression", "products_done", "c_h", "carrying"})
 """What :meth:`Game.frame` reads of a snapshot (:func:`hrc.player.snapshot` has them all)."""
@@ -260,14 +276,9 @@ def _form_spec(classroom) -> dict:
 
 
 def _atomic_write(path: Path, data: bytes) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    from .resume import write_atomic
+
+    write_atomic(path, data)        # whole or absent, with the user's umask (not mkstemp's 0600)
 
 
 def session_dir(out: Path, name: str, condition: str) -> Path:

@@ -31,8 +31,8 @@ import numpy as np
 from . import _checks, screen
 from .params import DEFAULT, Params
 
-__all__ = ["HAND_SPEED", "BIN_RADIUS", "WS_RADIUS", "hand_plane_z", "PlayerHand", "PacedTrial", "snapshot",
-           "slack_summary", "robot_part_names"]
+__all__ = ["HAND_SPEED", "BIN_RADIUS", "WS_RADIUS", "SPOT_MARGIN", "hand_plane_z", "assembly_spot", "gripper_clearance",
+           "PlayerHand", "PacedTrial", "snapshot", "stop_reason", "stop_episodes", "slack_summary", "robot_part_names"]
 
 HAND_SPEED = 2.0
 """Fastest the hand follows the mouse (m/s): a brisk reach, below the 3 m/s the mocap's outlier rule allows."""
@@ -40,6 +40,61 @@ BIN_RADIUS = 0.15
 """A click within this horizontal distance (m) of the human bin's centre grasps a face plate (the bin is 0.26 x 0.32 m)."""
 WS_RADIUS = 0.10
 """A click within this distance (m) of the worker's spot places the plate; holding the hand within it assembles."""
+
+
+SPOT_MARGIN = 0.03
+"""Clearance (m) beyond L_S that every point of the assembly ring keeps from every place the gripper goes:
+the motion capture's 2 mm jitter, the Kalman filter's lag of a still hand and a hand's half-width of wobble."""
+STOP_MERGE_S = 1.0
+"""Two protective stops less than this (s) apart are one episode for the player (a hand hovering at L_S
+toggles the stop every few ticks; the trial's own ``safety_stops`` counts every toggle)."""
+
+
+def _gripper_points(params: Params) -> np.ndarray:
+    """Where the gripper goes: every path of ``hrc.paths.library`` (sampled every ~5 mm) and the vertical
+    pick/place moves between ``hover`` and the shared workspace and the robot bin (base frame, m)."""
+    from . import paths
+
+    pts = [p.sample(max(20, int(p.length / 0.005))) for p in paths.library(params).values()]
+    up = np.array([0.0, 0.0, params.planning.hover])
+    for point in (params.cell.shared_ws, params.cell.robot_bin):
+        a = np.asarray(point, float)
+        pts.append(a + np.linspace(0.0, 1.0, 20)[:, None] * up)
+    return np.vstack(pts)
+
+
+def gripper_clearance(spot, radius: float, params: Params = DEFAULT) -> float:
+    """Smallest distance (m) between the disc of ``radius`` around ``spot`` (a point of the hand's plane)
+    and any place the gripper goes (:func:`_gripper_points`)."""
+    params = _checks.params(params)
+    spot = _checks.vector(spot, 3, "spot", "a 3-D point (m)")
+    radius = _checks.nonnegative(radius, "radius", "m")
+    d = _gripper_points(params) - spot
+    horiz = np.maximum(np.hypot(d[:, 0], d[:, 1]) - radius, 0.0)
+    return float(np.min(np.hypot(horiz, d[:, 2])))
+
+
+def assembly_spot(params: Params = DEFAULT, radius: float = WS_RADIUS) -> np.ndarray:
+    """The player's assembly spot: the worker's spot ``params.cell.human_ws`` on the hand's plane, moved
+    straight away from the shared workspace (1 cm at a time, staying on the table) until every point
+    within ``radius`` of it is more than ``L_S + SPOT_MARGIN`` from every place the gripper goes: a hand
+    held in the ring, as the page asks, cannot trigger a protective stop. (The synthetic worker's
+    ``human_ws`` sits 0.14 m from the robot's place point, under L_S = 0.15 m with the hand's ring.)"""
+    params = _checks.params(params)
+    c, z = params.cell, hand_plane_z(params)
+    need = params.emotion.L_S + SPOT_MARGIN
+    start = np.array([c.human_ws[0], c.human_ws[1], z])
+    away = start[:2] - np.asarray(c.shared_ws[:2], float)
+    away = away / (np.linalg.norm(away) or 1.0)
+    (x0, y0), (sx, sy, _) = c.table_center, c.table_size
+    for k in range(100):
+        spot = start + 0.01 * k * np.array([away[0], away[1], 0.0])
+        if not (x0 - sx / 2 + radius <= spot[0] <= x0 + sx / 2 - radius and y0 - sy / 2 + radius <= spot[1] <= y0 + sy / 2 - radius):
+            break
+        if gripper_clearance(spot, radius, params) > need:
+            return spot
+    raise ValueError(f"params.cell: no assembly spot on the table keeps a {radius:g} m ring {need:g} m "
+                     "(L_S + SPOT_MARGIN) from the gripper; move human_ws away from shared_ws")
 
 
 def hand_plane_z(params: Params = DEFAULT) -> float:
@@ -52,7 +107,7 @@ def hand_plane_z(params: Params = DEFAULT) -> float:
 class PlayerHand:
     """A :class:`hrc.human.HandModel` driven by a person (the browser's mouse, wheel and clicks).
 
-    The browser side calls :meth:`point`, :meth:`click` and :meth:`turn_wheel` (any thread); the
+    The worker's spot :attr:`ws` is :func:`assembly_spot` (safe by geometry), not ``human_ws``. The browser side calls :meth:`point`, :meth:`click` and :meth:`turn_wheel` (any thread); the
     trial loop calls :meth:`step` (its own thread). ``assembly_time`` (s) is one console's
     screwing time, split into ``r`` equal stages like :class:`hrc.human.Human`'s.
     """
@@ -64,7 +119,7 @@ class PlayerHand:
         self.assembly_time = _checks.positive(assembly_time, "assembly_time", "s")
         c = params.cell
         self.z = hand_plane_z(params)
-        self.ws = np.array([c.human_ws[0], c.human_ws[1], self.z])
+        self.ws = assembly_spot(params, WS_RADIUS)
         self.bin = np.array([c.human_bin[0], c.human_bin[1], self.z])
         (x0, y0), (sx, sy, _) = c.table_center, c.table_size
         self._box = (x0 - sx / 2, x0 + sx / 2, y0 - sy / 2, y0 + sy / 2)
@@ -188,7 +243,7 @@ def snapshot(loop) -> dict:
         "hand_est": None if loop.p_hat is None else [float(x) for x in loop.p_hat],
         "S_R": float(loop.S_R), "S_H": float(loop.S_H), "v_cmd": float(loop.v),
         "v": 0.0 if loop.stop else float(loop.v), "T": float(ts.T), "P_R": float(ts.P_R), "P_H": float(ts.P_H),
-        "expression": loop.expr, "stop": bool(loop.stop), "I_S": float(loop.I_S) if loop.p_hat is not None else 0.0,
+        "expression": loop.expr, "stop": bool(loop.stop), "stop_reason": stop_reason(loop), "I_S": float(loop.I_S) if loop.p_hat is not None else 0.0,
         "distance": float(np.linalg.norm(loop.ee - loop.p_true)), "robot_phase": robot.phase,
         "parts_delivered": int(robot.parts_delivered), "part_current": cur, "part_next": nxt,
         "phase": hand.phase, "c_h": int(hand.c_h), "products_done": int(hand.products_done),
@@ -197,6 +252,44 @@ def snapshot(loop) -> dict:
         "wheel": float(hand.wheel_speed()) if hasattr(hand, "wheel_speed") else None,
         "finished": bool(loop.finished), "parts": parts,
     }
+
+
+def stop_reason(loop) -> str:
+    """Why ``loop`` (an :class:`hrc.trial.TrialLoop`) is stopped now: ``"hand too close"`` (I_S <= L_S),
+    ``"tracking lost"`` (no hand estimate: the motion capture dropped the hand, the stop of a blind
+    robot), or ``""`` when it is not stopped."""
+    if not loop.stop:
+        return ""
+    return "tracking lost" if loop.p_hat is None else "hand too close"
+
+
+def stop_episodes(log, events, merge_s: float = STOP_MERGE_S) -> list[dict]:
+    """The protective stops of a trial as the player lived them: each ``{"t", "end", "reason"}`` (s),
+    stops less than ``merge_s`` apart merged into one episode, whose reason is ``"hand too close"`` if
+    any of its stops was (the events' ``safety_stop`` detail ``I_S = ...``), else ``"tracking lost"``.
+    ``log`` has ``t`` and ``stop`` (``TrialResult.log``), ``events`` ``t``, ``kind``, ``detail``."""
+    merge_s = _checks.nonnegative(merge_s, "merge_s", "s")
+    for name, df, cols in (("log", log, ("t", "stop")), ("events", events, ("t", "kind", "detail"))):
+        _checks.table(df, name, cols)
+    t = log["t"].to_numpy(float)
+    on = log["stop"].to_numpy(bool)
+    if not on.any():
+        return []
+    edges = np.diff(np.r_[0, on.astype(int), 0])
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+    stops = events.loc[events["kind"] == "safety_stop"]
+    close_t = stops.loc[stops["detail"].astype(str) != "tracking lost", "t"].to_numpy(float)
+    out: list[dict] = []
+    for a, b in zip(starts, ends):
+        t0, t1 = float(t[a]), float(t[b] + dt)
+        close = bool(((close_t >= t0 - dt) & (close_t <= t1)).any())
+        if out and t0 - out[-1]["end"] < merge_s:
+            out[-1]["end"] = t1
+            out[-1]["reason"] = "hand too close" if close or out[-1]["reason"] == "hand too close" else "tracking lost"
+        else:
+            out.append({"t": t0, "end": t1, "reason": "hand too close" if close else "tracking lost"})
+    return out
 
 
 def slack_summary(slack_s) -> dict:

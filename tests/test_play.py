@@ -39,7 +39,7 @@ def test_player_hand_does_the_task_of_section_vd():
     """One console by clicks and holding: c_h counts arrivals at the bin and back (eq. 14), the line
     flips with it, and each of the r = 2 stages needs assembly_time / r of holding = 100 ticks of 10 ms."""
     hand = player.PlayerHand(DEFAULT, assembly_time=2.0)
-    ws, bin_ = np.array(DEFAULT.cell.human_ws), np.array(DEFAULT.cell.human_bin)
+    ws, bin_ = hand.ws, np.array(DEFAULT.cell.human_bin)          # the player's spot: safe by geometry
     assert hand.phase == "reach_out" and hand.c_h == 0
     np.testing.assert_allclose(hand.line[0], ws)
     hand.click(*bin_[:2])

@@ -139,6 +139,11 @@
     done: "All consoles assembled.",
   };
 
+  const STOP_TEXT = {
+    "hand too close": "your hand is too close to the gripper",
+    "tracking lost": "the motion capture lost your hand (the robot cannot see it); keep moving normally",
+  };
+
   function onState(msg) {
     state = msg;
     status = "running";
@@ -153,6 +158,7 @@
     $("parts").textContent = `t = ${msg.t.toFixed(1)} s   current part: ${msg.part_current}   next: ${msg.part_next}` +
       (!init.autonomous ? `   wheel v = ${msg.wheel.toFixed(1)}` : "");
     $("stop").hidden = !msg.stop;
+    if (msg.stop) $("stop").textContent = "PROTECTIVE STOP: " + (STOP_TEXT[msg.stop_reason] || STOP_TEXT["hand too close"]);
     if (init.faces) $("face").src = "data:image/png;base64," + init.face_png[msg.expression];
     $("help").textContent = `Console ${Math.min(msg.products_done + 1, init.N_p)} of ${init.N_p}. ` + (HELP[msg.phase] || "");
     showDialogs();
@@ -201,12 +207,22 @@
     send({ type: "submit", ratings: a.ratings, instruments: a.instruments });
   });
 
+  function stopText(msg) {
+    const c = msg.stop_counts || {};
+    const n = (c["hand too close"] || 0) + (c["tracking lost"] || 0);
+    if (!n) return "no protective stop";
+    const parts = [];
+    if (c["hand too close"]) parts.push(`${c["hand too close"]} because your hand came too close`);
+    if (c["tracking lost"]) parts.push(`${c["tracking lost"]} because the motion capture lost your hand`);
+    return `${n} protective stop${n > 1 ? "s" : ""} (${parts.join(", ")})`;
+  }
+
   function onDone(msg) {
     done = msg;
     status = msg.status;
     const m = msg.measures;
     $("summary").innerHTML = `<p>${m.finished ? "Finished" : "Stopped"}: the robot averaged v = ${m.v_avg.toFixed(2)}, ` +
-      `you assembled in ${m.assembly_time_s.toFixed(1)} s, ${m.safety_stops} protective stop(s).</p>`;
+      `you assembled in ${m.assembly_time_s.toFixed(1)} s, ${stopText(msg)}.</p>`;
     showDialogs();
   }
 
