@@ -190,34 +190,49 @@ def _trial_params(args):
     return params
 
 
-def _trial_record(args, log_csv: str) -> dict:
-    """``run.json`` of a trial: its arguments, the command that re-runs it, the log's hash, the versions."""
+def _trial_record(args, log_csv: str, setup: dict) -> dict:
+    """``run.json`` of a trial: its arguments, the study's set-up of it (``hrc.study.trial_setup``), the
+    command that re-runs it, the log's hash, the versions."""
     import hashlib
     import shlex
 
     rerun = ["python", "-m", "hrc", "trial", "--participant", str(args.participant), "--condition", args.condition,
              "--seed", str(args.seed), "--population", str(args.population),
-             "--population-seed", str(args.population_seed), "--max-time", repr(args.max_time),
+             "--max-time", repr(args.max_time),
              "--params", str(Path(args.out) / "params.json"),
              "--out", os.path.normpath(str(args.out)) + "-rerun"]
     return {"what": "one closed-loop trial of hrc (python -m hrc trial); params.json holds every parameter; "
                     "rerun (from the folder the trial was run in) writes the same log.csv, byte for byte",
             "participant": args.participant, "population": args.population,
-            "population_seed": args.population_seed, "condition": args.condition, "seed": args.seed,
+            "population_seed": args.seed, "condition": args.condition, "seed": args.seed,
             "max_time_s": args.max_time, "params": "params.json",
+            "study_trial": {"trial_seed": setup["seed"], "position": setup["position"],
+                            "products_before": setup["products_before"], "trust_coeffs": list(setup["trust_coeffs"]),
+                            "T_min": setup["params"].mpc.T_min, "training": setup["training"]},
             "rerun": shlex.join(rerun), "log_csv_sha256": hashlib.sha256(log_csv.encode()).hexdigest(),
             "versions": _versions()}
 
 
 def cmd_trial(args) -> int:
-    from hrc import human, trial
+    """The study's trial of --participant in --condition: row (participant, condition) of
+    ``run_study(--population, seed=--seed)``, set up by ``hrc.study.trial_setup`` (the participant's
+    training block in the cell, their identified a, b, c and T_min, the trial seed, the practice)."""
+    import functools
+
+    from hrc import study, trial
 
     params = _trial_params(args)
-    person = human.population_member(args.participant, args.population, args.population_seed, params)  # only this one
-    result = trial.run_trial(person, args.condition, seed=args.seed, params=params,
-                             max_time=args.max_time)
+    if args.population_seed is not None and args.population_seed != args.seed:
+        raise ValueError(f"--population-seed {args.population_seed} is invalid: the study draws its participants "
+                         f"with its own seed, --seed {args.seed} (leave --population-seed out)")
+    if args.population < 2:
+        raise ValueError(f"--population {args.population} is invalid: the study has at least 2 participants")
+    run_trial = functools.partial(trial.run_trial, max_time=args.max_time)
+    setup = study.trial_setup(args.participant, args.condition, args.population, args.seed, params, trial_fn=run_trial)
+    result = run_trial(setup["participant"], args.condition, seed=setup["seed"], params=setup["params"],
+                       trust_coeffs=setup["trust_coeffs"], products_before=setup["products_before"])
     log_csv = result.log.to_csv(index=False)
-    run = _trial_record(args, log_csv)
+    run = _trial_record(args, log_csv, setup)
     html = None if args.html is None else Path(args.html)
     into_out = html is not None and html.parent.resolve() == Path(args.out).resolve()
     if html is not None:
@@ -654,7 +669,8 @@ def _add(sub, name: str, help: str, example: str) -> argparse.ArgumentParser:
 
 def _trial_parser(sub) -> None:
     """The ``trial`` subcommand and its options."""
-    t = _add(sub, "trial", "run one closed-loop trial of one participant under one condition",
+    t = _add(sub, "trial", "run the study's closed-loop trial of one participant under one condition "
+             "(their training block first: identified a, b, c and T_min; the study's trial seed and practice)",
              "python -m hrc trial --participant 3 --condition C4 --seed 0 --out out/trial")
     t.add_argument("--participant", type=_int_at_least("--participant"), required=True, metavar="I",
                    help="index of the synthetic participant in the seeded population: integer 0 .. N-1 "
@@ -663,12 +679,14 @@ def _trial_parser(sub) -> None:
                    help="experimental condition: C1 manual speed wheel, C2 pHRI MPC, C3 trust MPC, "
                         "C4 trust MPC with the faces shown; required")
     t.add_argument("--seed", type=_int_at_least("--seed"), default=0, metavar="S",
-                   help=f"seed of the trial's random streams (hand, motion capture, wheel, physics): {SEED_HELP}")
+                   help="seed of the study (hrc study --seed): it draws the population, the participant's "
+                        f"training and the trial's random streams, so the trial is that study's row: {SEED_HELP}")
     t.add_argument("--population", type=_int_at_least("--population", 1), default=20, metavar="N",
                    help="size of the seeded population, in participants: integer 1 .. 1000000 "
                         "(hrc.human.MAX_POPULATION); the study has 20; only --participant is drawn")
-    t.add_argument("--population-seed", type=_int_at_least("--population-seed"), default=0, metavar="S",
-                   help=f"seed that draws the population's participants: {SEED_HELP}")
+    t.add_argument("--population-seed", type=_int_at_least("--population-seed"), default=None, metavar="S",
+                   help=f"seed that draws the population's participants: must equal --seed (the study's; "
+                        f"the default): {SEED_HELP}")
     t.add_argument("--max-time", type=_seconds("--max-time"), default=600.0, metavar="SECONDS",
                    help="longest trial, in simulated seconds: number >= Ts_clik (0.01 s); a trial not done by "
                         "then stops there and its measures say finished: false")

@@ -140,7 +140,7 @@ class TaskParams:
     r: int = _f(2, "paper (Section V-D): the robot fetches the I-drive and the switch row", "r")
     t_pick: float = _f(0.8, "chosen: Baxter's gripper closes and lifts in under a second", None, "s")
     t_place: float = _f(0.8, "chosen: same as a pick", None, "s")
-    n_training: int = _f(64, "chosen: products in the training block (Section V-E: until the worker is familiar); at the default report noise the population's median error of the identified b and c is then about a quarter of b and c (chapter 06)", None)
+    n_training: int = _f(12, "chosen: products in the training block, assembled in the simulated cell (Section V-E: until the worker is familiar; hrc.study.training): 4 to get familiar with the unchanged pHRI controller, then 8 with the robot slowed, unchanged, hurried, unchanged (2 each), one trust report after each; about 3 to 5 minutes of the worker's time, like one condition and a half, and the largest block the 20-participant study affords on two cores (chapter 06 gives the identification error it leaves)", None)
 
     def __post_init__(self) -> None:
         _finite(self)
@@ -187,7 +187,7 @@ class MPCParams:
     S_scale: float = _f(0.1835, "chosen by the paper's equal-effect principle (Section IV-A), from the MPC's own model and no trial outcome (hrc.mpc_model.equal_effect_scale): a speed deviation dv held over the horizon opens the gap g k dv at step k of eq. (13), whose rms over k = 1..N is g sqrt((N+1)(2N+1)/6) dv; measuring the gap in that unit makes, with Q = R, the gap a deviation opens cost what the deviation costs. g = Ts v_phys / (2 r l) on the efficient path (l = 0.4954 m: g = 0.02018), N = 15: 0.1835 (recompute it if N, Ts, v_phys, r or the paths change). Runnable alternatives: 0.05, the earlier choice (effective gap weight 400 R: stop-and-go, issue 28), and 1, the paper-literal unscaled gap", "S_scale")
     W: float = _f(1.0, "chosen: trust weighted like progress and speed", "W")
     v_bar_R: float = _f(1.0, "paper (Section IV-A): normalised maximal path velocity", "v_bar_R")
-    T_min: float = _f(0.55, "chosen: below the trust of a lagging but moving robot", "T_min")
+    T_min: float = _f(0.55, "chosen: the population's default, used only where a participant's training identified nothing (too few finished products); each participant's own T_min is set from their training reports (hrc.trust.T_min_from_reports)", "T_min")
     T_bar: float = _f(1.0, "chosen: trust is normalised to [0, 1]", "T_bar")
     slack_penalty: float = _f(100.0, "chosen: exact-penalty weight on the trust slack, above any multiplier seen", None)
     scp_iters: int = _f(2, "chosen: the linearisation of v_ref(S_R) settles in two passes", None)
@@ -224,7 +224,7 @@ class TrustParams:
     a: float = _f(0.8, "chosen: population mean; identified per participant (Section IV-C)", "a")
     b: float = _f(0.1, "chosen: population mean; identified per participant", "b")
     c: float = _f(0.1, "chosen: population mean; identified per participant", "c")
-    T0: float = _f(0.8, "chosen: initial trust after the training block", "T(0)")
+    T0: float = _f(0.8, "chosen: the trust a participant brings to the training block (the start of their reports, hrc.trust.report_trust) and the computed trust at the start of each trial", "T(0)")
 
     def __post_init__(self) -> None:
         _finite(self)

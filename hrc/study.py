@@ -101,25 +101,170 @@ def _run_one(task: tuple) -> dict:
     return dict(res.measures)
 
 
-def training(participant, ss: np.random.SeedSequence, params: Params = DEFAULT) -> tuple[tuple[float, float, float], float]:
-    """Training block of ``params.task.n_training`` products: simulated per-product trust reports from the
-    participant's true eq. (20), then (a, b, c) identified inside the model's domain and the
-    participant's T_min (``hrc.trust.identify``, ``hrc.trust.individual_T_min``)."""
+TRAINING_CONDITION = "C2"
+"""The controller the robot runs in the training block: the pHRI MPC of eq. (15). The trust MPC of
+eq. (23) needs the participant's a, b, c, which the training is there to identify; the wheel of C1
+would hand the excitation to the participant. C2's controller is the one every later autonomous
+condition builds on, so the participant gets to know the robot as it will behave."""
+TRAINING_FAMILIAR = 4
+"""Training products first run with the unmodified controller (chosen: the participant gets used
+to the task and the robot before the robot is varied; at Wright's curve the first products are
+the slow ones)."""
+TRAINING_BOUNDS = ((0.0, 0.2), (0.0, 1.0), (1.0, 1.0), (0.0, 1.0))
+"""The excitation after the familiar products (chosen): the robot's speed is held in these bounds
+(lo, hi) in turn, each for two products: slow (at most 0.2: the robot lags, the worker waits, P_R
+drops and P_H hardly moves), nominal (the controller as it is), fast (1: the robot runs ahead of
+the worker, both performances drop with the gap), nominal. Without it P_R and P_H vary together
+and little over a training block, and b and c trade off (chapter 06)."""
+MIN_TRAINING_REPORTS = 6
+"""Fewest finished training products from which a, b, c are identified (5 equations for 3
+unknowns); with fewer (a training trial cut short by ``max_time``, or a test double with no log)
+the participant keeps the population's coefficients and ``params.mpc.T_min``."""
+
+
+def training_caps(n_products: int, excite: bool = True) -> tuple[tuple[float, float], ...]:
+    """The speed bounds (lo, hi) of each training product: :data:`TRAINING_FAMILIAR` products at
+    (0, 1) (the controller unchanged), then :data:`TRAINING_BOUNDS` in turn, two products each; all
+    (0, 1) when ``excite`` is False (the no-excitation block)."""
+    n_products = _checks.integer(n_products, "n_products", 1)
+    if not isinstance(excite, (bool, np.bool_)):
+        raise ValueError(f"excite = {excite!r} is invalid: must be True or False")
+    free = (0.0, 1.0)
+    if not excite:
+        return (free,) * n_products
+    return tuple(free if j < TRAINING_FAMILIAR
+                 else TRAINING_BOUNDS[((j - TRAINING_FAMILIAR) // 2) % len(TRAINING_BOUNDS)] for j in range(n_products))
+
+
+class _CappedMPC:
+    """The training controller: eq. (15)'s MPC whose speed is held in per-product bounds (those of the
+    robot's product ``floor(S_R)``, eq. (12) counting products), applied to the solved v like an
+    operator's speed override."""
+
+    def __init__(self, inner, caps: tuple):
+        self.inner, self.caps = inner, caps
+
+    @property
+    def fail_next(self):
+        return self.inner.fail_next
+
+    @fail_next.setter
+    def fail_next(self, value) -> None:
+        self.inner.fail_next = value
+
+    def solve(self, S_R0, *args, **kw):
+        res = self.inner.solve(S_R0, *args, **kw)
+        lo, hi = self.caps[min(max(int(S_R0), 0), len(self.caps) - 1)]
+        v = min(max(res.v, lo), hi)
+        return res if v == res.v else dataclasses.replace(res, v=v)
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainingMPC:
+    """``mpc_factory`` of the training trial (picklable, so it runs in a worker): the condition's MPC
+    (:func:`hrc.speed.make_mpc`) under the per-product speed caps ``caps``."""
+
+    caps: tuple
+
+    def __call__(self, condition, params):
+        from .speed import make_mpc
+
+        return _CappedMPC(make_mpc(condition, params), self.caps)
+
+
+def _training_params(params: Params) -> Params:
+    """The training trial's parameters: ``n_training`` products in one trial."""
+    return dataclasses.replace(params, task=dataclasses.replace(params.task, N_p=params.task.n_training))
+
+
+def training_block(participant, ss: np.random.SeedSequence, params: Params = DEFAULT, trial_fn: Callable | None = None,
+                   excite: bool = True) -> dict:
+    """The training block of one participant, in the simulated cell (Section IV-C, V-E).
+
+    One closed-loop trial of ``params.task.n_training`` products (``trial_fn``, default
+    :func:`hrc.trial.run_trial`, with its ``max_time``) under :data:`TRAINING_CONDITION`'s controller
+    with the speed caps of :func:`training_caps`; the worker starts unpractised
+    (``products_before=0``). After each finished product the participant reports trust from their
+    true eq. (20) driven by that product's mean P_R and P_H (:func:`hrc.trust.product_performance`,
+    :func:`hrc.trust.report_trust`). From the reports only: (a, b, c) by the constrained fit
+    (:func:`hrc.trust.identify`, ``lag=0``) and T_min by :func:`hrc.trust.T_min_from_reports` on the
+    uncapped products. Returns a dict: ``abc``, ``T_min``, ``identified`` (False when fewer than
+    :data:`MIN_TRAINING_REPORTS` products finished: population coefficients and
+    ``params.mpc.T_min``), ``reports`` (the DataFrame of products, caps and reports), ``fit``
+    (the :class:`hrc.trust.TrustFit` or None) and ``result`` (the training trial)."""
+    from . import trust
+
+    if not isinstance(ss, np.random.SeedSequence):
+        raise ValueError(f"ss = {ss!r:.60} is invalid: must be a numpy.random.SeedSequence (the participant's stream)")
+    params = _checks.params(params, "params")
+    trial_fn = _default_trial_fn() if trial_fn is None else trial_fn
+    s_trial, s_report = ss.spawn(2)
+    caps = training_caps(params.task.n_training, excite)
+    res = trial_fn(participant, TRAINING_CONDITION, seed=int(s_trial.generate_state(1)[0]),
+                   params=_training_params(params), trust_coeffs=None, products_before=0,
+                   mpc_factory=TrainingMPC(caps))
+    log = getattr(res, "log", None)
+    perf = (trust.product_performance(log, params.task.h) if isinstance(log, pd.DataFrame)
+            else trust.product_performance(pd.DataFrame(columns=["t", "c_h", "human_phase", "P_R", "P_H"])))
+    perf = perf.assign(v_lo=[caps[j - 1][0] for j in perf["product"]], v_hi=[caps[j - 1][1] for j in perf["product"]])
+    out = {"abc": (params.trust.a, params.trust.b, params.trust.c), "T_min": params.mpc.T_min,
+           "identified": False, "fit": None, "result": res}
+    if len(perf) == 0:
+        out["reports"] = perf.assign(T_true=[], report=[], T_report=[])
+        return out
+    rep = trust.report_trust(participant, perf["P_R"].to_numpy(), perf["P_H"].to_numpy(),
+                             np.random.default_rng(s_report), params=params)
+    out["reports"] = perf.assign(T_true=rep["T_true"].to_numpy(), report=rep["report"].to_numpy(),
+                                 T_report=rep["T_report"].to_numpy())
+    if len(perf) >= MIN_TRAINING_REPORTS:
+        fit = trust.identify(rep["T_report"], rep["P_R"], rep["P_H"], method="constrained", lag=0)
+        out.update(abc=fit.abc, fit=fit, identified=True,
+                   T_min=trust.T_min_from_reports(rep["T_report"], _nominal(perf), T_bar=params.mpc.T_bar))
+    return out
+
+
+def _nominal(perf: pd.DataFrame) -> np.ndarray:
+    """The training products on which the robot ran its controller unchanged (bounds (0, 1))."""
+    return ((perf["v_lo"] <= 0.0) & (perf["v_hi"] >= 1.0)).to_numpy()
+
+
+def training(participant, ss: np.random.SeedSequence, params: Params = DEFAULT, trial_fn: Callable | None = None) -> dict:
+    """What the study keeps of a participant's training block (:func:`training_block`), as JSON-able
+    numbers: ``a_hat``, ``b_hat``, ``c_hat``, ``T_min``, ``identified``, ``n_train_products``."""
+    blk = training_block(participant, ss, params, trial_fn)
+    a, b, c = blk["abc"]
+    return {"a_hat": float(a), "b_hat": float(b), "c_hat": float(c), "T_min": float(blk["T_min"]),
+            "identified": bool(blk["identified"]), "n_train_products": int(len(blk["reports"]))}
+
+
+def synthetic_training(participant, ss: np.random.SeedSequence, params: Params = DEFAULT, trial_fn: Callable | None = None) -> dict:
+    """The earlier, non-simulated training block (kept for comparison and for fast tests of the
+    study's plumbing): ``n_training`` products with performances drawn uniformly
+    (:func:`hrc.trust.simulate_reports`), the constrained fit and :func:`hrc.trust.individual_T_min`;
+    ``trial_fn`` is not used. Same record as :func:`training`."""
     from . import trust
 
     if not isinstance(ss, np.random.SeedSequence):
         raise ValueError(f"ss = {ss!r:.60} is invalid: must be a numpy.random.SeedSequence (the participant's stream)")
     params = _checks.params(params, "params")
     rep = trust.simulate_reports(participant, params.task.n_training, np.random.default_rng(ss), params=params)
-    abc = trust.identify(rep["T_report"], rep["P_R"], rep["P_H"], method="constrained").abc
-    return abc, trust.individual_T_min(abc, rep["P_R"], rep["P_H"], params)
+    a, b, c = trust.identify(rep["T_report"], rep["P_R"], rep["P_H"], method="constrained").abc
+    return {"a_hat": float(a), "b_hat": float(b), "c_hat": float(c),
+            "T_min": trust.individual_T_min((a, b, c), rep["P_R"], rep["P_H"], params),
+            "identified": True, "n_train_products": int(params.task.n_training)}
+
+
+def _train_one(task: tuple) -> dict:
+    """One participant's training in a worker: the record of ``training_fn``."""
+    training_fn, participant, ss, params, trial_fn = task
+    return dict(training_fn(participant, ss, params, trial_fn))
 
 
 def run_study(n_participants: int = 20, seed: int = 0, executor: cf.Executor | None = None, workers: int = 2,
               params: Params = DEFAULT, progress: bool = True, trial_fn: Callable | None = None,
               model: ResponseModel | None = None, return_items: bool = False, order: str = "williams", *,
               keep: str | Path | resume.TrialStore | None = None, on_trial: Callable[[str], None] | None = None,
-              stop: threading.Event | None = None):
+              stop: threading.Event | None = None, training_fn: Callable | None = None):
     """Run the synthetic study: one row per participant x condition (tidy), sorted.
 
     Participants come from ``hrc.human.population(n, seed)``; every random stream (training,
@@ -140,12 +285,28 @@ def run_study(n_participants: int = 20, seed: int = 0, executor: cf.Executor | N
     thread) stops the study: pending trials are cancelled and :class:`Stopped` is raised. However
     the run ends early (KeyboardInterrupt too), pending trials are cancelled and a pool of our own
     is shut down. Returns the DataFrame (and the item answers if ``return_items``).
+
+    Training first: each participant's training block (``training_fn``, default :func:`training`:
+    ``n_training`` products in the simulated cell through ``trial_fn``, reports, the identified
+    a, b, c and T_min) runs in the same executor and is kept in ``keep``'s ``training`` subfolder;
+    then the trials, each set up as :func:`trial_setup` sets one up alone (``hrc trial``).
     """
     n_participants, seed, workers, params, trial_fn, model = _check_study_args(
         n_participants, seed, executor, workers, params, trial_fn, model, order)
+    training_fn = _check_training_fn(training_fn)
     if keep is not None and not isinstance(keep, resume.TrialStore):
-        keep = resume.TrialStore(keep, _study_manifest(n_participants, seed, params, trial_fn, order), name="keep")
-    tasks, meta = _plan_study(n_participants, seed, params, trial_fn, order)
+        manifest = _study_manifest(n_participants, seed, params, trial_fn, order)
+        if training_fn is not training:
+            manifest["training_fn"] = resume.describe(training_fn)
+        keep = resume.TrialStore(keep, manifest, name="keep")
+    people, orders, streams = _participants(n_participants, seed, order)
+    t_tasks = [(training_fn, p, s_train, params, trial_fn) for p, (s_train, _) in zip(people, streams)]
+    t_keys = [f"P{i:02d}_training" for i in range(n_participants)]
+    t_store = None if keep is None else resume.TrialStore(keep.folder / "training", keep.manifest, prefix=keep.prefix)
+    t_ident = [{"participant": i, "condition": "training", "seed": int(seed)} for i in range(n_participants)]
+    trainings = _run_trials(t_tasks, t_keys, executor, workers, progress, t_store, None, stop, fn=_train_one,
+                            desc="training", ident=t_ident)
+    tasks, meta = _plan_study(people, orders, streams, trainings, params, trial_fn)
     keys = [resume.trial_key(m["participant"], m["condition"]) for m in meta]
     results = _run_trials(tasks, keys, executor, workers, progress, keep, on_trial, stop)
     df, items = _study_table(meta, results, model, np.random.SeedSequence([seed, 0xA115]))
@@ -166,7 +327,8 @@ def _study_manifest(n_participants: int, seed: int, params: Params, trial_fn: Ca
             "order": order, "params_sha256": resume.params_hash(params), "trial_fn": resume.describe(trial_fn)}
 
 
-def _check_study_args(n_participants, seed, executor, workers, params, trial_fn, model, order) -> tuple:
+def _check_study_args(n_participants, seed, executor, workers, params, trial_fn, model, order,
+                      check_model: bool = True) -> tuple:
     """``run_study``'s arguments checked before any work: (n, seed, workers, params, trial_fn, model)."""
     if isinstance(n_participants, bool) or not isinstance(n_participants, (int, np.integer)) or n_participants < 2:
         raise ValueError(f"n_participants = {n_participants!r} is invalid: must be an integer >= 2 "
@@ -180,35 +342,95 @@ def _check_study_args(n_participants, seed, executor, workers, params, trial_fn,
     trial_fn = _default_trial_fn() if trial_fn is None else trial_fn
     if not callable(trial_fn):
         raise ValueError(f"trial_fn = {trial_fn!r} is invalid: must be a function like hrc.trial.run_trial")
-    model = _check_model(load_model() if model is None else model)
+    model = _check_model(load_model() if model is None else model) if check_model else None
     if order not in ORDERS:
         raise ValueError(f"order = {order!r} is invalid: must be one of {', '.join(ORDERS)}")
     return int(n_participants), int(seed), workers, params, trial_fn, model
 
 
-def _plan_study(n_participants: int, seed: int, params: Params, trial_fn: Callable, order: str):
-    """Every trial of the study, in participant x position order: (tasks for ``_run_one``, their
-    table rows' design columns). Runs each participant's training block (in this process)."""
+def _check_training_fn(training_fn) -> Callable:
+    training_fn = training if training_fn is None else training_fn
+    if not callable(training_fn):
+        raise ValueError(f"training_fn = {training_fn!r:.60} is invalid: must be a function like hrc.study.training")
+    return training_fn
+
+
+def _participant_stream(i: int, seed: int) -> tuple[np.random.SeedSequence, dict]:
+    """Participant ``i``'s training stream and their trial seed in each condition: the ``i``-th child
+    of ``SeedSequence(seed)`` (as ``spawn(n)[i]`` gives it), split in two."""
+    root = np.random.SeedSequence(seed)
+    ss = np.random.SeedSequence(root.entropy, spawn_key=(*root.spawn_key, int(i)), pool_size=root.pool_size)
+    s_train, s_trials = ss.spawn(2)
+    # one seed per participant and condition (not per position): the same trial draws under
+    # either order, so a Williams and a fixed-order run differ only by the practice before each
+    return s_train, dict(zip(CONDITIONS, (int(x) for x in s_trials.generate_state(len(CONDITIONS)))))
+
+
+def _participants(n_participants: int, seed: int, order: str):
+    """The study's participants, their condition orders and streams (training, trial seeds)."""
     from . import human
 
     people = human.population(n_participants, seed)
     orders = condition_orders(n_participants) if order == "williams" else [CONDITIONS] * n_participants
+    return people, orders, [_participant_stream(i, seed) for i in range(n_participants)]
+
+
+def _trial_task(trial_fn: Callable, participant, condition: str, position: int, trial_seed: int, trained: dict,
+                params: Params) -> tuple:
+    """The task of ``_run_one`` for one trial: the participant's identified coefficients and T_min,
+    the trial seed, and the practice before it (the training block, then ``position`` trials of N_p)."""
+    p_params = dataclasses.replace(params, mpc=dataclasses.replace(params.mpc, T_min=float(trained["T_min"])))
+    coeffs = (float(trained["a_hat"]), float(trained["b_hat"]), float(trained["c_hat"]))
+    before = params.task.n_training + position * params.task.N_p
+    return (trial_fn, participant, condition, trial_seed, p_params, coeffs, before)
+
+
+def _plan_study(people, orders, streams, trainings, params: Params, trial_fn: Callable):
+    """Every trial of the study, in participant x position order: (tasks for ``_run_one``, their
+    table rows' design columns), from the participants' training records."""
     tasks, meta = [], []
-    for i, (p, sequence, ss) in enumerate(zip(people, orders, np.random.SeedSequence(seed).spawn(n_participants))):
-        s_train, s_trials = ss.spawn(2)
-        coeffs, T_min = training(p, s_train, params)
-        p_params = dataclasses.replace(params, mpc=dataclasses.replace(params.mpc, T_min=T_min))
-        # one seed per participant and condition (not per position): the same trial draws under
-        # either order, so a Williams and a fixed-order run differ only by the practice before each
-        trial_seeds = dict(zip(CONDITIONS, (int(x) for x in s_trials.generate_state(len(CONDITIONS)))))
+    for i, (p, sequence, (_, trial_seeds), trained) in enumerate(zip(people, orders, streams, trainings)):
         for pos, c in enumerate(sequence):
-            before = params.task.n_training + pos * params.task.N_p
-            tasks.append((trial_fn, p, c, trial_seeds[c], p_params, coeffs, before))
+            tasks.append(_trial_task(trial_fn, p, c, pos, trial_seeds[c], trained, params))
             meta.append({"participant": i, "condition": c, "order": pos + 1, "sequence": "-".join(sequence),
-                         "trial_seed": trial_seeds[c], "a_hat": coeffs[0], "b_hat": coeffs[1], "c_hat": coeffs[2],
-                         "T_min": T_min,
+                         "trial_seed": trial_seeds[c], "a_hat": float(trained["a_hat"]),
+                         "b_hat": float(trained["b_hat"]), "c_hat": float(trained["c_hat"]),
+                         "T_min": float(trained["T_min"]), "n_train_products": int(trained["n_train_products"]),
                          "wheel_style": getattr(p, "wheel_style", "")})
     return tasks, meta
+
+
+def trial_setup(participant_index: int, condition: str, n_participants: int = 20, seed: int = 0,
+                params: Params = DEFAULT, trial_fn: Callable | None = None, order: str = "williams",
+                training_fn: Callable | None = None) -> dict:
+    """The study's trial of one participant in one condition, set up alone: what
+    ``run_study(n_participants, seed, params=params, trial_fn=trial_fn, order=order)`` runs as row
+    (participant_index, condition). The participant (``hrc.human.population_member``), their
+    training block (run here, from the same stream: the same identified a, b, c and T_min), the
+    trial seed and the practice before the trial (from its position in the participant's order).
+    Returns a dict: ``participant``, ``condition``, ``seed``, ``params`` (with the participant's
+    T_min), ``trust_coeffs``, ``products_before``, ``training`` (the record) and ``position``
+    (1-based); ``trial_fn(participant, condition, seed=..., params=..., trust_coeffs=...,
+    products_before=...)`` then gives that row's measures (``hrc trial`` does exactly that)."""
+    from . import human
+
+    n_participants, seed, _, params, trial_fn, _ = _check_study_args(
+        n_participants, seed, None, 1, params, trial_fn, None, order, check_model=False)
+    i = _checks.integer(participant_index, "participant_index", 0)
+    if i >= n_participants:
+        raise ValueError(f"participant_index = {i} is invalid: the study has n_participants = {n_participants} "
+                         f"(0 .. {n_participants - 1})")
+    condition = _checks.choice(condition, "condition", CONDITIONS)
+    training_fn = _check_training_fn(training_fn)
+    person = human.population_member(i, n_participants, seed)
+    sequence = condition_orders(n_participants)[i] if order == "williams" else CONDITIONS
+    s_train, trial_seeds = _participant_stream(i, seed)
+    trained = dict(training_fn(person, s_train, params, trial_fn))
+    pos = list(sequence).index(condition)
+    _, p, c, s, p_params, coeffs, before = _trial_task(trial_fn, person, condition, pos, trial_seeds[condition],
+                                                       trained, params)
+    return {"participant": p, "condition": c, "seed": s, "params": p_params, "trust_coeffs": coeffs,
+            "products_before": before, "training": trained, "position": pos + 1}
 
 
 def _ignore_sigint() -> None:
@@ -216,17 +438,23 @@ def _ignore_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def _run_trials(tasks: list, keys: list, executor, workers: int, progress: bool, store, on_trial, stop) -> list:
-    """The measures of every task, in the tasks' order: kept ones from ``store``, the others run in
-    ``executor``, in a pool of ``workers`` processes of our own, or here; each kept as it finishes."""
+def _run_trials(tasks: list, keys: list, executor, workers: int, progress: bool, store, on_trial, stop,
+                fn: Callable | None = None, desc: str = "trials", ident: list | None = None) -> list:
+    """The records of every task (``fn(task)``, default ``_run_one``: a trial's measures), in the
+    tasks' order: kept ones from ``store``, the others run in ``executor``, in a pool of ``workers``
+    processes of our own, or here; each kept as it finishes. ``ident``: each task's identity in
+    ``store`` (default: a trial task's participant, condition and seed)."""
     from tqdm.auto import tqdm
 
-    results: list = [None] * len(tasks) if store is None else [store.load(k) for k in keys]
+    fn = _run_one if fn is None else fn
+    if ident is None:
+        ident = [{"participant": int(t[1].index), "condition": t[2], "seed": int(t[3])} for t in tasks]  # hrc.resume
+    results: list = [None] * len(tasks) if store is None else [store.load(k, i) for k, i in zip(keys, ident)]
     todo = [j for j, r in enumerate(results) if r is None]
-    bar = tqdm(total=len(tasks), initial=len(tasks) - len(todo), desc="trials", disable=not progress)
+    bar = tqdm(total=len(tasks), initial=len(tasks) - len(todo), desc=desc, disable=not progress)
 
     def finish(j: int, measures: dict) -> None:
-        results[j] = measures if store is None else store.save(keys[j], measures)
+        results[j] = measures if store is None else store.save(keys[j], measures, ident[j])
         bar.update()
         if on_trial is not None:
             on_trial(keys[j] if store is None else store.prefix + keys[j])
@@ -237,12 +465,12 @@ def _run_trials(tasks: list, keys: list, executor, workers: int, progress: bool,
             for j in todo:
                 if stop is not None and stop.is_set():
                     raise Stopped("run_study stopped")
-                finish(j, _run_one(tasks[j]))
+                finish(j, fn(tasks[j]))
         else:
             if executor is None:
                 own = executor = cf.ProcessPoolExecutor(max_workers=min(int(workers), len(todo)),
                                                         initializer=_ignore_sigint)
-            _gather(executor, tasks, todo, finish, stop)
+            _gather(executor, tasks, todo, finish, stop, fn)
         ok = True
     finally:
         bar.close()
@@ -251,10 +479,10 @@ def _run_trials(tasks: list, keys: list, executor, workers: int, progress: bool,
     return results
 
 
-def _gather(executor, tasks: list, todo: list, finish: Callable, stop) -> None:
+def _gather(executor, tasks: list, todo: list, finish: Callable, stop, fn: Callable) -> None:
     """Submit ``tasks[j]`` for j in ``todo`` and ``finish`` each as it completes; cancel the pending
     ones however this ends early (an error, KeyboardInterrupt, ``stop``)."""
-    futs = {executor.submit(_run_one, tasks[j]): j for j in todo}
+    futs = {executor.submit(fn, tasks[j]): j for j in todo}
     pending = set(futs)
     try:
         while pending:

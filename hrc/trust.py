@@ -487,13 +487,15 @@ class TrustFit:
         return (self.a, self.b, self.c)
 
 
-def _design(reports, P_R_mean, P_H_mean):
+def _design(reports, P_R_mean, P_H_mean, lag: int = 1):
     T, PR, PH = _arr(reports, "reports"), _arr(P_R_mean, "P_R_mean"), _arr(P_H_mean, "P_H_mean")
     if T.ndim != 1 or T.shape != PR.shape or T.shape != PH.shape:
         raise ValueError(f"reports, P_R_mean and P_H_mean have shapes {T.shape}, {PR.shape}, {PH.shape}: they must "
                          "be 1-D and of the same length")
     if T.size < 4:
         raise ValueError(f"reports has {T.size} values: need >= 4 (3 unknowns, one lag)")
+    if lag == 0:    # the report after product j is driven by product j's own performances
+        return T, PR, PH, np.column_stack([T[:-1], PR[1:], PH[1:]]), T[1:]
     return T, PR, PH, np.column_stack([T[:-1], PR[:-1], PH[:-1]]), T[1:]
 
 
@@ -519,10 +521,13 @@ REPORT_SLACK = 0.5
 noise strays a little outside); anything beyond is a report on its own scale, e.g. 0-100."""
 
 
-def identify(reports, P_R_mean, P_H_mean, method: str = "ols") -> TrustFit:
+def identify(reports, P_R_mean, P_H_mean, method: str = "ols", lag: int = 1) -> TrustFit:
     """Fit a, b, c of eq. (20) to per-product reports (in [0, 1]) and mean performances.
 
-    The regression is ``T_j = a T_{j-1} + b P_R,j-1 + c P_H,j-1 + e_j``, no intercept, j >= 2:
+    The regression is ``T_j = a T_{j-1} + b P_R,j-1 + c P_H,j-1 + e_j``, no intercept, j >= 2
+    (``lag=1``, the convention of :func:`simulate_reports`); with ``lag=0`` it is
+    ``T_j = a T_{j-1} + b P_R,j + c P_H,j + e_j``: the trust reported after product j is driven by
+    that product's mean performances (the simulated training block, :func:`report_trust`):
     - ``"ols"``: ordinary least squares (``numpy.linalg.lstsq``);
     - ``"arx"``: statsmodels ``AutoReg(T, lags=1, trend="n", exog=lagged P)``, an ARX model
       fitted by conditional maximum likelihood, i.e. OLS given the first report: it agrees with
@@ -533,7 +538,8 @@ def identify(reports, P_R_mean, P_H_mean, method: str = "ols") -> TrustFit:
       and is stable and monotone in them. A convex QP, solved with cvxpy and Clarabel.
     """
     _checks.choice(method, "method", METHODS)
-    T, PR, PH, X, y = _design(reports, P_R_mean, P_H_mean)
+    lag = _checks.choice(lag, "lag", (0, 1))
+    T, PR, PH, X, y = _design(reports, P_R_mean, P_H_mean, lag)
     if T.max() > 1 + REPORT_SLACK or T.min() < -REPORT_SLACK:
         raise ValueError(f"reports are invalid: they span [{T.min():g}, {T.max():g}], not trust in [0, 1] "
                          f"(give or take {REPORT_SLACK} of noise); reports on a slider or a Likert scale "
@@ -547,7 +553,8 @@ def identify(reports, P_R_mean, P_H_mean, method: str = "ols") -> TrustFit:
     elif method == "arx":
         from statsmodels.tsa.ar_model import AutoReg
 
-        exog = np.column_stack([np.r_[PR[0], PR[:-1]], np.r_[PH[0], PH[:-1]]])  # row 0 is dropped
+        exog = (np.column_stack([PR, PH]) if lag == 0       # row 0 is dropped
+                else np.column_stack([np.r_[PR[0], PR[:-1]], np.r_[PH[0], PH[:-1]]]))
         res = AutoReg(T, lags=1, trend="n", exog=exog).fit()
         theta = np.asarray(res.params)  # order: lag 1, exog 1, exog 2
     elif method == "constrained":
@@ -582,6 +589,104 @@ def individual_T_min(abc, P_R_train, P_H_train, params: Params = DEFAULT, q: flo
         raise ValueError("P_R_train and P_H_train must be 1-D, non-empty and of the same length")
     steady = (b * PR + c * PH) / (1.0 - a)
     return float(min(np.quantile(steady, q), params.mpc.T_min))
+
+
+# --------------------------------------------------------------------------- the training block, in the cell
+def product_performance(log, h: int = DEFAULT.task.h):
+    """Each finished product's mean robot and human performance from a trial's log (Section IV-C:
+    "the average value of performances during that trial", one trial being one product).
+
+    Product j (1-based) ends at the first tick where the worker has travelled ``2 h j`` reference
+    lines (``c_h``, eq. (14)) and reaches out for the next face plate (``human_phase`` reach_out,
+    or done), or has already arrived at the bin again (``c_h >= 2 h j + 1``): that tick is the
+    first of product j + 1. Product 1 begins at the first tick. ``P_R`` and ``P_H`` are the log's
+    columns (eqs. (21), (22), held between MPC ticks), so the mean over the product's 100 Hz rows
+    is their time average. Products not finished in the log are left out. Returns a DataFrame
+    with columns product, t_end, n_ticks, P_R, P_H.
+    """
+    import pandas as pd
+
+    if not isinstance(log, pd.DataFrame) or not {"t", "c_h", "human_phase", "P_R", "P_H"} <= set(log.columns):
+        raise ValueError(f"log = {log!r:.60} is invalid: must be a trial log (a DataFrame with t, c_h, human_phase, "
+                         "P_R, P_H: hrc.trial.TrialResult.log)")
+    h = _checks.integer(h, "h", 1)
+    c_h = log["c_h"].to_numpy()
+    reaching = log["human_phase"].isin(("reach_out", "done")).to_numpy()
+    PR, PH, t = (log[k].to_numpy(dtype=float) for k in ("P_R", "P_H", "t"))
+    rows, start, j = [], 0, 1
+    while True:
+        lines = 2 * h * j
+        ends = np.flatnonzero(((c_h >= lines) & reaching) | (c_h >= lines + 1))
+        ends = ends[ends > start]
+        if ends.size == 0:
+            break
+        end = int(ends[0])
+        rows.append({"product": j, "t_end": float(t[end]), "n_ticks": end - start,
+                     "P_R": float(PR[start:end].mean()), "P_H": float(PH[start:end].mean())})
+        start, j = end, j + 1
+    return pd.DataFrame(rows, columns=["product", "t_end", "n_ticks", "P_R", "P_H"])
+
+
+def report_trust(participant, P_R, P_H, rng: np.random.Generator, T0: float | None = None,
+                 noise: float | None = None, scale: tuple = REPORT_SCALE, params: Params = DEFAULT):
+    """The trust a participant reports after each training product (Section IV-C).
+
+    The participant's latent trust follows their TRUE eq. (20) once per product, driven by that
+    product's mean performances: ``T_j = a T_{j-1} + b P_R,j + c P_H,j`` from ``T_0 = T0``
+    (``params.trust.T0``, the trust they bring); the report is ``T_j`` plus report noise
+    ``N(0, noise^2)`` (``noise`` defaults to the participant's ``trust_noise``), rounded onto the
+    integer ``scale`` (0-100 by default, :func:`unit_to_report`). Returns a DataFrame with columns
+    product, P_R, P_H, T_true, report, T_report (the report mapped back to [0, 1]).
+    """
+    import pandas as pd
+
+    if not isinstance(rng, np.random.Generator):
+        raise ValueError(f"rng = {rng!r:.80} is invalid: must be a numpy.random.Generator")
+    params = _checks.params(params)
+    _scale(scale)
+    PR, PH = _arr(P_R, "P_R"), _arr(P_H, "P_H")
+    if PR.ndim != 1 or PR.shape != PH.shape or PR.size < 1:
+        raise ValueError(f"P_R and P_H have shapes {PR.shape}, {PH.shape}: must be 1-D, non-empty, of one length")
+    noise = _checks.nonnegative(getattr(participant, "trust_noise", 0.03) if noise is None else noise, "noise")
+    a, b, c = _abc(participant)
+    T_prev = params.trust.T0 if T0 is None else _checks.in_range(T0, "T0", 0, 1, "trust")
+    T = np.empty(PR.size)
+    for j in range(PR.size):
+        T[j] = T_prev = a * T_prev + b * PR[j] + c * PH[j]
+    rep = unit_to_report(T + rng.normal(0.0, noise, PR.size), scale)
+    return pd.DataFrame({"product": np.arange(1, PR.size + 1), "P_R": PR, "P_H": PH, "T_true": T,
+                         "report": rep, "T_report": report_to_unit(rep, scale)})
+
+
+T_MIN_REPORT_QUANTILE = 0.25
+"""Quantile of a participant's reports on the nominal training products that sets their T_min
+(chosen: the lower quartile, a robust low statistic of 8-10 reports; see :func:`T_min_from_reports`)."""
+
+
+def T_min_from_reports(T_report, nominal=None, q: float = T_MIN_REPORT_QUANTILE, T_bar: float = DEFAULT.mpc.T_bar) -> float:
+    """T_min of eq. (23) for one participant from their own training reports (Section IV-C: "based
+    on task specifications and individual preferences").
+
+    The rule (chosen, fixed before any study was run): the ``q`` quantile (lower quartile) of the
+    trust the participant reported (on [0, 1]) after the training products on which the robot ran
+    its normal controller (``nominal``, a boolean mask; all products when None). It is the trust
+    the participant reported in the worse quarter of ordinary collaboration, which they went on
+    working with: the robot should not take them lower. It is a statement on the participant's
+    own scale, so it sits where their closed-loop trust lives. Clipped to ``[0, T_bar)``.
+    """
+    T = _arr(T_report, "T_report")
+    if T.ndim != 1 or T.size < 1:
+        raise ValueError(f"T_report has shape {T.shape}: must be 1-D and non-empty (one report per product)")
+    if nominal is not None:
+        m = np.asarray(nominal)
+        if m.dtype != bool or m.shape != T.shape:
+            raise ValueError(f"nominal = {nominal!r:.60} is invalid: must be a boolean mask of T_report's length")
+        if not m.any():
+            raise ValueError("nominal selects no product: the rule needs at least one report on a nominal product")
+        T = T[m]
+    q = _checks.probability(q, "q")
+    T_bar = _checks.number(T_bar, "T_bar", "must lie in (0, 1]", lambda x: 0 < x <= 1)
+    return float(np.clip(np.quantile(T, q), 0.0, T_bar - 1e-6))
 
 
 def population_recovery(participants, n_trials_list, seed: int = 0, method: str = "constrained",

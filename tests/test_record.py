@@ -89,7 +89,7 @@ def test_trial_reruns_from_its_params_json_byte_for_byte(tmp_path, capsys):
     run = json.loads((first / "run.json").read_text())
     assert {k: run[k] for k in ("participant", "population", "population_seed", "condition", "seed",
                                 "max_time_s", "params")} == {
-        "participant": 3, "population": 20, "population_seed": 0, "condition": "C4", "seed": 1,
+        "participant": 3, "population": 20, "population_seed": 1, "condition": "C4", "seed": 1,
         "max_time_s": 3.0, "params": "params.json"}
     assert run["versions"]["numpy"]
     rerun = shlex.split(run["rerun"])

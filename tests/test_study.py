@@ -21,8 +21,9 @@ class FakeResult:
     measures: dict
 
 
-def fake_trial(participant, condition, seed, params=None, trust_coeffs=None, products_before=None):
-    """Measures that depend on the participant, the condition and the seed only (no physics)."""
+def fake_trial(participant, condition, seed, params=None, trust_coeffs=None, products_before=None, **kw):
+    """Measures that depend on the participant, the condition and the seed only (no physics; no log,
+    so a training block run through it identifies nothing: the population coefficients)."""
     rng = np.random.default_rng([seed, 7])
     j = int(condition[1]) - 1
     T = 90 + 10 * rng.random() + participant.assembly_time
@@ -36,7 +37,7 @@ def fake_trial(participant, condition, seed, params=None, trust_coeffs=None, pro
         "safety_stops": int(rng.integers(0, 3)),
         "time_worried_s": 3 * rng.random(), "time_bored_s": 2 * rng.random(),
         "min_distance_m": 0.2 + 0.1 * rng.random(),
-        "mean_trust": [0.6, 0.7, 0.8, 0.82][j] + 0.05 * rng.normal() + 0.1 * (trust_coeffs[0] - 0.8),
+        "mean_trust": [0.6, 0.7, 0.8, 0.82][j] + 0.05 * rng.normal() + 0.1 * ((trust_coeffs or (0.8,))[0] - 0.8),
     })
 
 
@@ -469,3 +470,147 @@ def test_response_model_parts_check_their_fields():
     with pytest.raises(ValueError, match="model is invalid: instrument 'trust': sigma_v = -2"):
         response.rescore(study.load_default_study(), {**m.to_dict(), "instruments": {
             **m.to_dict()["instruments"], "trust": {**spec, "sigma_v": -2.0}}})
+
+
+# ------------------------------------------------------------------ the training block (H3: issue 28)
+def _training_log(perf, h=1):
+    """A trial log of products with the given (P_R, P_H) each: 20 rows per product, the worker
+    reaching out (c_h even), at the bin, back (c_h + 2) and assembling; the next reach ends it."""
+    rows = []
+    for j, (pr, ph) in enumerate(perf):
+        for k in range(20):
+            c_h = 2 * h * j + (0 if k < 5 else 1 if k < 10 else 2)
+            phase = "reach_out" if k < 5 else "reach_back" if k < 10 else "assemble"
+            rows.append((c_h, phase, pr, ph))
+    rows.append((2 * h * len(perf), "done", perf[-1][0], perf[-1][1]))
+    d = pd.DataFrame(rows, columns=["c_h", "human_phase", "P_R", "P_H"])
+    return d.assign(t=0.01 * np.arange(len(d)))
+
+
+class RecordingTrial:
+    """A trial_fn that records its arguments and returns a hand-made log of known products."""
+
+    def __init__(self, perf):
+        self.perf, self.calls = perf, []
+
+    def __call__(self, participant, condition, seed, params=None, trust_coeffs=None, products_before=None, **kw):
+        self.calls.append(dict(condition=condition, seed=seed, params=params, trust_coeffs=trust_coeffs,
+                               products_before=products_before, **kw))
+
+        @dataclass
+        class R:
+            log: pd.DataFrame
+            measures: dict
+        return R(_training_log(self.perf), {"assembly_time_s": 1.0})
+
+
+def test_training_caps_by_hand():
+    free, slow, fast = (0, 1), (0, 0.2), (1, 1)
+    assert study.training_caps(14) == (free,) * 4 + (slow, slow, free, free, fast, fast, free, free, slow, slow)
+    assert study.training_caps(5, excite=False) == (free,) * 5
+    with pytest.raises(ValueError, match="excite"):
+        study.training_caps(5, excite="yes")
+
+
+def test_capped_training_mpc_caps_the_solved_speed_per_robot_product():
+    from hrc.mpc_fallback import MPCResult
+
+    class Inner:
+        fail_next = False
+
+        def solve(self, S_R0, S_H, g):
+            return MPCResult(v=0.9, plan=np.full(3, 0.9), status="optimal", solve_time=0.0, fallback=False)
+
+    m = study._CappedMPC(Inner(), ((0.0, 1.0), (0.0, 0.4), (1.0, 1.0)))
+    assert [m.solve(S, None, None).v for S in (0.0, 0.99, 1.0, 1.7, 2.2, 7.0)] == [0.9, 0.9, 0.4, 0.4, 1.0, 1.0]
+    m.fail_next = True
+    assert m.inner.fail_next is True
+
+
+def test_training_block_reports_fit_and_T_min_from_a_known_log():
+    from hrc import human, trust
+    # 12 products whose performances are known: the reports are eq. (20) on them, the fit and T_min
+    # come from the reports only
+    rng = np.random.default_rng(8)
+    perf = list(zip(rng.uniform(0.3, 1.0, 12), rng.uniform(0.5, 1.0, 12)))
+    fake = RecordingTrial(perf)
+    p = human.population(2, 0)[1]
+    params = dataclasses.replace(study.DEFAULT, task=dataclasses.replace(study.DEFAULT.task, n_training=12))
+    blk = study.training_block(p, np.random.SeedSequence(5), params, trial_fn=fake)
+    call = fake.calls[0]
+    assert call["condition"] == "C2" and call["products_before"] == 0 and call["trust_coeffs"] is None
+    assert call["params"].task.N_p == 12 and call["mpc_factory"] == study.TrainingMPC(study.training_caps(12))
+    rep = blk["reports"]
+    np.testing.assert_allclose(rep["P_R"], [x for x, _ in perf])
+    np.testing.assert_allclose(rep["P_H"], [y for _, y in perf])
+    T, T_prev = [], study.DEFAULT.trust.T0                     # eq. (20) per product, by hand
+    for pr, ph in perf:
+        T_prev = p.a * T_prev + p.b * pr + p.c * ph
+        T.append(T_prev)
+    np.testing.assert_allclose(rep["T_true"], T, atol=1e-12)
+    fit = trust.identify(rep["T_report"], rep["P_R"], rep["P_H"], "constrained", lag=0)
+    assert blk["identified"] and blk["abc"] == fit.abc
+    nominal = rep["T_report"].to_numpy()[[lo == 0 and hi == 1 for lo, hi in study.training_caps(12)]]
+    assert blk["T_min"] == pytest.approx(np.quantile(nominal, 0.25))
+    rec = study.training(p, np.random.SeedSequence(5), params, trial_fn=fake)
+    assert (rec["a_hat"], rec["b_hat"], rec["c_hat"]) == fit.abc and rec["n_train_products"] == 12
+
+
+def test_training_without_enough_products_keeps_the_population_model():
+    from hrc import human
+    p = human.population(2, 0)[0]
+    rec = study.training(p, np.random.SeedSequence(1), trial_fn=RecordingTrial([(0.8, 0.9)] * 3))
+    assert not rec["identified"] and rec["n_train_products"] == 3
+    tp = study.DEFAULT.trust
+    assert (rec["a_hat"], rec["b_hat"], rec["c_hat"], rec["T_min"]) == (tp.a, tp.b, tp.c, study.DEFAULT.mpc.T_min)
+    assert not study.training(p, np.random.SeedSequence(1), trial_fn=fake_trial)["identified"]     # no log
+
+
+def fake_training(participant, ss, params, trial_fn):
+    """Coefficients and T_min drawn from the participant's training stream only (no physics)."""
+    u = np.random.default_rng(ss).random(4)
+    return {"a_hat": 0.7 + 0.1 * u[0], "b_hat": 0.1 * u[1], "c_hat": 0.1 * u[2], "T_min": 0.5 + 0.2 * u[3],
+            "identified": True, "n_train_products": 12}
+
+
+def test_trial_setup_is_the_study_s_trial(model):
+    """run_study's trials (their recorded arguments) and trial_setup's agree, row by row."""
+    seen = []
+
+    def recording(participant, condition, seed, params=None, trust_coeffs=None, products_before=None, **kw):
+        seen.append((participant.index, condition, seed, params.mpc.T_min, trust_coeffs, products_before))
+        return fake_trial(participant, condition, seed, params, trust_coeffs, products_before)
+
+    for order in ("williams", "fixed"):
+        seen.clear()
+        df = study.run_study(3, 7, workers=1, trial_fn=recording, model=model, progress=False, order=order,
+                             training_fn=fake_training)
+        for pi, c, seed, T_min, coeffs, before in seen:
+            s = study.trial_setup(pi, c, 3, 7, trial_fn=recording, order=order, training_fn=fake_training)
+            assert (s["participant"].index, s["condition"], s["seed"], s["params"].mpc.T_min, s["trust_coeffs"],
+                    s["products_before"]) == (pi, c, seed, T_min, coeffs, before)
+            row = df[(df.participant == pi) & (df.condition == c)].iloc[0]
+            assert (row.trial_seed, row.T_min, row.a_hat, row.order) == (seed, T_min, coeffs[0], s["position"])
+    with pytest.raises(ValueError, match="participant_index"):
+        study.trial_setup(3, "C1", 3, 7, training_fn=fake_training)
+
+
+def test_hrc_trial_is_the_study_row(tmp_path):
+    """``hrc trial`` (short trials, so the training falls back to the population model) gives the
+    measures of the study's row, for every condition of a 2-participant study."""
+    import functools
+
+    from hrc import __main__ as cli, trial
+    short = functools.partial(trial.run_trial, max_time=4.0)
+    df = study.run_study(2, 11, workers=1, trial_fn=short, progress=False)
+    for c in ("C1", "C3"):
+        out = tmp_path / c
+        assert cli.main(["trial", "--participant", "1", "--condition", c, "--seed", "11", "--population", "2",
+                         "--max-time", "4", "--out", str(out)]) == 0
+        m = json.loads((out / "measures.json").read_text())
+        row = df[(df.participant == 1) & (df.condition == c)].iloc[0]
+        for k, v in m.items():
+            if k not in ("condition", "wall_time_s", "mpc_solve_ms_median"):
+                assert row[k] == pytest.approx(v, abs=0, rel=0), k
+        run = json.loads((out / "run.json").read_text())
+        assert run["study_trial"]["T_min"] == row.T_min and run["study_trial"]["trial_seed"] == row.trial_seed

@@ -229,6 +229,87 @@ def test_identify_rejects_bad_input():
         identify([0.5] * 5, [0.5] * 4, [0.5] * 5)
 
 
+# ---------------------------------------------------------------- the training block in the cell
+def _log(c_h, phase, P_R, P_H):
+    import pandas as pd
+    return pd.DataFrame({"t": 0.01 * np.arange(len(c_h)), "c_h": c_h, "human_phase": phase, "P_R": P_R, "P_H": P_H})
+
+
+def test_product_performance_on_a_hand_made_log():
+    from hrc.trust import product_performance
+    # product 1: reach out, grasp, back (c_h 0 -> 2), assemble: rows 0..5; the next reach_out (row 6)
+    # starts product 2: rows 6..8, ended by the row 'done' with c_h = 4
+    c_h = [0, 0, 1, 1, 2, 2, 2, 2, 3, 4]
+    phase = ["reach_out", "reach_out", "grasp", "reach_back", "assemble", "wait", "reach_out", "reach_out",
+             "reach_back", "done"]
+    P_R = [1.0, 0.5, 0.5, 0.6, 0.6, 0.7, 0.8, 0.2, 0.3, 0.4]
+    P_H = [1.0, 0.9, 0.9, 0.9, 0.8, 0.8, 0.8, 0.5, 0.5, 0.5]
+    d = product_performance(_log(c_h, phase, P_R, P_H))
+    assert list(d["product"]) == [1, 2] and list(d["n_ticks"]) == [6, 3]
+    assert d["P_R"].tolist() == pytest.approx([(1.0 + 0.5 + 0.5 + 0.6 + 0.6 + 0.7) / 6, (0.8 + 0.2 + 0.3) / 3])
+    assert d["P_H"].tolist() == pytest.approx([(1.0 + 0.9 * 3 + 0.8 * 2) / 6, (0.8 + 0.5 + 0.5) / 3])
+    assert d["t_end"].tolist() == pytest.approx([0.06, 0.09])
+
+
+def test_product_performance_when_the_next_reach_starts_withdrawn():
+    from hrc.trust import product_performance
+    # the worker withdraws from the gripper as product 2's reach starts: product 1 ends when the
+    # hand has reached the bin again (c_h = 3), row 4, the first of product 2, which does not finish
+    d = product_performance(_log([0, 1, 2, 2, 3, 3], ["reach_out", "grasp", "assemble", "withdraw", "grasp", "grasp"],
+                                 [0.2, 0.4, 0.6, 0.8, 1.0, 0.0], [0.5] * 6))
+    assert list(d["n_ticks"]) == [4] and d["P_R"].iloc[0] == pytest.approx(0.5)
+    assert len(product_performance(_log([0, 1], ["reach_out", "grasp"], [1, 1], [1, 1]))) == 0
+    with pytest.raises(ValueError, match="trial log"):
+        product_performance(_log([0], ["reach_out"], [1], [1]).drop(columns="c_h"))
+
+
+def test_report_trust_is_eq_20_on_the_product_averages():
+    from hrc.trust import report_trust
+    PR, PH = np.array([0.9, 0.4, 0.7]), np.array([0.8, 0.8, 0.6])
+    d = report_trust((0.6, 0.3, 0.1), PR, PH, np.random.default_rng(0), T0=0.5, noise=0.0)
+    T1 = 0.6 * 0.5 + 0.3 * 0.9 + 0.1 * 0.8          # 0.65
+    T2 = 0.6 * T1 + 0.3 * 0.4 + 0.1 * 0.8            # 0.59
+    T3 = 0.6 * T2 + 0.3 * 0.7 + 0.1 * 0.6            # 0.624
+    assert d["T_true"].tolist() == pytest.approx([0.65, 0.59, 0.624])
+    assert [T1, T2, T3] == pytest.approx([0.65, 0.59, 0.624])
+    assert d["report"].tolist() == [65, 59, 62] and d["T_report"].tolist() == pytest.approx([0.65, 0.59, 0.62])
+    # report noise: the latent trust is untouched, the reports scatter by the noise
+    n = report_trust((0.6, 0.3, 0.1), np.full(4000, 0.7), np.full(4000, 0.7), np.random.default_rng(1), T0=0.7,
+                     noise=0.05)
+    assert n["T_true"].to_numpy() == pytest.approx(0.7)
+    assert np.std(n["T_report"] - n["T_true"]) == pytest.approx(np.sqrt(0.05 ** 2 + 0.01 ** 2 / 12), rel=0.05)
+
+
+def test_identify_with_the_products_own_performances():
+    # noise-free reports driven by the same product's performances: lag=0 recovers a, b, c exactly,
+    # and a, b, c solve the three equations of products 2-4 by hand
+    from hrc.trust import report_trust
+    rng = np.random.default_rng(4)
+    PR, PH = rng.uniform(0.3, 1, 12), rng.uniform(0.4, 1, 12)
+    T = report_trust((0.7, 0.2, 0.1), PR, PH, rng, T0=0.8, noise=0.0)["T_true"].to_numpy()
+    for m in ("ols", "arx", "constrained"):
+        np.testing.assert_allclose(identify(T, PR, PH, m, lag=0).abc, (0.7, 0.2, 0.1), atol=1e-6, err_msg=m)
+    X = np.column_stack([T[0:3], PR[1:4], PH[1:4]])
+    np.testing.assert_allclose(np.linalg.solve(X, T[1:4]), (0.7, 0.2, 0.1), atol=1e-9)
+    with pytest.raises(ValueError, match="lag"):
+        identify(T, PR, PH, "ols", lag=2)
+
+
+def test_T_min_from_reports_by_hand():
+    from hrc.trust import T_min_from_reports
+    T = np.array([0.6, 0.7, 0.5, 0.8, 0.9])
+    nominal = np.array([True, True, False, True, True])
+    # lower quartile of 0.6, 0.7, 0.8, 0.9 (linear interpolation): 0.6 + 0.75 * 0.1
+    assert T_min_from_reports(T, nominal) == pytest.approx(0.675)
+    assert T_min_from_reports(T) == pytest.approx(0.6)                     # of all five: 0.5, 0.6, ... -> 0.6
+    assert T_min_from_reports(T, nominal, q=0.5) == pytest.approx(0.75)
+    assert T_min_from_reports(np.ones(3)) == pytest.approx(1 - 1e-6)       # kept below T_bar
+    with pytest.raises(ValueError, match="nominal"):
+        T_min_from_reports(T, np.zeros(5, bool))
+    with pytest.raises(ValueError, match="nominal"):
+        T_min_from_reports(T, [1, 0, 1, 1, 1])
+
+
 # ---------------------------------------------------------------- fitting v_ref
 def test_fit_v_ref_recovers_a_known_series():
     from hrc.trust import Fourier, fit_v_ref
