@@ -189,10 +189,20 @@ def tolerances(spread: dict | None = None, safety: float = SAFETY) -> dict:
 
 
 def model_tolerances(spread: dict | None = None, safety: float = SAFETY) -> dict:
-    """Allowed absolute difference per (instrument, coefficient) of a refit on the same table."""
+    """Allowed absolute difference of every coefficient of each instrument's response model in a refit
+    of the same table: ``safety`` x the largest move measured (between kernels, and with the table's
+    measures perturbed by the trial spread), as a share of the instrument's answer step, x its step.
+
+    One share for all instruments and coefficients, because a refit moves in two ways: by round-off,
+    and by a jump when round-off flips one rounded answer of its refinement draws (``calibrate``
+    scores answers on the instrument's grid). A jump can hit any coefficient of any instrument, and
+    which one it hits on another machine is luck, so the largest seen anywhere bounds them all.
+    """
+    from .questionnaires import QUESTIONNAIRES
+
     spread = load_spread() if spread is None else spread
-    return {(ins, key): safety * float(v["max_abs"])
-            for ins, keys in spread["calibration"]["coefficients"].items() for key, v in keys.items()}
+    share = float(spread["calibration"]["max_share_of_step"])
+    return {ins: safety * share * q.step for ins, q in QUESTIONNAIRES.items()}
 
 
 # --------------------------------------------------------------------------- comparisons
@@ -348,11 +358,8 @@ def compare_with_shipped(fresh: pd.DataFrame, fixed: bool = False, **kw) -> Comp
 def model_differences(a, b, spread: dict | None = None, safety: float = SAFETY) -> list[str]:
     """Coefficients of two response models (dicts or ResponseModel) beyond the measured refit tolerance."""
     tol = model_tolerances(spread, safety)
-    out = []
-    for (ins, key), d in _coefficient_diffs(a, b).items():
-        if d > tol.get((ins, key), 0.0):
-            out.append(f"{ins} {key}: |difference| {d:.3g} > tolerance {tol.get((ins, key), 0.0):.3g}")
-    return out
+    return [f"{ins} {key}: |difference| {d:.3g} > tolerance {tol[ins]:.3g}"
+            for (ins, key), d in _coefficient_diffs(a, b).items() if d > tol[ins]]
 
 
 def _coefficient_diffs(a, b) -> dict:
@@ -438,18 +445,50 @@ def _spread(ref: dict, others: dict) -> dict:
     return best
 
 
-def _calibration_spread(ref: dict, others: dict) -> dict:
+def _share_of_step(coeffs: dict) -> float:
     from .questionnaires import QUESTIONNAIRES
 
+    return max(v["max_abs"] / QUESTIONNAIRES[ins].step for ins, keys in coeffs.items() for v in keys.values())
+
+
+def _max_diffs(pairs) -> dict:
     coeffs: dict = {}
-    for res in others.values():
-        for (ins, key), d in _coefficient_diffs(res["model_same_table"], ref["model_same_table"]).items():
+    for a, b in pairs:
+        for (ins, key), d in _coefficient_diffs(a, b).items():
             c = coeffs.setdefault(ins, {}).setdefault(key, {"max_abs": 0.0})
             c["max_abs"] = max(c["max_abs"], d)
-    share = max(v["max_abs"] / (QUESTIONNAIRES[ins].hi - QUESTIONNAIRES[ins].lo)
-                for ins, keys in coeffs.items() for v in keys.values())
+    return coeffs
+
+
+def perturbed_refits(measures: dict, draws: int = 4, seed: int = 0) -> dict:
+    """How far ``calibrate`` moves when the shipped table's measures move by the trial spread: each
+    measure that moved between kernels is multiplied by 1 + its measured max_rel x U(-1, 1), ``draws``
+    times, and refit (a second estimate of what another machine's refit does, beside the kernels')."""
+    from . import calibration, stats, study
+
+    table, paper = study.load_default_study(), stats.load_paper()
+    base = calibration.calibrate(table, paper).to_dict()
+    rng = np.random.default_rng(seed)
+    pairs = []
+    for _ in range(draws):
+        noisy = table.copy()
+        for m, s in measures.items():
+            if s["max_rel"] > 0 and m in noisy.columns:
+                noisy[m] = noisy[m] * (1 + s["max_rel"] * rng.uniform(-1, 1, len(noisy)))
+        pairs.append((calibration.calibrate(noisy, paper).to_dict(), base))
+    coeffs = _max_diffs(pairs)
+    return {"draws": draws, "coefficients": coeffs, "max_share_of_step": _share_of_step(coeffs)}
+
+
+def _calibration_spread(ref: dict, others: dict, measures: dict) -> dict:
+    coeffs = _max_diffs((res["model_same_table"], ref["model_same_table"]) for res in others.values())
+    perturbed = perturbed_refits(measures)
     return {"table": "hrc/assets/study_default.csv (the same table under every kernel)",
-            "coefficients": coeffs, "max_share_of_scale_range": share}
+            "coefficients": coeffs, "kernels_max_share_of_step": _share_of_step(coeffs),
+            "perturbed_table": perturbed,
+            "max_share_of_step": max(_share_of_step(coeffs), perturbed["max_share_of_step"]),
+            "note": "max |difference| of each coefficient; shares are of the instrument's answer step "
+                    "(workload 5, trust 1, usability 1)"}
 
 
 def measure(args) -> dict:
@@ -486,8 +525,8 @@ def measure(args) -> dict:
         "kernels_compared": sorted(others),
         "kernels_same_as_default": sorted(k for k in results if k not in failed and k != "default" and k not in others),
         "trials": {"williams": len(ref["williams"]), "fixed": 0 if ref["fixed"] is None else len(ref["fixed"])},
-        "measures": _spread(ref, others),
-        "calibration": _calibration_spread(ref, others),
+        "measures": (spread := _spread(ref, others)),
+        "calibration": _calibration_spread(ref, others, spread),
         "decisions": {"count": {p: int(len(ref[p])) for p in dec}, "differing": dec,
                       "all_equal": all(not v for d in dec.values() for v in d.values()),
                       "parts": {"decisions_fresh": "the fresh Williams trials, scored with the shipped model",
@@ -547,7 +586,7 @@ def main(argv=None) -> int:
     worst = max(result["measures"].items(), key=lambda kv: kv[1]["max_rel"])
     print(f"wrote {args.out} in {result['seconds']:.0f} s: kernels {', '.join(result['kernels_compared'])} against "
           f"the default; largest relative difference {worst[1]['max_rel']:.3g} ({worst[0]}); refit moves a "
-          f"coefficient by up to {result['calibration']['max_share_of_scale_range']:.3g} of its scale; "
+          f"coefficient by up to {result['calibration']['max_share_of_step']:.3g} of an answer step; "
           f"decisions all equal: {result['decisions']['all_equal']}")
     return 0
 

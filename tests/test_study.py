@@ -175,15 +175,20 @@ def test_calibration_rejects_an_unbalanced_table():
 
 
 def test_shipped_model_is_the_calibration_of_the_shipped_study():
+    """Refit on the shipped table, the model is the shipped one: every coefficient within the refit
+    tolerance measured between BLAS kernels (``hrc.reproducibility.model_tolerances``: SAFETY x the
+    spread in assets/cross_machine.json; the chosen gamma exactly), and scored with either model the
+    table gives every decision alike. On the machine that wrote the model the two are identical."""
+    from hrc import reproducibility
+
     shipped = response.load_model()
-    fresh = calibration.calibrate(study.load_default_study(), stats.load_paper())
-    for name in questionnaires.QUESTIONNAIRES:
-        a, b = shipped["instruments"][name], fresh["instruments"][name]
-        for key in ("gamma", "sigma_u", "sigma_v"):
-            assert a[key] == pytest.approx(b[key], rel=1e-9), (name, key)
-        for key in ("beta", "tau"):
-            for q in a[key]:
-                assert a[key][q] == pytest.approx(b[key][q], rel=1e-9, abs=1e-9), (name, key, q)
+    table, paper = study.load_default_study(), stats.load_paper()
+    fresh = calibration.calibrate(table, paper)
+    assert set(shipped["instruments"]) == set(fresh["instruments"]) == set(questionnaires.QUESTIONNAIRES)
+    beyond = reproducibility.model_differences(shipped, fresh)
+    assert not beyond, f"{beyond}; {reproducibility.provenance_line()}"
+    assert reproducibility.different_decisions(response.rescore(table, shipped, 0),
+                                               response.rescore(table, fresh, 0), paper) == []
 
 
 def test_shipped_scores_are_the_shipped_model_answers():
