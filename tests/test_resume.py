@@ -181,10 +181,10 @@ def _stop_run_trial_after(monkeypatch, k: int | None) -> list:
 def test_cli_study_ctrl_c_is_one_line_and_a_mismatched_rerun_is_refused(tmp_path, monkeypatch, capsys):
     out = tmp_path / "B"
     argv = ["study", "--participants", "2", "--max-time", "1", "--workers", "1", "--out", str(out)]
-    calls = _stop_run_trial_after(monkeypatch, 3)
+    calls = _stop_run_trial_after(monkeypatch, 2 + 3)           # the two training blocks run first (issue 28)
     assert cli.main(argv) == 130
     err = capsys.readouterr().err
-    assert err == f"interrupted: 3 of 8 trials kept in {out}; rerun to resume\n" and len(calls) == 3
+    assert err == f"interrupted: 3 of 8 trials kept in {out}; rerun to resume\n" and len(calls) == 2 + 3
     assert len(_kept(out / "trials")) == 3 and sorted(p.name for p in out.iterdir()) == ["trials"]
     for opt, val in (("--seed", "1"), ("--participants", "3"), ("--max-time", "2")):
         bad = [*argv[:-2], opt, val, "--out", str(out)]
@@ -201,12 +201,12 @@ def test_cli_power_interrupted_then_resumed_writes_the_same_files(tmp_path, monk
         warnings.simplefilter("ignore", RuntimeWarning)
         assert cli.main([*argv, "--out", str(tmp_path / "A")]) == 0
         capsys.readouterr()
-        calls = _stop_run_trial_after(monkeypatch, 6)
+        calls = _stop_run_trial_after(monkeypatch, 2 + 6)       # replicate 0's two training blocks, then trials
         assert cli.main([*argv, "--out", str(tmp_path / "B")]) == 130
         assert capsys.readouterr().err == f"interrupted: 6 of 16 trials kept in {tmp_path / 'B'}; rerun to resume\n"
         calls = _stop_run_trial_after(monkeypatch, None)
         assert cli.main([*argv, "--out", str(tmp_path / "B")]) == 0
-    assert len(calls) == 16 - 6                                # only the missing trials ran
+    assert len(calls) == 16 - 6 + 2                            # only the missing trials ran (+ replicate 1's training)
     for name in ("power.csv", "trials.csv"):
         assert (tmp_path / "B" / name).read_bytes() == (tmp_path / "A" / name).read_bytes()
     assert sorted(p.name for p in (tmp_path / "B").iterdir()) == sorted(cli.POWER_FILES)   # trials/ removed
