@@ -462,3 +462,42 @@ def test_trust_out_of_its_range_falls_back_and_never_raises(backend):
     res = m.solve(**state)
     assert res.fallback and "T0" in res.status
     assert res.v == pytest.approx(first.plan[1], abs=1e-12)      # the previous plan, shifted by one tick
+
+
+def _synthetic_log(ticks, every=10):
+    """A trial log at 100 Hz from MPC ticks (phase, v, protective stop), each held for ``every`` rows."""
+    import pandas as pd
+
+    rows = [{"robot_phase": ph, "v": v, "stop": st, "S_R": 1.0, "S_H": 0.9}
+            for ph, v, st in ticks for _ in range(every)]
+    return pd.DataFrame(rows)
+
+
+def test_smoothness_counts_the_stops_of_a_synthetic_log():
+    from hrc.figures.mpc import smoothness
+
+    M, P_, D = "move", "pick", "done"
+    ticks = [(M, 0.0, False),                     # at rest from the start: not a stop
+             (M, 1.0, False), (M, 1.0, False),
+             (M, 0.02, False),                    # stop 1
+             (M, 0.1, False), (M, 0.03, False),   # never back to 0.2: the same stop
+             (M, 0.5, False), (M, 0.04, False),   # stop 2
+             (M, 0.3, False),
+             (P_, 0.0, False), (P_, 0.0, False),  # a pick: left out
+             (M, 0.01, False),                    # stop 3: left the pick at < 0.05 after moving
+             (M, 0.9, False),
+             (M, 0.0, True),                      # a protective stop: left out
+             (M, 0.9, False),
+             (D, 0.0, False)]                     # robot done: left out
+    m = smoothness(_synthetic_log(ticks))
+    assert m["stops"] == 3 and m["ticks"] == 12
+    assert m["stops_per_min"] == pytest.approx(3 / (12 * 0.1 / 60))          # 150 per minute
+    assert m["mid_share"] == pytest.approx(5 / 12)     # 0.1, 0.5, 0.3, 0.9, 0.9
+    assert m["low_share"] == pytest.approx(5 / 12) and m["high_share"] == pytest.approx(2 / 12)
+    assert m["rms_sync"] == pytest.approx(0.1)
+    # v_avg as the trial's measure: every row on a path, the protective stop's included
+    assert m["v_avg"] == pytest.approx(4.8 / 13)
+    with pytest.raises(ValueError, match="robot_phase"):
+        smoothness(_synthetic_log(ticks).drop(columns="robot_phase"))
+    with pytest.raises(ValueError, match="empty"):
+        smoothness(_synthetic_log(ticks).iloc[:0])

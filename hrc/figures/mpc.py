@@ -106,6 +106,40 @@ def closed_loop(runs: dict, figsize=(8, 5)):
     return fig
 
 
+def weighting_trials(results: dict, figsize=None):
+    """One row per weighting (``results``: label -> :class:`hrc.trial.TrialResult`, same participant
+    and seed): S_H and S_R (left) and the commanded v on the MPC ticks on a path (right, protective
+    stops and pauses greyed), titled with :func:`smoothness`'s stops per minute and mid share."""
+    import matplotlib.pyplot as plt
+
+    _args.mapping(results, "results", "TrialResult")
+    for label, res in results.items():
+        _args.has(res, f"results[{label!r}]", ("log",), "an hrc.trial.TrialResult")
+    n = len(results)
+    fig, axs = plt.subplots(n, 2, figsize=figsize or (10, 1.9 * n + 0.6), sharex=True, squeeze=False)
+    for (label, res), (a1, a2) in zip(results.items(), axs):
+        lg = res.log
+        a1.plot(lg["t"], lg["S_H"], color="tab:red", lw=1.2, label="$S_H$")
+        a1.plot(lg["t"], lg["S_R"], color="tab:blue", lw=1.2, label="$S_R$")
+        a1.set_ylabel("progress")
+        a1.set_title(label, fontsize=9, loc="left")
+        on = lg["robot_phase"].eq("move") & ~lg["stop"].astype(bool)
+        a2.plot(lg["t"], lg["v"].where(on), color="k", lw=1)
+        a2.plot(lg["t"], lg["v"].where(~on), color="0.75", lw=1)
+        m = smoothness(lg)
+        a2.set_title(f"{m['stops_per_min']:.1f} stops/min, {100 * m['mid_share']:.0f} % at 0.05 < v < 0.95",
+                     fontsize=9, loc="left")
+        a2.set_ylim(-0.05, 1.05)
+        a2.set_ylabel("v")
+        for a in (a1, a2):
+            a.grid(alpha=0.3)
+    axs[0, 0].legend(fontsize=8, loc="upper left")
+    axs[-1, 0].set_xlabel("t [s]")
+    axs[-1, 1].set_xlabel("t [s] (grey: paused, or a protective stop)")
+    fig.tight_layout()
+    return fig
+
+
 def plan(res, S_R0: float, S_H, g, ax=None):
     """One MPC plan: the planned v(k) and the predicted S_R(k) against the forecast S_H(k).
     ``res``: an :class:`hrc.mpc_fallback.MPCResult` (its N inputs ``plan``); ``S_H``, ``g``: N values."""
