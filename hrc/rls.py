@@ -79,6 +79,16 @@ def constant_velocity_forecast(p, v, N: int, Ts: float) -> np.ndarray:
     return check_vector(p, 3, "p", "a 3-D point")[None, :] + m * Ts * check_vector(v, 3, "v", "a 3-D velocity")[None, :]
 
 
+def _inv3(S: np.ndarray, diag: float = 0.0) -> np.ndarray:
+    """(S + diag I)⁻¹ of a 3x3 matrix by its adjugate (cofactors over the determinant)."""
+    (a, b, c), (d, e, f), (g, h, i) = S.tolist()
+    a, e, i = a + diag, e + diag, i + diag
+    A, B, C = e * i - f * h, f * g - d * i, d * h - e * g
+    det = a * A + b * B + c * C
+    return np.array(((A, c * h - b * i, b * f - c * e), (B, a * i - c * g, c * d - a * f),
+                     (C, b * g - a * h, a * e - b * d))) / det
+
+
 class LinearKF:
     """A linear Kalman filter: the operations of filterpy's ``KalmanFilter.predict`` and ``update``
     written out, in the same order (so the same numbers, bit for bit), without what the loop
@@ -324,13 +334,25 @@ class HandRLS:
             v = (p - self._p) / self.Ts
         self._real += 1
         if self._real >= self._need:
-            before = self.kf.x[:, 0].copy()
-            if self.params.forgetting < 1.0:
-                self.kf.predict()
-            self.kf.update(v.reshape(3, 1), H=self._phi.T.copy())   # contiguous, as filterpy's (same bits)
-            self.dtheta = float(np.linalg.norm(self.kf.x[:, 0] - before))
-            self.n_updates += 1
+            self._rls_step(v)
         self._shift(p, v)
+
+    def _rls_step(self, v: np.ndarray) -> None:
+        """Eq. (18) on (Φ(k−1), v_h(k)): the Kalman update of ``self.kf`` with H = Φᵀ and R = I
+        (filterpy's ``KalmanFilter.update``, :meth:`LinearKF.update`) with the 3x3 inverse in closed
+        form (its adjugate) instead of LAPACK's, the covariance in Joseph's form as there.
+        ``tests/test_rls.py`` holds it to filterpy's update."""
+        kf, phi = self.kf, self._phi
+        if self.params.forgetting < 1.0:
+            kf.P = kf.alpha ** 2 * kf.P                  # fading memory: F(k) / λ
+        FPhi = kf.P @ phi                                # F Φ, (n, 3)
+        K = FPhi @ _inv3(phi.T @ FPhi, 1.0)              # F Φ (I + Φᵀ F Φ)⁻¹
+        step = K @ (v - kf.x[:, 0] @ phi)                # K (v_h − θ̂ᵀ Φ)
+        kf.x = kf.x + step[:, None]
+        I_KH = kf._I - K @ phi.T
+        kf.P = (I_KH @ kf.P) @ I_KH.T + K @ K.T          # Joseph's form, as filterpy
+        self.dtheta = math.sqrt(step.dot(step))
+        self.n_updates += 1
 
     # -- forecast (19) ---------------------------------------------------------------------
     def _transition(self) -> np.ndarray:

@@ -299,3 +299,35 @@ def test_velocity_kf_closed_form_is_filterpys_six_state_filter():
         np.testing.assert_allclose(ours.position, ref.x[:3, 0], rtol=0, atol=1e-12)
         np.testing.assert_allclose(ours.velocity, ref.x[3:, 0], rtol=0, atol=1e-9)
         np.testing.assert_allclose(ours.P, ref.P, rtol=1e-9, atol=1e-15)
+
+
+@pytest.mark.parametrize("forgetting", [1.0, 0.97])
+def test_rls_update_follows_filterpys_kalman_update(forgetting):
+    """HandRLS's eq. (18) step (a closed-form 3x3 inverse, F - K (F Phi)^T symmetrised, issue 29)
+    against filterpy's KalmanFilter.update on the same regressors, update by update."""
+    from filterpy.kalman import KalmanFilter
+
+    P = _curved_noisy_track(400, seed=11)
+    est = HandRLS(RLSParams(forgetting=forgetting, velocity="difference"), Ts)
+    ref = KalmanFilter(dim_x=est.n, dim_z=3)
+    ref.x, ref.P, ref.F, ref.Q = np.zeros((est.n, 1)), est.params.F0 * np.eye(est.n), np.eye(est.n), np.zeros((est.n, est.n))
+    ref.R = np.eye(3)
+    ref.alpha = 1.0 / np.sqrt(forgetting)
+    updates = 0
+    for p in P:
+        phi = est._phi.copy()
+        before = est.n_updates
+        est.update(p)
+        if est.n_updates > before:                      # this frame made an update: the same one on filterpy
+            if forgetting < 1.0:
+                ref.predict()
+            ref.update(est.measured_velocity.reshape(3, 1), H=phi.T.copy())
+            updates += 1
+            # the same recursion: they differ by round-off only, which the conditioning of Phi (positions
+            # and velocities of one slow hand) and fading memory (F / lambda each update) grow in theta
+            # and in its predictions (about 1e-7 relative after 400 updates at lambda = 0.97, 1e-9 at 1)
+            atol = 1e-9 if forgetting == 1.0 else 1e-6
+            np.testing.assert_allclose(est.theta, ref.x[:, 0], rtol=0, atol=atol)
+            np.testing.assert_allclose(est.predicted_velocity, ref.x[:, 0] @ est._phi, rtol=0, atol=atol)   # m/s
+            np.testing.assert_allclose(est.F, ref.P, rtol=1e-6, atol=1e-9 * est.params.F0)
+    assert updates > 390
