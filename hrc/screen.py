@@ -119,6 +119,18 @@ def _shown(row, names) -> dict:
     return vals
 
 
+PROGRESS = ("S_H", "S_R")
+"""Counted in products: their bars are drawn against the whole task (``N_p`` products), the others
+(v, T, P_R, P_H, all in [0, 1]) against 1."""
+
+
+def _bar(name: str, value: float, params: Params) -> tuple[float, str]:
+    """(filled fraction of the bar, its label): progress as a share of the ``N_p`` products."""
+    full = params.task.N_p if name in PROGRESS else 1.0
+    label = f"{value:.2f}" + (f" of {params.task.N_p}" if name in PROGRESS else "")
+    return min(max(value / full, 0.0), 1.0), label
+
+
 def _hand(row):
     if all(c in row.index for c in ("hand_x", "hand_y", "hand_z")):
         p = np.array([row["hand_x"], row["hand_y"], row["hand_z"]], dtype=float)
@@ -180,12 +192,13 @@ def info_screen(log, k: int | None = None, t: float | None = None, condition: st
     ax = fig.add_subplot(gs[0, 0])
     y = np.arange(len(names))[::-1]
     ax.barh(y, [1.0] * len(names), color="#eeeeee", height=0.6)
-    ax.barh(y, [min(max(vals[n], 0.0), 1.0) for n in names], color=[COLORS[n] for n in names], height=0.6)
+    bars = {n: _bar(n, vals[n], params) for n in names}
+    ax.barh(y, [bars[n][0] for n in names], color=[COLORS[n] for n in names], height=0.6)
     for yi, n in zip(y, names):
-        ax.text(1.02, yi, f"{vals[n]:.2f}", va="center", fontsize=11)
+        ax.text(1.02, yi, bars[n][1], va="center", fontsize=11)
     ax.set_yticks(y, [LABELS[n] + (" (stopped)" if n == "v" and _stopped(row) else "") for n in names])
-    ax.set_xlim(0, 1.15)
-    ax.set_xticks([0, 0.5, 1.0])
+    ax.set_xlim(0, 1.3)
+    ax.set_xticks([0, 0.5, 1.0], ["0", "half", "full"])
     for s in ("top", "right"):
         ax.spines[s].set_visible(False)
     tt = f"t = {float(row['t']):.1f} s" if "t" in row.index else ""
@@ -227,8 +240,8 @@ class LiveScreen:
         row = pd.Series(row) if not isinstance(row, pd.Series) else row
         vals = _shown(row, self.bars)
         for n, bar in self.bars.items():
-            bar.value = min(max(vals[n], 0.0), 1.0)
-            self.labels[n].value = f"{vals[n]:.2f}" + (" (stopped)" if n == "v" and _stopped(row) else "")
+            bar.value, label = _bar(n, vals[n], self.params)
+            self.labels[n].value = label + (" (stopped)" if n == "v" and _stopped(row) else "")
         cur, nxt = _parts(row, self.params)
         self.parts.value = f"current part: {cur}   next: {nxt}"
         if self.face is not None:

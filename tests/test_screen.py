@@ -133,3 +133,14 @@ def test_a_safety_stop_shows_zero_speed(log):
     scr.update(stopped.iloc[1])
     assert scr.bars["v"].value == 0.0 and "stopped" in scr.labels["v"].value
     assert "(stopped)" not in _texts(screen.info_screen(stopped, k=0, condition="C3"))
+
+
+def test_progress_bars_are_drawn_against_the_whole_task():
+    """S_H and S_R count products (0 to N_p = 3): a bar is full only at the end of the task, and the
+    label says "of 3"; v and the trust quantities are drawn against 1."""
+    from hrc.params import DEFAULT
+
+    assert screen._bar("S_H", 1.0, DEFAULT) == (pytest.approx(1 / 3), "1.00 of 3")
+    assert screen._bar("S_R", 3.0, DEFAULT) == (1.0, "3.00 of 3")
+    assert screen._bar("v", 0.5, DEFAULT) == (0.5, "0.50")
+    assert screen._bar("T", 1.2, DEFAULT)[0] == 1.0
