@@ -23,7 +23,8 @@ import pandas as pd
 from . import _checks, nmpc, speed
 from .params import DEFAULT, Params
 
-__all__ = ["shadow_factory", "trial_with_shadow", "study_trials", "compare", "V_EPS"]
+__all__ = ["shadow_factory", "trial_with_shadow", "study_trials", "row_trial", "compare", "horizon_error",
+           "resolve", "V_EPS"]
 
 V_EPS = 1e-6
 """|v - v_free| above which the constraint is said to change the applied input (chosen: the two
@@ -33,6 +34,9 @@ the latter and below any speed change that matters, 1e-6 of v_phys is 0.4 microm
 
 def _free(params: Params) -> Params:
     return dataclasses.replace(params, mpc=dataclasses.replace(params.mpc, T_min=0.0))
+
+
+_SOLVE_ARGS = ("S_R0", "S_H0", "S_H", "vh", "T0", "P_R0", "P_H0", "a", "b", "c", "g")   # TrustMPC.solve's
 
 
 class _ShadowTrust(nmpc.TrustMPC):
@@ -51,7 +55,12 @@ class _ShadowTrust(nmpc.TrustMPC):
         free = self.shadow.solve(*args, **kw)
         T_min = self.params.mpc.T_min
         T = res.predicted.get("T_model") if res.predicted else None
+        x = dict(zip(_SOLVE_ARGS, args), **kw)
         self.rows.append({
+            "S_R0": float(x["S_R0"]), "S_H0": float(x["S_H0"]), "g": np.array(x["g"], float),
+            "S_H_fc": np.array(x["S_H"], float), "plan": np.array(res.plan, float),
+            "inputs": {k: (np.array(v, float) if np.ndim(v) else float(v)) for k, v in x.items()},
+            "prev_plan": prev,
             "state": speed.constraint_state(res, T_min), "v": res.v, "v_free": free.v,
             "slack": res.slack, "free_fallback": free.fallback,
             "T1": float(T[1]) if T is not None else np.nan,
@@ -64,9 +73,11 @@ class _ShadowTrust(nmpc.TrustMPC):
 
 def shadow_factory(rows: list):
     """An ``mpc_factory`` for :func:`hrc.trial.run_trial` that builds the trial's own MPC and, in C3 and
-    C4, appends one dict per solve to ``rows`` (a list): ``state`` (:func:`hrc.speed.constraint_state`),
+    C4, appends one dict per solve to ``rows`` (a list): the solve's ``S_R0``, ``S_H0``, forecast
+    ``S_H_fc`` = S_H(1..N), gains ``g`` and ``plan``; ``state`` (:func:`hrc.speed.constraint_state`),
     the applied ``v`` and the ``v_free`` of the same solve at T_min = 0, ``slack``, the convex model's
-    ``T1`` and ``min_T_later`` (min over k = 2..N), and the latter at T_min = 0."""
+    ``T1`` and ``min_T_later`` (min over k = 2..N), and the latter at T_min = 0; ``inputs`` (the
+    solve's keywords) and ``prev_plan`` re-create the solve (:func:`resolve`)."""
     if not isinstance(rows, list):
         raise ValueError(f"rows = {rows!r:.80} is invalid: must be a list (one dict per solve is appended)")
 
@@ -92,23 +103,51 @@ def trial_with_shadow(participant, condition: str, seed: int, params: Params = D
     return res, ticks
 
 
-def study_trials(n_participants: int = 20, seed: int = 0, params: Params = DEFAULT,
-                 participants=None, conditions=("C3", "C4")) -> list[dict]:
-    """The study's C3/C4 trials as ``run_trial`` keywords (participant, condition, seed, the
-    participant's params with their T_min, trust_coeffs, products_before), for ``participants``
-    (indices; default all) of ``hrc.study.run_study(n_participants, seed)`` in the Williams order."""
-    from . import study, trial
+def study_trials(participants, conditions=("C3", "C4"), n_participants: int = 20, seed: int = 0,
+                 params: Params = DEFAULT) -> list[dict]:
+    """The study's trials of ``participants`` (indices) in ``conditions``, each set up alone as
+    ``hrc.study.run_study(n_participants, seed, params=params)`` runs it (:func:`hrc.study.trial_setup`:
+    the participant, their training block, identified coefficients and T_min, the trial seed and the
+    practice before the trial): a list of dicts with ``index`` and the ``run_trial`` arguments
+    (``participant``, ``condition``, ``seed``, ``params``, ``trust_coeffs``, ``products_before``).
+    Each participant's training block runs once."""
+    from . import study
 
-    n_participants = _checks.integer(n_participants, "n_participants", 2)
-    tasks, meta = study._plan_study(n_participants, _checks.seed(seed), _checks.params(params), trial.run_trial,
-                                    "williams")
-    want = set(range(n_participants)) if participants is None else {int(i) for i in participants}
+    if isinstance(participants, (str, bytes)) or not hasattr(participants, "__iter__"):
+        raise ValueError(f"participants = {participants!r:.80} is invalid: must be a list of participant indices")
     out = []
-    for (_, p, c, s, pp, coeffs, before), m in zip(tasks, meta):
-        if m["participant"] in want and c in conditions:
-            out.append({"index": m["participant"], "participant": p, "condition": c, "seed": s, "params": pp,
-                        "trust_coeffs": coeffs, "products_before": before})
+    for i in participants:
+        trained = None
+        for c in conditions:
+            setup = study.trial_setup(int(i), c, n_participants, seed, params,
+                                      training_fn=(lambda *a, _t=trained: _t) if trained is not None else None)
+            trained = setup["training"]
+            out.append({"index": int(i), **{k: setup[k] for k in ("participant", "condition", "seed", "params",
+                                                                   "trust_coeffs", "products_before")}})
     return out
+
+
+def row_trial(row, n_participants: int = 20, seed: int = 0, params: Params = DEFAULT) -> dict:
+    """The trial of one row of a study table (``hrc.study.run_study(n_participants, seed)``, e.g. the
+    shipped :func:`hrc.study.load_default_study`) set up from the row alone, without re-running the
+    training block: the participant (``hrc.human.population_member``), the row's identified
+    ``a_hat, b_hat, c_hat`` and ``T_min``, its ``trial_seed``, and the practice before it as the
+    study counts it (the training block, then ``order - 1`` trials of N_p products). A dict like
+    :func:`study_trials`'s. The trial is the row's as long as the table is current (its trust
+    columns then equal a fresh run's: ``hrc trial`` and the study's own tests check that)."""
+    from . import human
+
+    params = _checks.params(params)
+    need = ("participant", "condition", "order", "trial_seed", "a_hat", "b_hat", "c_hat", "T_min")
+    missing = [k for k in need if k not in row]
+    if missing:
+        raise ValueError(f"row is invalid: lacks {', '.join(missing)} (a row of the study table)")
+    i = int(row["participant"])
+    p_params = dataclasses.replace(params, mpc=dataclasses.replace(params.mpc, T_min=float(row["T_min"])))
+    return {"index": i, "participant": human.population_member(i, n_participants, seed, params),
+            "condition": str(row["condition"]), "seed": int(row["trial_seed"]), "params": p_params,
+            "trust_coeffs": (float(row["a_hat"]), float(row["b_hat"]), float(row["c_hat"])),
+            "products_before": params.task.n_training + (int(row["order"]) - 1) * params.task.N_p}
 
 
 def compare(task: dict, T_min: float | None = None, shadow: bool = True) -> tuple[dict, pd.DataFrame]:
@@ -135,6 +174,11 @@ def compare(task: dict, T_min: float | None = None, shadow: bool = True) -> tupl
         row[k] = m[k]
         row[f"{k}_free"] = f[k]
         row[f"d_{k}"] = m[k] - f[k]
+    starts = res.log.loc[res.log["path"].ne(res.log["path"].shift()), ["path", "T_avg"]]
+    row["paths"] = int(len(starts))
+    row["safe_paths"] = int(starts["path"].str.endswith("_safe").sum())
+    row["T_avg_path_ends_min"] = float(starts["T_avg"].min())
+    row["T_avg_path_ends_median"] = float(starts["T_avg"].median())
     if len(ticks):
         b = ticks["state"].eq("binding")
         row["binding_slower"] = int((b & (ticks["dv"] < -V_EPS)).sum())
@@ -142,3 +186,52 @@ def compare(task: dict, T_min: float | None = None, shadow: bool = True) -> tupl
         row["relaxed_changed"] = int((ticks["state"].eq("relaxed") & (ticks["dv"].abs() > V_EPS)).sum())
         row["max_abs_dv"] = float(ticks["dv"].abs().max())
     return row, ticks
+
+
+def horizon_error(ticks: pd.DataFrame, steps=(1, 3, 5, 10)) -> pd.DataFrame:
+    """How far the MPC's model of eq. (13) is from the simulated robot over the horizon, from the
+    per-solve table of :func:`trial_with_shadow` (solves every tick, in order).
+
+    For the solve at tick k and m steps ahead: ``model`` is S_R(k) + sum_{j<m} g_k(j) v(k+j), the
+    model with the gains predicted at k but the inputs actually applied at k..k+m-1 (so re-planning
+    is not counted as model error); ``planned`` is the plan of tick k, S_R(k) + sum_{j<m} g_k(j)
+    plan_k(j); ``sim`` is the S_R the simulator reached at tick k+m. Errors are in units of one
+    full-speed step of the path under way (max g_k), per m: median, 95th percentile and max of
+    |model - sim| and |planned - sim|, and the share of solves where they exceed half a step."""
+    if not isinstance(ticks, pd.DataFrame) or not {"S_R0", "g", "plan", "v"} <= set(ticks.columns):
+        raise ValueError("ticks is invalid: must be the per-solve table of trial_with_shadow")
+    S = ticks["S_R0"].to_numpy(float)
+    v = ticks["v"].to_numpy(float)
+    rows = []
+    for m in steps:
+        m = _checks.integer(m, "m", 1)
+        e_mod, e_plan = [], []
+        for k in range(len(ticks) - m):
+            g, plan = ticks["g"].iat[k], ticks["plan"].iat[k]
+            if m > len(g):
+                break
+            unit = float(np.max(g)) if np.max(g) > 0 else np.nan
+            e_mod.append(abs(S[k] + float(np.dot(g[:m], v[k:k + m])) - S[k + m]) / unit)
+            e_plan.append(abs(S[k] + float(np.dot(g[:m], plan[:m])) - S[k + m]) / unit)
+        e_mod, e_plan = np.array(e_mod), np.array(e_plan)
+        ok = np.isfinite(e_mod)
+        rows.append({"steps_ahead": m, "n": int(ok.sum()),
+                     "model_median": float(np.median(e_mod[ok])), "model_p95": float(np.quantile(e_mod[ok], 0.95)),
+                     "model_max": float(e_mod[ok].max()), "model_share_over_half": float(np.mean(e_mod[ok] > 0.5)),
+                     "planned_median": float(np.median(e_plan[ok])), "planned_p95": float(np.quantile(e_plan[ok], 0.95)),
+                     "planned_max": float(e_plan[ok].max())})
+    return pd.DataFrame(rows).set_index("steps_ahead")
+
+
+def resolve(tick, params: Params, T_min: float | None = None):
+    """Solve one recorded solve again (a row of :func:`trial_with_shadow`'s table: its ``inputs`` and
+    the ``prev_plan`` the SCP started from) with ``params`` and ``T_min`` (default: params'): the
+    :class:`hrc.mpc_fallback.MPCResult`, plan and predicted trust included. With the trial's params
+    it is the trial's own solve again."""
+    params = _checks.params(params)
+    if T_min is not None:
+        params = dataclasses.replace(params, mpc=dataclasses.replace(params.mpc, T_min=float(T_min)))
+    mpc = nmpc.TrustMPC(params)
+    mpc._fb._plan = None if tick["prev_plan"] is None else np.array(tick["prev_plan"], float)
+    return mpc.solve(**tick["inputs"])
+

@@ -461,3 +461,39 @@ def test_binding_and_relaxed_shares_in_the_measures(c2, c3):
     m, n = c3.measures, len(range(0, len(c3.log), 10))
     assert 0.0 <= m["trust_binding_share"] <= 1.0
     assert m["trust_relaxed_share"] * n == pytest.approx(m["trust_slack_ticks"], abs=1e-9)
+
+
+def test_horizon_error_worked_by_hand():
+    """Three solves, N = 2, gain 0.01 per step (one step = 0.01). Tick 0 plans (1, 1) but the loop
+    applied v = 1 then 0.5, and the simulator moved 0.0100 then 0.0045: at tick 1 S_R = 0.1100
+    (model 0.1 + 0.01 = 0.11, error 0), at tick 2 S_R = 0.1145 (model 0.11 + 0.005 = 0.115, error
+    0.0005 = 0.05 step; the plan of tick 0 said 0.12: 0.0055 = 0.55 step)."""
+    from hrc import constraint_effect as ce
+
+    g = np.array([0.01, 0.01])
+    ticks = pd.DataFrame({"S_R0": [0.1, 0.11, 0.1145], "v": [1.0, 0.5, 0.5],
+                          "g": [g, g, g], "plan": [np.array([1.0, 1.0]), np.array([0.5, 0.5]), np.array([0.5, 0.5])]})
+    err = ce.horizon_error(ticks, steps=(1, 2))
+    assert err.loc[1, "n"] == 2 and err.loc[2, "n"] == 1
+    assert err.loc[1, "model_max"] == pytest.approx(0.05, abs=1e-9)        # tick 1: 0.11 + 0.005 vs 0.1145
+    assert err.loc[1, "model_median"] == pytest.approx(0.025, abs=1e-9)    # errors 0 and 0.05
+    assert err.loc[2, "model_max"] == pytest.approx(0.05, abs=1e-9)        # 0.1 + 0.01 + 0.005 vs 0.1145
+    assert err.loc[2, "planned_max"] == pytest.approx(0.55, abs=1e-9)      # 0.1 + 0.02 vs 0.1145
+    with pytest.raises(ValueError, match="ticks"):
+        ce.horizon_error(pd.DataFrame({"v": [1.0]}))
+
+
+def test_row_trial_sets_up_the_rows_trial():
+    """From a study row: the participant, the row's coefficients, T_min and seed, and the practice
+    before it (n_training products, then order - 1 trials of N_p)."""
+    from hrc import constraint_effect as ce
+
+    row = {"participant": 2, "condition": "C4", "order": 3, "trial_seed": 17, "a_hat": 0.7, "b_hat": 0.1,
+           "c_hat": 0.15, "T_min": 0.6}
+    t = ce.row_trial(row)
+    assert t["participant"] == human.population(20, 0)[2]
+    assert (t["index"], t["condition"], t["seed"], t["trust_coeffs"]) == (2, "C4", 17, (0.7, 0.1, 0.15))
+    assert t["params"].mpc.T_min == 0.6
+    assert t["products_before"] == DEFAULT.task.n_training + 2 * DEFAULT.task.N_p
+    with pytest.raises(ValueError, match="trial_seed"):
+        ce.row_trial({k: v for k, v in row.items() if k != "trial_seed"})
