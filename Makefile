@@ -5,8 +5,14 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 JOBS   ?= 2
 export PYTHONHASHSEED := 0
+# One BLAS/OpenMP thread per process: the trials' matrices are small, the study runs one worker process per
+# core, and results then do not depend on the thread count. Results are byte-identical on one machine and
+# BLAS; another CPU's BLAS kernel rounds differently (README "Reproducibility"; OPENBLAS_CORETYPE picks one).
+export OMP_NUM_THREADS ?= 1
+export OPENBLAS_NUM_THREADS ?= 1
+export MKL_NUM_THREADS ?= 1
 
-.PHONY: test book lab study bench clean install chromium lint
+.PHONY: test book lab study bench clean install chromium lint cross-machine
 
 install: $(STAMP)
 
@@ -35,6 +41,16 @@ lint: $(STAMP)
 
 test: $(STAMP) chromium lint
 	$(BIN)/python -m pytest -q -p no:cacheprovider tests --nbmake chapters -n $(JOBS) --dist loadfile --ignore=tests/benchmarks
+
+# The checks that hold across machines (shipped tables within the measured tolerance, the installed
+# package's study, chapter 10), run under another BLAS kernel: CI runs them with
+# CROSS_KERNEL=Sandybridge after `make test`. The spread they use: python -m hrc.reproducibility measure.
+CROSS_KERNEL ?= Sandybridge
+CROSS_TESTS := tests/test_study_asset.py tests/test_study.py::test_shipped_model_is_the_calibration_of_the_shipped_study \
+	tests/test_packaging.py::test_installed_hrc_runs_the_study chapters/10_user_study.ipynb
+cross-machine: $(STAMP)
+	OPENBLAS_CORETYPE=$(CROSS_KERNEL) $(BIN)/python -m pytest -q -p no:cacheprovider $(CROSS_TESTS) --nbmake \
+	  -n $(JOBS) --dist loadfile
 
 book: $(STAMP)
 	$(BIN)/python -m sphinx -b html -q hrc_book _build/html

@@ -491,15 +491,25 @@ def _calibration_spread(ref: dict, others: dict, measures: dict) -> dict:
                     "(workload 5, trust 1, usability 1)"}
 
 
+def default_vs_shipped(williams: pd.DataFrame, spread: dict) -> dict:
+    """The default kernel's trials against the shipped rows (both scored alike), within the spread just
+    measured? (On the machine that wrote the tables: identical.)"""
+    same = compare_with_shipped(williams, spread={"measures": spread})
+    return {"max_abs": {m: float(r.max_abs) for m, r in same.diff.iterrows()},
+            "identical": bool((same.diff["max_abs"] == 0).all()), "within_tolerance": same.ok,
+            "decisions_differ": same.decisions_differ}
+
+
 def measure(args) -> dict:
     """Run every kernel (subprocesses, ``args.jobs`` at a time) and compare each with the default."""
-    from . import study
 
     kernels = list(dict.fromkeys(["default", *args.kernels]))
     t0 = time.perf_counter()
-    with tempfile.TemporaryDirectory(prefix="hrc_xmachine_") as tmp, ThreadPoolExecutor(args.jobs) as pool:
-        runs = list(pool.map(lambda k: _child(k, 1, args, Path(tmp)), kernels))
-    results = dict(runs)
+    if args.reuse is not None:             # the kernels' results of an earlier run (its _one outputs)
+        results = {k: pd.read_pickle(args.reuse / f"{k}_1.pkl") for k in kernels}
+    else:
+        with tempfile.TemporaryDirectory(prefix="hrc_xmachine_") as tmp, ThreadPoolExecutor(args.jobs) as pool:
+            results = dict(pool.map(lambda k: _child(k, 1, args, Path(tmp)), kernels))
     failed = {k: v for k, v in results.items() if isinstance(v, str)}
     if "default" in failed:
         raise RuntimeError(f"the default kernel's run failed: {failed['default']}")
@@ -511,8 +521,8 @@ def measure(args) -> dict:
     dec = {}
     for part in ("decisions_fresh", "decisions_same_table", "decisions_refit"):
         dec[part] = {k: [q for q in ref[part].index if v[part].get(q) != ref[part][q]] for k, v in others.items()}
-    shipped = study.load_default_study()
-    vs_shipped = differences(ref["williams"], shipped[shipped.participant < args.participants])
+    spread = _spread(ref, others)
+    vs_shipped = default_vs_shipped(ref["williams"], spread)
     return {
         "what": "how far the study's trial measures and the response-model refit move between BLAS kernels "
                 "(OPENBLAS_CORETYPE) on one machine; hrc.reproducibility.tolerances = SAFETY x max_abs",
@@ -525,7 +535,7 @@ def measure(args) -> dict:
         "kernels_compared": sorted(others),
         "kernels_same_as_default": sorted(k for k in results if k not in failed and k != "default" and k not in others),
         "trials": {"williams": len(ref["williams"]), "fixed": 0 if ref["fixed"] is None else len(ref["fixed"])},
-        "measures": (spread := _spread(ref, others)),
+        "measures": spread,
         "calibration": _calibration_spread(ref, others, spread),
         "decisions": {"count": {p: int(len(ref[p])) for p in dec}, "differing": dec,
                       "all_equal": all(not v for d in dec.values() for v in d.values()),
@@ -535,8 +545,7 @@ def measure(args) -> dict:
                                 "decisions_refit": "the shipped table with the fresh trials in place of their rows, "
                                                    "refit and scored under this kernel (what the refit command "
                                                    "would write)"}},
-        "default_vs_shipped_rows": {"max_abs": {m: float(r.max_abs) for m, r in vs_shipped.iterrows()},
-                                    "identical": bool((vs_shipped["max_abs"] == 0).all())},
+        "default_vs_shipped_rows": vs_shipped,
         "seconds": round(time.perf_counter() - t0, 1),
     }
 
@@ -558,6 +567,7 @@ def _parser() -> argparse.ArgumentParser:
                         + "; ".join(f"{a}: {','.join(k[1:])}" for a, k in KERNELS.items()) + ")")
     m.add_argument("--jobs", type=int, default=2, metavar="J", help="kernels run at a time (default 2)")
     m.add_argument("--out", type=Path, required=True, metavar="FILE", help="JSON file to write")
+    m.add_argument("--reuse", type=Path, default=None, help=argparse.SUPPRESS)   # a folder of _one results
     o.add_argument("--to", type=Path, required=True)
     return p
 
@@ -578,7 +588,7 @@ def main(argv=None) -> int:
         print("--jobs must be >= 1", file=sys.stderr)
         return 2
     args.kernels = KERNELS.get(platform.machine(), ("default",))[1:] if args.kernels is None else args.kernels
-    args.argv = argv[1:]
+    args.argv = [a for i, a in enumerate(argv[1:]) if a != "--reuse" and (i == 0 or argv[i] != "--reuse")]
     result = measure(args)
     tmp = args.out.with_name(f".{args.out.name}.tmp")
     tmp.write_text(json.dumps(result, indent=1, default=str) + "\n")

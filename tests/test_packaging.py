@@ -24,11 +24,11 @@ import pandas as pd
 import pytest
 
 from hrc import __main__ as cli
-from hrc import response, study, trust
+from hrc import reproducibility, response, study, trust
 
 ROOT = Path(__file__).resolve().parent.parent
-ASSET_FILES = ["paper_results.json", "response_model.json", "study_default.csv", "study_fixed_order.csv",
-               "v_ref.json"]
+ASSET_FILES = ["cross_machine.json", "paper_results.json", "response_model.json", "response_model_provenance.json",
+               "study_default.csv", "study_fixed_order.csv", "v_ref.json"]
 PLAY_FILES = ["play/index.html", "play/play.css", "play/play.js"]    # hrc play's page
 OBJECTIVE = ["participant", "condition", "order", "trial_seed", "v_avg", "assembly_time_s",
              "wheel_changes", "wait_human_s", "rms_sync", "safety_stops", "min_distance_m", "mean_trust"]
@@ -108,18 +108,18 @@ def test_installed_hrc_runs_a_trial(installed):
 
 
 def test_installed_hrc_runs_the_study(installed):
-    """``hrc study`` with two participants in the installed package: its trials equal the shipped
-    table's rows (the v_ref, paper numbers and response model it reads are the package's own)."""
+    """``hrc study`` with two participants in the installed package: its trials are the shipped table's
+    rows within the measured cross-machine tolerance, with the same decisions (the v_ref, paper numbers
+    and response model it reads are the package's own)."""
     venv, env, wheel, run = installed
     _run([venv / "bin" / "hrc", "study", "--participants", "2", "--seed", "0", "--workers", "2", "--out", "study"],
          cwd=run, env=env)
     out = run / "study"
     assert sorted(p.name for p in out.iterdir()) == ["anova.csv", "fig12.png", "reproduction.md", "study.csv"]
     df = pd.read_csv(out / "study.csv")
-    shipped = study.load_default_study()
-    shipped = shipped[shipped["participant"] < 2].reset_index(drop=True)
-    cols = [c for c in OBJECTIVE if c in df.columns]
-    pd.testing.assert_frame_equal(df[cols], shipped[cols], check_exact=False, rtol=1e-9)
+    same = reproducibility.compare_with_shipped(df).check()
+    assert set(OBJECTIVE) - set(reproducibility.KEYS) <= set(same.diff.index)
+    print(same.in_words())
 
 
 def test_python_m_hrc_is_the_one_command_line():
