@@ -414,7 +414,7 @@ def _check_max_time(max_time: float, params) -> None:
 
 def cmd_calibrate(args) -> int:
     """Refit the questionnaire response model (and the shipped default study table)."""
-    from hrc import calibration, response, study
+    from hrc import calibration, reproducibility, response, study
     from hrc.stats import load_paper
 
     targets = [Path(args.model) if args.model is not None else response.MODEL_PATH]
@@ -446,8 +446,7 @@ def cmd_calibrate(args) -> int:
     finally:
         for tmp in staged:
             tmp.unlink(missing_ok=True)
-    from hrc import reproducibility                 # what wrote these files: the checks across machines read it
-
+    # what wrote these files: the checks across machines read it (hrc.reproducibility)
     roles = ["model"] + [r for r, p in (("study", args.save_study), ("fixed", args.save_fixed)) if p is not None]
     arguments = {"participants": args.participants, "seed": args.seed}
     print(f"wrote {reproducibility.write_provenance(targets[0], arguments, dict(zip(roles, targets)))}")
