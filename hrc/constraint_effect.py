@@ -188,7 +188,8 @@ def compare(task: dict, T_min: float | None = None, shadow: bool = True) -> tupl
     return row, ticks
 
 
-def horizon_error(ticks: pd.DataFrame, steps=(1, 3, 5, 10)) -> pd.DataFrame:
+def horizon_error(ticks: pd.DataFrame, steps=(1, 3, 5, 10), log: pd.DataFrame | None = None,
+                  per: int = 10) -> pd.DataFrame:
     """How far the MPC's model of eq. (13) is from the simulated robot over the horizon, from the
     per-solve table of :func:`trial_with_shadow` (solves every tick, in order).
 
@@ -197,30 +198,48 @@ def horizon_error(ticks: pd.DataFrame, steps=(1, 3, 5, 10)) -> pd.DataFrame:
     is not counted as model error); ``planned`` is the plan of tick k, S_R(k) + sum_{j<m} g_k(j)
     plan_k(j); ``sim`` is the S_R the simulator reached at tick k+m. Errors are in units of one
     full-speed step of the path under way (max g_k), per m: median, 95th percentile and max of
-    |model - sim| and |planned - sim|, and the share of solves where they exceed half a step."""
+    |model - sim| and |planned - sim|, and the share of solves where the model is off by more than
+    half a step. With the trial's ``log`` (100 Hz, :attr:`hrc.trial.TrialResult.log`) the windows
+    k..k+m are split (index ``window``): ``path`` (the robot moves on one path, no stop), ``pause``
+    (a pick or place is predicted or happens, no stop) and ``stop`` (a protective stop); ``per``: log
+    rows per solve (Ts_mpc / Ts_clik)."""
     if not isinstance(ticks, pd.DataFrame) or not {"S_R0", "g", "plan", "v"} <= set(ticks.columns):
         raise ValueError("ticks is invalid: must be the per-solve table of trial_with_shadow")
     S = ticks["S_R0"].to_numpy(float)
     v = ticks["v"].to_numpy(float)
+    if log is not None:
+        _checks.table(log, "log", ("stop", "robot_phase"))
+        per = _checks.integer(per, "per", 1)
+        stop = log["stop"].to_numpy(bool)[::per][:len(ticks)]
+        moving = log["robot_phase"].eq("move").to_numpy()[::per][:len(ticks)]
     rows = []
     for m in steps:
         m = _checks.integer(m, "m", 1)
-        e_mod, e_plan = [], []
+        rec = []
         for k in range(len(ticks) - m):
             g, plan = ticks["g"].iat[k], ticks["plan"].iat[k]
-            if m > len(g):
-                break
-            unit = float(np.max(g)) if np.max(g) > 0 else np.nan
-            e_mod.append(abs(S[k] + float(np.dot(g[:m], v[k:k + m])) - S[k + m]) / unit)
-            e_plan.append(abs(S[k] + float(np.dot(g[:m], plan[:m])) - S[k + m]) / unit)
-        e_mod, e_plan = np.array(e_mod), np.array(e_plan)
-        ok = np.isfinite(e_mod)
-        rows.append({"steps_ahead": m, "n": int(ok.sum()),
-                     "model_median": float(np.median(e_mod[ok])), "model_p95": float(np.quantile(e_mod[ok], 0.95)),
-                     "model_max": float(e_mod[ok].max()), "model_share_over_half": float(np.mean(e_mod[ok] > 0.5)),
-                     "planned_median": float(np.median(e_plan[ok])), "planned_p95": float(np.quantile(e_plan[ok], 0.95)),
-                     "planned_max": float(e_plan[ok].max())})
-    return pd.DataFrame(rows).set_index("steps_ahead")
+            if m > len(g) or not np.max(g) > 0:
+                continue
+            unit = float(np.max(g))
+            kind = "all"
+            if log is not None:
+                kind = ("stop" if stop[k:k + m + 1].any() else
+                        "pause" if (g[:m] == 0).any() or not moving[k:k + m + 1].all() else "path")
+            rec.append((kind, abs(S[k] + float(np.dot(g[:m], v[k:k + m])) - S[k + m]) / unit,
+                        abs(S[k] + float(np.dot(g[:m], plan[:m])) - S[k + m]) / unit))
+        rec = pd.DataFrame(rec, columns=["window", "model", "planned"])
+        groups = [("all", rec)] + ([(w, rec[rec["window"] == w]) for w in ("path", "pause", "stop")]
+                                   if log is not None else [])
+        for w, r in groups:
+            if not len(r):
+                continue
+            rows.append({"window": w, "steps_ahead": m, "n": int(len(r)),
+                         "model_median": float(r["model"].median()), "model_p95": float(r["model"].quantile(0.95)),
+                         "model_max": float(r["model"].max()), "model_share_over_half": float((r["model"] > 0.5).mean()),
+                         "planned_median": float(r["planned"].median()),
+                         "planned_p95": float(r["planned"].quantile(0.95)), "planned_max": float(r["planned"].max())})
+    out = pd.DataFrame(rows)
+    return out.set_index(["window", "steps_ahead"]) if log is not None else out.drop(columns="window").set_index("steps_ahead")
 
 
 def resolve(tick, params: Params, T_min: float | None = None):

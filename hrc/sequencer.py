@@ -101,7 +101,7 @@ class Sequencer:
                                  "(hrc.rls.MAX_HORIZON)")
         _check_T_avg(T_avg)
 
-        if self.phase == "done":
+        if self.phase == "done" or self.c_r >= self.total:   # done, or the last place under way: no path ahead
             return np.zeros(N)
         n = self.c_r                      # the path under way, or the one that follows this pause
         length, pause = self._planned(n, T_avg)

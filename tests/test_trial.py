@@ -497,3 +497,20 @@ def test_row_trial_sets_up_the_rows_trial():
     assert t["products_before"] == DEFAULT.task.n_training + 2 * DEFAULT.task.N_p
     with pytest.raises(ValueError, match="trial_seed"):
         ce.row_trial({k: v for k, v in row.items() if k != "trial_seed"})
+
+
+def test_sequencer_gains_zero_during_the_last_place():
+    """The last place (c_r = 2 r N_p = 12, phase place) has no path after it: every gain of eq. (13)
+    over the horizon is 0. During the place before it (c_r = 10) the last forward path and its pick
+    are still ahead, so some gain is positive."""
+    seq, _ = _sequencer(trust_paths=False)
+    seq.start_path(1.0, None)
+    seen = {}
+    for k in range(2000):
+        seq.tick(None, 1.0, False, 1.0, k * 0.01)
+        if seq.phase == "place" and seq.c_r not in seen:
+            seen[seq.c_r] = seq.gains(15, 1.0)
+        if seq.phase == "done":
+            break
+    assert np.all(seen[12] == 0.0)
+    assert np.max(seen[10]) > 0.0
