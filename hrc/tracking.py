@@ -9,6 +9,8 @@ safety index treats as unsafe (Section IV-D): the robot stops.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from . import _checks
@@ -68,13 +70,15 @@ class HandTracker:
         """Reject NaN frames and jumps faster than a hand can move (outliers)."""
         if p is None:
             return False
-        if not np.isfinite(p).all():
+        if not math.isfinite(sum(p.tolist())):                # a NaN (or inf) coordinate
             self.events.add(t, "mocap_nan", "frame with NaN rejected")
             return False
         if self.last is not None:
             max_jump = 3.0 * (self.age + 1) * self.dt + 0.05  # 3 m/s hand plus 5 cm slack
-            if np.linalg.norm(p - self.last) > max_jump:
-                self.events.add(t, "mocap_outlier", f"jump of {np.linalg.norm(p - self.last):.2f} m rejected")
+            d = p - self.last
+            jump = math.sqrt(d.dot(d))                          # |d|, as np.linalg.norm computes it
+            if jump > max_jump:
+                self.events.add(t, "mocap_outlier", f"jump of {jump:.2f} m rejected")
                 return False
         return True
 
