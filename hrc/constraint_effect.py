@@ -33,7 +33,11 @@ the latter and below any speed change that matters, 1e-6 of v_phys is 0.4 microm
 
 
 def _free(params: Params) -> Params:
-    return dataclasses.replace(params, mpc=dataclasses.replace(params.mpc, T_min=0.0))
+    """``params`` without the trust constraint (T_min = 0 in eq. (23)) and nothing else changed: the
+    path split, which moves with T_min (``PathSelectionParams.relative``), is pinned where it was."""
+    split = params.paths.rows_for(params.mpc.T_min)
+    paths = dataclasses.replace(params.paths, table=split) if params.paths.table is None else params.paths
+    return dataclasses.replace(params, mpc=dataclasses.replace(params.mpc, T_min=0.0), paths=paths)
 
 
 _SOLVE_ARGS = ("S_R0", "S_H0", "S_H", "vh", "T0", "P_R0", "P_H0", "a", "b", "c", "g")   # TrustMPC.solve's
@@ -150,11 +154,12 @@ def row_trial(row, n_participants: int = 20, seed: int = 0, params: Params = DEF
             "products_before": params.task.n_training + (int(row["order"]) - 1) * params.task.N_p}
 
 
-def compare(task: dict, T_min: float | None = None, shadow: bool = True) -> tuple[dict, pd.DataFrame]:
+def compare(task: dict, T_min: float | None = None, shadow: bool = True, results: bool = False) -> tuple:
     """One study trial (a dict of :func:`study_trials`) run as it is (or with ``T_min`` in place of the
     participant's) and again with T_min = 0, common random numbers. Returns a row (participant,
     condition, T_min, binding and relaxed shares, v_avg / mean trust / assembly time with and without
-    the constraint and their differences, the shadow counts) and the per-tick shadow table."""
+    the constraint and their differences, the safe paths, the shadow counts) and the per-tick shadow
+    table; with ``results``, also the two :class:`hrc.trial.TrialResult` (with the constraint, without)."""
     from . import trial
 
     params = task["params"]
@@ -184,8 +189,9 @@ def compare(task: dict, T_min: float | None = None, shadow: bool = True) -> tupl
         row["binding_slower"] = int((b & (ticks["dv"] < -V_EPS)).sum())
         row["binding_faster"] = int((b & (ticks["dv"] > V_EPS)).sum())
         row["relaxed_changed"] = int((ticks["state"].eq("relaxed") & (ticks["dv"].abs() > V_EPS)).sum())
+        row["relaxed_slower"] = int((ticks["state"].eq("relaxed") & (ticks["dv"] < -V_EPS)).sum())
         row["max_abs_dv"] = float(ticks["dv"].abs().max())
-    return row, ticks
+    return (row, ticks, res, free) if results else (row, ticks)
 
 
 def horizon_error(ticks: pd.DataFrame, steps=(1, 3, 5, 10), log: pd.DataFrame | None = None,
