@@ -5,7 +5,10 @@
 * Every chapter: its student notebook keeps the exercises, stubs and check calls, contains no
   sentence or line of code of an instructor solution, and uses no name that only a solution
   defines (a static check, the sanity check of the chapters without stubs).
-* The chapters with stubs are run top to bottom in their student form (two at a time, nbclient):
+* Every student notebook is plain Jupyter markdown (what JupyterLab, VS Code and nbviewer render
+  with no extension): numbered exercise headings, the paper's equation numbers as \\tag, no MyST.
+* The chapters with stubs are run top to bottom in their student form, as make lab serves them
+  (two at a time, nbclient):
   every check call says "not done yet" and nothing raises.
 * A one-chapter book is built in both editions (execution off): numbered exercises, collapsed
   solutions in the instructor's, none in the student's. If ``make student`` has built
@@ -177,7 +180,7 @@ def test_the_student_notebook_needs_nothing_from_the_solutions(path):
 def _execute(path: Path, out_dir: Path):
     from nbclient import NotebookClient
 
-    nb = nbformat.from_dict(_student(path))
+    nb = nbformat.from_dict(booktools.plain_notebook(_student(path), path.name))    # as make lab serves it
     t0 = time.perf_counter()
     error = None
     try:

@@ -33,9 +33,13 @@ def condition_panels(df: pd.DataFrame, items, paper: dict | None = None, label: 
         ax.bar(x, s["mean"], color="#8fb3d9", edgecolor="k", width=0.6, label=label)
         ax.errorbar(x, s["mean"], yerr=[s["mean"] - s["ci95_low"], s["ci95_high"] - s["mean"]],
                     fmt="none", ecolor="k", capsize=4)
+        paper_top = None
         if paper is not None and pname is not None:
-            _paper_means(ax, paper["measures"][pname])
+            paper_top = _paper_means(ax, paper["measures"][pname])
         _significance_bars(ax, s, stats.posthoc(df, col))
+        if paper_top is not None:                          # the paper's bars are not clipped either
+            lo, hi = ax.get_ylim()
+            ax.set_ylim(top=max(hi, paper_top + 0.03 * (paper_top - lo)))
         ax.set_xticks(x, stats.CONDITIONS)
         ax.set_title(title, fontsize=10)
     axes[0][0].legend(fontsize=8, loc="lower left")
@@ -43,12 +47,16 @@ def condition_panels(df: pd.DataFrame, items, paper: dict | None = None, label: 
     return fig
 
 
-def _paper_means(ax, pm: dict) -> None:
+def _paper_means(ax, pm: dict) -> float | None:
+    """Draw the paper's means with +- 1.96 x their spread; return the highest point drawn."""
+    top = None
     for j, c in enumerate(stats.CONDITIONS):
         m, se = pm["mean"].get(c), pm["spread_printed_as_SD"].get(c)
         if m is not None:
             ax.errorbar(j + 0.22, m, yerr=1.96 * se, fmt="D", mfc="white", mec="C3", ecolor="C3",
                         capsize=3, ms=5, label="paper" if j == 0 else None)
+            top = m + 1.96 * se if top is None else max(top, m + 1.96 * se)
+    return top
 
 
 def _significance_bars(ax, s: pd.DataFrame, ph: pd.DataFrame) -> None:
