@@ -286,8 +286,9 @@ def cmd_study(args) -> int:
             df.drop(columns=wall_clock).to_csv(stage / "study.csv", index=False)  # byte-reproducible
             anova.to_csv(stage / "anova.csv", index=False)
             (stage / "reproduction.md").write_text(report + "\n")
-            fig = fstudy.fig12(df)
-            fig.savefig(stage / "fig12.png", dpi=120, bbox_inches="tight")
+            fig = _study_figure(df)
+            if fig is not None:
+                fig.savefig(stage / "fig12.png", dpi=120, bbox_inches="tight")
     except KeyboardInterrupt:
         return _interrupted(keep, 4 * args.participants, args.out)
     shutil.rmtree(keep, ignore_errors=True)     # every trial is in study.csv now
@@ -303,6 +304,16 @@ def _study_report(df, max_time: float | None = None) -> tuple:
     measures left out and why, and holds the ANOVA of the others (or none)."""
     from hrc import power, stats
 
+    defined, skipped = _defined_measures(df)
+    if skipped:
+        return _quick_report(df, defined, skipped, max_time)
+    return stats.anova_table(df), power.reproduction_report(df)
+
+
+def _defined_measures(df) -> tuple[dict, dict]:
+    """The paper's measures whose F test is defined on ``df`` (name -> column), and the others (name -> why)."""
+    from hrc import stats
+
     defined, skipped = {}, {}
     for name, col in stats.MEASURES.items():
         try:
@@ -310,9 +321,22 @@ def _study_report(df, max_time: float | None = None) -> tuple:
             defined[name] = col
         except ValueError as err:
             skipped[name] = str(err)
-    if skipped:
-        return _quick_report(df, defined, skipped, max_time)
-    return stats.anova_table(df), power.reproduction_report(df)
+    return defined, skipped
+
+
+def _study_figure(df):
+    """Fig. 12 of a study table; of a quick check, the same panels for the measures it can show (None: none)."""
+    from hrc import stats
+    from hrc.figures import study as fstudy
+
+    defined, skipped = _defined_measures(df)
+    if not skipped:
+        return fstudy.fig12(df)
+    if not defined:
+        return None
+    titles = dict(fstudy.PANELS)
+    return fstudy.condition_panels(df, [(col, titles.get(name, name), name) for name, col in defined.items()],
+                                   None, label="quick check")
 
 
 def _quick_report(df, defined: dict, skipped: dict, max_time) -> tuple:
@@ -329,7 +353,10 @@ def _quick_report(df, defined: dict, skipped: dict, max_time) -> tuple:
     lines += [f"- {name}: {why}" for name, why in skipped.items()]
     anova = stats.anova_table(df, defined) if defined else pd.DataFrame(columns=["name", "F", "p", "significant"])
     if defined:
-        lines += ["\n## Repeated-measures ANOVA of the others\n", stats.to_markdown(anova)]
+        lines += ["\n## Repeated-measures ANOVA of the others\n", stats.to_markdown(anova),
+                  "\nfig12.png shows these measures only."]
+    else:
+        lines.append("\nNo measure can be analysed, so no fig12.png is written.")
     return anova, "\n".join(lines)
 
 
@@ -359,8 +386,7 @@ def _interrupted(keep: Path, total: int, out) -> int:
     return interrupt_code()
 
 
-_GOT = {"signal": None}
-"""The signal that interrupted the command (None: none yet, or Ctrl-C through Python's own handler)."""
+from ._checks import INTERRUPT as _GOT  # noqa: E402  (one record, also when this file runs as __main__)
 _MAIN_PID = os.getpid()
 
 

@@ -154,6 +154,11 @@ def probability(value, name: str) -> float:
     return number(value, name, "must lie strictly between 0 and 1", lambda x: 0 < x < 1)
 
 
+INTERRUPT = {"signal": None}
+"""The signal that interrupted an ``hrc`` command (``hrc.__main__.interruptible``; None: none, or Ctrl-C
+through Python's own handler). Kept here, in a module imported once, because ``python -m hrc`` runs
+``hrc/__main__.py`` as ``__main__`` while ``hrc.play`` imports it again as ``hrc.__main__``."""
+
 MIN_WORKER_CAP = 2
 """The cap on local worker processes is ``max(MIN_WORKER_CAP, os.cpu_count())``: the default of
 two workers is never clamped, a thousand are."""
@@ -210,6 +215,12 @@ def short(value, limit: int = MAX_MESSAGE) -> str:
     return text if len(text) <= limit else text[:limit - 3] + "..."
 
 
+def clip(text: str, limit: int = 200) -> str:
+    """``text`` (a message) cut to ``limit`` characters, ending in '...' when cut."""
+    text = str(text)
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
 def _json_int(text: str) -> int:
     digits = len(text.lstrip("-"))
     if digits > MAX_INT_DIGITS:
@@ -220,7 +231,7 @@ def _json_int(text: str) -> int:
 def _json_float(text: str) -> float:
     x = float(text)
     if not math.isfinite(x):
-        raise ValueError(f"{short(text, 30)} is not a finite number (overflows a double)")
+        raise ValueError(f"{clip(text, 30)} is not a finite number (overflows a double)")
     return x
 
 
@@ -268,4 +279,4 @@ def json_document(data, source: str, max_bytes: int = MAX_JSON_BYTES, max_depth:
         return json.loads(data, parse_int=_json_int, parse_float=_json_float,
                           parse_constant=_nan_only if allow_nan else _json_constant)
     except ValueError as err:        # a syntax error (JSONDecodeError), or a number refused above
-        raise ValueError(f"{source}: not valid JSON ({short(str(err), 120).strip(chr(39))})") from None
+        raise ValueError(f"{source}: not valid JSON ({clip(err, 120)})") from None

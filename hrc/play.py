@@ -166,7 +166,7 @@ class _Socket(tornado.websocket.WebSocketHandler):
             if not isinstance(msg, dict):
                 raise ValueError(f"the page's message: must be a JSON object, not {_checks._what(msg)}")
         except ValueError as err:
-            _send(self, json.dumps({"type": "error", "message": f"bad message: {_checks.short(str(err), 200)}"}))
+            _send(self, json.dumps({"type": "error", "message": f"bad message: {_checks.clip(err, 200)}"}))
             return
         reply = self.game.handle(msg)
         if reply is not None:

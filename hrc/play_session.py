@@ -156,7 +156,7 @@ class Game:
             elif kind == "submit":
                 return self.submit(msg.get("ratings") or {}, msg.get("instruments") or {})
         except (KeyError, TypeError, ValueError) as err:
-            return {"type": "error", "message": _checks.short(str(err), 300).strip("'\"")}
+            return {"type": "error", "message": _checks.clip(err, 300)}
         except OSError as err:                   # --out not writable: the page is told; the form stays for a retry
             return {"type": "error", "message": f"the row could not be written into {self.out} "
                                                 f"({err.strerror or type(err).__name__}); fix the folder and "

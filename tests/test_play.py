@@ -269,6 +269,7 @@ def _play(page, chase_gripper=False, timeout=150.0):
         assert time.monotonic() < t_end, f"trial not over: {page.evaluate('hrcPlay.state()')}"
         # the state and what the page shows for it, read together
         now = page.evaluate("""() => ({st: hrcPlay.state(), banner: !document.getElementById('stop').hidden,
+                                       banner_text: document.getElementById('stop').textContent,
                                        worried_face: document.getElementById('face').src.endsWith(hrcPlay.init().face_png.worried)})""")
         st = now["st"]
         if st is None:
@@ -415,6 +416,9 @@ def test_c4_protective_stop_and_worried_face_in_the_browser(chromium, tmp_path):
     assert st["expression"] == "worried" and st["I_S"] <= DEFAULT.emotion.L_S
     assert np.linalg.norm(np.subtract(st["ee"], st["hand_est"])) <= DEFAULT.emotion.L_S + 1e-9
     assert seen["worried_face"] and seen["banner"]     # the screen's face is the worried one, the stop is shown
+    assert st["stop_reason"] == "hand too close" and "too close" in seen["banner_text"]     # its reason, on the page
+    done = page.evaluate("hrcPlay.done()")
+    assert done["stop_counts"]["hand too close"] >= 1 and "protective stop" in page.inner_text("#summary")
     _submit(page, RATINGS)
     s.thread.join(timeout=30)
     assert s.rc == [0]
@@ -457,8 +461,27 @@ def test_c1_mouse_wheel_is_the_wrist_wheel(chromium, c1_session):
     page.close()
 
 
-def test_ctrl_c_stops_cleanly(tmp_path):
-    """SIGINT to a waiting ``hrc play``: exit code 130, one line on stderr, no row, the port freed."""
+def _scaled(seconds: float) -> float:
+    """A deadline that grows with the machine's load (issue 27: a 2-core runner at load 4-7 is slow, not
+    hung), at most 4 times ``seconds`` so that a real hang still fails."""
+    import os
+
+    return seconds * min(4.0, max(1.0, os.getloadavg()[0] / (os.cpu_count() or 1)))
+
+
+def _readline_within(stream, seconds: float) -> str:
+    """The next line of ``stream`` (a pipe), or '' when none comes within the scaled deadline."""
+    got = []
+    reader = threading.Thread(target=lambda: got.append(stream.readline()), daemon=True)
+    reader.start()
+    reader.join(_scaled(seconds))
+    return got[0] if got else ""
+
+
+@pytest.mark.parametrize("sig, code, word, via_main", [("SIGINT", 130, "Ctrl-C", False), ("SIGTERM", 143, "SIGTERM", True)])
+def test_ctrl_c_stops_cleanly(tmp_path, sig, code, word, via_main):
+    """SIGINT (or SIGTERM, through ``python -m hrc``) to a waiting ``hrc play``: exit code 128 + the signal,
+    one line on stderr, no row, the port freed. The waits poll with deadlines that scale with the load."""
     import os
     import signal
     import socket
@@ -466,22 +489,23 @@ def test_ctrl_c_stops_cleanly(tmp_path):
     import sys
 
     port = _free_port()
-    code = ("import argparse, sys; from hrc import play; ap = argparse.ArgumentParser(); "
-            "play.add_parser(ap.add_subparsers()); a = ap.parse_args(sys.argv[1:]); sys.exit(a.func(a))")
+    code_ = ("import argparse, sys; from hrc import play; ap = argparse.ArgumentParser(); "
+             "play.add_parser(ap.add_subparsers()); a = ap.parse_args(sys.argv[1:]); sys.exit(a.func(a))")
     (tmp_path / "params.json").write_text(json.dumps(PARAMS))
-    proc = subprocess.Popen([sys.executable, "-c", code, "play", "--condition", "C3", "--out", str(tmp_path / "out"),
+    head = [sys.executable, "-m", "hrc"] if via_main else [sys.executable, "-c", code_]
+    proc = subprocess.Popen([*head, "play", "--condition", "C3", "--out", str(tmp_path / "out"),
                              "--params", str(tmp_path / "params.json"), "--port", str(port)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=Path(__file__).parents[1])
     try:
-        line = proc.stdout.readline()            # the URL: it is listening
-        assert f"http://127.0.0.1:{port}/" in line, line + proc.stderr.read()
-        os.kill(proc.pid, signal.SIGINT)
-        out, err = proc.communicate(timeout=60)
+        line = _readline_within(proc.stdout, 120)            # the URL: it is listening
+        assert f"http://127.0.0.1:{port}/" in line, f"no URL within {_scaled(120):.0f} s: {line!r}"
+        os.kill(proc.pid, getattr(signal, sig))
+        out, err = proc.communicate(timeout=_scaled(60))
     finally:
         if proc.poll() is None:
             proc.kill()
-    assert proc.returncode == 130
-    assert err.strip().splitlines() == ["stopped (Ctrl-C): no row written"]
+    assert proc.returncode == code, err
+    assert err.strip().splitlines() == [f"stopped ({word}): no row written"]
     assert not (tmp_path / "out").exists() or not any((tmp_path / "out").glob("*.csv"))
     with socket.socket() as sock:                 # the port is free again
         sock.bind(("127.0.0.1", port))

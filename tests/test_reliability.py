@@ -818,3 +818,183 @@ def test_written_files_follow_the_umask(mask, tmp_path):
     for p in (tmp_path / "a.json", path):
         assert (p.stat().st_mode & 0o777) == 0o666 & ~mask, p
     assert not list(tmp_path.glob(".*tmp"))
+
+
+# ----------------------------------------------------------------------------- class 5/6: the play websocket
+class _FakeGame:
+    """What hrc.play's websocket handler asks of a Game, with the real Game.handle (no scene, no loop)."""
+    state = None
+
+    def __init__(self):
+        from hrc import conditions
+
+        self.hand, self.cond = player.PlayerHand(DEFAULT), conditions.get("C1")
+
+    def init_message(self):
+        return {"type": "init"}
+
+    def scene_bytes(self):
+        return b"\x00\x00\x00\x00"
+
+    from hrc.play_session import Game as _G
+    handle = _G.handle
+
+
+def test_play_websocket_bounds_size_depth_numbers_and_names_fields():
+    """The server's real app and socket handler (hrc.play._make_app): a 10 MB message closes the
+    connection (1009) and is never echoed; deep nesting, 1e999, a 400-digit integer, a list and a move
+    without coordinates get one short reply each, naming the rule."""
+    import asyncio
+
+    import tornado.httpclient
+    import tornado.httpserver
+    import tornado.netutil
+    import tornado.websocket
+
+    from hrc import play
+
+    sent = ['[' * 20_000 + ']' * 20_000, '{"type": "move", "x": 1e999, "y": 0}', '{"type": "move"}',
+            '{"type": "move", "x": 0.7, "y": ' + '9' * 400 + '}', '[1, 2]', '{"type": "move", "x": 0.7}']
+
+    async def talk():
+        sockets = tornado.netutil.bind_sockets(0, address="127.0.0.1")
+        port = sockets[0].getsockname()[1]
+        server = tornado.httpserver.HTTPServer(play._make_app(_FakeGame(), port))
+        server.add_sockets(sockets)
+        conn = await tornado.websocket.websocket_connect(tornado.httpclient.HTTPRequest(
+            f"ws://127.0.0.1:{port}/ws", headers={"Origin": f"http://127.0.0.1:{port}"}),
+            max_message_size=50 * 1024 * 1024)
+        await conn.read_message()
+        await conn.read_message()                                   # init, the scene
+        replies = []
+        for m in sent:
+            await conn.write_message(m)
+            replies.append(_json.loads(await asyncio.wait_for(conn.read_message(), _scaled(30)))["message"])
+        try:
+            await conn.write_message("x" * (10 * 1024 * 1024))
+        except tornado.websocket.WebSocketClosedError:
+            pass
+        last = await asyncio.wait_for(conn.read_message(), _scaled(30))
+        code = conn.close_code
+        server.stop()
+        return replies, last, code
+
+    replies, last, code = asyncio.run(talk())
+    assert "nests arrays or objects more than 4 deep" in replies[0]
+    assert "1e999 is not a finite number" in replies[1]
+    assert "a move message needs x and y (table coordinates in m, base frame); missing x, y" in replies[2]
+    assert "an integer of 400 digits (at most 20)" in replies[3]
+    assert "must be a JSON object, not a list" in replies[4]
+    assert "missing y" in replies[5]
+    assert all(len(r) < 300 for r in replies), replies
+    assert last is None and code == 1009                              # closed, nothing echoed
+
+
+# ----------------------------------------------------------------------------- issue 30: hrc play as a player saw it
+def _log_events(stops, reasons, dt=0.01, t_end=10.0):
+    """A trial log with ``stop`` True over each (t0, t1) of ``stops``, and one safety_stop event per
+    stop start with its reason ('I_S = 0.140 m' or 'tracking lost')."""
+    t = np.round(np.arange(0.0, t_end, dt), 4)
+    on = np.zeros(len(t), bool)
+    rows = []
+    for (a, b), why in zip(stops, reasons):
+        on[(t >= a - 1e-9) & (t < b - 1e-9)] = True
+        rows.append((a, "safety_stop", "tracking lost" if why == "lost" else "I_S = 0.140 m"))
+    return _pd.DataFrame({"t": t, "stop": on}), _pd.DataFrame(rows, columns=["t", "kind", "detail"])
+
+
+@pytest.mark.parametrize("stops, reasons, want", [
+    ([], [], []),
+    ([(1.0, 1.5)], ["near"], [("hand too close", 1.0, 1.5)]),
+    ([(1.0, 1.05)], ["lost"], [("tracking lost", 1.0, 1.05)]),
+    # one intrusion hovering at L_S: 5 toggles 0.2 s apart are one episode, too close
+    ([(2.0, 2.1), (2.3, 2.4), (2.6, 2.7), (2.9, 3.0), (3.2, 3.3)], ["near"] * 5, [("hand too close", 2.0, 3.3)]),
+    # two dropouts 3 s apart: two episodes, both tracking lost
+    ([(1.0, 1.03), (4.0, 4.02)], ["lost", "lost"], [("tracking lost", 1.0, 1.03), ("tracking lost", 4.0, 4.02)]),
+    # a dropout during an intrusion: one episode, too close
+    ([(5.0, 5.5), (5.8, 5.82)], ["near", "lost"], [("hand too close", 5.0, 5.82)]),
+    ([(5.0, 5.02), (5.5, 6.0)], ["lost", "near"], [("hand too close", 5.0, 6.0)]),
+])
+def test_stop_episodes_by_hand(stops, reasons, want):
+    log, ev = _log_events(stops, reasons)
+    got = player.stop_episodes(log, ev)
+    assert [(e["reason"], e["t"], e["end"]) for e in got] == [(r, pytest.approx(a), pytest.approx(b)) for r, a, b in want]
+
+
+def test_stop_reason_of_the_loop():
+    class Loop:
+        stop, p_hat = False, np.zeros(3)
+    assert player.stop_reason(Loop()) == ""
+    Loop.stop = True
+    assert player.stop_reason(Loop()) == "hand too close"
+    Loop.p_hat = None
+    assert player.stop_reason(Loop()) == "tracking lost"
+
+
+def test_assembly_spot_is_safe_by_geometry_checked_on_a_grid():
+    """Second method: a grid of ring points (1 cm) against the gripper's path points from the paths' own
+    position(s) (1000 per path) and the vertical moves; every distance exceeds L_S + SPOT_MARGIN."""
+    from hrc import paths
+
+    spot = player.assembly_spot(DEFAULT)
+    ring = [spot + [dx, dy, 0.0] for dx in np.arange(-0.1, 0.1001, 0.01) for dy in np.arange(-0.1, 0.1001, 0.01)
+            if dx * dx + dy * dy <= player.WS_RADIUS ** 2 + 1e-12]
+    grip = [p.position(s) for p in paths.library(DEFAULT).values() for s in np.linspace(0, 1, 1000) * p.length]
+    for point in (DEFAULT.cell.shared_ws, DEFAULT.cell.robot_bin):
+        grip += [np.add(point, [0.0, 0.0, h]) for h in np.linspace(0.0, DEFAULT.planning.hover, 50)]
+    d = np.linalg.norm(np.asarray(ring)[:, None, :] - np.asarray(grip)[None, :, :], axis=2)
+    assert d.min() > DEFAULT.emotion.L_S + player.SPOT_MARGIN
+    old = np.array([*DEFAULT.cell.human_ws[:2], spot[2]])           # the synthetic worker's spot was not
+    assert np.linalg.norm(np.asarray(grip) - old, axis=1).min() <= DEFAULT.emotion.L_S + 1e-9
+    hand = player.PlayerHand(DEFAULT)
+    np.testing.assert_allclose(hand.ws, spot)
+    assert np.hypot(*(spot[:2] - np.asarray(DEFAULT.cell.human_bin[:2]))) > player.BIN_RADIUS + player.WS_RADIUS
+
+
+def _zero_var_pair_table():
+    """3 players: C2 - C1 is +1.0 for every player (zero variance of the differences); C3, C4 vary."""
+    df = _rows_table(3)
+    base = {"p0": 1.0, "p1": 2.0, "p2": 4.0}
+    extra = {("p0", "C3"): 0.3, ("p1", "C3"): 1.7, ("p2", "C3"): 0.2, ("p0", "C4"): 2.5, ("p1", "C4"): 0.1,
+             ("p2", "C4"): 1.1}
+    for i, r in df.iterrows():
+        df.loc[i, "v_avg"] = base[r["player"]] + {"C1": 0.0, "C2": 1.0}.get(r["condition"], 0.0) + \
+            extra.get((r["player"], r["condition"]), 0.0)
+    return df
+
+
+def test_zero_variance_pair_is_undefined_not_significant():
+    df = _zero_var_pair_table()
+    post = class_analysis.posthoc(df, "v_avg")
+    pair = post[(post["A"] == "C1") & (post["B"] == "C2")].iloc[0]
+    assert np.isnan(pair["T"]) and np.isnan(pair["p_bonf"]) and not pair["significant"]
+    other = post[(post["A"] == "C1") & (post["B"] == "C3")].iloc[0]
+    from scipy import stats as sps
+    w = df.pivot(index="player", columns="condition", values="v_avg")
+    assert other["T"] == pytest.approx(sps.ttest_rel(w["C1"], w["C3"]).statistic)    # the others untouched
+
+
+def test_a_partly_filled_instrument_is_skipped_and_can_be_completed_later(tmp_path):
+    df = _zero_var_pair_table()
+    d = tmp_path / "rows"
+    for r in df.to_dict("records"):
+        r = {c: r[c] for c in classroom.ROW_COLUMNS}
+        r["trust_jian"] = 4.0 + 0.5 * (r["condition"] == "C4") + 0.3 * (r["player"] == "p1") \
+            + 0.2 * (r["condition"] == "C2") * (r["player"] == "p2")
+        if (r["player"], r["condition"]) == ("p1", "C3"):
+            r["trust_jian"] = float("nan")                               # the optional form left blank
+        classroom.write_row(d, r)
+    table = classroom.check_class_table(classroom.read_rows(d))          # not refused any more
+    assert classroom.partly_filled(table) == {"trust_jian": "p1/C3"}
+    assert "trust" not in class_analysis.class_measures(table)
+    res = class_analysis.analyze(table, tmp_path / "analysis")
+    report = res["report"]
+    assert "filled for some rows and not others: missing for p1/C3" in report and "complete_row" in report
+    c1c2 = res["posthoc"][(res["posthoc"]["name"] == "velocity") & (res["posthoc"]["A"] == "C1")
+                          & (res["posthoc"]["B"] == "C2")].iloc[0]
+    assert np.isnan(c1c2["p_bonf"]) and not c1c2["significant"]          # zero variance: undefined in analyze
+    classroom.complete_row(d / "p1_C3.csv", {"trust_jian": 4.3})
+    table = classroom.check_class_table(classroom.read_rows(d))
+    assert classroom.partly_filled(table) == {} and "trust" in class_analysis.class_measures(table)
+    with pytest.raises(ValueError, match=r"instruments\['trust_jian'\] = 99"):
+        classroom.complete_row(d / "p1_C3.csv", {"trust_jian": 99})
