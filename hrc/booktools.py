@@ -684,6 +684,7 @@ def cells_digest(nb) -> str:
     return hashlib.sha256(json.dumps(cells, ensure_ascii=False).encode()).hexdigest()
 
 
+_CONVERTER = Path(__file__)
 LAB = ROOT / "_build" / "lab"
 """Where ``make lab`` keeps the notebooks it serves (``student/``, ``instructor/``): outside
 ``chapters/``, so neither a student's work nor JupyterLab's autosave ever touches the sources."""
@@ -692,7 +693,8 @@ LAB = ROOT / "_build" / "lab"
 def lab_edition(edition: str = "student", out_dir=None, chapters: Path = CHAPTERS, quiet: bool = False) -> Path:
     """Bring ``out_dir`` (default ``_build/lab/EDITION``) up to date with the chapters, for ``make lab``.
 
-    A notebook is (re)written when it is missing or older than its chapter. A notebook the
+    A notebook is (re)written when it is missing or older than its chapter (or than this module,
+    which converts it). A notebook the
     student has edited (its cells differ from what was written, :func:`cells_digest` in its
     metadata) is never overwritten: it is kept, and the fresh chapter is written beside it as
     ``NN_title.updated.ipynb``, with a message. Running cells or JupyterLab's autosave of the
@@ -708,8 +710,8 @@ def lab_edition(edition: str = "student", out_dir=None, chapters: Path = CHAPTER
     written = kept = 0
     for path in sorted(Path(chapters).glob("*.ipynb")):
         target = out_dir / path.name
-        if target.exists() and target.stat().st_mtime >= path.stat().st_mtime:
-            continue
+        if target.exists() and target.stat().st_mtime >= max(path.stat().st_mtime, _CONVERTER.stat().st_mtime):
+            continue                               # newer than its chapter and than this converter
         nb = nbformat.read(path, as_version=4)
         src = student_notebook(nb, path.name) if edition == "student" else nb
         fresh = plain_notebook(src, path.name, edition)
