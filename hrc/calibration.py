@@ -259,10 +259,11 @@ def fit_pooled_variances(t: dict, gamma: float, R_z: np.ndarray, item_var: float
                     "var": dict(zip(CONDITIONS, map(float, np.diag(S))))}}
 
 
-PRIORITY = 3.0
+PRIORITY = 10.0
 """Weight of the MS_error (F) and epsilon residuals against each variance's in
 :func:`fit_pooled_variances` (chosen: the paper's tests are decided by F and epsilon, so where the
-model cannot meet all six moments the spreads give way first)."""
+model cannot meet all six moments the spreads give way first; with 3 the shipped study's median
+epsilons missed the paper's by up to 0.04, with 10 by under 0.01, the spreads still in the paper's order)."""
 REFINE_DRAWS = 100
 """Answer draws per refinement pass of :func:`calibrate` (chosen: the mean MS_error of 100 draws has
 a relative Monte Carlo error near 2 %, below the 5-10 % the rounding and clipping move it)."""

@@ -295,12 +295,14 @@ def test_realised_moments_are_those_of_the_scored_draws(scored):
 
 def test_the_fit_reaches_the_paper_on_the_scored_answers():
     """The paper's F and epsilon are numbers of scored answers: the calibration's realised median F
-    (over fresh answer draws) is within 15 % of the paper's for every instrument, and trust's spread
-    shrinks from C1 to C4 as the paper's does (0.296, 0.225, 0.137, 0.136)."""
+    (over fresh answer draws) is within 15 % of the paper's and its median epsilon within 0.03 for
+    every instrument, and trust's spread shrinks from C1 to C4 as the paper's does (0.296, 0.225,
+    0.137, 0.136)."""
     paper = stats.load_paper()
     model = calibration.calibrate(study.load_default_study(), paper)
     for name, spec in model.instruments.items():
         assert spec.fit["realised"]["F"] == pytest.approx(paper["measures"][name]["F"], rel=0.15), name
+        assert spec.fit["realised"]["epsilon"] == pytest.approx(paper["measures"][name]["gg_epsilon"], abs=0.03), name
     v = model.instruments["trust"].fit["realised"]["var"]
     assert v["C1"] > v["C2"] > max(v["C3"], v["C4"])
 
