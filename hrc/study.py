@@ -231,10 +231,16 @@ def _nominal(perf: pd.DataFrame) -> np.ndarray:
 def training(participant, ss: np.random.SeedSequence, params: Params = DEFAULT, trial_fn: Callable | None = None) -> dict:
     """What the study keeps of a participant's training block (:func:`training_block`), as JSON-able
     numbers: ``a_hat``, ``b_hat``, ``c_hat``, ``T_min``, ``identified``, ``n_train_products``."""
-    blk = training_block(participant, ss, params, trial_fn)
-    a, b, c = blk["abc"]
-    return {"a_hat": float(a), "b_hat": float(b), "c_hat": float(c), "T_min": float(blk["T_min"]),
-            "identified": bool(blk["identified"]), "n_train_products": int(len(blk["reports"]))}
+    return training_record(training_block(participant, ss, params, trial_fn))
+
+
+def training_record(block: dict) -> dict:
+    """The study's record of a :func:`training_block` (what :func:`training` returns)."""
+    if not isinstance(block, dict) or not {"abc", "T_min", "identified", "reports"} <= set(block):
+        raise ValueError(f"block = {block!r:.60} is invalid: must be the dict of hrc.study.training_block")
+    a, b, c = block["abc"]
+    return {"a_hat": float(a), "b_hat": float(b), "c_hat": float(c), "T_min": float(block["T_min"]),
+            "identified": bool(block["identified"]), "n_train_products": int(len(block["reports"]))}
 
 
 def synthetic_training(participant, ss: np.random.SeedSequence, params: Params = DEFAULT, trial_fn: Callable | None = None) -> dict:
@@ -395,8 +401,7 @@ def _plan_study(people, orders, streams, trainings, params: Params, trial_fn: Ca
             meta.append({"participant": i, "condition": c, "order": pos + 1, "sequence": "-".join(sequence),
                          "trial_seed": trial_seeds[c], "a_hat": float(trained["a_hat"]),
                          "b_hat": float(trained["b_hat"]), "c_hat": float(trained["c_hat"]),
-                         "T_min": float(trained["T_min"]), "n_train_products": int(trained["n_train_products"]),
-                         "wheel_style": getattr(p, "wheel_style", "")})
+                         "T_min": float(trained["T_min"]), "wheel_style": getattr(p, "wheel_style", "")})
     return tasks, meta
 
 

@@ -689,6 +689,33 @@ def T_min_from_reports(T_report, nominal=None, q: float = T_MIN_REPORT_QUANTILE,
     return float(np.clip(np.quantile(T, q), 0.0, T_bar - 1e-6))
 
 
+def fit_profile(reports, P_R_mean, P_H_mean, a_grid, lag: int = 0):
+    """The constrained fit of :func:`identify` with ``a`` held at each value of ``a_grid``: for each
+    ``a``, least squares over ``b, c >= 0`` with ``b + c <= 1 - a`` (cvxpy, Clarabel). Returns a
+    DataFrame a, b, c, rss, steady (``(b + c) / (1 - a)``, the trust of perfect performances):
+    a flat ``rss`` over ``a`` is the excitation problem (the data do not tell the coefficients apart)."""
+    import cvxpy as cp
+    import pandas as pd
+
+    T, PR, PH, X, y = _design(reports, P_R_mean, P_H_mean, _checks.choice(lag, "lag", (0, 1)))
+    grid = _arr(a_grid, "a_grid").ravel()
+    if grid.size < 1 or np.any((grid < 0) | (grid >= 1)):
+        raise ValueError("a_grid must hold values in [0, 1)")
+    th = cp.Variable(2)
+    a_par = cp.Parameter(nonneg=True)
+    prob = cp.Problem(cp.Minimize(cp.sum_squares(X[:, 1:] @ th - (y - a_par * X[:, 0]))),
+                      [th >= 0, cp.sum(th) <= 1 - a_par])
+    rows = []
+    for a in grid:
+        a_par.value = float(a)
+        prob.solve(solver=cp.CLARABEL)
+        b, c = np.maximum(np.asarray(th.value, dtype=float), 0.0)
+        r = y - a * X[:, 0] - X[:, 1:] @ np.array([b, c])
+        rows.append({"a": float(a), "b": float(b), "c": float(c), "rss": float(r @ r),
+                     "steady": float((b + c) / (1 - a))})
+    return pd.DataFrame(rows)
+
+
 def population_recovery(participants, n_trials_list, seed: int = 0, method: str = "constrained",
                         params: Params = DEFAULT):
     """Median over ``participants`` of |estimate - truth| of a, b, c after one training block of

@@ -355,3 +355,20 @@ def test_regions_from_a_hand_made_progress_log():
     assert len(fig.axes) == 2
     with pytest.raises(ValueError, match="missing column 'T'"):
         fig11(log.drop(columns="T"))
+
+
+def test_fit_profile_is_the_constrained_fit_with_a_held():
+    from hrc.trust import fit_profile, report_trust
+    rng = np.random.default_rng(2)
+    PR, PH = rng.uniform(0.3, 1, 15), rng.uniform(0.4, 1, 15)
+    T = report_trust((0.6, 0.25, 0.15), PR, PH, rng, T0=0.7, noise=0.0)["T_true"].to_numpy()
+    prof = fit_profile(T, PR, PH, [0.0, 0.6, 0.9])
+    # noise-free: at the true a the residual vanishes and b, c are the true ones; elsewhere it does not
+    row = prof.set_index("a").loc[0.6]
+    assert row.rss == pytest.approx(0.0, abs=1e-7) and (row.b, row.c) == pytest.approx((0.25, 0.15), abs=1e-4)   # solver tolerance
+    assert prof.set_index("a").loc[[0.0, 0.9], "rss"].min() > 1e-4
+    assert prof.steady.iloc[1] == pytest.approx(0.4 / 0.4, abs=1e-3)
+    # a held at 0.9: b + c <= 0.1 is the domain's bound
+    assert prof.b.iloc[2] + prof.c.iloc[2] <= 0.1 + 1e-9
+    with pytest.raises(ValueError, match="a_grid"):
+        fit_profile(T, PR, PH, [1.0])

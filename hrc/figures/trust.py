@@ -13,7 +13,7 @@ import pandas as pd
 from .. import _checks
 from ..params import DEFAULT, Params
 from ..path_selection import choose_path_bwd, choose_path_fwd
-from ..trust import TrustState, load_v_ref
+from ..trust import TrustState, check_coeffs, load_v_ref
 from . import _args
 
 REGION_TEXT = {
@@ -171,13 +171,16 @@ def fig_v_ref(samples: pd.DataFrame | None = None, ax=None, v_H_bar: float = DEF
     if samples is not None:
         m = samples.dS.abs() > 1e-5
         for j, g in samples[m].groupby("expert"):
-            ax.scatter(g.S_H % 1.0, g.v_along / v_H_bar, s=2, alpha=0.4, label=f"expert {j + 1}")
+            # small, faint points: the dwell at the start of a reach piles thousands of them up near S = 0
+            ax.scatter(g.S_H % 1.0, g.v_along / v_H_bar, s=1, alpha=0.25, lw=0, rasterized=True,
+                       label=f"expert {j + 1}")
     S = np.linspace(0, 1, 500)
-    ax.plot(S, load_v_ref()(S), "k", lw=2, label=r"$v_{ref}(S)$ (Fourier fit)")
+    ax.plot(S, load_v_ref()(S), "k", lw=2, zorder=3, label=r"$v_{ref}(S)$ (Fourier fit)")
     ax.set_xlabel("progress S mod 1 (products)")
     ax.set_ylabel(r"speed along the line / $\bar v_H$")
     ax.set_xlim(0, 1)
-    ax.legend(loc="lower center", markerscale=4)
+    # above the axes, so that it hides neither the cusp at S = 0.5 nor the ends
+    ax.legend(loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=3, markerscale=8, frameon=False)
     return ax.figure
 
 
@@ -199,3 +202,40 @@ def fig_identification(err: pd.DataFrame, ax=None):
     ax.set_ylabel("mean absolute error")
     ax.legend()
     return ax.figure
+
+
+def fig_training(reports: pd.DataFrame, abc_hat, T_min: float | None = None, T0: float = DEFAULT.trust.T0):
+    """A training block in the cell (``hrc.study.training_block``'s ``reports``): each product's mean
+    P_R and P_H with the speed bounds the robot ran under (top), and the trust reports beside the
+    participant's latent trust and the identified model run from ``T0`` on the same performances
+    (bottom), with the participant's ``T_min``."""
+    import matplotlib.pyplot as plt
+
+    _args.table(reports, "reports", ("product", "P_R", "P_H", "T_true", "T_report", "v_lo", "v_hi"),
+                "a training block's reports (hrc.study.training_block)")
+    a, b, c = check_coeffs(abc_hat, "abc_hat")
+    T0 = _checks.in_range(T0, "T0", 0, 1, "trust")
+    j = reports["product"].to_numpy()
+    fig, ax = plt.subplots(2, 1, figsize=(8, 5.2), sharex=True)
+    for k, (lo, hi) in enumerate(zip(reports["v_lo"], reports["v_hi"])):
+        if hi < 1.0 or lo > 0.0:
+            ax[0].axvspan(j[k] - 0.5, j[k] + 0.5, color="tab:orange" if hi < 1.0 else "tab:purple", alpha=0.15, lw=0)
+    ax[0].plot(j, reports["P_R"], "o-", label=r"$\bar P_R$ of the product")
+    ax[0].plot(j, reports["P_H"], "s-", label=r"$\bar P_H$ of the product")
+    ax[0].set_ylabel("mean performance")
+    ax[0].set_title("orange: robot slowed (v <= 0.2); purple: hurried (v = 1)", fontsize=9)
+    ax[0].legend(fontsize=8, loc="lower left")
+    model, T = [], T0
+    for pr, ph in zip(reports["P_R"], reports["P_H"]):
+        T = a * T + b * pr + c * ph
+        model.append(T)
+    ax[1].plot(j, reports["T_report"], "o", color="k", label="report (0-100 slider, /100)")
+    ax[1].plot(j, reports["T_true"], "-", color="tab:green", label="latent trust (true eq. 20)")
+    ax[1].plot(j, model, "--", color="tab:red", label=f"identified model ({a:.2f}, {b:.2f}, {c:.2f})")
+    if T_min is not None:
+        ax[1].axhline(_checks.in_range(T_min, "T_min", 0, 1, "trust"), color="grey", ls=":", label=r"$T_{min}$")
+    ax[1].set_xlabel("training product")
+    ax[1].set_ylabel("trust")
+    ax[1].legend(fontsize=8, loc="lower left", ncol=2)
+    fig.tight_layout()
+    return fig
