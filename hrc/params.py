@@ -286,15 +286,16 @@ class PathSelectionParams:
     up to the next row's; T_avg under the first ``T_low`` takes the first (most cautious) row.
     ``kind`` names paths ``fwd_<kind>`` / ``bwd_<kind>`` of ``hrc.paths.library``. ``None`` is
     a two-row table (chosen; the paper gives none): ``((0.0, "safe"), (split, "efficient"))``, the
-    split at ``T_min + margin`` when ``relative`` (T_min: the participant's own, ``MPCParams.T_min``),
+    split at ``T_min + margin`` (margin 0: at T_min) when ``relative`` (T_min: the participant's own,
+    ``MPCParams.T_min``, which the study sets from their training block),
     else at ``T_safe``. A given ``table`` is absolute.
     """
 
-    T_safe: float = _f(0.65, "chosen: between T_min = 0.55 and the ~0.8 of a synchronised trial, so only a clear drop in trust picks the safe path; the split when relative is False", "T_avg threshold")
+    T_safe: float = _f(0.65, "chosen: between T_min = 0.55 and the ~0.8 of a synchronised trial, so only a clear drop in trust picks the safe path; the split only when relative is False (one threshold for everybody)", "T_avg threshold")
     avg_window: int = _f(50, "chosen: T_avg is the mean of the last 5 s of MPC ticks", None)
     table: tuple | None = _f(None, "chosen: None = two rows split at T_min + margin (relative) or T_safe (the paper gives no table)", None)
     relative: bool = _f(True, "chosen: the split moves with the participant's own T_min (set by their training block), because trust lives on each participant's own scale (their identified a, b, c): one absolute split sends a participant whose trust lives below it onto the safe path at every path end and never moves one whose trust lives above it; the paper sets its thresholds per task and individual", None)
-    margin: float = _f(0.10, "chosen: the package's first split kept as a distance above the floor (0.65 = T_min 0.55 + 0.10 for the population participant): the slow lever (a path, chosen at each path end) turns while T_avg is still a tenth above the floor that the fast one (eq. (23), every 0.1 s) defends", "T_avg - T_min")
+    margin: float = _f(0.0, "chosen: the split is the participant's T_min itself. T_min is the lower quartile of the trust they reported in ordinary training collaboration (hrc.trust.T_min_from_reports), so a T_avg below it is a clear drop for this participant, the one case the safe path is for; the two levers share the threshold: eq. (23) holds the predicted trust at T_min every 0.1 s, and when the 5 s average has fallen below it all the same, the next path is the safe one. (0.10 above T_min, the first choice, put the split above the trust most participants live at: the safe path at 9 to 12 of 12 path ends, a per-participant constant, not a response to trust)", "T_avg - T_min")
 
     @property
     def rows(self) -> tuple:
@@ -314,7 +315,7 @@ class PathSelectionParams:
         _finite(self)
         _unit_interval(self, "T_safe")
         _check(isinstance(self.relative, bool), "PathSelectionParams.relative", "must be True or False", self.relative)
-        _check(0.0 < self.margin < 1.0, "PathSelectionParams.margin", "must lie in (0, 1) (trust above T_min)",
+        _check(0.0 <= self.margin < 1.0, "PathSelectionParams.margin", "must lie in [0, 1) (trust above T_min)",
                self.margin)
         _check(isinstance(self.avg_window, int) and self.avg_window >= 1, "PathSelectionParams.avg_window",
                "must be an integer >= 1", self.avg_window)

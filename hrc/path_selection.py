@@ -4,10 +4,10 @@ A lookup table maps ranges of the average trust ``T_avg`` to a path kind: low tr
 or robot performance, more chance of a collision) selects the conservative ``safe`` path, high
 trust the shorter ``efficient`` one. The table is ``params.paths.rows_for(params.mpc.T_min)``:
 ``(T_low, kind)`` rows sorted by ``T_low``; a row holds from its ``T_low`` (inclusive) to the next
-row's (exclusive). By default (``PathSelectionParams.relative``) the split between the two paths
-sits ``margin`` = 0.10 above the participant's own T_min (``params.mpc.T_min``, which the study sets
-from their training block): trust lives on each participant's own scale, so the threshold moves
-with their floor (0.65 for the population's T_min = 0.55).
+row's (exclusive). By default (``PathSelectionParams.relative``, ``margin`` 0) the split between the
+two paths is the participant's own T_min (``params.mpc.T_min``, which the study sets from their
+training block): trust lives on each participant's own scale, so the threshold moves with their
+floor; a T_avg below it is a clear drop for this participant.
 
 The choice is made **only at the ends of a path** (Algorithm 2, lines 5, 11 and 15): after the
 pick at the robot bin (``choose_path_bwd``) and after the place in the shared workspace

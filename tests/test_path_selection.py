@@ -12,12 +12,12 @@ def _with_table(table):
     return dataclasses.replace(DEFAULT, paths=PathSelectionParams(table=table))
 
 
-def test_default_table_switches_at_T_safe():
-    T_safe = DEFAULT.paths.T_safe
-    assert T_safe == 0.65
-    assert choose_path_fwd(0.6499) == "fwd_safe"
-    assert choose_path_fwd(0.65) == "fwd_efficient"       # the threshold itself belongs to the upper row
-    assert choose_path_bwd(0.6499) == "bwd_safe"
+def test_default_table_switches_at_T_min():
+    """The default split is the participant's T_min (relative, margin 0): 0.55 for DEFAULT."""
+    assert DEFAULT.paths.rows == ((0.0, "safe"), (DEFAULT.mpc.T_min, "efficient")) and DEFAULT.mpc.T_min == 0.55
+    assert choose_path_fwd(0.5499) == "fwd_safe"
+    assert choose_path_fwd(0.55) == "fwd_efficient"       # the threshold itself belongs to the upper row
+    assert choose_path_bwd(0.5499) == "bwd_safe"
     assert choose_path_bwd(0.95) == "bwd_efficient"
     assert choose_path_fwd(0.0) == "fwd_safe"
     assert choose_path_fwd(-0.3) == "fwd_safe"            # below the table: most cautious row
@@ -27,20 +27,21 @@ def test_default_table_switches_at_T_safe():
 def test_threshold_follows_params():
     p = dataclasses.replace(DEFAULT, paths=PathSelectionParams(T_safe=0.4, relative=False))
     assert choose_path_fwd(0.45, p) == "fwd_efficient"
-    assert choose_path_fwd(0.45) == "fwd_safe"  # under the default 0.65
+    assert choose_path_fwd(0.45) == "fwd_safe"  # under the default split 0.55
 
 
 def test_relative_split_moves_with_the_participants_T_min():
-    """relative (the default): the split is the participant's T_min + margin. T_min = 0.30 puts it at
-    0.30 + 0.10 = 0.40, T_min = 0.70 at 0.80; the default T_min 0.55 at 0.65 = T_safe."""
+    """relative (the default): the split is the participant's T_min + margin (0 by default):
+    T_min = 0.30 puts it at 0.30, T_min = 0.70 at 0.70; margin 0.10 moves the latter to 0.80."""
     low = dataclasses.replace(DEFAULT, mpc=dataclasses.replace(DEFAULT.mpc, T_min=0.30))
     high = dataclasses.replace(DEFAULT, mpc=dataclasses.replace(DEFAULT.mpc, T_min=0.70))
-    assert DEFAULT.paths.rows_for(DEFAULT.mpc.T_min) == DEFAULT.paths.rows == ((0.0, "safe"), (0.65, "efficient"))
-    assert [path_kind(t, low) for t in (0.3999, 0.40, 0.6)] == ["safe", "efficient", "efficient"]
-    assert [path_kind(t, high) for t in (0.6, 0.7999, 0.80)] == ["safe", "safe", "efficient"]
-    assert list(table_frame(high)["T_avg below"])[0] == 0.80
+    assert [path_kind(t, low) for t in (0.2999, 0.30, 0.6)] == ["safe", "efficient", "efficient"]
+    assert [path_kind(t, high) for t in (0.6, 0.6999, 0.70)] == ["safe", "safe", "efficient"]
+    assert list(table_frame(high)["T_avg below"])[0] == 0.70
+    wide = dataclasses.replace(high, paths=PathSelectionParams(margin=0.10))
+    assert [path_kind(t, wide) for t in (0.7999, 0.80)] == ["safe", "efficient"]      # 0.70 + 0.10, not 0.7999999
     absolute = dataclasses.replace(high, paths=PathSelectionParams(relative=False))
-    assert path_kind(0.7, absolute) == "efficient"          # T_safe = 0.65, whatever the T_min
+    assert path_kind(0.66, absolute) == "efficient"          # T_safe = 0.65, whatever the T_min
 
 
 def test_three_row_table():

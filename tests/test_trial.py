@@ -342,7 +342,7 @@ def test_sequencer_runs_algorithm_2_by_hand():
 
 
 def test_sequencer_trust_paths_and_stop():
-    # params.paths.rows: T_avg < 0.65 -> the safe paths; chosen only when a path starts.
+    # params.paths.rows: T_avg < 0.55 (the default T_min) -> the safe paths; chosen only when a path starts.
     seq, _ = _sequencer(trust_paths=True)
     seq.start_path(0.3, None)
     assert seq.key == "fwd_safe"
