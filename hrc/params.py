@@ -370,7 +370,7 @@ class HumanParams:
     assembly_time_sd: float = _f(4.0, "chosen: between-worker spread of screwdriver skill (a third of the mean)", None, "s")
     assembly_time_min: float = _f(5.0, "chosen: a fast expert", None, "s")
     assembly_cv: float = _f(0.10, "chosen: product-to-product jitter of the assembly time", None)
-    pace_cv: float = _f(0.25, "chosen: a worker's pace varies by about a quarter from one trial (condition) to the next (fatigue, attention, the day's form; practice is the separate learning curve)", None)
+    pace_cv: float = _f(0.25, "chosen, without a source: a worker's pace varies by about a quarter from one trial (condition) to the next (fatigue, attention, the day's form; practice is the separate learning curve); it was 0.12 until commit de22b16 doubled it together with a refit of the response model and the study, with no reason given. It sets the within-participant spread of every duration, hence the error term of the assembly-time and waiting ANOVAs: read those F values with it in mind", None)
     reach_dev_mean: float = _f(0.04, "chosen: via point a few cm off the straight line (curved reaches)", None, "m")
     reach_dev_sd: float = _f(0.015, "chosen: as the field above", None, "m")
     reach_lift: float = _f(0.05, "chosen: the hand arcs ~5 cm up over the bin's rim mid-reach", None, "m")
