@@ -404,6 +404,7 @@ def check_class_table(df: pd.DataFrame) -> pd.DataFrame:
 def partly_filled(df: pd.DataFrame) -> dict:
     """The instruments (column -> whose rows lack it, as text) that a checked class table holds for some
     rows and not others: not analysed until they are filled in (:func:`complete_row`)."""
+    _checks.table(df, "df", tuple(INSTRUMENTS), "a class table (hrc.classroom.check_class_table)")
     out = {}
     for c in INSTRUMENTS:
         filled = np.isfinite(pd.to_numeric(df[c], errors="coerce").to_numpy(float))

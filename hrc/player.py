@@ -258,6 +258,9 @@ def stop_reason(loop) -> str:
     """Why ``loop`` (an :class:`hrc.trial.TrialLoop`) is stopped now: ``"hand too close"`` (I_S <= L_S),
     ``"tracking lost"`` (no hand estimate: the motion capture dropped the hand, the stop of a blind
     robot), or ``""`` when it is not stopped."""
+    if not (hasattr(loop, "stop") and hasattr(loop, "p_hat")):
+        raise ValueError(f"loop = {loop!r:.80} is invalid: must be an hrc.trial.TrialLoop (with stop and p_hat), "
+                         f"not {_checks._what(loop)}")
     if not loop.stop:
         return ""
     return "tracking lost" if loop.p_hat is None else "hand too close"

@@ -117,6 +117,8 @@ def params_hash(params) -> str:
 
 def fingerprint(manifest: dict) -> str:
     """sha256 of a manifest (its JSON with sorted keys): what every kept trial of its run carries."""
+    if not isinstance(manifest, dict) or not manifest:
+        raise ValueError(f"manifest = {manifest!r:.60} is invalid: must be a non-empty dict of the run's arguments")
     return hashlib.sha256(json.dumps(manifest, sort_keys=True).encode("utf-8")).hexdigest()
 
 
