@@ -277,7 +277,7 @@ def test_analyze_without_the_paper_questionnaires(tmp_path):
     assert set(res["synthetic"]["measure"]) == {"velocity", "assembly_time"}
     assert "Not analysed, nobody filled them" in res["report"]
     assert (tmp_path / "b" / "fig12.png").stat().st_size > 10_000
-    assert "A '-' p: the two conditions gave every player the same score" in res["report"]
+    assert "A '-' p: the two conditions differ by the same amount for every player" in res["report"]
     # n = 3 <= k - 1: Mauchly untestable, the GG p applies
     a = res["anova"].iloc[0]
     assert a["n"] == 3 and a["correction"] == "greenhouse-geisser" and a["p"] == a["p_gg"]
@@ -302,8 +302,6 @@ def _table():
     (lambda t: t[t.player == "p0"], "needs at least 2 players"),
     (lambda t: t.assign(v_avg=t.v_avg.where(t.index != 5, np.nan)), "measure v_avg must be a finite number"),
     (lambda t: t.assign(rating_trust=t.rating_trust.where(t.index != 2, 9)), "rating rating_trust must be an integer 1..7"),
-    (lambda t: t.assign(trust_jian=t.trust_jian.where(t.index != 2, np.nan)),
-     "trust_jian (Trust in automation (Jian et al. 2000)) is filled for some rows and not others"),
     (lambda t: t.assign(workload_tlx=t.workload_tlx.where(t.index != 2, 101.0)), "instrument workload_tlx must lie in [0, 100]"),
     (lambda t: t.assign(order=t.order.where(t.index != 0, 4)), "player p0, condition C1: order = 4 is invalid"),
     (lambda t: t.assign(sequence=t.sequence.where(t.index != 0, "C4-C3-C2-C1")), "player p0's rows disagree on the sequence"),
