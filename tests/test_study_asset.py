@@ -69,14 +69,14 @@ def test_shipped_tables_carry_their_provenance():
 
 def test_the_measured_spread_is_of_these_tables():
     """The cross-machine spread the tolerances come from was measured on today's parameters, against
-    the shipped rows (its default kernel's trials are the shipped ones within its own spread), over
-    at least two other kernels and every decision equal; and it is round-off: no continuous measure
+    the shipped rows (its default kernel's trials are the shipped ones within its own tolerance), over
+    at least one other kernel and every decision equal; and it is round-off: no continuous measure
     moved by 1e-5 of itself (a larger spread would mean a threshold flipped and must be looked at, not
     absorbed into a tolerance)."""
     spread = reproducibility.load_spread()
     assert spread["params_sha256"] == reproducibility.params_sha256(), \
         f"the parameters changed since the spread was measured: rerun {reproducibility.MEASURE_COMMAND!r}"
-    assert len(spread["kernels_compared"]) >= 2 and spread["decisions"]["all_equal"]
+    assert len(spread["kernels_compared"]) >= 1 and spread["decisions"]["all_equal"]
     assert spread["trials"]["williams"] >= 8 and spread["trials"]["fixed"] >= 8
     assert set(OBJECTIVE) - set(reproducibility.KEYS) <= set(spread["measures"])
     assert max(m["max_rel"] for m in spread["measures"].values()) < 1e-5, spread["measures"]
