@@ -14,7 +14,10 @@ are only ~1e-3 accurate (the |.| kinks of eqs. (21)-(22) are weakly active, wher
 point converges like sqrt(tolerance)).  Its iterative refinement of each KKT solve is switched
 off (issue 29): it cost ~40 % of a solve, and without it the plans stay within 5e-6 of the exact
 optimum of each convex pass (an active-set solve, DAQP) on the passes of a recorded C3 trial,
-as they did with it; ``tests/test_mpc_bounds.py`` holds every plan to 1e-5 of that reference.
+as they did with it.  So is its equilibration (the rows are written in comparable units: the
+cost's residual variables, eq. (13) in progress, eqs. (20)-(22) in trust units): 20 interior-point
+iterations instead of 25, plans as close (1.2e-6 at S_scale = 0.1835, 5.1e-6 at 0.05).
+``tests/test_mpc_bounds.py`` holds every plan to 1e-5 of that reference.
 """
 from __future__ import annotations
 
@@ -297,6 +300,7 @@ class _TrustConic:
         st.verbose = False
         st.presolve_enable = False                              # keep the pattern: data updates allowed
         st.iterative_refinement_enable = False                  # ~40 % of a solve; plans stay < 1e-5 of exact
+        st.equilibrate_enable = False                           # the rows are scaled by hand: 20 iterations, not 25
         for k, val in _clarabel_tols(tol).items():
             setattr(st, k, val)
         self._settings = st

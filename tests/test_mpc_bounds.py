@@ -131,7 +131,7 @@ def test_trust_plans_within_1e5_of_the_exact_optimum_of_each_pass():
         H, f = conic._P.toarray(), conic._q
         sense = np.r_[np.full(n_eq, 5), np.zeros(n_in)].astype(np.int32)       # 5: equality rows
         lower = np.r_[b[:n_eq], np.full(n_in, -1e30)]
-        x_ref, _, flag, _ = daqp.solve(H, f, A.toarray(), b, lower, sense, eps_prox=-1.0)
+        x_ref, _, flag, _ = daqp.solve(H, f, A.toarray(), b, lower, sense, eps_prox=-1.0, primal_tol=1e-10)
         assert flag == 1
         x_ref = np.asarray(x_ref)
         r = A @ x_ref - b
