@@ -9,9 +9,11 @@ advance tick by tick, side by side in one process, so a busy moment slows both a
   alone: a second :class:`hrc.cell.CellSim` receives exactly the calls the loop made to its cell
   (``set_hand``, ``step`` with the command the loop sent, ``attach``/``release``, the reads), and ends
   on the loop's joint angles bit for bit.  ``loop/physics`` is the tick's cost in units of its physics.
+* :func:`pass_accuracy` — how far the loop's eq. (23) plans are from the exact optimum of each convex pass.
 * :func:`tick_levers` — two copies of one trial, one with a lever of issue 29 switched back to what
-  the code did before (Clarabel's iterative refinement, filterpy's Kalman filters, the log row through
-  41 getters), ticked alternately; the difference of their tick times is what the lever saves.
+  the code did before (Clarabel's iterative refinement and equilibration, filterpy's Kalman
+  filters, the log row through 41 getters), ticked alternately; the difference of their tick times
+  is what the lever saves.
 """
 from __future__ import annotations
 
@@ -23,7 +25,7 @@ import pandas as pd
 from hrc import _checks
 from hrc.params import DEFAULT, Params
 
-__all__ = ["loop_vs_physics", "tick_levers", "LEVERS"]
+__all__ = ["loop_vs_physics", "tick_levers", "LEVERS", "pass_accuracy"]
 
 _CELL_CALLS = ("set_hand", "step", "attach", "release", "ee_pos", "arm_q")
 
@@ -146,6 +148,7 @@ def _refinement_on(loop) -> None:
     conic = getattr(getattr(loop.speed, "ctrl", None), "_conic", None)
     if conic is not None:
         conic._settings.iterative_refinement_enable = True
+        conic._settings.equilibrate_enable = True
 
 
 def _getter_row(loop) -> None:
@@ -155,7 +158,7 @@ def _getter_row(loop) -> None:
 
 
 LEVERS = {
-    "Clarabel without iterative refinement (eq. 23)": _refinement_on,
+    "Clarabel without refinement and equilibration (eq. 23)": _refinement_on,
     "hand-velocity filter in closed form": lambda L: setattr(L.tracker.rls, "vkf", _FilterpyVelocityKF(L.tracker.rls.vkf)),
     "RLS step (eq. 18) without filterpy": _filterpy_rls,
     "log row in one function": _getter_row,
@@ -194,4 +197,42 @@ def tick_levers(condition: str = "C3", participant: int = 3, seed: int = 0, max_
                      "us_per_tick_before": tb.mean() * 1e6, "us_per_tick_after": ta.mean() * 1e6,
                      "saved_us_per_tick": saved.mean() * 1e6, "saved_median_us": float(np.median(saved)) * 1e6,
                      "saved_share": saved.sum() / tb.sum()})
+    return pd.DataFrame(rows)
+
+
+def pass_accuracy(max_time: float = 5.0, participant: int = 3, seed: int = 0, params: Params = DEFAULT) -> pd.DataFrame:
+    """Every convex pass of eq. (23) the loop's solver (Clarabel) solved in the first ``max_time`` s
+    of a C3 trial, against the exact optimum of the same pass from an active-set method (DAQP, cold
+    start): one row per pass, the largest difference of the planned speeds v and Clarabel's status.
+    Needs ``daqp`` (pinned in requirements.txt; the exact-optimum test of ``make test`` uses it too)."""
+    import daqp
+
+    from hrc import mpc_direct
+
+    passes, orig = [], mpc_direct._TrustConic.solve
+
+    def recording(self):
+        status, x = orig(self)
+        A = self._A.copy()
+        A.data[:] = self._Adata
+        passes.append((self, A, self._b.copy(), status, x))
+        return status, x
+
+    mpc_direct._TrustConic.solve = recording
+    try:
+        loop = _loop("C3", participant, seed, params)
+        for k in range(int(round(max_time / params.control.Ts_clik))):
+            if loop.tick(k):
+                break
+    finally:
+        mpc_direct._TrustConic.solve = orig
+    rows = []
+    for conic, A, b, status, x in passes:
+        sense = np.r_[np.full(conic.n_eq, 5), np.zeros(conic.n_in)].astype(np.int32)    # 5: an equality row
+        lower = np.r_[b[:conic.n_eq], np.full(conic.n_in, -1e30)]
+        x_ref, _, flag, _ = daqp.solve(conic._P.toarray(), conic._q, A.toarray(), b, lower, sense,
+                                       eps_prox=-1.0, primal_tol=1e-10)
+        v = slice(conic.off["v"], conic.off["v"] + conic.N)
+        rows.append({"status": status, "exact_found": flag == 1,
+                     "max_plan_difference": float(np.max(np.abs(x[v] - np.asarray(x_ref)[v])))})
     return pd.DataFrame(rows)
