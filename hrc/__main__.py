@@ -710,8 +710,8 @@ def _trial_parser(sub) -> None:
                    help="size of the seeded population, in participants: integer 1 .. 1000000 "
                         "(hrc.human.MAX_POPULATION); the study has 20; only --participant is drawn")
     t.add_argument("--population-seed", type=_int_at_least("--population-seed"), default=None, metavar="S",
-                   help=f"seed that draws the population's participants: must equal --seed (the study's; "
-                        f"the default): {SEED_HELP}")
+                   help=f"seed that draws the population's participants: must equal --seed, the study's: "
+                        f"{SEED_HELP} (default: --seed)")
     t.add_argument("--max-time", type=_seconds("--max-time"), default=600.0, metavar="SECONDS",
                    help="longest trial, in simulated seconds: number >= Ts_clik (0.01 s); a trial not done by "
                         "then stops there and its measures say finished: false")
