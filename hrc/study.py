@@ -11,8 +11,9 @@ What is simulated and what is modelled:
   ``assets/response_model.json``; ``REFIT_COMMAND`` refits it. How robust the decisions are and the
   power against n are in ``hrc.power``.
 
-Design: each participant does a training block (trust reports -> identified a, b, c of eq. (20)
-and T_min, used by the C3/C4 controllers), then C1..C4 in the order of a Williams balanced Latin
+Design: each participant does a training block in the simulated cell (``n_training`` products under
+C2's controller, slowed and hurried on purpose; a trust report after each -> identified a, b, c
+of eq. (20) and T_min, used by the C3/C4 controllers), then C1..C4 in the order of a Williams balanced Latin
 square (or a fixed order, for comparison), practising along the way (``hrc.human.Human.practice``).
 """
 from __future__ import annotations
@@ -37,8 +38,8 @@ from .stats import ASSETS
 STUDY_PATH = ASSETS / "study_default.csv"
 FIXED_PATH = ASSETS / "study_fixed_order.csv"
 N_TRAINING = DEFAULT.task.n_training
-"""Products in the training block (``TaskParams.n_training``, 64: the population's median error of
-the identified b and c is then about a quarter of b and c; chapter 06 shows the curve)."""
+"""Products in the training block (``TaskParams.n_training``, 12, assembled in the simulated cell by
+:func:`training_block`; chapter 06 gives the identification error they leave)."""
 ORDERS = ("williams", "fixed")
 """Condition orders of ``run_study``: the paper's counterbalanced Williams square, or C1, C2, C3, C4
 for everybody (the bias counterbalancing prevents, for comparison)."""
