@@ -122,13 +122,13 @@ def test_run_study_with_other_arguments_is_refused(tmp_path):
     keep = tmp_path / "B"
     with pytest.raises(KeyboardInterrupt):
         study.run_study(2, 3, workers=1, trial_fn=SHORT, progress=False, keep=keep, on_trial=StopAfter(1))
-    before = {p.name: p.read_bytes() for p in keep.iterdir()}
+    before = {str(p.relative_to(keep)): p.read_bytes() for p in keep.rglob("*") if p.is_file()}   # trials/training too
     for kw, key in (({"seed": 4}, "seed"), ({"n_participants": 3}, "n_participants"), ({"order": "fixed"}, "order"),
                     ({"trial_fn": functools.partial(trial.run_trial, max_time=2.0)}, "trial_fn")):
         args = {"n_participants": 2, "seed": 3, "trial_fn": SHORT, **kw}
         with pytest.raises(resume.ManifestMismatch, match=f"{key} was .* there and is .* now"):
             study.run_study(workers=1, progress=False, keep=keep, **args)
-    assert {p.name: p.read_bytes() for p in keep.iterdir()} == before
+    assert {str(p.relative_to(keep)): p.read_bytes() for p in keep.rglob("*") if p.is_file()} == before
 
 
 # ----------------------------------------------------------------------------- power_curve
