@@ -127,7 +127,9 @@ NOTEBOOK = "document.querySelector('.jp-NotebookPanel:not(.lm-mod-hidden) .jp-No
 RENDERED = """(() => {
   const nb = %s;
   if (!nb) return null;
+  const cells = [...nb.querySelectorAll('.jp-MarkdownCell')];
   const md = [...nb.querySelectorAll('.jp-MarkdownCell .jp-RenderedMarkdown')];
+  if (cells.some(c => !c.querySelector('.jp-RenderedMarkdown') && !c.classList.contains('jp-mod-editMode'))) return null;
   const math = [...nb.querySelectorAll('.jp-RenderedMarkdown mjx-container')];
   const pending = md.some(e => /\\$\\$/.test(e.innerText));
   if (md.length === 0 || pending) return null;
@@ -152,9 +154,9 @@ def _open(page, served, folder: str, n_markdown: int):
     _poll(page, f"(() => {{ const n = {NOTEBOOK}; return n && n.querySelectorAll('.jp-Cell').length > 0; }})()")
     seen = {"text": "", "headings": [], "labels": []}
     for _ in range(400):                   # scroll cell by cell: a windowed notebook renders what is near the view
-        page.evaluate(f"(() => {{ const n = {SCROLLER}; n.scrollBy(0, 600); }})()")
-        time.sleep(0.3)
-        got = page.evaluate(RENDERED % NOTEBOOK) or {}
+        page.evaluate(f"(() => {{ const n = {SCROLLER}; n.scrollBy(0, 400); }})()")
+        time.sleep(0.5)
+        got = _poll(page, RENDERED % NOTEBOOK, timeout=120.0)    # every cell in view rendered, its math typeset
         seen["text"] += "\n" + got.get("text", "")
         seen["headings"] += [h for h in got.get("headings", []) if h not in seen["headings"]]
         seen["labels"] += [s for s in got.get("labels", []) if s not in seen["labels"]]
@@ -165,6 +167,30 @@ def _open(page, served, folder: str, n_markdown: int):
         if at_end:
             time.sleep(1.0)
     return seen
+
+
+def _solution_sentences() -> list[str]:
+    """Runs of at least six words of chapter 04's solution prose between its math and code (MathJax
+    and code spans render differently from their source), reduced to words as ``booktools.leaks``
+    compares them."""
+    nb = nbformat.read(CHAPTER, as_version=4)
+    out = []
+    for i in booktools.solution_cells(nb, CHAPTER.name):
+        cell = nb.cells[i]
+        if cell.cell_type != "markdown":
+            continue
+        prose = "\n".join(line for line in cell.source.split("\n") if not line.lstrip().startswith(("```", ":")))
+        for run in re.split(r"\$\$.*?\$\$|\$[^$]*\$|`[^`]*`|(?<=[.!?:;])\s+", prose, flags=re.S):
+            words = booktools._words(run)
+            if len(words.split()) >= 6:
+                out.append(words)
+    assert out, "chapter 04's solutions have no plain sentence to look for"
+    return out
+
+
+def _shown(sentences: list[str], text: str) -> list[str]:
+    words = " " + booktools._words(text) + " "
+    return [s for s in sentences if f" {s} " in words]
 
 
 def _expected_exercises() -> list[str]:
@@ -183,6 +209,7 @@ def test_the_student_sees_numbered_exercises_tagged_equations_and_no_solution(pa
         assert raw not in text, f"{raw!r} is on the student's page"
     frags = booktools.solution_fragments(nbformat.read(CHAPTER, as_version=4), CHAPTER.name)
     assert booktools.leaks(frags, text) == []
+    assert _shown(_solution_sentences(), text) == []
 
 
 def test_the_instructor_edition_shows_the_solutions(page, served):
@@ -191,6 +218,5 @@ def test_the_instructor_edition_shows_the_solutions(page, served):
     assert "Instructor edition." in seen["text"]
     solutions = [h for h in seen["headings"] if h.startswith("Solution to Exercise 4.")]
     assert solutions, seen["headings"]
-    frags = booktools.solution_fragments(nbformat.read(CHAPTER, as_version=4), CHAPTER.name)
-    assert booktools.leaks(frags, seen["text"]), "no solution sentence on the instructor's page"
+    assert _shown(_solution_sentences(), seen["text"]), "no solution sentence on the instructor's page"
     assert ":::" not in seen["text"] and "(eq-" not in seen["text"]
