@@ -58,15 +58,18 @@ def _record_cell_calls(loop) -> list:
 
 
 def loop_vs_physics(condition: str = "C3", participant: int = 3, seed: int = 0, max_time: float = 600.0,
-                    params: Params = DEFAULT) -> dict:
+                    params: Params = DEFAULT, switch_back=()) -> dict:
     """One trial (participant ``participant`` of ``population(20, 0)``), each tick followed by its
     physics replayed alone on a second cell; returns the simulated time, the loop's and the
-    physics' wall time and µs per tick, their real-time factors and ``loop_over_physics``."""
+    physics' wall time and µs per tick, their real-time factors and ``loop_over_physics``.
+    ``switch_back`` names levers of :data:`LEVERS` to run as before issue 29."""
     from hrc import cell as cellmod
     from hrc.sequencer import initial_q
 
     participant = _checks.integer(participant, "participant", 0)
     loop = _loop(condition, participant, seed, params)
+    for name in switch_back:
+        LEVERS[name](loop)
     calls = _record_cell_calls(loop)
     replay = cellmod.CellSim(params, seed=int(seed))
     replay.reset(initial_q(params))

@@ -17,3 +17,37 @@ def test_log_row_is_the_columns_getters(condition):
         want = tuple(c.get(loop) for c in trial.LOG_COLUMNS)
         assert len(row) == len(trial.LOG_COLUMNS)
         assert row == want and [type(a) for a in row] == [type(b) for b in want]
+
+
+def test_the_levers_switched_back_give_the_same_trial():
+    """hrc.bench_tick's levers switched back (filterpy's filters, Clarabel's refinement and
+    equilibration, the getters' row) run the same trial: 3 s of C3 ticked in lockstep, logs equal
+    to 1e-5 in every number (the 1e-5 rule of issue 29) and identical in every label but the
+    solver's status, which may read optimal in one and optimal_inaccurate in the other."""
+    import numpy as np
+
+    from hrc import bench_tick
+
+    before, after = bench_tick._loop("C3", 3, 0, DEFAULT), bench_tick._loop("C3", 3, 0, DEFAULT)
+    for lever in bench_tick.LEVERS.values():
+        lever(before)
+    assert before.tracker.rls.kf.__class__.__name__ == "KalmanFilter"      # switched back indeed
+    bench_tick._lockstep(before, after, 300)
+    assert len(before.rows) == len(after.rows) == 300
+    accepted = {"optimal", "optimal_inaccurate"}                          # Clarabel's Solved / AlmostSolved
+    for a, b in zip(before.rows, after.rows):
+        for name, x, y in zip(trial.COLUMN_NAMES, a, b):
+            if name == "mpc_status":                    # the solver settings move a status between the two
+                assert x == y or {x, y} <= accepted
+            elif isinstance(x, str) or isinstance(x, (bool, np.bool_)):
+                assert x == y, name
+            else:
+                assert abs(x - y) <= 1e-5, name         # measured: 6e-7 at most (v), 3e-8 elsewhere
+
+
+def test_loop_vs_physics_replays_the_trials_physics():
+    from hrc import bench_tick
+
+    res = bench_tick.loop_vs_physics("C2", max_time=1.0)        # asserts the replay's qpos bit for bit
+    assert res["ticks"] == 100 and res["simulated_s"] == 1.0
+    assert res["loop_over_physics"] == pytest.approx(res["loop_us_per_tick"] / res["physics_us_per_tick"], rel=1e-12)
