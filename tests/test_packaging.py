@@ -112,8 +112,9 @@ def test_installed_hrc_runs_the_study(installed):
     rows within the measured cross-machine tolerance, with the same decisions (the v_ref, paper numbers
     and response model it reads are the package's own)."""
     venv, env, wheel, run = installed
+    # the timeout guards against a hang, it times nothing: 8 trials took over 600 s at a load of 22 here
     _run([venv / "bin" / "hrc", "study", "--participants", "2", "--seed", "0", "--workers", "2", "--out", "study"],
-         cwd=run, env=env)
+         cwd=run, env=env, timeout=1800)
     out = run / "study"
     assert sorted(p.name for p in out.iterdir()) == ["anova.csv", "fig12.png", "reproduction.md", "study.csv"]
     df = pd.read_csv(out / "study.csv")
