@@ -38,7 +38,6 @@ from pathlib import Path
 
 from .conditions import CONDITIONS
 
-
 MAX_TRIAL_TIME = 3600.0
 """The longest ``--max-time`` (simulated s): an hour, 30 times the longest trial of the default study."""
 SCHEDULER_TIMEOUT_S = 30.0
@@ -268,7 +267,6 @@ def cmd_study(args) -> int:
     import functools
 
     from hrc import resume, study, trial
-    from hrc.figures import study as fstudy
     from hrc.params import DEFAULT
 
     _check_max_time(args.max_time, DEFAULT)
@@ -326,7 +324,6 @@ def _defined_measures(df) -> tuple[dict, dict]:
 
 def _study_figure(df):
     """Fig. 12 of a study table; of a quick check, the same panels for the measures it can show (None: none)."""
-    from hrc import stats
     from hrc.figures import study as fstudy
 
     defined, skipped = _defined_measures(df)
@@ -387,6 +384,7 @@ def _interrupted(keep: Path, total: int, out) -> int:
 
 
 from ._checks import INTERRUPT as _GOT  # noqa: E402  (one record, also when this file runs as __main__)
+
 _MAIN_PID = os.getpid()
 
 
@@ -602,7 +600,7 @@ def _probe_scheduler(address: str, timeout: float) -> None:
 
     try:
         reply = asyncio.run(within())
-    except (asyncio.TimeoutError, TimeoutError):
+    except TimeoutError:
         raise ValueError(f"--scheduler {address} is invalid: no dask scheduler answered within {timeout:g} s "
                          "(SCHEDULER_TIMEOUT_S)") from None
     except (OSError, ValueError, TypeError) as err:

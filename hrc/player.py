@@ -107,9 +107,10 @@ def hand_plane_z(params: Params = DEFAULT) -> float:
 class PlayerHand:
     """A :class:`hrc.human.HandModel` driven by a person (the browser's mouse, wheel and clicks).
 
-    The worker's spot :attr:`ws` is :func:`assembly_spot` (safe by geometry), not ``human_ws``. The browser side calls :meth:`point`, :meth:`click` and :meth:`turn_wheel` (any thread); the
-    trial loop calls :meth:`step` (its own thread). ``assembly_time`` (s) is one console's
-    screwing time, split into ``r`` equal stages like :class:`hrc.human.Human`'s.
+    The worker's spot :attr:`ws` is :func:`assembly_spot` (safe by geometry), not ``human_ws``. The
+    browser side calls :meth:`point`, :meth:`click` and :meth:`turn_wheel` (any thread); the trial
+    loop calls :meth:`step` (its own thread). ``assembly_time`` (s) is one console's screwing time,
+    split into ``r`` equal stages like :class:`hrc.human.Human`'s.
     """
 
     def __init__(self, params: Params = DEFAULT, assembly_time: float = 8.0, wheel_start: float | None = None):
@@ -243,7 +244,8 @@ def snapshot(loop) -> dict:
         "hand_est": None if loop.p_hat is None else [float(x) for x in loop.p_hat],
         "S_R": float(loop.S_R), "S_H": float(loop.S_H), "v_cmd": float(loop.v),
         "v": 0.0 if loop.stop else float(loop.v), "T": float(ts.T), "P_R": float(ts.P_R), "P_H": float(ts.P_H),
-        "expression": loop.expr, "stop": bool(loop.stop), "stop_reason": stop_reason(loop), "I_S": float(loop.I_S) if loop.p_hat is not None else 0.0,
+        "expression": loop.expr, "stop": bool(loop.stop), "stop_reason": stop_reason(loop),
+        "I_S": float(loop.I_S) if loop.p_hat is not None else 0.0,
         "distance": float(np.linalg.norm(loop.ee - loop.p_true)), "robot_phase": robot.phase,
         "parts_delivered": int(robot.parts_delivered), "part_current": cur, "part_next": nxt,
         "phase": hand.phase, "c_h": int(hand.c_h), "products_done": int(hand.products_done),

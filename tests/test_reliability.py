@@ -256,7 +256,7 @@ from pathlib import Path as _Path  # noqa: E402
 
 import pandas as _pd  # noqa: E402
 
-from hrc import classroom, class_analysis, resume  # noqa: E402
+from hrc import class_analysis, classroom, resume  # noqa: E402
 from hrc import params as P  # noqa: E402
 
 ROOT = _Path(__file__).resolve().parent.parent
