@@ -162,6 +162,10 @@ def compare(task: dict, T_min: float | None = None, shadow: bool = True, results
     table; with ``results``, also the two :class:`hrc.trial.TrialResult` (with the constraint, without)."""
     from . import trial
 
+    keys = ("index", "participant", "condition", "seed", "params", "trust_coeffs", "products_before")
+    if not isinstance(task, dict) or not set(keys) <= set(task):
+        raise ValueError(f"task = {_checks.short(task)} is invalid: must be a trial of study_trials "
+                         f"(a dict with {', '.join(keys)})")
     params = task["params"]
     if T_min is not None:
         params = dataclasses.replace(params, mpc=dataclasses.replace(params.mpc, T_min=float(T_min)))
@@ -253,10 +257,17 @@ def resolve(tick, params: Params, T_min: float | None = None):
     the ``prev_plan`` the SCP started from) with ``params`` and ``T_min`` (default: params'): the
     :class:`hrc.mpc_fallback.MPCResult`, plan and predicted trust included. With the trial's params
     it is the trial's own solve again."""
+    try:
+        inputs, prev_plan = tick["inputs"], tick["prev_plan"]
+    except (TypeError, KeyError, IndexError):
+        inputs = prev_plan = None
+    if not isinstance(inputs, dict):
+        raise ValueError(f"tick = {_checks.short(tick)} is invalid: must be a row of trial_with_shadow's table "
+                         "(with its inputs and prev_plan)")
     params = _checks.params(params)
     if T_min is not None:
         params = dataclasses.replace(params, mpc=dataclasses.replace(params.mpc, T_min=float(T_min)))
     mpc = nmpc.TrustMPC(params)
-    mpc._fb._plan = None if tick["prev_plan"] is None else np.array(tick["prev_plan"], float)
-    return mpc.solve(**tick["inputs"])
+    mpc._fb._plan = None if prev_plan is None else np.array(prev_plan, float)
+    return mpc.solve(**inputs)
 

@@ -306,6 +306,8 @@ class PathSelectionParams:
     def rows_for(self, T_min: float) -> tuple:
         """The lookup table ``((T_low, kind), ...)``, thresholds strictly increasing, for a
         participant whose trust floor is ``T_min`` (used only when ``relative`` and no ``table``)."""
+        _check(isinstance(T_min, numbers.Real) and not isinstance(T_min, bool) and 0.0 <= T_min <= 1.0,
+               "PathSelectionParams.rows_for: T_min", "must be a trust threshold in [0, 1]", T_min)
         if self.table is not None:
             return self.table
         split = round(T_min + self.margin, 12) if self.relative else self.T_safe    # 0.55 + 0.1 is 0.65, not 0.65000000000000002

@@ -308,6 +308,8 @@ def draw_scores(name: str, model: ResponseModel, feat: pd.DataFrame, part, cond,
     noise, item noise, rounding, clipping, reversal), drawn in one batch for the calibration's
     refinement and the null-model scoreboard (``hrc.power.decision_classes``); its stream differs
     from ``_answer_scores``', which the shipped answers use."""
+    _checks.choice(name, "name", QUESTIONNAIRES)
+    model = _check_model(model)
     n_draws = _checks.count(n_draws, "n_draws", 1, 100_000, "100000")
     ins, spec = QUESTIONNAIRES[name], model.instruments[name]
     cond = np.asarray(cond).astype(str)

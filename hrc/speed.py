@@ -71,7 +71,10 @@ def constraint_state(res, T_min: float, slack_tol: float = SLACK_TOL, bind_tol: 
     * ``"inactive"``: neither: the plan would be the same without the constraint.
     """
     T_min = _checks.number(T_min, "T_min", "must be a finite trust threshold")
-    if getattr(res, "fallback", True):
+    if not (hasattr(res, "fallback") and hasattr(res, "slack")):     # two attribute look-ups: cheap per tick
+        raise ValueError(f"res = {_checks.short(res)} is invalid: must be an MPC result of eq. (23) "
+                         "(hrc.mpc_fallback.MPCResult, with fallback and slack)")
+    if res.fallback:
         return "fallback"
     if res.slack > slack_tol:
         return "relaxed"

@@ -221,7 +221,11 @@ def decisions_batch(Ys, alpha: float = ALPHA) -> dict:
     ``pairs`` (draws x pairs, :func:`all_pairs` order), decided exactly as ``decisions_numpy``
     decides one table (tested equal). Vectorised for the null-model scoreboard's hundreds of draws."""
     alpha = _alpha(alpha)
-    Y = np.asarray(Ys, float)
+    try:
+        Y = np.asarray(Ys, float)
+    except (TypeError, ValueError):
+        raise ValueError(f"Ys = {_checks.short(Ys)} is invalid: must be a draws x participants x conditions "
+                         "array of numbers") from None
     if Y.ndim != 3 or Y.shape[0] < 1 or Y.shape[1] < 2 or Y.shape[2] < 2 or not np.isfinite(Y).all():
         raise ValueError(f"Ys is invalid: must be a finite draws x participants x conditions array with at least "
                          f"2 participants and 2 conditions, got shape {Y.shape}")
@@ -348,13 +352,21 @@ def posthoc(df: pd.DataFrame, dv: str, alpha: float = ALPHA) -> pd.DataFrame:
     """Bonferroni-adjusted paired t-tests between every pair of conditions (pingouin ``pairwise_tests``).
 
     Columns A, B, mean_A, mean_B, T, dof, p_unc, p_bonf, significant (p_bonf < alpha).
+    A pair whose paired differences are the same for every participant (zero variance, where the t
+    formula gives T = +-inf and p = 0) is reported as undefined: T, p_unc and p_bonf NaN, not
+    significant (no spread, so no test; ``hrc analyze`` reports it the same way).
     """
     alpha = _alpha(alpha)
+    import warnings
+
     import pingouin as pg
 
     w = wide(df, dv)
     long = w.reset_index().melt(id_vars=SUBJECT, var_name=WITHIN, value_name=dv)
-    pt = pg.pairwise_tests(data=long, dv=dv, within=WITHIN, subject=SUBJECT, padjust="bonf")
+    with warnings.catch_warnings():        # pingouin's "x and y are equals" and the t formula's division by 0
+        warnings.filterwarnings("ignore", "x and y are equals", UserWarning)
+        warnings.filterwarnings("ignore", category=RuntimeWarning)
+        pt = pg.pairwise_tests(data=long, dv=dv, within=WITHIN, subject=SUBJECT, padjust="bonf")
     means = w.mean()
     out = pd.DataFrame({"A": pt["A"].astype(str), "B": pt["B"].astype(str)})
     out["mean_A"] = out["A"].map(means).astype(float)
@@ -363,7 +375,11 @@ def posthoc(df: pd.DataFrame, dv: str, alpha: float = ALPHA) -> pd.DataFrame:
     out["dof"] = pt["dof"].astype(float).to_numpy()
     out["p_unc"] = pt["p_unc"].astype(float).to_numpy()
     out["p_bonf"] = pt["p_corr"].astype(float).to_numpy()
-    out["significant"] = out["p_bonf"] < alpha
+    for i, (a, b) in enumerate(zip(out["A"], out["B"])):
+        d = (w[a] - w[b]).to_numpy(float)
+        if np.ptp(d) <= 1e-12 * max(1.0, float(np.abs(d).max())):
+            out.loc[i, ["T", "p_unc", "p_bonf"]] = np.nan
+    out["significant"] = out["p_bonf"] < alpha           # NaN < alpha is False
     return out.reset_index(drop=True)
 
 

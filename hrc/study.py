@@ -167,6 +167,16 @@ class TrainingMPC:
 
     caps: tuple
 
+    def __post_init__(self) -> None:
+        ok = isinstance(self.caps, tuple) and len(self.caps) >= 1
+        try:
+            ok = ok and all(len(c) == 2 and 0 <= float(c[0]) <= float(c[1]) for c in self.caps)
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            raise ValueError(f"TrainingMPC.caps = {_checks.short(self.caps)} is invalid: must be a non-empty tuple of "
+                             "(lo, hi) speed caps per product, 0 <= lo <= hi (training_caps)")
+
     def __call__(self, condition, params):
         from .speed import make_mpc
 

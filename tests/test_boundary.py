@@ -987,6 +987,45 @@ case("study.training_caps", "n_products a str", lambda: M("study").training_caps
 case("study.training_record", "block a str", lambda: M("study").training_record("bad"), r"\bblock\b")
 case("trust.product_performance", "log a str", lambda: M("trust").product_performance("bad"), r"\blog\b")
 case("trust.T_min_from_reports", "T_report a str", lambda: M("trust").T_min_from_reports("bad"), r"T_report")
+# issue 27-31 callables that had no case (H9): the first argument of each, checked in the callable
+case("booktools.exercise_numbers", "nb a str", lambda: M("booktools").exercise_numbers("bad", 3), r"\bnb\b")
+case("booktools.plain_notebook", "name not NN_title", lambda: M("booktools").plain_notebook(nb(), "x"), r"\bname\b")
+case("booktools.lab_edition", "edition unknown", lambda: M("booktools").lab_edition("bad", out_dir=scratch("lab")),
+     r"\bedition\b")
+case("calibration.realised_moments", "name unknown",
+     lambda: M("calibration").realised_moments("mood", None, None, None, None, rng()), r"\bname\b")
+case("constraint_effect.trial_with_shadow", "participant a str",
+     lambda: M("constraint_effect").trial_with_shadow("bad", "C4", 0), r"participant")
+case("constraint_effect.compare", "task a str", lambda: M("constraint_effect").compare("bad"), r"\btask\b")
+case("constraint_effect.compare", "task a dict without params",
+     lambda: M("constraint_effect").compare({"index": 0}), r"\btask\b.*study_trials")
+case("constraint_effect.resolve", "tick a str", lambda: M("constraint_effect").resolve("bad", DEFAULT), r"\btick\b")
+case("figures.conditions.constraint_timeline", "res a str",
+     lambda: M("figures.conditions").constraint_timeline("bad", pd.DataFrame(), 0.5), r"\bres\b")
+case("figures.conditions.constraint_moment", "res_T a str",
+     lambda: M("figures.conditions").constraint_moment("bad", "bad", 0.5), r"res_T")
+case("figures.trust.fig_training", "reports a str", lambda: M("figures.trust").fig_training("bad", (0.8, 0.1, 0.1)),
+     r"reports")
+case("params.PathSelectionParams.rows_for", "T_min a str", lambda: DEFAULT.paths.rows_for("0.55"), r"T_min")
+case("params.PathSelectionParams.rows_for", "T_min NaN", lambda: DEFAULT.paths.rows_for(NAN), r"T_min")
+case("response.draw_scores", "name unknown", lambda: M("response").draw_scores("mood", None, None, None, None, rng(), 10),
+     r"\bname\b")
+case("response.draw_scores", "model a list", lambda: M("response").draw_scores("trust", [1], None, None, None, rng(), 10),
+     r"\bmodel\b")
+case("response.null_features", "feat a str", lambda: M("response").null_features("bad", [], "participant_mean"),
+     r"\bfeat\b")
+case("speed.constraint_state", "res a str", lambda: SP.constraint_state("bad", 0.5), r"\bres\b")
+case("stats.decisions_batch", "Ys a str", lambda: S.decisions_batch("bad"), r"\bYs\b")
+case("stats.decisions_batch", "Ys 2-D", lambda: S.decisions_batch(Y()), r"\bYs\b")
+case("study.TrainingMPC", "caps a str", lambda: M("study").TrainingMPC("bad"), r"caps")
+case("study.TrainingMPC", "caps lo > hi", lambda: M("study").TrainingMPC(((0.8, 0.2),)), r"caps")
+case("study.training_block", "participant a str",
+     lambda: M("study").training_block("bad", np.random.SeedSequence(0)), r"participant")
+case("study.synthetic_training", "participant a str",
+     lambda: M("study").synthetic_training("bad", np.random.SeedSequence(0)), r"participant")
+case("study.trial_setup", "participant_index a str", lambda: M("study").trial_setup("bad", "C4"), r"participant_index")
+case("trust.report_trust", "participant a str", lambda: T.report_trust("bad", [0.5], [0.5], rng()), r"participant")
+case("trust.fit_profile", "reports a str", lambda: T.fit_profile("bad", [0.5], [0.5], [0.5]), r"reports")
 
 # ---- the CLI: every option of every subcommand (errors name the option; nothing runs before the check)
 cli_case("trial", "--participant", ["trial", "--participant", "x", "--condition", "C2", "--out", "{out}"], r"--participant")

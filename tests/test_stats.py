@@ -147,6 +147,25 @@ def test_posthoc_bonferroni_is_k_times_paired_t():
         assert r["significant"] == (min(1.0, 6 * p) < 0.05)
 
 
+def test_posthoc_pair_with_zero_variance_differences_is_undefined():
+    # C2 = C1 + 1 for every participant: the differences have no spread, so the pair has no test
+    # (T and p NaN, not significant), not T = -inf, p = 0. The other pairs are tested as usual:
+    # C1 - C3 = (0, -1, 1, -2): mean -0.5, sd sqrt(5/3), T = -0.5 / (sd / 2) = -sqrt(0.6);
+    # with 3 dof the t CDF is 1/2 + (u / (1 + u^2) + atan(u)) / pi, u = t / sqrt(3) = sqrt(0.2),
+    # so p = 1 - 2 (u / 1.2 + atan(u)) / pi = 0.49502.
+    Y = np.array([[1, 2, 1, 5], [2, 3, 3, 1], [3, 4, 2, 2], [4, 5, 6, 2]], float)
+    ph = stats.posthoc(tidy(Y), "y").set_index(["A", "B"])
+    flat = ph.loc[("C1", "C2")]
+    assert math.isnan(flat["T"]) and math.isnan(flat["p_unc"]) and math.isnan(flat["p_bonf"])
+    assert not flat["significant"] and flat["dof"] == 3
+    u = math.sqrt(0.2)
+    p = 1 - 2 * (u / 1.2 + math.atan(u)) / math.pi
+    assert ph.loc[("C1", "C3"), "T"] == pytest.approx(-math.sqrt(0.6), rel=1e-12)
+    assert ph.loc[("C1", "C3"), "p_unc"] == pytest.approx(p, rel=1e-10)
+    assert ph.loc[("C1", "C3"), "p_bonf"] == pytest.approx(min(1.0, 6 * p), rel=1e-10)
+    assert not ph["significant"].any()
+
+
 def test_condition_summary_by_hand():
     Y = [[1, 2], [3, 6], [5, 10]]          # C1: mean 3, sd 2; C2: mean 6, sd 4
     s = stats.condition_summary(tidy(Y), "y")
