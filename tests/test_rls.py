@@ -68,7 +68,7 @@ def test_regressor_matches_hand_written_eq17():
 
 def test_constant_velocity_forecast_exact():
     p0, v = np.array([0.9, 0.1, -0.1]), np.array([0.3, -0.4, 0.1])
-    rls = HandRLS(RLSParams(velocity="difference", F0=1e8), Ts)
+    rls = HandRLS(RLSParams(velocity="difference", F0=1e6), Ts)
     for k in range(100):
         rls.update(p0 + k * Ts * v)
     N = 150
@@ -82,7 +82,7 @@ def test_constant_velocity_forecast_exact():
 
 def test_dropped_frames_no_update_and_forecast_continues():
     p0, v = np.array([0.9, 0.1, -0.1]), np.array([0.2, 0.1, 0.0])
-    rls = HandRLS(RLSParams(velocity="difference", F0=1e8), Ts)
+    rls = HandRLS(RLSParams(velocity="difference", F0=1e6), Ts)
     for k in range(80):
         rls.update(p0 + k * Ts * v)
     theta, n = rls.theta, rls.n_updates
@@ -235,7 +235,7 @@ def test_process_noise_is_the_hand_models_peak_acceleration():
 
 
 def test_runaway_forecast_falls_back_to_constant_velocity():
-    rls = HandRLS(RLSParams(velocity="difference", F0=1e8), Ts)
+    rls = HandRLS(RLSParams(velocity="difference", F0=1e6), Ts)
     for k in range(50):
         rls.update(np.array([0.01 * k, 0.0, 0.0]))
     rls.kf.x[:, 0] = [-50.0, 0.0, 1e3, -1e3]           # an absurd, unstable θ̂
