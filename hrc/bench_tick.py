@@ -208,6 +208,7 @@ def pass_accuracy(max_time: float = 5.0, participant: int = 3, seed: int = 0, pa
     of a C3 trial, against the exact optimum of the same pass from an active-set method (DAQP, cold
     start): one row per pass, the largest difference of the planned speeds v and Clarabel's status.
     Needs ``daqp`` (pinned in requirements.txt; the exact-optimum test of ``make test`` uses it too)."""
+    max_time = _checks.positive(max_time, "max_time", "s")
     import daqp
 
     from hrc import mpc_direct

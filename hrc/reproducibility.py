@@ -36,6 +36,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from . import _checks
 from .stats import ASSETS
 
 SPREAD_PATH = ASSETS / "cross_machine.json"
@@ -110,6 +111,8 @@ def params_sha256() -> str:
 
 
 def file_sha256(path) -> str:
+    if not isinstance(path, (str, os.PathLike)) or not Path(path).is_file():
+        raise ValueError(f"path = {_checks.short(path)} is invalid: must be an existing file")
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
@@ -119,12 +122,19 @@ PROVENANCE_PATH = ASSETS / "response_model_provenance.json"
 
 def provenance_path(model_path) -> Path:
     """Where ``hrc calibrate`` writes the provenance of a model (and the tables written with it)."""
+    if not isinstance(model_path, (str, os.PathLike)):
+        raise ValueError(f"model_path = {_checks.short(model_path)} is invalid: must be a file path")
     p = Path(model_path)
     return p.with_name(f"{p.stem}_provenance.json")
 
 
 def provenance(command: str, arguments: dict, files: dict) -> dict:
     """What produced ``files`` ({role: path}): command, arguments, fingerprints, machine and BLAS."""
+    if not isinstance(command, str):
+        raise ValueError(f"command = {_checks.short(command)} is invalid: must be the command line, a str")
+    for name, d in (("arguments", arguments), ("files", files)):
+        if not isinstance(d, dict):
+            raise ValueError(f"{name} = {_checks.short(d)} is invalid: must be a dict")
     return {"what": "provenance of the response model and the study tables written with it (hrc calibrate)",
             "command": command, "arguments": arguments,
             "files": {role: {"name": Path(p).name, "sha256": file_sha256(p)} for role, p in files.items()},
@@ -139,6 +149,8 @@ def write_provenance(model_path, arguments: dict, files: dict) -> Path:
     from .response import REFIT_COMMAND
 
     out = provenance_path(model_path)
+    if not out.parent.is_dir():
+        raise ValueError(f"model_path = {str(model_path)!r} is invalid: its folder does not exist")
     tmp = out.with_name(f".{out.name}.tmp")
     tmp.write_text(json.dumps(provenance(REFIT_COMMAND, arguments, files), indent=1) + "\n")
     os.replace(tmp, out)
@@ -155,6 +167,8 @@ def load_provenance(path=None) -> dict:
 
 def provenance_line(prov: dict | None = None) -> str:
     """One line: which machine and kernel wrote the shipped tables, and which this is."""
+    if prov is not None and not isinstance(prov, dict):
+        raise ValueError(f"prov = {_checks.short(prov)} is invalid: must be a provenance dict (load_provenance) or None")
     try:
         prov = load_provenance() if prov is None else prov
         there = f"{prov['machine'].get('cpu')} ({', '.join(str(b.get('architecture')) for b in prov['blas'])})"
@@ -184,8 +198,15 @@ def tolerances(spread: dict | None = None, safety: float = SAFETY) -> dict:
     never flipped a tick) must be equal. A measure the measurement did not see (a column added since)
     must be equal too, until the measurement is re-run.
     """
-    spread = load_spread() if spread is None else spread
+    spread = load_spread() if spread is None else _spread_arg(spread, "measures")
     return {m: safety * float(s["max_abs"]) for m, s in spread["measures"].items()}
+
+
+def _spread_arg(spread, part: str) -> dict:
+    if not (isinstance(spread, dict) and isinstance(spread.get(part), dict)):
+        raise ValueError(f"spread = {_checks.short(spread)} is invalid: must be a measured spread (load_spread) "
+                         f"with its {part!r}")
+    return spread
 
 
 def model_tolerances(spread: dict | None = None, safety: float = SAFETY) -> dict:
@@ -200,7 +221,7 @@ def model_tolerances(spread: dict | None = None, safety: float = SAFETY) -> dict
     """
     from .questionnaires import QUESTIONNAIRES
 
-    spread = load_spread() if spread is None else spread
+    spread = load_spread() if spread is None else _spread_arg(spread, "calibration")
     share = float(spread["calibration"]["max_share_of_step"])
     return {ins: safety * share * q.step for ins, q in QUESTIONNAIRES.items()}
 
@@ -208,6 +229,7 @@ def model_tolerances(spread: dict | None = None, safety: float = SAFETY) -> dict
 # --------------------------------------------------------------------------- comparisons
 def measure_columns(df: pd.DataFrame) -> list[str]:
     """The numeric columns of a study table that are measures (not keys, not wall-clock)."""
+    _checks.table(df, "df")
     return [c for c in df.columns if c not in KEYS and c not in TIMING and pd.api.types.is_numeric_dtype(df[c])
             and not pd.api.types.is_bool_dtype(df[c])]
 
@@ -257,6 +279,8 @@ def decisions(study_df: pd.DataFrame, paper: dict | None = None) -> pd.Series:
 
 def different_decisions(a: pd.DataFrame, b: pd.DataFrame, paper: dict | None = None) -> list[str]:
     """The decisions that differ between two study tables of the same trials ([] when all agree)."""
+    _checks.table(a, "a", ("participant", "condition"))
+    _checks.table(b, "b", ("participant", "condition"))
     da, db = decisions(a, paper), decisions(b, paper)
     return sorted(set(da.index) ^ set(db.index)) + [k for k in da.index if k in db.index and da[k] != db[k]]
 
@@ -349,6 +373,7 @@ def compare_with_shipped(fresh: pd.DataFrame, fixed: bool = False, **kw) -> Comp
     shipped table (``fixed``: the fixed-order one)."""
     from . import study
 
+    _checks.table(fresh, "fresh", ("participant", "condition"))
     shipped = study.load_fixed_order_study() if fixed else study.load_default_study()
     keys = set(zip(fresh.participant, fresh.condition))
     rows = shipped[[k in keys for k in zip(shipped.participant, shipped.condition)]]
@@ -357,6 +382,14 @@ def compare_with_shipped(fresh: pd.DataFrame, fixed: bool = False, **kw) -> Comp
 
 def model_differences(a, b, spread: dict | None = None, safety: float = SAFETY) -> list[str]:
     """Coefficients of two response models (dicts or ResponseModel) beyond the measured refit tolerance."""
+    for name, m in (("a", a), ("b", b)):
+        try:
+            ok = hasattr(m["instruments"], "keys")
+        except (TypeError, KeyError, IndexError):
+            ok = False
+        if not ok:
+            raise ValueError(f"{name} = {_checks.short(m)} is invalid: must be a response model (a ResponseModel "
+                             "or its dict, with 'instruments')")
     tol = model_tolerances(spread, safety)
     return [f"{ins} {key}: |difference| {d:.3g} > tolerance {tol[ins]:.3g}"
             for (ins, key), d in _coefficient_diffs(a, b).items() if d > tol[ins]]
@@ -466,6 +499,10 @@ def perturbed_refits(measures: dict, draws: int = 4, seed: int = 0) -> dict:
     times, and refit (a second estimate of what another machine's refit does, beside the kernels')."""
     from . import calibration, stats, study
 
+    if not (isinstance(measures, dict) and all(isinstance(s, dict) and "max_rel" in s for s in measures.values())):
+        raise ValueError(f"measures = {_checks.short(measures)} is invalid: must be the measured spread's 'measures' "
+                         "({measure: {'max_rel': ...}})")
+    draws = _checks.count(draws, "draws", 1, 1000)
     table, paper = study.load_default_study(), stats.load_paper()
     base = calibration.calibrate(table, paper).to_dict()
     rng = np.random.default_rng(seed)
@@ -494,6 +531,7 @@ def _calibration_spread(ref: dict, others: dict, measures: dict) -> dict:
 def default_vs_shipped(williams: pd.DataFrame, spread: dict) -> dict:
     """The default kernel's trials against the shipped rows (both scored alike), within the spread just
     measured? (On the machine that wrote the tables: identical.)"""
+    _checks.table(williams, "williams", ("participant", "condition"))
     same = compare_with_shipped(williams, spread={"measures": spread})
     return {"max_abs": {m: float(r.max_abs) for m, r in same.diff.iterrows()},
             "identical": bool((same.diff["max_abs"] == 0).all()), "within_tolerance": same.ok,
@@ -502,6 +540,10 @@ def default_vs_shipped(williams: pd.DataFrame, spread: dict) -> dict:
 
 def measure(args) -> dict:
     """Run every kernel (subprocesses, ``args.jobs`` at a time) and compare each with the default."""
+    need = ("kernels", "reuse", "jobs", "participants", "fixed_participants", "seed", "argv")
+    if not all(hasattr(args, a) for a in need):
+        raise ValueError(f"args = {_checks.short(args)} is invalid: must be main()'s parsed arguments of "
+                         f"`measure` (with {', '.join(need)})")
 
     kernels = list(dict.fromkeys(["default", *args.kernels]))
     t0 = time.perf_counter()
@@ -573,6 +615,8 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    if argv is not None and (not isinstance(argv, (list, tuple)) or not all(isinstance(a, str) for a in argv)):
+        raise ValueError(f"argv = {_checks.short(argv)} is invalid: must be a list of strings (the options) or None")
     argv = sys.argv[1:] if argv is None else list(argv)
     args = _parser().parse_args(argv)
     if args.participants < 2 or args.fixed_participants < 0 or args.seed < 0:

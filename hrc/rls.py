@@ -99,6 +99,8 @@ class LinearKF:
     predict). ``tests/test_rls.py`` holds it to filterpy's ``KalmanFilter``, the reference."""
 
     def __init__(self, dim_x: int, dim_z: int) -> None:
+        dim_x = _checks.count(dim_x, "dim_x", 1, 1000)     # the filters here have 4 and 6 states
+        dim_z = _checks.count(dim_z, "dim_z", 1, 1000)
         self.x = np.zeros((dim_x, 1))
         self.P, self.F, self.Q = np.eye(dim_x), np.eye(dim_x), np.eye(dim_x)
         self.H, self.R = np.zeros((dim_z, dim_x)), np.eye(dim_z)
@@ -115,6 +117,10 @@ class LinearKF:
         """The measurement ``z`` (dim_z, 1) through ``H`` (default ``self.H``): the gain
         K = P Hᵀ (H P Hᵀ + R)⁻¹, x += K (z − H x), and P in Joseph's form (I − K H) P (I − K H)ᵀ + K R Kᵀ."""
         H = self.H if H is None else H
+        if not (isinstance(z, np.ndarray) and z.shape == (H.shape[0], 1) and z.dtype.kind in "iuf"
+                and np.isfinite(z).all()):
+            raise ValueError(f"z = {_checks.short(z)} is invalid: must be a finite numeric array of shape "
+                             f"({H.shape[0]}, 1), the measurement")
         R = self.R
         y = z - H @ self.x
         PHT = self.P @ H.T
