@@ -626,7 +626,7 @@ def _no_constant(name: str):
     raise ValueError(f"{name} is not a finite number")
 
 
-_JSON_TYPES = {"int": "an integer", "float": "a number", "str": "a string", "tuple": "a list",
+_JSON_TYPES = {"bool": "true or false", "int": "an integer", "float": "a number", "str": "a string", "tuple": "a list",
                "tuple | None": "a list or null"}
 
 
@@ -637,6 +637,10 @@ def _from_json_value(v: Any, annotation: str, where: str) -> Any:
 
     if annotation not in _JSON_TYPES:  # pragma: no cover - a new kind of field needs a rule here
         raise TypeError(f"{where}: no JSON rule for a field of type {annotation!r}")
+    if annotation == "bool":
+        if not isinstance(v, bool):
+            raise bad()
+        return v
     if annotation == "int":
         if not isinstance(v, int) or isinstance(v, bool):
             raise bad()

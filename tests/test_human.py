@@ -239,9 +239,9 @@ def test_practice_follows_wrights_curve_by_hand():
     assert h.practice == pytest.approx(1.0)                 # the first product after training
     h2 = Human(p, DEFAULT, np.random.default_rng(0), products_before=2 * (DEFAULT.task.n_training + 1) - 1)
     assert h2.practice == pytest.approx(0.8)                # twice the products: times x 0.8
-    n = 74 + 1
+    n, n0 = 74 + 1, DEFAULT.task.n_training + 1             # Wright: times x (n / n0)^log2(0.8)
     h3 = Human(p, DEFAULT, np.random.default_rng(0), products_before=74)
-    assert h3.practice == pytest.approx((n / 65) ** math.log2(0.8))
+    assert h3.practice == pytest.approx((n / n0) ** math.log2(0.8))
     with pytest.raises(ValueError, match="products_before"):
         Human(p, DEFAULT, np.random.default_rng(0), products_before=-1)
 

@@ -358,8 +358,10 @@ def test_sequencer_trust_paths_and_stop():
 
 
 class _ExactMocap:
+    """hrc.human.Mocap without noise or occlusion; no frame (None) gives no frame, as an occluded marker."""
+
     def measure(self, p):
-        return np.array(p, float)
+        return None if p is None else np.array(p, float)
 
 
 def test_hand_tracker_plausibility_rule_by_hand():
