@@ -45,13 +45,20 @@ def test_relative_split_moves_with_the_participants_T_min():
 
 
 def test_three_row_table():
-    p = _with_table(((0.0, "safe"), (0.5, "medium"), (0.8, "efficient")))
+    # three rows over the library's two kinds (an odd table, but it exercises every boundary)
+    p = _with_table(((0.0, "safe"), (0.5, "efficient"), (0.8, "safe")))
     got = [path_kind(t, p) for t in (-1.0, 0.0, 0.49, 0.5, 0.79, 0.8, 1.0)]
-    assert got == ["safe", "safe", "safe", "medium", "medium", "efficient", "efficient"]
-    assert choose_path_bwd(0.6, p) == "bwd_medium"
+    assert got == ["safe", "safe", "safe", "efficient", "efficient", "safe", "safe"]
+    assert choose_path_bwd(0.6, p) == "bwd_efficient"
     df = table_frame(p)
-    assert list(df["forward"]) == ["fwd_safe", "fwd_medium", "fwd_efficient"]
+    assert list(df["forward"]) == ["fwd_safe", "fwd_efficient", "fwd_safe"]
     assert list(df["T_avg below"])[:2] == [0.5, 0.8] and math.isinf(df["T_avg below"].iloc[-1])
+
+
+def test_a_kind_without_paths_is_refused():
+    """A row naming a kind the path library does not have is refused when the table is built."""
+    with pytest.raises(ValueError, match="PathSelectionParams.table"):
+        PathSelectionParams(table=((0.0, "safe"), (0.5, "medium"), (0.8, "efficient")))
 
 
 @pytest.mark.parametrize("bad", [float("nan"), float("inf"), None, "high"])

@@ -17,6 +17,7 @@ import pytest
 
 from hrc import __main__ as cli
 from hrc import power, stats, study, trial
+from hrc.params import DEFAULT
 
 MAX_TIME = 1.0
 SHORT = functools.partial(trial.run_trial, max_time=MAX_TIME)
@@ -82,7 +83,10 @@ def test_replicates_are_fresh_populations_from_the_physics(serial):
     for i, a in enumerate(keys):                      # no two replicates share participants or trials
         for b in keys[i + 1:]:
             assert not np.isin(reps[a].trial_seed, reps[b].trial_seed).any(), (a, b)
-            abc = [set(map(tuple, reps[k][["a_hat", "b_hat", "c_hat"]].to_numpy())) for k in (a, b)]
+            # identified coefficients are the replicate's own; a training block cut too short by SHORT
+            # (fewer than 6 products) falls back to the population's (hrc.study.training_block)
+            pop = (DEFAULT.trust.a, DEFAULT.trust.b, DEFAULT.trust.c)
+            abc = [set(map(tuple, reps[k][["a_hat", "b_hat", "c_hat"]].to_numpy())) - {pop} for k in (a, b)]
             assert not abc[0] & abc[1], (a, b)
         ship = shipped[shipped.participant < a[0]].reset_index(drop=True)   # nor with the shipped study
         assert not np.isin(reps[a].trial_seed, shipped.trial_seed).any()
