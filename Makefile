@@ -44,8 +44,9 @@ test: $(STAMP) chromium lint
 
 # The checks that hold across machines (shipped tables within the measured tolerance, the installed
 # package's study, chapter 10), run under another BLAS kernel: CI runs them with
-# CROSS_KERNEL=Sandybridge after `make test`. The spread they use: python -m hrc.reproducibility measure.
-CROSS_KERNEL ?= Sandybridge
+# CROSS_KERNEL after `make test` (Sandybridge on x86-64, ARMV8 on aarch64: a kernel other than the CPU's
+# own). The spread they use: python -m hrc.reproducibility measure.
+CROSS_KERNEL ?= $(if $(filter aarch64 arm64,$(shell uname -m)),ARMV8,Sandybridge)
 CROSS_TESTS := tests/test_study_asset.py tests/test_study.py::test_shipped_model_is_the_calibration_of_the_shipped_study \
 	tests/test_packaging.py::test_installed_hrc_runs_the_study chapters/10_user_study.ipynb
 cross-machine: $(STAMP)

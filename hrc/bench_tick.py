@@ -237,6 +237,7 @@ def pass_accuracy(max_time: float = 5.0, participant: int = 3, seed: int = 0, pa
         x_ref, _, flag, _ = daqp.solve(conic._P.toarray(), conic._q, A.toarray(), b, lower, sense,
                                        eps_prox=-1.0, primal_tol=1e-10)
         v = slice(conic.off["v"], conic.off["v"] + conic.N)
+        exact = flag == 1 and x is not None              # no plan or no exact reference: no distance (NaN)
         rows.append({"status": status, "exact_found": flag == 1,
-                     "max_plan_difference": float(np.max(np.abs(x[v] - np.asarray(x_ref)[v])))})
+                     "max_plan_difference": float(np.max(np.abs(x[v] - np.asarray(x_ref)[v]))) if exact else np.nan})
     return pd.DataFrame(rows)

@@ -337,9 +337,10 @@ def calibrate(study_features: pd.DataFrame, paper: dict | None = None, share: fl
         gamma = math.sqrt(share * t["var"].mean())
         item_var = (ITEM_NOISE[name] ** 2 + ins.step ** 2 / 12) / ins.n_items
         aim = {**t, "mean": t["mean"].copy(), "var": t["var"].copy()}
+        spec = None                                     # the first pass starts cold, the next from the last
         for it in range(refine + 1):
             spec = {"gamma": gamma, "z_sd": z_sd,
-                    **fit_pooled_variances(aim, gamma, R_z, item_var, start=spec if it else None)}
+                    **fit_pooled_variances(aim, gamma, R_z, item_var, start=spec)}
             beta = np.linalg.lstsq(Xbar, aim["mean"] - gamma * zbar, rcond=None)[0]
             spec["beta"] = dict(zip(("intercept",) + POOLED_FLAGS, map(float, beta)))
             trial_model = ResponseModel(**{**model, "instruments": {name: InstrumentSpec(**spec)}})

@@ -61,22 +61,11 @@ def class_measures(df: pd.DataFrame, skipped: dict | None = None) -> dict:
 
 
 def posthoc(df: pd.DataFrame, col: str, alpha: float = 0.05) -> pd.DataFrame:
-    """``hrc.stats.posthoc`` with a pair whose paired differences are the same for every player (zero
-    variance: T = +-inf, p = 0 from the t formula) reported as undefined: T, p_unc and p_bonf NaN, not
-    significant. Such a pair says nothing about the spread of the effect, so no test is made."""
+    """``hrc.stats.posthoc`` of a class's rows: a pair whose paired differences are the same for every
+    player (zero variance) is undefined there (T, p_unc and p_bonf NaN, not significant)."""
     from . import stats
 
-    with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", "x and y are equals", UserWarning)
-        warnings.filterwarnings("ignore", category=RuntimeWarning)
-        post = stats.posthoc(df, col, alpha=alpha)
-    w = stats.wide(df, col)
-    for i, r in post.iterrows():
-        d = (w[r["A"]] - w[r["B"]]).to_numpy(float)
-        if np.ptp(d) <= 1e-12 * max(1.0, float(np.abs(d).max())):
-            post.loc[i, ["T", "p_unc", "p_bonf"]] = np.nan
-            post.loc[i, "significant"] = False
-    return post
+    return stats.posthoc(df, col, alpha=alpha)
 
 
 def _paper_measures(measures: dict) -> list[str]:

@@ -311,6 +311,8 @@ class PathSelectionParams:
         if self.table is not None:
             return self.table
         split = round(T_min + self.margin, 12) if self.relative else self.T_safe    # 0.55 + 0.1 is 0.65, not 0.65000000000000002
+        if split <= 0.0:                                  # no floor (T_min = 0): never the safe path
+            return ((0.0, "efficient"),)
         return ((0.0, "safe"), (split, "efficient"))
 
     def __post_init__(self) -> None:
@@ -620,10 +622,6 @@ class Params:
 
 def _to_json_value(v: Any) -> Any:
     return [_to_json_value(x) for x in v] if isinstance(v, tuple) else v
-
-
-def _no_constant(name: str):
-    raise ValueError(f"{name} is not a finite number")
 
 
 _JSON_TYPES = {"bool": "true or false", "int": "an integer", "float": "a number", "str": "a string", "tuple": "a list",

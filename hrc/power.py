@@ -477,7 +477,7 @@ def physics_effects(study_df: pd.DataFrame, paper: dict | None = None) -> pd.Dat
     """The physics measures' effect sizes beside the paper's: F and partial eta squared, their ratio
     (package / paper) and a flag when F differs by more than ``EFFECT_FLAG_RATIO`` either way.
     A decision can agree with the paper at an effect size far from the paper's."""
-    from .stats import SUBJECTIVE, MEASURES, rm_anova
+    from .stats import MEASURES, SUBJECTIVE, rm_anova
 
     paper = load_paper() if paper is None else paper
     rows = []

@@ -208,8 +208,10 @@ def decisions_numpy(Y: np.ndarray, alpha: float = ALPHA, conditions=CONDITIONS) 
     pairs, m = {}, k * (k - 1) // 2
     for i, j in itertools.combinations(range(k), 2):
         d = Y[:, i] - Y[:, j]
-        sd = d.std(ddof=1)
-        t = d.mean() / (sd / math.sqrt(n)) if sd > 0 else (math.inf if d.mean() != 0 else 0.0)
+        if np.ptp(d) <= 1e-12 * max(1.0, float(np.abs(d).max())):   # zero variance: undefined, not significant
+            pairs[(conditions[i], conditions[j])] = False            # (as posthoc decides it)
+            continue
+        t = d.mean() / (d.std(ddof=1) / math.sqrt(n))
         pairs[(conditions[i], conditions[j])] = bool(min(1.0, m * 2 * _sps.t.sf(abs(t), n - 1)) < alpha)
     return {"sphericity_violated": violated, "significant": bool(p < alpha), "pairs": pairs}
 
@@ -267,8 +269,9 @@ def decisions_batch(Ys, alpha: float = ALPHA) -> dict:
     for i, j in itertools.combinations(range(k), 2):
         d = Y[:, :, i] - Y[:, :, j]
         sd, mu = d.std(axis=1, ddof=1), d.mean(axis=1)
+        flat = np.ptp(d, axis=1) <= 1e-12 * np.maximum(1.0, np.abs(d).max(axis=1))   # undefined: not significant
         with np.errstate(divide="ignore", invalid="ignore"):
-            t = np.where(sd > 0, mu / (sd / math.sqrt(n)), np.where(mu != 0, np.inf, 0.0))
+            t = np.where(flat, 0.0, mu / (sd / math.sqrt(n)))
         pairs.append(np.minimum(1.0, m * 2 * _sps.t.sf(np.abs(t), n - 1)) < alpha)
     return {"F": F, "eta2p": ss_cond / (ss_cond + ss_err), "ms_error": ss_err / df2, "epsilon": eps,
             "sphericity_violated": violated, "significant": p_f < alpha, "pairs": np.column_stack(pairs)}

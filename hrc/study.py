@@ -202,7 +202,14 @@ def training_block(participant, ss: np.random.SeedSequence, params: Params = DEF
     uncapped products. Returns a dict: ``abc``, ``T_min``, ``identified`` (False when fewer than
     :data:`MIN_TRAINING_REPORTS` products finished: population coefficients and
     ``params.mpc.T_min``), ``reports`` (the DataFrame of products, caps and reports), ``fit``
-    (the :class:`hrc.trust.TrustFit` or None) and ``result`` (the training trial)."""
+    (the :class:`hrc.trust.TrustFit` or None) and ``result`` (the training trial).
+
+    Two approximations, said here: the caps follow the robot's product (``floor(S_R)``) while a
+    report's caps are those of the worker's product of the same number, so a product next to a change
+    of caps may be labelled with its neighbour's (the robot runs up to about one product ahead or
+    behind); and a block cut by ``trial_fn``'s ``max_time`` (600 s for ``run_trial``; the 20 default
+    participants finish their 12 products in 167-421 s) reports only its finished products. A
+    ``trial_fn`` must accept ``mpc_factory=`` (as ``run_trial`` does)."""
     from . import trust
 
     if not isinstance(ss, np.random.SeedSequence):
@@ -608,8 +615,9 @@ def order_bias(williams_df: pd.DataFrame, fixed_df: pd.DataFrame, columns) -> pd
 def population_robustness(seeds, n_participants: int = 20, workers: int = 2, executor: cf.Executor | None = None,
                           model: ResponseModel | None = None, paper: dict | None = None) -> pd.DataFrame:
     """The whole study (physics and answers, shipped response model) for fresh populations: one row
-    per decision and seed, whether it agrees with the paper, and its group (calibrated / emergent).
-    A few minutes per seed on two cores."""
+    per decision and seed, whether it agrees with the paper, and its group (``stats.decision_group``:
+    calibrated / questionnaire pair / physics; the null-model classes are ``hrc.power.decision_classes``).
+    About five minutes per seed on two cores (20 training blocks, then 80 trials)."""
     from .stats import reproduction_table
 
     seeds = [_checks.seed(s, "each of seeds") for s in seeds]

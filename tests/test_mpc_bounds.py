@@ -136,8 +136,8 @@ def test_trust_plans_within_1e5_of_the_exact_optimum_of_each_pass():
         x_ref = np.asarray(x_ref)
         r = A @ x_ref - b
         assert np.max(np.abs(r[:n_eq])) < 1e-9 and np.max(r[n_eq:]) < 1e-9      # the reference is feasible
-        cost = lambda z: 0.5 * z @ H @ z + f @ z                               # noqa: E731
-        assert cost(x_ref) <= cost(x) + 1e-9                                    # ... and optimal
+        cost_ref, cost_x = (0.5 * z @ H @ z + f @ z for z in (x_ref, x))
+        assert cost_ref <= cost_x + 1e-9                                        # ... and optimal
         v = slice(conic.off["v"], conic.off["v"] + conic.N)
         worst = max(worst, float(np.max(np.abs(x[v] - x_ref[v]))))
     assert worst < 1e-5, f"a plan is {worst:.2e} from the exact optimum of its pass"

@@ -84,3 +84,11 @@ def test_keys_exist_in_path_library():
     lib = paths.library(DEFAULT)
     for t in (0.2, 0.9):
         assert choose_path_fwd(t) in lib and choose_path_bwd(t) in lib
+
+
+def test_no_trust_floor_never_takes_the_safe_path():
+    """With the split at the participant's T_min (relative, margin 0), T_min = 0 leaves one row:
+    every T_avg, even 0, takes the efficient path (a floor of 0 is no floor)."""
+    p = PathSelectionParams()
+    assert p.rows_for(0.0) == ((0.0, "efficient"),)
+    assert p.rows_for(0.5) == ((0.0, "safe"), (0.5, "efficient"))

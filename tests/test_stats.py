@@ -314,3 +314,16 @@ def test_decision_groups():
     assert list(board.index) == [*stats.DECISION_GROUPS, "all"]
     # 3 x (omnibus + sphericity), 3 x 6 pairs, velocity 8 + 3 mean checks and assembly time 8
     assert list(board["decisions"]) == [6, 18, 19, 43]
+
+
+def test_a_zero_variance_pair_is_not_significant_in_every_decider():
+    """decisions_numpy, decisions_batch and posthoc agree on a pair whose differences are identical
+    (C2 = C1 + 1 for everybody): undefined, so not significant; the C1-C3 pair is an ordinary one."""
+    rng = np.random.default_rng(3)
+    Y = rng.normal(size=(6, 3))
+    Y[:, 1] = Y[:, 0] + 1.0
+    names = ("C1", "C2", "C3")
+    one = stats.decisions_numpy(Y, conditions=names)["pairs"]
+    batch = stats.decisions_batch(Y[None])["pairs"][0]
+    assert one[("C1", "C2")] is False and not batch[0]
+    assert [one[p] for p in stats.all_pairs(names)] == list(batch)

@@ -605,7 +605,8 @@ def test_hrc_trial_is_the_study_row(tmp_path):
     measures of the study's row, for every condition of a 2-participant study."""
     import functools
 
-    from hrc import __main__ as cli, trial
+    from hrc import __main__ as cli
+    from hrc import trial
     short = functools.partial(trial.run_trial, max_time=4.0)
     df = study.run_study(2, 11, workers=1, trial_fn=short, progress=False)
     for c in ("C1", "C3"):

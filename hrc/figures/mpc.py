@@ -7,7 +7,6 @@ import numpy as np
 from .. import _checks
 from . import _args
 
-
 V_STOP, V_MOVE = 0.05, 0.2
 """Thresholds of :func:`smoothness` (normalised v): a stop is v < V_STOP after v >= V_MOVE."""
 
