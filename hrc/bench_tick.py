@@ -203,14 +203,11 @@ def tick_levers(condition: str = "C3", participant: int = 3, seed: int = 0, max_
     return pd.DataFrame(rows)
 
 
-def pass_accuracy(max_time: float = 5.0, participant: int = 3, seed: int = 0, params: Params = DEFAULT) -> pd.DataFrame:
-    """Every convex pass of eq. (23) the loop's solver (Clarabel) solved in the first ``max_time`` s
-    of a C3 trial, against the exact optimum of the same pass from an active-set method (DAQP, cold
-    start): one row per pass, the largest difference of the planned speeds v and Clarabel's status.
-    Needs ``daqp`` (pinned in requirements.txt; the exact-optimum test of ``make test`` uses it too)."""
+def recorded_passes(max_time: float = 5.0, participant: int = 3, seed: int = 0, params: Params = DEFAULT) -> list:
+    """Every convex pass of eq. (23) the loop's direct backend (Clarabel) solved in the first
+    ``max_time`` s of a C3 trial of ``population(20, 0)[participant]``: (the pass's conic QP, its
+    constraint matrix A and right-hand side b as solved, Clarabel's status, Clarabel's x)."""
     max_time = _checks.positive(max_time, "max_time", "s")
-    import daqp
-
     from hrc import mpc_direct
 
     passes, orig = [], mpc_direct._TrustConic.solve
@@ -230,6 +227,19 @@ def pass_accuracy(max_time: float = 5.0, participant: int = 3, seed: int = 0, pa
                 break
     finally:
         mpc_direct._TrustConic.solve = orig
+    return passes
+
+
+def pass_accuracy(max_time: float = 5.0, participant: int = 3, seed: int = 0, params: Params = DEFAULT) -> pd.DataFrame:
+    """Every convex pass of eq. (23) the loop's solver (Clarabel) solved in the first ``max_time`` s
+    of a C3 trial (:func:`recorded_passes`), against the exact optimum of the same pass from an
+    active-set method (DAQP, cold start): one row per pass, the largest difference of the planned
+    speeds v and Clarabel's status. Needs ``daqp`` (pinned in requirements.txt; the exact-optimum
+    test of ``make test`` uses it too)."""
+    max_time = _checks.positive(max_time, "max_time", "s")
+    import daqp
+
+    passes = recorded_passes(max_time, participant, seed, params)
     rows = []
     for conic, A, b, status, x in passes:
         sense = np.r_[np.full(conic.n_eq, 5), np.zeros(conic.n_in)].astype(np.int32)    # 5: an equality row

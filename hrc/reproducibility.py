@@ -43,7 +43,7 @@ SPREAD_PATH = ASSETS / "cross_machine.json"
 """The measured spread between BLAS kernels (written by :data:`MEASURE_COMMAND`)."""
 MEASURE_COMMAND = ("python -m hrc.reproducibility measure --participants 4 --fixed-participants 2 "
                    "--out hrc/assets/cross_machine.json")
-"""The command that wrote the shipped :data:`SPREAD_PATH` (about 5-10 min on two cores)."""
+"""The command that wrote the shipped :data:`SPREAD_PATH` (7 min on two idle cores here: four kernels of 24 trials)."""
 SAFETY = 10.0
 """Tolerance = SAFETY x the largest difference measured between kernels (chosen: the measurement covers
 a few kernels of one CPU and the first participants only; other CPUs and trials may move somewhat more,

@@ -95,24 +95,11 @@ def test_bench_checks_come_before_the_recorded_trial(call, pattern):
 # --------------------------------------------------------------------------- issue 29: exact enough
 def _recorded_passes(max_time: float = 12.0):
     """Every convex pass of eq. (23) the direct backend solved in the first ``max_time`` s of a C3
-    trial: (the pass's conic QP, Clarabel's x), as the loop solved it."""
-    from hrc import human, mpc_direct, trial
+    trial of participant 3 (seed 0): (the pass's conic QP, A, b, status, Clarabel's x), as the loop
+    solved it (``hrc.bench_tick.recorded_passes``; the reference below is computed here)."""
+    from hrc import bench_tick
 
-    passes, orig = [], mpc_direct._TrustConic.solve
-
-    def recording(self):
-        status, x = orig(self)
-        A = self._A.copy()
-        A.data[:] = self._Adata
-        passes.append((self, A, self._b.copy(), status, x))
-        return status, x
-
-    mpc_direct._TrustConic.solve = recording
-    try:
-        trial.run_trial(human.population(20, 0)[3], "C3", seed=0, max_time=max_time)
-    finally:
-        mpc_direct._TrustConic.solve = orig
-    return passes
+    return bench_tick.recorded_passes(max_time, participant=3, seed=0)
 
 
 def test_trust_plans_within_1e5_of_the_exact_optimum_of_each_pass():
