@@ -1027,6 +1027,7 @@ case("study.trial_setup", "participant_index a str", lambda: M("study").trial_se
 case("trust.report_trust", "participant a str", lambda: T.report_trust("bad", [0.5], [0.5], rng()), r"participant")
 case("trust.fit_profile", "reports a str", lambda: T.fit_profile("bad", [0.5], [0.5], [0.5]), r"reports")
 case("bench_tick.pass_accuracy", "max_time a str", lambda: M("bench_tick").pass_accuracy("5"), r"max_time")
+case("bench_tick.recorded_passes", "max_time negative", lambda: M("bench_tick").recorded_passes(-1.0), r"max_time")
 case("rls.LinearKF", "dim_x a str", lambda: R.LinearKF("4", 3), r"dim_x")
 case("rls.LinearKF", "dim_z = 0", lambda: R.LinearKF(4, 0), r"dim_z")
 case("rls.LinearKF.update", "z of shape (3,)", lambda: R.LinearKF(4, 3).update(np.zeros(3)), r"\bz\b")
