@@ -45,7 +45,7 @@ test: $(STAMP) chromium lint
 # The checks that hold across machines (shipped tables within the measured tolerance, the installed
 # package's study, chapter 10), run under another BLAS kernel: CI runs them with
 # CROSS_KERNEL after `make test` (Sandybridge on x86-64, ARMV8 on aarch64: a kernel other than the CPU's
-# own). The spread they use: python -m hrc.reproducibility measure.
+# own). The spread they use: python -m hrc.study.reproducibility measure.
 CROSS_KERNEL ?= $(if $(filter aarch64 arm64,$(shell uname -m)),ARMV8,Sandybridge)
 CROSS_TESTS := tests/test_study_asset.py tests/test_study.py::test_shipped_model_is_the_calibration_of_the_shipped_study \
 	tests/test_packaging.py::test_installed_hrc_runs_the_study chapters/10_user_study.ipynb
@@ -55,14 +55,14 @@ cross-machine: $(STAMP)
 
 book: $(STAMP)
 	$(BIN)/python -m sphinx -b html -q hrc_book _build/html
-	$(BIN)/python -m hrc.booktools check _build/html
+	$(BIN)/python -m hrc.book.booktools check _build/html
 	@echo "book: _build/html/index.html"
 
 # The student edition: the chapters without their solutions (_build/student/chapters) and a book of
 # them (_build/student/html, sphinx-exercise's hide_solutions), checked like the book and for solution text.
 .PHONY: student
 student: $(STAMP)
-	$(BIN)/python -m hrc.booktools student _build/student
+	$(BIN)/python -m hrc.book.booktools student _build/student
 	@echo "student: _build/student/chapters/*.ipynb, _build/student/html/index.html"
 
 # JupyterLab on the student edition (_build/lab/student: no solutions, plain Jupyter markdown, written first
@@ -71,7 +71,7 @@ student: $(STAMP)
 LAB_PORT ?= 8888
 EDITION ?= student
 lab: $(STAMP)
-	$(BIN)/python -m hrc.lab --port $(LAB_PORT) --edition $(EDITION)
+	$(BIN)/python -m hrc.book.lab --port $(LAB_PORT) --edition $(EDITION)
 
 study: $(STAMP)
 	$(BIN)/python -m hrc study --out out/study

@@ -1,7 +1,7 @@
 """The one command line of hrc: ``python -m hrc trial | study | calibrate | figures | fit-vref | power |
 play | analyze`` (``--help`` on each); installed as the ``hrc`` console script too. ``play`` and
-``analyze`` (be the worker, and analyse a class's rows) are declared in :mod:`hrc.play` and
-:mod:`hrc.class_analysis`.
+``analyze`` (be the worker, and analyse a class's rows) are declared in :mod:`hrc.play.server` and
+:mod:`hrc.play.analysis`.
 
 Outputs are written atomically: every file goes to a temporary folder beside ``--out`` first and
 is moved into place only when all of them are complete, so a failed run leaves no half-written file.
@@ -10,7 +10,7 @@ A trial's folder is its record: ``params.json`` (``hrc.params.Params.to_json``) 
 ``hrc trial --params`` needs to write the same ``log.csv`` again, byte for byte.
 
 ``hrc study`` and ``hrc power`` keep every finished trial in ``--out/trials`` as it completes
-(``hrc.resume``): Ctrl-C prints one line (``interrupted: K of N trials kept in DIR; rerun to resume``)
+(``hrc.study.resume``): Ctrl-C prints one line (``interrupted: K of N trials kept in DIR; rerun to resume``)
 and exits with 130; the same command then runs only the missing trials and writes the same files,
 byte for byte; a rerun with other arguments into the same --out is refused.
 
@@ -190,7 +190,7 @@ def _trial_params(args):
 
 
 def _trial_record(args, log_csv: str, setup: dict) -> dict:
-    """``run.json`` of a trial: its arguments, the study's set-up of it (``hrc.study.trial_setup``), the
+    """``run.json`` of a trial: its arguments, the study's set-up of it (``hrc.study.design.trial_setup``), the
     command that re-runs it, the log's hash, the versions."""
     import hashlib
     import shlex
@@ -214,11 +214,12 @@ def _trial_record(args, log_csv: str, setup: dict) -> dict:
 
 def cmd_trial(args) -> int:
     """The study's trial of --participant in --condition: row (participant, condition) of
-    ``run_study(--population, seed=--seed)``, set up by ``hrc.study.trial_setup`` (the participant's
+    ``run_study(--population, seed=--seed)``, set up by ``hrc.study.design.trial_setup`` (the participant's
     training block in the cell, their identified a, b, c and T_min, the trial seed, the practice)."""
     import functools
 
-    from hrc import study, trial
+    from hrc.study import design as study
+    from hrc.trial import loop as trial
 
     params = _trial_params(args)
     if args.population_seed is not None and args.population_seed != args.seed:
@@ -235,7 +236,7 @@ def cmd_trial(args) -> int:
     html = None if args.html is None else Path(args.html)
     into_out = html is not None and html.parent.resolve() == Path(args.out).resolve()
     if html is not None:
-        from hrc import scene
+        from hrc.scene import cell_scene as scene
     with contextlib.ExitStack() as cleanup:
         html_tmp = None
         if html is not None and not into_out:   # the replay first: a failed export leaves nothing written
@@ -266,8 +267,10 @@ TRIAL_FILES = ("log.csv", "measures.json", "params.json", "run.json")
 def cmd_study(args) -> int:
     import functools
 
-    from hrc import resume, study, trial
     from hrc.params import DEFAULT
+    from hrc.study import design as study
+    from hrc.study import resume
+    from hrc.trial import loop as trial
 
     _check_max_time(args.max_time, DEFAULT)
     keep = Path(args.out) / KEPT_TRIALS
@@ -296,11 +299,12 @@ def cmd_study(args) -> int:
 
 def _study_report(df, max_time: float | None = None) -> tuple:
     """The ANOVA table and reproduction.md of a study table (the honest scoreboard of
-    ``hrc.power.reproduction_report``, paper beside package, robustness). When a measure's F test is
+    ``hrc.study.power.reproduction_report``, paper beside package, robustness). When a measure's F test is
     undefined (no error variance: with a short --max-time every trial is cut before it finishes, so
     every assembly time is --max-time), the run is a quick check: the report says so, names the
     measures left out and why, and holds the ANOVA of the others (or none)."""
-    from hrc import power, stats
+    from hrc import stats
+    from hrc.study import power
 
     defined, skipped = _defined_measures(df)
     if skipped:
@@ -363,7 +367,7 @@ STUDY_OPTIONS = {"n_participants": "--participants", "seed": "--seed", "trial_fn
                  "params_sha256": "the package's parameters", "order": "the condition order"}
 POWER_OPTIONS = {"ns": "--ns", "n_rep": "--reps", "seed": "--participants-seed", "trial_fn": "--max-time",
                  "params_sha256": "the package's parameters"}
-"""The option behind each manifest entry of a kept run (hrc.resume), for the message that refuses a rerun."""
+"""The option behind each manifest entry of a kept run (hrc.study.resume), for the message that refuses a rerun."""
 
 
 def _mismatch(err, out, options: dict) -> str:
@@ -376,7 +380,7 @@ def _mismatch(err, out, options: dict) -> str:
 
 def _interrupted(keep: Path, total: int, out) -> int:
     """Ctrl-C or SIGTERM: one line saying what is kept, exit code 128 + the signal, no traceback."""
-    from hrc import resume
+    from hrc.study import resume
 
     print(f"interrupted{_signal_note()}: {resume.count_kept(keep)} of {total} trials kept in {out}; "
           "rerun to resume", file=sys.stderr)
@@ -438,8 +442,9 @@ def _check_max_time(max_time: float, params) -> None:
 
 def cmd_calibrate(args) -> int:
     """Refit the questionnaire response model (and the shipped default study table)."""
-    from hrc import calibration, reproducibility, response, study
     from hrc.stats import load_paper
+    from hrc.study import calibration, reproducibility, response
+    from hrc.study import design as study
 
     targets = [Path(args.model) if args.model is not None else response.MODEL_PATH]
     targets += [Path(p) for p in (args.save_study, args.save_fixed) if p is not None]
@@ -470,7 +475,7 @@ def cmd_calibrate(args) -> int:
     finally:
         for tmp in staged:
             tmp.unlink(missing_ok=True)
-    # what wrote these files: the checks across machines read it (hrc.reproducibility)
+    # what wrote these files: the checks across machines read it (hrc.study.reproducibility)
     roles = ["model"] + [r for r, p in (("study", args.save_study), ("fixed", args.save_fixed)) if p is not None]
     arguments = {"participants": args.participants, "seed": args.seed}
     print(f"wrote {reproducibility.write_provenance(targets[0], arguments, dict(zip(roles, targets)))}")
@@ -615,8 +620,10 @@ def cmd_power(args) -> int:
     import functools
     import time
 
-    from hrc import _checks, power, resume, trial
+    from hrc import _checks
     from hrc.params import DEFAULT
+    from hrc.study import power, resume
+    from hrc.trial import loop as trial
 
     if args.scheduler is not None and args.workers is not None:
         raise ValueError("--workers is invalid with --scheduler: the cluster's own workers run the trials")
@@ -818,7 +825,7 @@ def _power_parser(sub) -> None:
                         "(the Monte Carlo error of a power p is about sqrt(p (1 - p) / R))")
     w.add_argument("--participants-seed", type=_int_at_least("--participants-seed"), default=0, metavar="S",
                    help="seed from which every replicate's population seed is derived (and so its training, "
-                        f"trials and answers; hrc.power.power_seeds): {SEED_HELP}")
+                        f"trials and answers; hrc.study.power.power_seeds): {SEED_HELP}")
     w.add_argument("--scheduler", type=_scheduler_address, default=None, metavar="ADDRESS",
                    help="address of a running dask.distributed scheduler, e.g. tcp://10.0.0.5:8786, whose workers "
                         "(with this hrc installed) run the trials (default: none, a local pool of --workers)")
@@ -855,7 +862,8 @@ def parser() -> argparse.ArgumentParser:
     _figures_parser(sub)
     _fit_vref_parser(sub)
     _power_parser(sub)
-    from . import class_analysis, play
+    from .play import analysis as class_analysis
+    from .play import server as play
 
     play.add_parser(sub)
     class_analysis.add_parser(sub)

@@ -157,7 +157,7 @@ def probability(value, name: str) -> float:
 INTERRUPT = {"signal": None}
 """The signal that interrupted an ``hrc`` command (``hrc.__main__.interruptible``; None: none, or Ctrl-C
 through Python's own handler). Kept here, in a module imported once, because ``python -m hrc`` runs
-``hrc/__main__.py`` as ``__main__`` while ``hrc.play`` imports it again as ``hrc.__main__``."""
+``hrc/__main__.py`` as ``__main__`` while ``hrc.play.server`` imports it again as ``hrc.__main__``."""
 
 MIN_WORKER_CAP = 2
 """The cap on local worker processes is ``max(MIN_WORKER_CAP, os.cpu_count())``: the default of

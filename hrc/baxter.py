@@ -2,9 +2,9 @@
 
 placo (pinocchio) loads the URDF as it is. This module is the one reader of the file's XML: it is
 parsed once (:func:`urdf_root`, cached) and what the other modules need is read from that tree here:
-the joint :func:`limits`, the link :func:`visuals` the meshcat scene draws (``hrc.scene``), the
+the joint :func:`limits`, the link :func:`visuals` the meshcat scene draws (``hrc.scene.cell_scene``), the
 collision radii and the mesh-free URDF text MuJoCo compiles (:func:`collision_radii`,
-:func:`mujoco_urdf`, for ``hrc.cell_model.cell_mjcf``). The experiment uses one arm, ``ARM``; the other stays
+:func:`mujoco_urdf`, for ``hrc.cell.model.cell_mjcf``). The experiment uses one arm, ``ARM``; the other stays
 at ``NEUTRAL``.
 
 ``ARM = "left"``: in our cell (Fig. 3) the robot bin sits on Baxter's left and the worker
@@ -99,7 +99,7 @@ def urdf_root() -> ET.Element:
 def limits(arm: str = ARM) -> dict[str, np.ndarray]:
     """Joint limits of ``arm`` from the URDF: ``lower``, ``upper`` (rad), ``velocity`` (rad/s).
 
-    Read from the URDF's ``<limit>`` tags (no placo load, so ``hrc.cell`` builds fast); the
+    Read from the URDF's ``<limit>`` tags (no placo load, so ``hrc.cell.sim`` builds fast); the
     tests check they equal the limits placo/pinocchio read from the same file."""
     _check_arm(arm)
     tags = {j.get("name"): j.find("limit") for j in urdf_root().findall("joint")}

@@ -210,7 +210,7 @@ class HumanContext:
 
 @runtime_checkable
 class HandModel(Protocol):
-    """What the trial loop needs of a hand (``human_model`` of :func:`hrc.trial.run_trial`):
+    """What the trial loop needs of a hand (``human_model`` of :func:`hrc.trial.loop.run_trial`):
     :class:`Human` is one, a scripted trajectory in a test is another.
 
     ``step(dt, ctx)`` advances the hand by ``dt`` s and returns its true position (m, base frame);

@@ -423,7 +423,7 @@ class MoveLog:
 
 def move_robot(cell, path, v_fn, params: Params = DEFAULT, backend: str = "numpy",
                max_time: float = 30.0) -> MoveLog:
-    """Algorithm 1: drive the working arm along ``path`` in ``cell`` (``hrc.cell.CellSim``-like:
+    """Algorithm 1: drive the working arm along ``path`` in ``cell`` (``hrc.cell.sim.CellSim``-like:
     ``arm_q()``, ``step(qdot)``, ``time``) with the path velocity ``v_fn(t, s)`` read each tick.
 
     Each 100 Hz tick: read q, project the measured gripper position onto the path (s), compute q̇ by
@@ -431,7 +431,7 @@ def move_robot(cell, path, v_fn, params: Params = DEFAULT, backend: str = "numpy
     distance from the gripper to the nearest path point.
     """
     if not all(hasattr(cell, k) for k in ("arm_q", "step", "time")):
-        raise ValueError(f"cell = {cell!r:.80} is invalid: must be an hrc.cell.CellSim-like (arm_q, step, time)")
+        raise ValueError(f"cell = {cell!r:.80} is invalid: must be an hrc.cell.sim.CellSim-like (arm_q, step, time)")
     _check_path(path)
     if not callable(v_fn):
         raise ValueError(f"v_fn = {v_fn!r:.80} is invalid: must be a function v_fn(t, s) -> v in [0, 1]")
@@ -462,7 +462,7 @@ def move_robot(cell, path, v_fn, params: Params = DEFAULT, backend: str = "numpy
 
 
 class KinematicCell:
-    """A physics-free stand-in for ``hrc.cell.CellSim`` (perfect velocity tracking, URDF velocity and
+    """A physics-free stand-in for ``hrc.cell.sim.CellSim`` (perfect velocity tracking, URDF velocity and
     position limits, Euler integration at T_s): for chapters and tests that need no contact."""
 
     def __init__(self, q=None, params: Params = DEFAULT):

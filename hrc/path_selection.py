@@ -11,7 +11,7 @@ floor; a T_avg below it is a clear drop for this participant.
 
 The choice is made **only at the ends of a path** (Algorithm 2, lines 5, 11 and 15): after the
 pick at the robot bin (``choose_path_bwd``) and after the place in the shared workspace
-(``choose_path_fwd``). ``hrc.sequencer`` calls these functions there and nowhere else, so the robot
+(``choose_path_fwd``). ``hrc.trial.sequencer`` calls these functions there and nowhere else, so the robot
 never switches paths mid-travel.
 """
 from __future__ import annotations

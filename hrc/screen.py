@@ -16,7 +16,7 @@ robot's face and the current and next parts. Per condition:
 log's ``v`` column keeps the speed the MPC (or the wheel) last chose.
 
 The parts (Section V-D) come from the log's ``part_current``/``part_next`` columns when it has
-them, otherwise from ``parts_delivered`` and ``robot_phase`` of a :func:`hrc.trial.run_trial` log
+them, otherwise from ``parts_delivered`` and ``robot_phase`` of a :func:`hrc.trial.loop.run_trial` log
 (:func:`robot_parts`).
 
 * :func:`info_screen` draws one tick of a trial log as a static matplotlib figure.
@@ -40,12 +40,12 @@ LABELS = {"v": "robot velocity v", "S_H": "human progress S_H", "S_R": "robot pr
           "P_R": "robot performance P_R", "P_H": "human performance P_H"}
 COLORS = {"v": "#3182bd", "S_H": "#e6550d", "S_R": "#31a354", "T": "#756bb1", "P_R": "#74c476", "P_H": "#fd8d3c"}
 ROBOT_PARTS = ("i_drive", "switch_row")
-"""The parts the robot fetches, in the order it fetches them for each console (``hrc.cell.PARTS``
+"""The parts the robot fetches, in the order it fetches them for each console (``hrc.cell.sim.PARTS``
 without the face plate, which the worker fetches)."""
 PART_NAMES = {"i_drive": "I-drive", "switch_row": "switch row", "face_plate": "face plate"}
 _STATIC_ENV = ("HRC_STATIC", "PYTEST_CURRENT_TEST", "CI")
 ROBOT_PHASES = ("move", "pick", "place", "done")
-"""The values of a trial log's ``robot_phase`` column (``hrc.trial.LOG_COLUMNS``)."""
+"""The values of a trial log's ``robot_phase`` column (``hrc.trial.loop.LOG_COLUMNS``)."""
 
 
 def running_as_notebook() -> bool:

@@ -41,7 +41,7 @@ CALIBRATED_DECISIONS = ("omnibus significant", "sphericity violated")
 """Decisions of a questionnaire measure that are targets of the response model's fit: the omnibus
 test (means and MS_error through F) and Mauchly's test (epsilon). The questionnaires' post-hoc pairs
 are not targets, but whether one *emerges* from the simulation or is *fitted* (given by the targets
-and the flags without any lived experience) takes a null model: ``hrc.power.decision_classes``.
+and the flags without any lived experience) takes a null model: ``hrc.study.power.decision_classes``.
 The objective measures' decisions (physics) are counted apart."""
 DECISION_GROUPS = ("calibrated", "questionnaire pair", "physics")
 """The groups of :func:`decision_group`, as the scoreboard counts them."""
@@ -503,7 +503,7 @@ def reproduction_table(study_df: pd.DataFrame, paper: dict | None = None, alpha:
 def decision_group(measure: str, quantity: str) -> str:
     """'calibrated' for a questionnaire's omnibus and sphericity decisions (targets of the response
     model's fit), 'questionnaire pair' for its Bonferroni pairs (fitted or emergent: the null model
-    of ``hrc.power.decision_classes`` says which), 'physics' for every decision about an objective
+    of ``hrc.study.power.decision_classes`` says which), 'physics' for every decision about an objective
     measure (velocity, assembly time), which comes from the simulation."""
     if not (isinstance(measure, str) and isinstance(quantity, str)):
         raise ValueError(f"measure = {measure!r}, quantity = {quantity!r} are invalid: must be strings")
@@ -514,7 +514,7 @@ def decision_group(measure: str, quantity: str) -> str:
 
 def scoreboard(table: pd.DataFrame) -> pd.DataFrame:
     """Decisions agreeing with the paper, per group of :func:`decision_group` and in all (which of
-    the questionnaire pairs are emergent: ``hrc.power.class_counts``)."""
+    the questionnaire pairs are emergent: ``hrc.study.power.class_counts``)."""
     t = _decisions(table, ("test", "group", "agree"))
     rows = []
     for g in DECISION_GROUPS:

@@ -608,7 +608,7 @@ def product_performance(log, h: int = DEFAULT.task.h):
 
     if not isinstance(log, pd.DataFrame) or not {"t", "c_h", "human_phase", "P_R", "P_H"} <= set(log.columns):
         raise ValueError(f"log = {log!r:.60} is invalid: must be a trial log (a DataFrame with t, c_h, human_phase, "
-                         "P_R, P_H: hrc.trial.TrialResult.log)")
+                         "P_R, P_H: hrc.trial.loop.TrialResult.log)")
     h = _checks.integer(h, "h", 1)
     c_h = log["c_h"].to_numpy()
     reaching = log["human_phase"].isin(("reach_out", "done")).to_numpy()

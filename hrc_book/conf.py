@@ -15,7 +15,7 @@ EDITION = os.environ.get("HRC_EDITION", "instructor")
 if EDITION not in ("instructor", "student"):
     raise ValueError(f"HRC_EDITION = {EDITION!r} is invalid: must be 'instructor' or 'student'")
 
-from hrc.booktools import install_mathjax  # noqa: E402
+from hrc.book.booktools import install_mathjax  # noqa: E402
 
 project = "hrc: human-robot collaboration in a hybrid assembly cell"
 author = "the hrc developers"

@@ -4,7 +4,7 @@ Every Python socket's ``connect``/``connect_ex`` (and so ``socket.create_connect
 requests, asyncio and tornado clients) is refused unless it goes to a loopback address
 (127.0.0.0/8, ::1, "localhost") or is an AF_UNIX socket. Loopback stays open because the
 suite's own servers use it: nbmake's Jupyter kernels (ZMQ, which uses libzmq's C sockets
-anyway), meshcat's bridge (``hrc.viewer.LocalServer``) and dask's LocalCluster. Worker processes
+anyway), meshcat's bridge (``hrc.scene.viewer.LocalServer``) and dask's LocalCluster. Worker processes
 forked from the test process inherit the guard. ``NetworkBlocked`` is an ``OSError`` so callers
 that handle a missing network see the ordinary failure type, with a message saying why.
 

@@ -16,8 +16,11 @@ import pandas as pd
 import pytest
 
 from hrc import __main__ as cli
-from hrc import emotion, human, paths, questionnaires, stats, study, trial
+from hrc import emotion, human, paths, stats
 from hrc import params as P
+from hrc.study import design as study
+from hrc.study import questionnaires
+from hrc.trial import loop as trial
 
 NAN, INF = math.nan, math.inf
 PERSON = human.population(1, seed=0)[0]
@@ -87,7 +90,7 @@ def _trust():
 
 
 def _mpc(**kw):
-    from hrc import nmpc
+    from hrc.nmpc import problems as nmpc
 
     return nmpc.PHRIMPC(P.DEFAULT, **kw)
 
@@ -144,7 +147,7 @@ CASES = [
      r"participant"),
     ("human: mocap NaN position", lambda: human.Mocap(P.DEFAULT.mocap, np.random.default_rng(0)).measure([NAN] * 3),
      ValueError, r"\bp\b"),
-    # --- study arguments (hrc.study.run_study): all validated before any trial runs
+    # --- study arguments (hrc.study.design.run_study): all validated before any trial runs
     ("study: n_participants = 1", lambda: study.run_study(n_participants=1), ValueError, r"n_participants"),
     ("study: n_participants float", lambda: study.run_study(n_participants=2.5), ValueError, r"n_participants"),
     ("study: seed = -1", lambda: study.run_study(n_participants=2, seed=-1), ValueError, r"seed"),
@@ -159,7 +162,7 @@ CASES = [
     ("stats: duplicated row", lambda: stats.rm_anova(_dup_table(), "v_avg"), ValueError, r"unbalanced"),
     ("stats: unknown condition", lambda: stats.rm_anova(_unknown_condition(), "v_avg"), ValueError, r"condition.*C9"),
     ("stats: one participant", lambda: stats.rm_anova(tidy(n=1), "v_avg"), ValueError, r"participants"),
-    # --- trial arguments (hrc.trial)
+    # --- trial arguments (hrc.trial.loop)
     ("trial: condition C5", lambda: trial.run_trial(PERSON, "C5", 0), ValueError, r"condition"),
     ("trial: seed = -1", lambda: trial.run_trial(PERSON, "C2", -1), ValueError, r"seed"),
     ("trial: max_time = 0", lambda: trial.run_trial(PERSON, "C2", 0, max_time=0.0), ValueError, r"max_time"),
@@ -321,7 +324,7 @@ def test_cli_out_that_is_a_file_fails_before_any_work(tmp_path, monkeypatch):
 
 
 def test_cli_calibrate_bad_path_fails_before_the_physics(tmp_path, monkeypatch):
-    from hrc import study
+    from hrc.study import design as study
 
     calls = []
     monkeypatch.setattr(study, "run_study", lambda *a, **k: calls.append(a))

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from hrc import booktools
+from hrc.book import booktools
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -41,13 +41,13 @@ F32 = np.float32
 EXEMPT = {
     "human.HandModel": "a typing.Protocol: the interface a hand must have, never called",
     "human.WheelHand": "a typing.Protocol: the interface of a hand that turns the wheel, never called",
-    "booktools.SolutionStructureError": "an exception class: its argument is the message",
-    "mpc_fallback.ForcedFailure": "an exception class: its argument is the message",
-    "study.Stopped": "an exception class: its argument is the message",
-    "exercises.NotAFunction": "an exception class raised by the checkers: its argument is the message",
-    "resume.ManifestMismatch": "an exception class raised by TrialStore: its arguments are the message's parts",
-    "exercises.WrongAnswer": "an exception class raised by the checkers: its arguments are the message's parts",
-    "lab.main": "the `hrc-lab` command line: its options are argparse's (checked there), argv is a list of strings",
+    "book.booktools.SolutionStructureError": "an exception class: its argument is the message",
+    "nmpc.fallback.ForcedFailure": "an exception class: its argument is the message",
+    "study.design.Stopped": "an exception class: its argument is the message",
+    "book.exercises.NotAFunction": "an exception class raised by the checkers: its argument is the message",
+    "study.resume.ManifestMismatch": "an exception class raised by TrialStore: its arguments are the message's parts",
+    "book.exercises.WrongAnswer": "an exception class raised by the checkers: its arguments are the message's parts",
+    "book.lab.main": "the `hrc-lab` command line: its options are argparse's (checked there), argv is a list of strings",
 }
 """Public callables that need no bad-input case, each with its reason (keep this short)."""
 
@@ -132,7 +132,7 @@ def density():
 
 @functools.cache
 def short_log():
-    from hrc import trial
+    from hrc.trial import loop as trial
 
     return trial.run_trial(person(), "C4", 0, max_time=0.3).log
 
@@ -529,54 +529,54 @@ case("screen.LiveScreen", "params a dict", lambda: SC.LiveScreen("C4", {}), r"pa
 case("screen.LiveScreen.update", "row a list", lambda: SC.LiveScreen("C4").update([1, 2]), r"\brow\b")
 case("screen.live_screen", "log a dict", lambda: SC.live_screen({"t": [0]}), r"\blog\b")
 
-# ---- hrc.exercises
-X = M("exercises")
+# ---- hrc.book.exercises
+X = M("book.exercises")
 for _name in ("check_arc_length", "check_damped_pinv", "check_clik_tick", "check_rollout", "check_qp", "check_rls_update",
               "check_trust_tick", "check_trust_rollout", "check_face", "check_rm_anova"):
-    case(f"exercises.{_name}", "fn not callable", functools.partial(getattr(X, _name), 42), r"fn = 42 is invalid")
-case("exercises.Result", "status unknown", lambda: X.Result("e", "maybe", "m"), r"Result\.status|status")
-case("exercises.Result", "n_cases < 0", lambda: X.Result("e", "passed", "m", -1), r"n_cases")
-case("exercises.Case", "args a list", lambda: X.Case("c", [1], 0), r"Case\.args|args")
-case("exercises.Case", "name empty", lambda: X.Case("", (1,), 0), r"Case\.name|name")
-case("exercises.Case.hint_for", "part a number", lambda: X.Case("c", (1,), 0).hint_for(3), r"part")
+    case(f"book.exercises.{_name}", "fn not callable", functools.partial(getattr(X, _name), 42), r"fn = 42 is invalid")
+case("book.exercises.Result", "status unknown", lambda: X.Result("e", "maybe", "m"), r"Result\.status|status")
+case("book.exercises.Result", "n_cases < 0", lambda: X.Result("e", "passed", "m", -1), r"n_cases")
+case("book.exercises.Case", "args a list", lambda: X.Case("c", [1], 0), r"Case\.args|args")
+case("book.exercises.Case", "name empty", lambda: X.Case("", (1,), 0), r"Case\.name|name")
+case("book.exercises.Case.hint_for", "part a number", lambda: X.Case("c", (1,), 0).hint_for(3), r"part")
 
-# ---- hrc.booktools
-B = M("booktools")
-case("booktools.install_mathjax", "static_dir a number", lambda: B.install_mathjax(3), r"static_dir")
-case("booktools.external_references", "no such folder", lambda: B.external_references("/nonexistent/html"), r"html_dir")
-case("booktools.text_problems", "text a number", lambda: B.text_problems(3), r"text")
-case("booktools.visible_text", "html None", lambda: B.visible_text(None), r"html")
-case("booktools.visible_text", "only_outputs a string", lambda: B.visible_text("<p>x</p>", "yes"), r"only_outputs")
-case("booktools.notebook_output_problems", "nb a dict", lambda: B.notebook_output_problems({}), r"\bnb\b")
-case("booktools.page_output_problems", "no such folder", lambda: B.page_output_problems("/nonexistent/html"), r"html_dir")
-case("booktools.check", "no such folder (a make target: SystemExit)", lambda: B.check("/nonexistent/html"),
+# ---- hrc.book.booktools
+B = M("book.booktools")
+case("book.booktools.install_mathjax", "static_dir a number", lambda: B.install_mathjax(3), r"static_dir")
+case("book.booktools.external_references", "no such folder", lambda: B.external_references("/nonexistent/html"), r"html_dir")
+case("book.booktools.text_problems", "text a number", lambda: B.text_problems(3), r"text")
+case("book.booktools.visible_text", "html None", lambda: B.visible_text(None), r"html")
+case("book.booktools.visible_text", "only_outputs a string", lambda: B.visible_text("<p>x</p>", "yes"), r"only_outputs")
+case("book.booktools.notebook_output_problems", "nb a dict", lambda: B.notebook_output_problems({}), r"\bnb\b")
+case("book.booktools.page_output_problems", "no such folder", lambda: B.page_output_problems("/nonexistent/html"), r"html_dir")
+case("book.booktools.check", "no such folder (a make target: SystemExit)", lambda: B.check("/nonexistent/html"),
      r"/nonexistent/html/index.html is missing", SystemExit)
-case("booktools.solution_cells", "nb a string", lambda: B.solution_cells("nb"), r"\bnb\b")
-case("booktools.student_notebook", "nb None", lambda: B.student_notebook(None), r"\bnb\b")
-case("booktools.solution_fragments", "min_words = 0", lambda: B.solution_fragments(nb(), min_words=0), r"min_words")
-case("booktools.solution_fragments", "min_code a float", lambda: B.solution_fragments(nb(), min_code=1.5), r"min_code")
-case("booktools.leaks", "fragments a list", lambda: B.leaks(["x"], "text"), r"fragments")
-case("booktools.leaks", "text None", lambda: B.leaks({"prose": [], "code": []}, None), r"text")
-case("booktools.notebook_text", "nb a list", lambda: B.notebook_text([1]), r"\bnb\b")
-case("booktools.write_student_notebooks", "no chapters folder",
+case("book.booktools.solution_cells", "nb a string", lambda: B.solution_cells("nb"), r"\bnb\b")
+case("book.booktools.student_notebook", "nb None", lambda: B.student_notebook(None), r"\bnb\b")
+case("book.booktools.solution_fragments", "min_words = 0", lambda: B.solution_fragments(nb(), min_words=0), r"min_words")
+case("book.booktools.solution_fragments", "min_code a float", lambda: B.solution_fragments(nb(), min_code=1.5), r"min_code")
+case("book.booktools.leaks", "fragments a list", lambda: B.leaks(["x"], "text"), r"fragments")
+case("book.booktools.leaks", "text None", lambda: B.leaks({"prose": [], "code": []}, None), r"text")
+case("book.booktools.notebook_text", "nb a list", lambda: B.notebook_text([1]), r"\bnb\b")
+case("book.booktools.write_student_notebooks", "no chapters folder",
      lambda: B.write_student_notebooks(scratch("hrc-never"), chapters="/nonexistent/ch"), r"chapters")
-case("booktools.page_leaks", "no such folder", lambda: B.page_leaks("/nonexistent/html"), r"html_dir")
-case("booktools.student", "out empty", lambda: B.student(""), r"\bout\b")
-case("booktools.student", "book a string", lambda: B.student(scratch("hrc-never"), book="no"), r"book")
+case("book.booktools.page_leaks", "no such folder", lambda: B.page_leaks("/nonexistent/html"), r"html_dir")
+case("book.booktools.student", "out empty", lambda: B.student(""), r"\bout\b")
+case("book.booktools.student", "book a string", lambda: B.student(scratch("hrc-never"), book="no"), r"book")
 
-# ---- hrc.browser, hrc.lab
-BR, L = M("browser"), M("lab")
-case("browser.screenshot", "width = 0", lambda: BR.screenshot(__file__, scratch("hrc-never.png"), width=0), r"width")
-case("browser.screenshot", "timeout NaN", lambda: BR.screenshot(__file__, scratch("hrc-never.png"), timeout=NAN), r"timeout")
-case("browser.screenshot", "width a bool", lambda: BR.screenshot(__file__, scratch("hrc-never.png"), width=True), r"width")
-case("lab.port_is_free", "port 70000", lambda: L.port_is_free(70000), r"port")
-case("lab.port_is_free", "port a string", lambda: L.port_is_free("8888"), r"port")
-case("lab.free_port", "host a number", lambda: L.free_port(127), r"host")
-case("lab.command", "port 0", lambda: L.command(0), r"port")
-case("lab.command", "extra a string", lambda: L.command(8888, extra="--debug"), r"extra")
-case("lab.url", "token empty", lambda: L.url(8888, ""), r"token")
-case("lab.url", "port a bool", lambda: L.url(True, "abc"), r"port")
-case("lab.wait_ready", "timeout < 0", lambda: L.wait_ready(None, 8888, "abc", timeout=-1.0), r"timeout|proc")
+# ---- hrc.book.browser, hrc.book.lab
+BR, L = M("book.browser"), M("book.lab")
+case("book.browser.screenshot", "width = 0", lambda: BR.screenshot(__file__, scratch("hrc-never.png"), width=0), r"width")
+case("book.browser.screenshot", "timeout NaN", lambda: BR.screenshot(__file__, scratch("hrc-never.png"), timeout=NAN), r"timeout")
+case("book.browser.screenshot", "width a bool", lambda: BR.screenshot(__file__, scratch("hrc-never.png"), width=True), r"width")
+case("book.lab.port_is_free", "port 70000", lambda: L.port_is_free(70000), r"port")
+case("book.lab.port_is_free", "port a string", lambda: L.port_is_free("8888"), r"port")
+case("book.lab.free_port", "host a number", lambda: L.free_port(127), r"host")
+case("book.lab.command", "port 0", lambda: L.command(0), r"port")
+case("book.lab.command", "extra a string", lambda: L.command(8888, extra="--debug"), r"extra")
+case("book.lab.url", "token empty", lambda: L.url(8888, ""), r"token")
+case("book.lab.url", "port a bool", lambda: L.url(True, "abc"), r"port")
+case("book.lab.wait_ready", "timeout < 0", lambda: L.wait_ready(None, 8888, "abc", timeout=-1.0), r"timeout|proc")
 
 # ---- modules other engineers own: cases written here; a missing check is marked pending="<file>"
 BX = M("baxter")
@@ -590,16 +590,16 @@ case("baxter.fk", "frame unknown", lambda: BX.fk(np.zeros(7), frame="elbow_of_do
 case("baxter.random_q", "margin >= half the narrowest range", lambda: BX.random_q(rng(), margin=1.4), r"margin")
 case("baxter.random_q", "rng an int", lambda: BX.random_q(3), r"rng")
 
-CE = M("cell")
-case("cell_model.part_names", "params a dict", lambda: M("cell_model").part_names({}), r"params")
-case("cell_model.cell_xml", "arm unknown", lambda: M("cell_model").cell_xml(DEFAULT, "middle"), r"arm")
-case("cell_model.cell_mjcf", "params a dict", lambda: M("cell_model").cell_mjcf({}), r"params")
-case("cell_model.safe_qdot", "duration = 0",
+CE = M("cell.sim")
+case("cell.model.part_names", "params a dict", lambda: M("cell.model").part_names({}), r"params")
+case("cell.model.cell_xml", "arm unknown", lambda: M("cell.model").cell_xml(DEFAULT, "middle"), r"arm")
+case("cell.model.cell_mjcf", "params a dict", lambda: M("cell.model").cell_mjcf({}), r"params")
+case("cell.model.safe_qdot", "duration = 0",
      lambda: CE.safe_qdot(np.zeros(7), np.zeros(7), -np.ones(7), np.ones(7), np.ones(7), 0.0), r"duration")
-case("cell.CellSim", "seed a bool", lambda: CE.CellSim(seed=True), r"seed")
-case("cell.CellSim", "params a dict", lambda: CE.CellSim({}), r"params")
-case("cell.make_env", "seed = -1", lambda: CE.make_env(-1), r"seed")
-case("cell_env.CellTask", "params a dict", lambda: M("cell_env").CellTask({}), r"params")
+case("cell.sim.CellSim", "seed a bool", lambda: CE.CellSim(seed=True), r"seed")
+case("cell.sim.CellSim", "params a dict", lambda: CE.CellSim({}), r"params")
+case("cell.sim.make_env", "seed = -1", lambda: CE.make_env(-1), r"seed")
+case("cell.env.CellTask", "params a dict", lambda: M("cell.env").CellTask({}), r"params")
 
 
 @functools.cache
@@ -607,14 +607,14 @@ def cellsim():
     return CE.CellSim()
 
 
-case("cell.CellSim.reset", "q of three", lambda: cellsim().reset(np.zeros(3)), r"\bq\b")
-case("cell.CellSim.set_hand", "p NaN", lambda: cellsim().set_hand([NAN, 0, 0]), r"\bp\b")
-case("cell.CellSim.part_pos", "part unknown", lambda: cellsim().part_pos("teapot"), r"part")
-case("cell.CellSim.part_pose", "part unknown", lambda: cellsim().part_pose("teapot"), r"part")
-case("cell.CellSim.attach", "to unknown", lambda: cellsim().attach(CE.part_names()[0], to="nose"), r"\bto\b")
-case("cell.CellSim.release", "part unknown", lambda: cellsim().release("teapot"), r"part")
-case("cell.CellSim.n_substeps", "duration < 0", lambda: cellsim().n_substeps(-0.1), r"duration")
-case("cell.CellSim.step", "qdot_cmd of three", lambda: cellsim().step(np.zeros(3), 0.01), r"qdot_cmd")
+case("cell.sim.CellSim.reset", "q of three", lambda: cellsim().reset(np.zeros(3)), r"\bq\b")
+case("cell.sim.CellSim.set_hand", "p NaN", lambda: cellsim().set_hand([NAN, 0, 0]), r"\bp\b")
+case("cell.sim.CellSim.part_pos", "part unknown", lambda: cellsim().part_pos("teapot"), r"part")
+case("cell.sim.CellSim.part_pose", "part unknown", lambda: cellsim().part_pose("teapot"), r"part")
+case("cell.sim.CellSim.attach", "to unknown", lambda: cellsim().attach(CE.part_names()[0], to="nose"), r"\bto\b")
+case("cell.sim.CellSim.release", "part unknown", lambda: cellsim().release("teapot"), r"part")
+case("cell.sim.CellSim.n_substeps", "duration < 0", lambda: cellsim().n_substeps(-0.1), r"duration")
+case("cell.sim.CellSim.step", "qdot_cmd of three", lambda: cellsim().step(np.zeros(3), 0.01), r"qdot_cmd")
 
 FA = M("faces")
 case("faces.pupil_centers", "look of three", lambda: FA.pupil_centers((0, 0, 0)), r"look")
@@ -624,61 +624,61 @@ case("faces.pupil_offset", "hand_pos_base of two", lambda: FA.pupil_offset([0, 0
 case("faces.pixel_to_panel", "width_m = 0", lambda: FA.pixel_to_panel(10, 10, 0.0), r"width_m")
 case("faces.all_faces", "look a string", lambda: FA.all_faces("left"), r"look")
 
-N = M("nmpc")
-case("mpc_fallback.MPCResult", "status a number",
-     lambda: M("mpc_fallback").MPCResult(0.5, np.zeros(3), 3, 0.0, False), r"status|MPCResult")
-case("mpc_model.progress_gain", "params a dict", lambda: M("mpc_model").progress_gain(0.8, {}), r"params")
-case("mpc_model.gain_vector", "remaining NaN", lambda: M("mpc_model").gain_vector(0.8, NAN), r"remaining")
-case("nmpc.PHRIMPC", "params a dict", lambda: N.PHRIMPC({}), r"params")
-case("nmpc.PHRIMPC.qp", "S_H of three", lambda: N.PHRIMPC(DEFAULT).qp(0.1, np.zeros(3), np.zeros(DEFAULT.mpc.N)), r"S_H")
-case("nmpc.PHRIMPC.solve", "S_R0 NaN",
+N = M("nmpc.problems")
+case("nmpc.fallback.MPCResult", "status a number",
+     lambda: M("nmpc.fallback").MPCResult(0.5, np.zeros(3), 3, 0.0, False), r"status|MPCResult")
+case("nmpc.model.progress_gain", "params a dict", lambda: M("nmpc.model").progress_gain(0.8, {}), r"params")
+case("nmpc.model.gain_vector", "remaining NaN", lambda: M("nmpc.model").gain_vector(0.8, NAN), r"remaining")
+case("nmpc.problems.PHRIMPC", "params a dict", lambda: N.PHRIMPC({}), r"params")
+case("nmpc.problems.PHRIMPC.qp", "S_H of three", lambda: N.PHRIMPC(DEFAULT).qp(0.1, np.zeros(3), np.zeros(DEFAULT.mpc.N)), r"S_H")
+case("nmpc.problems.PHRIMPC.solve", "S_R0 NaN",
      lambda: N.PHRIMPC(DEFAULT).solve(NAN, np.zeros(DEFAULT.mpc.N), np.zeros(DEFAULT.mpc.N)), r"S_R0")
-case("mpc_model.held_P_R", "g a string", lambda: M("mpc_model").held_P_R("abc"), r"\bg\b")
+case("nmpc.model.held_P_R", "g a string", lambda: M("nmpc.model").held_P_R("abc"), r"\bg\b")
 _NZ = np.zeros(DEFAULT.mpc.N)
-case("mpc_model.trust_rollout", "T0 = 1.5",
+case("nmpc.model.trust_rollout", "T0 = 1.5",
      lambda: N.trust_rollout(_NZ, 0.0, 0.0, _NZ, _NZ, 1.5, 1.0, 1.0, 0.8, 0.1, 0.1, _NZ), r"T0")
-case("mpc_model.trust_cost", "roll a list", lambda: M("mpc_model").trust_cost(_NZ, [1, 2]), r"roll")
-case("nmpc.TrustMPC", "params a dict", lambda: N.TrustMPC({}), r"params")
-case("nmpc.TrustMPC.solve", "a + b + c > 1",
+case("nmpc.model.trust_cost", "roll a list", lambda: M("nmpc.model").trust_cost(_NZ, [1, 2]), r"roll")
+case("nmpc.problems.TrustMPC", "params a dict", lambda: N.TrustMPC({}), r"params")
+case("nmpc.problems.TrustMPC.solve", "a + b + c > 1",
      lambda: N.TrustMPC(DEFAULT).solve(0.0, 0.0, _NZ, _NZ, 0.8, 1.0, 1.0, 0.8, 0.2, 0.2, _NZ), r"a \+ b \+ c|\bb\b")
-case("mpc_reference.nonlinear_trust_solve", "state missing keys",
-     lambda: M("mpc_reference").nonlinear_trust_solve({}), r"state")
-case("mpc_reference.sample_trust_states", "n a float", lambda: M("mpc_reference").sample_trust_states(2.5, rng()), r"\bn\b")
-case("mpc_reference.compare_with_nonlinear", "n_states = 0",
-     lambda: M("mpc_reference").compare_with_nonlinear(0), r"n_states")
-case("nmpc.human_progress_toy", "n_steps a string", lambda: N.human_progress_toy("120"), r"n_steps")
-case("nmpc.closed_loop_toy", "n_steps = 0", lambda: N.closed_loop_toy(n_steps=0), r"n_steps")
+case("nmpc.reference.nonlinear_trust_solve", "state missing keys",
+     lambda: M("nmpc.reference").nonlinear_trust_solve({}), r"state")
+case("nmpc.reference.sample_trust_states", "n a float", lambda: M("nmpc.reference").sample_trust_states(2.5, rng()), r"\bn\b")
+case("nmpc.reference.compare_with_nonlinear", "n_states = 0",
+     lambda: M("nmpc.reference").compare_with_nonlinear(0), r"n_states")
+case("nmpc.problems.human_progress_toy", "n_steps a string", lambda: N.human_progress_toy("120"), r"n_steps")
+case("nmpc.problems.closed_loop_toy", "n_steps = 0", lambda: N.closed_loop_toy(n_steps=0), r"n_steps")
 
-PE = M("peers")
-case("peers.DoMPCTrust", "params a dict", lambda: PE.DoMPCTrust({}), r"params")
-case("peers.DoMPCTrust.solve", "T0 NaN",
+PE = M("nmpc.peers")
+case("nmpc.peers.DoMPCTrust", "params a dict", lambda: PE.DoMPCTrust({}), r"params")
+case("nmpc.peers.DoMPCTrust.solve", "T0 NaN",
      lambda: PE.DoMPCTrust(DEFAULT).solve(0.0, 0.0, _NZ, _NZ, NAN, 1.0, 1.0, 0.8, 0.1, 0.1, _NZ), r"T0")
 
-BE = M("bench")
-case("bench.summarize", "empty", lambda: BE.summarize([]), r"times_s")
-case("bench.recording_mpc_factory", "calls a dict", lambda: BE.recording_mpc_factory({}), r"calls")
-case("bench.record_mpc_inputs", "condition C1 (no MPC)", lambda: BE.record_mpc_inputs("C1"), r"condition")
-case("bench.phri_inputs", "N above N_rec", lambda: BE.phri_inputs(25), r"N must be <= N_rec")
-case("bench.trust_inputs", "N a string", lambda: BE.trust_inputs("15"), r"\bN\b")
-case("peers.DoMPCPHRI", "params a dict", lambda: M("peers").DoMPCPHRI({}), r"params")
-case("peers.DoMPCPHRI.solve", "S_R0 NaN", lambda: M("peers").DoMPCPHRI().solve(NAN, _NZ, _NZ), r"S_R0")
-case("bench.mpc_controller", "problem unknown", lambda: BE.mpc_controller("lqr", DEFAULT, "direct"), r"problem")
-case("bench.mpc_timings", "a horizon above N_rec", lambda: BE.mpc_timings(horizons=(25,)), r"N must be <= N_rec|horizons")
-case("bench.clik_timings", "n_steps = 0", lambda: BE.clik_timings(n_steps=0), r"n_steps")
-case("bench.trial_profile", "condition C9", lambda: BE.trial_profile("C9"), r"condition")
-case("bench.study_timings", "workers 0", lambda: BE.study_timings(workers=(0,)), r"workers")
-case("bench.quick_tables", "a horizon above N_rec", lambda: BE.quick_tables(horizons=(25,)), r"N must be <= N_rec|horizons")
+BE = M("book.bench")
+case("book.bench.summarize", "empty", lambda: BE.summarize([]), r"times_s")
+case("book.bench.recording_mpc_factory", "calls a dict", lambda: BE.recording_mpc_factory({}), r"calls")
+case("book.bench.record_mpc_inputs", "condition C1 (no MPC)", lambda: BE.record_mpc_inputs("C1"), r"condition")
+case("book.bench.phri_inputs", "N above N_rec", lambda: BE.phri_inputs(25), r"N must be <= N_rec")
+case("book.bench.trust_inputs", "N a string", lambda: BE.trust_inputs("15"), r"\bN\b")
+case("nmpc.peers.DoMPCPHRI", "params a dict", lambda: M("nmpc.peers").DoMPCPHRI({}), r"params")
+case("nmpc.peers.DoMPCPHRI.solve", "S_R0 NaN", lambda: M("nmpc.peers").DoMPCPHRI().solve(NAN, _NZ, _NZ), r"S_R0")
+case("book.bench.mpc_controller", "problem unknown", lambda: BE.mpc_controller("lqr", DEFAULT, "direct"), r"problem")
+case("book.bench.mpc_timings", "a horizon above N_rec", lambda: BE.mpc_timings(horizons=(25,)), r"N must be <= N_rec|horizons")
+case("book.bench.clik_timings", "n_steps = 0", lambda: BE.clik_timings(n_steps=0), r"n_steps")
+case("book.bench.trial_profile", "condition C9", lambda: BE.trial_profile("C9"), r"condition")
+case("book.bench.study_timings", "workers 0", lambda: BE.study_timings(workers=(0,)), r"workers")
+case("book.bench.quick_tables", "a horizon above N_rec", lambda: BE.quick_tables(horizons=(25,)), r"N must be <= N_rec|horizons")
 
-TR = M("trial")
-case("trial.Faults", "dropout = 1.5", lambda: TR.Faults(dropout=1.5), r"dropout")
-case("trial.TrialResult", "log a list", lambda: TR.TrialResult([1], {}, None, "C1", 0, None), r"log|TrialResult")
-case("trial.Column", "unit not a string", lambda: TR.Column("t", 3, "time", None), r"unit|Column")
-case("trial.TrialLoop", "cond a string", lambda: TR.TrialLoop(person(), "C2", 0, DEFAULT), r"cond")
-case("trial.TrialLoop.tick", "k < 0", lambda: _loop().tick(-1), r"\bk\b")
-case("trial.TrialLoop.run", "max_time = 0", lambda: _loop().run(0.0), r"max_time")
-case("trial.run_trial", "products_before < 0", lambda: TR.run_trial(person(), "C2", 0, products_before=-1),
+TR = M("trial.loop")
+case("trial.loop.Faults", "dropout = 1.5", lambda: TR.Faults(dropout=1.5), r"dropout")
+case("trial.loop.TrialResult", "log a list", lambda: TR.TrialResult([1], {}, None, "C1", 0, None), r"log|TrialResult")
+case("trial.loop.Column", "unit not a string", lambda: TR.Column("t", 3, "time", None), r"unit|Column")
+case("trial.loop.TrialLoop", "cond a string", lambda: TR.TrialLoop(person(), "C2", 0, DEFAULT), r"cond")
+case("trial.loop.TrialLoop.tick", "k < 0", lambda: _loop().tick(-1), r"\bk\b")
+case("trial.loop.TrialLoop.run", "max_time = 0", lambda: _loop().run(0.0), r"max_time")
+case("trial.loop.run_trial", "products_before < 0", lambda: TR.run_trial(person(), "C2", 0, products_before=-1),
      r"products_before")
-case("trial.run_trial", "mpc_factory not callable", lambda: TR.run_trial(person(), "C2", 0, mpc_factory=3),
+case("trial.loop.run_trial", "mpc_factory not callable", lambda: TR.run_trial(person(), "C2", 0, mpc_factory=3),
      r"mpc_factory")
 
 
@@ -688,74 +688,74 @@ def _loop():
     return TR.TrialLoop(person(), conditions.get("C2"), 0, DEFAULT)
 
 
-ST = M("study")
-case("study.williams_square", "k = 0", lambda: ST.williams_square(0), r"\bk\b")
-case("study.condition_orders", "n_participants a float", lambda: ST.condition_orders(2.5), r"n_participants")
-case("questionnaires.Instrument", "hi <= lo",
-     lambda: M("questionnaires").Instrument("x", "x", 3, 7, 1, 1), r"Instrument|\bhi\b|\blo\b")
-case("questionnaires.Instrument.score", "wrong number of answers",
-     lambda: M("questionnaires").QUESTIONNAIRES["trust"].score([3] * 5), r"12 items")
-case("response.features", "measures a dict", lambda: M("response").features({}), r"measures")
-case("response.feature_scaling", "feat a list", lambda: M("response").feature_scaling([1], "C1"), r"feat")
-case("response.experience_index", "feat a list",
-     lambda: M("response").experience_index([1], "trust", "C1", {}), r"feat")
-case("calibration.ms_error_of", "S not square",
-     lambda: M("calibration").ms_error_of(np.zeros((4, 3))), r"\bS\b")
-case("calibration.gg_epsilon_of", "S with NaN",
-     lambda: M("calibration").gg_epsilon_of(np.full((4, 4), NAN)), r"\bS\b")
-case("calibration.latent_covariance", "gamma NaN",
-     lambda: M("calibration").latent_covariance(NAN, np.eye(4), 1.0, 1.0, np.zeros(4), 1.0), r"gamma")
-case("calibration.paper_targets", "name unknown",
-     lambda: M("calibration").paper_targets(M("stats").load_paper(), "mood"), r"name")
-case("calibration.fit_variances", "t a list",
-     lambda: M("calibration").fit_variances([1], 1.0, np.eye(4), 1.0), r"\bt\b")
-case("calibration.calibrate_within", "share = 2",
-     lambda: M("calibration").calibrate_within(pd.DataFrame(), share=2.0), r"share|study_features")
-case("response.pooled_scaling", "feat None", lambda: M("response").pooled_scaling(None), r"feat")
-case("calibration.fit_pooled_variances", "t a list",
-     lambda: M("calibration").fit_pooled_variances([1], 1.0, np.eye(4), 1.0), r"\bt\b")
-case("calibration.calibrate", "share a string",
-     lambda: M("calibration").calibrate(pd.DataFrame(), share="0.5"), r"share|study_features")
-case("calibration.effect_decomposition", "model a list", lambda: M("calibration").effect_decomposition([1], table()), r"model")
-case("study.load_default_study", "no such file",
+ST = M("study.design")
+case("study.design.williams_square", "k = 0", lambda: ST.williams_square(0), r"\bk\b")
+case("study.design.condition_orders", "n_participants a float", lambda: ST.condition_orders(2.5), r"n_participants")
+case("study.questionnaires.Instrument", "hi <= lo",
+     lambda: M("study.questionnaires").Instrument("x", "x", 3, 7, 1, 1), r"Instrument|\bhi\b|\blo\b")
+case("study.questionnaires.Instrument.score", "wrong number of answers",
+     lambda: M("study.questionnaires").QUESTIONNAIRES["trust"].score([3] * 5), r"12 items")
+case("study.response.features", "measures a dict", lambda: M("study.response").features({}), r"measures")
+case("study.response.feature_scaling", "feat a list", lambda: M("study.response").feature_scaling([1], "C1"), r"feat")
+case("study.response.experience_index", "feat a list",
+     lambda: M("study.response").experience_index([1], "trust", "C1", {}), r"feat")
+case("study.calibration.ms_error_of", "S not square",
+     lambda: M("study.calibration").ms_error_of(np.zeros((4, 3))), r"\bS\b")
+case("study.calibration.gg_epsilon_of", "S with NaN",
+     lambda: M("study.calibration").gg_epsilon_of(np.full((4, 4), NAN)), r"\bS\b")
+case("study.calibration.latent_covariance", "gamma NaN",
+     lambda: M("study.calibration").latent_covariance(NAN, np.eye(4), 1.0, 1.0, np.zeros(4), 1.0), r"gamma")
+case("study.calibration.paper_targets", "name unknown",
+     lambda: M("study.calibration").paper_targets(M("stats").load_paper(), "mood"), r"name")
+case("study.calibration.fit_variances", "t a list",
+     lambda: M("study.calibration").fit_variances([1], 1.0, np.eye(4), 1.0), r"\bt\b")
+case("study.calibration.calibrate_within", "share = 2",
+     lambda: M("study.calibration").calibrate_within(pd.DataFrame(), share=2.0), r"share|study_features")
+case("study.response.pooled_scaling", "feat None", lambda: M("study.response").pooled_scaling(None), r"feat")
+case("study.calibration.fit_pooled_variances", "t a list",
+     lambda: M("study.calibration").fit_pooled_variances([1], 1.0, np.eye(4), 1.0), r"\bt\b")
+case("study.calibration.calibrate", "share a string",
+     lambda: M("study.calibration").calibrate(pd.DataFrame(), share="0.5"), r"share|study_features")
+case("study.calibration.effect_decomposition", "model a list", lambda: M("study.calibration").effect_decomposition([1], table()), r"model")
+case("study.design.load_default_study", "no such file",
      lambda: ST.load_default_study("/nonexistent/s.csv"), r"path|s\.csv")
-case("response.load_model", "no such file", lambda: M("response").load_model("/nonexistent/m.json"), r"path|m\.json")
-case("response.save_model", "model a list", lambda: M("response").save_model([1], scratch("hrc-never.json")), r"model")
-case("response.answer_questionnaires", "seed a bool",
-     lambda: M("response").answer_questionnaires(ST.load_default_study(), M("response").load_model(), True), r"seed")
-case("study.training", "ss an int", lambda: ST.training(person(), 3), r"\bss\b")
-case("study.run_study", "order unknown", lambda: ST.run_study(2, order="random"), r"order")
-case("response.rescore", "study_df a list", lambda: M("response").rescore([1], M("response").load_model()), r"study_df")
-case("study.load_fixed_order_study", "no such file", lambda: ST.load_fixed_order_study("/nonexistent/f.csv"),
+case("study.response.load_model", "no such file", lambda: M("study.response").load_model("/nonexistent/m.json"), r"path|m\.json")
+case("study.response.save_model", "model a list", lambda: M("study.response").save_model([1], scratch("hrc-never.json")), r"model")
+case("study.response.answer_questionnaires", "seed a bool",
+     lambda: M("study.response").answer_questionnaires(ST.load_default_study(), M("study.response").load_model(), True), r"seed")
+case("study.design.training", "ss an int", lambda: ST.training(person(), 3), r"\bss\b")
+case("study.design.run_study", "order unknown", lambda: ST.run_study(2, order="random"), r"order")
+case("study.response.rescore", "study_df a list", lambda: M("study.response").rescore([1], M("study.response").load_model()), r"study_df")
+case("study.design.load_fixed_order_study", "no such file", lambda: ST.load_fixed_order_study("/nonexistent/f.csv"),
      r"path|f\.csv")
-case("study.practice_by_block", "columns missing", lambda: ST.practice_by_block(ST.load_default_study(), ("nope",)),
+case("study.design.practice_by_block", "columns missing", lambda: ST.practice_by_block(ST.load_default_study(), ("nope",)),
      r"nope")
-case("study.practice_effect", "column missing",
+case("study.design.practice_effect", "column missing",
      lambda: ST.practice_effect(ST.load_default_study(), "nope"), r"nope")
-case("study.expected_practice", "participants empty", lambda: ST.expected_practice([]), r"participants")
-case("study.order_bias", "fixed_df a list",
+case("study.design.expected_practice", "participants empty", lambda: ST.expected_practice([]), r"participants")
+case("study.design.order_bias", "fixed_df a list",
      lambda: ST.order_bias(ST.load_default_study(), [1], ("v_avg",)), r"fixed_df")
-case("study.population_robustness", "seeds empty", lambda: ST.population_robustness([]), r"seeds")
-case("power.fast_decision", "Y 1-D", lambda: M("power").fast_decision(np.ones(4)), r"\bY\b")
-case("power.agreement_rates", "study_df a dict",
-     lambda: M("power").agreement_rates({}, M("response").load_model(), 1), r"study_df")
-case("power.power_seeds", "n_rep = 0", lambda: M("power").power_seeds([8], 0), r"n_rep")
-case("power.power_seeds", "ns empty", lambda: M("power").power_seeds([], 2), r"\bns\b")
-case("power.replicate_decisions", "trials a dict", lambda: M("power").replicate_decisions({}), r"trials")
-case("power.power_curve", "ns empty",
-     lambda: M("power").power_curve(ST.load_default_study(), ns=[], n_rep=2), r"\bns\b")
+case("study.design.population_robustness", "seeds empty", lambda: ST.population_robustness([]), r"seeds")
+case("study.power.fast_decision", "Y 1-D", lambda: M("study.power").fast_decision(np.ones(4)), r"\bY\b")
+case("study.power.agreement_rates", "study_df a dict",
+     lambda: M("study.power").agreement_rates({}, M("study.response").load_model(), 1), r"study_df")
+case("study.power.power_seeds", "n_rep = 0", lambda: M("study.power").power_seeds([8], 0), r"n_rep")
+case("study.power.power_seeds", "ns empty", lambda: M("study.power").power_seeds([], 2), r"\bns\b")
+case("study.power.replicate_decisions", "trials a dict", lambda: M("study.power").replicate_decisions({}), r"trials")
+case("study.power.power_curve", "ns empty",
+     lambda: M("study.power").power_curve(ST.load_default_study(), ns=[], n_rep=2), r"\bns\b")
 
-SN = M("scene")
+SN = M("scene.cell_scene")
 case("baxter.Visual", "kind unknown", lambda: M("baxter").Visual("l", 0, np.eye(4), "blob", None, None, None), r"kind|Visual")
-case("meshes.read_dae", "no such file", lambda: M("meshes").read_dae("/nonexistent/x.dae"), r"path|x\.dae", FileNotFoundError)
-case("meshes.cluster_decimate", "cell = 0", lambda: M("meshes").cluster_decimate(np.zeros((3, 3)), np.zeros((1, 3), int), 0.0),
+case("scene.meshes.read_dae", "no such file", lambda: M("scene.meshes").read_dae("/nonexistent/x.dae"), r"path|x\.dae", FileNotFoundError)
+case("scene.meshes.cluster_decimate", "cell = 0", lambda: M("scene.meshes").cluster_decimate(np.zeros((3, 3)), np.zeros((1, 3), int), 0.0),
      r"cell")
-case("meshes.mesh_parts", "decimate < 0", lambda: M("meshes").mesh_parts("/nonexistent/x.dae", -1.0), r"decimate|path")
-case("viewer.OfflineWindow", "forward not callable", lambda: M("viewer").OfflineWindow(3), r"forward")
-case("viewer.OfflineWindow.send", "command None", lambda: M("viewer").OfflineWindow().send(None), r"command")
-case("viewer.OfflineWindow.html", "title a number", lambda: M("viewer").OfflineWindow().html(3), r"title")
-case("viewer.LocalServer", "zmq_port 70000", lambda: M("viewer").LocalServer(70000), r"zmq_port")
-case("scene.CellScene", "params a dict", lambda: SN.CellScene(None, params={}), r"params")
+case("scene.meshes.mesh_parts", "decimate < 0", lambda: M("scene.meshes").mesh_parts("/nonexistent/x.dae", -1.0), r"decimate|path")
+case("scene.viewer.OfflineWindow", "forward not callable", lambda: M("scene.viewer").OfflineWindow(3), r"forward")
+case("scene.viewer.OfflineWindow.send", "command None", lambda: M("scene.viewer").OfflineWindow().send(None), r"command")
+case("scene.viewer.OfflineWindow.html", "title a number", lambda: M("scene.viewer").OfflineWindow().html(3), r"title")
+case("scene.viewer.LocalServer", "zmq_port 70000", lambda: M("scene.viewer").LocalServer(70000), r"zmq_port")
+case("scene.cell_scene.CellScene", "params a dict", lambda: SN.CellScene(None, params={}), r"params")
 
 
 @functools.cache
@@ -763,107 +763,107 @@ def cellscene():
     return SN.CellScene(None)
 
 
-case("scene.CellScene.set_camera", "position NaN", lambda: cellscene().set_camera([NAN, 0, 0], [0, 0, 0]), r"position")
-case("scene.CellScene.link_poses", "q of three", lambda: cellscene().link_poses(np.zeros(3)), r"\bq\b")
-case("scene.CellScene.set_arm", "q NaN", lambda: cellscene().set_arm([NAN] * 7), r"\bq\b")
-case("scene.CellScene.set_hand", "p of two", lambda: cellscene().set_hand([0, 0]), r"\bp\b")
-case("scene.CellScene.set_part", "name empty", lambda: cellscene().set_part("", [0, 0, 0]), r"name")
-case("scene.CellScene.pupil_transforms", "look of three", lambda: cellscene().pupil_transforms((0, 0, 0)), r"look")
-case("scene.CellScene.set_face", "expression unknown", lambda: cellscene().set_face("angry"), r"expression")
-case("scene.CellScene.draw_paths", "n = 0", lambda: cellscene().draw_paths({"p": path()}, n=0), r"\bn\b")
-case("scene.CellScene.save_html", "path empty", lambda: cellscene().save_html(""), r"path")
-case("scene.check_log", "a list", lambda: SN.check_log([1]), r"\blog\b")
-case("scene.decimate_log", "fps = 0", lambda: SN.decimate_log(short_log(), 0.0), r"fps")
-case("scene.decimate_log", "fps unbounded", lambda: SN.decimate_log(short_log(), 1e9), r"fps")
-case("scene.record_trial", "max_frames = 0", lambda: SN.record_trial(short_log(), max_frames=0), r"max_frames")
-case("scene.export_trial_html", "fps NaN", lambda: SN.export_trial_html(short_log(), scratch("hrc-never.html"), fps=NAN), r"fps")
-case("scene.synthetic_log", "duration NaN", lambda: SN.synthetic_log(duration=NAN), r"duration")
-case("scene.synthetic_log", "rate = 0", lambda: SN.synthetic_log(rate=0.0), r"rate")
+case("scene.cell_scene.CellScene.set_camera", "position NaN", lambda: cellscene().set_camera([NAN, 0, 0], [0, 0, 0]), r"position")
+case("scene.cell_scene.CellScene.link_poses", "q of three", lambda: cellscene().link_poses(np.zeros(3)), r"\bq\b")
+case("scene.cell_scene.CellScene.set_arm", "q NaN", lambda: cellscene().set_arm([NAN] * 7), r"\bq\b")
+case("scene.cell_scene.CellScene.set_hand", "p of two", lambda: cellscene().set_hand([0, 0]), r"\bp\b")
+case("scene.cell_scene.CellScene.set_part", "name empty", lambda: cellscene().set_part("", [0, 0, 0]), r"name")
+case("scene.cell_scene.CellScene.pupil_transforms", "look of three", lambda: cellscene().pupil_transforms((0, 0, 0)), r"look")
+case("scene.cell_scene.CellScene.set_face", "expression unknown", lambda: cellscene().set_face("angry"), r"expression")
+case("scene.cell_scene.CellScene.draw_paths", "n = 0", lambda: cellscene().draw_paths({"p": path()}, n=0), r"\bn\b")
+case("scene.cell_scene.CellScene.save_html", "path empty", lambda: cellscene().save_html(""), r"path")
+case("scene.cell_scene.check_log", "a list", lambda: SN.check_log([1]), r"\blog\b")
+case("scene.cell_scene.decimate_log", "fps = 0", lambda: SN.decimate_log(short_log(), 0.0), r"fps")
+case("scene.cell_scene.decimate_log", "fps unbounded", lambda: SN.decimate_log(short_log(), 1e9), r"fps")
+case("scene.cell_scene.record_trial", "max_frames = 0", lambda: SN.record_trial(short_log(), max_frames=0), r"max_frames")
+case("scene.cell_scene.export_trial_html", "fps NaN", lambda: SN.export_trial_html(short_log(), scratch("hrc-never.html"), fps=NAN), r"fps")
+case("scene.cell_scene.synthetic_log", "duration NaN", lambda: SN.synthetic_log(duration=NAN), r"duration")
+case("scene.cell_scene.synthetic_log", "rate = 0", lambda: SN.synthetic_log(rate=0.0), r"rate")
 
 # ---- modules that appeared in this session (split or new): picked up by the enumeration
 case("baxter.rpy_matrix", "r a string", lambda: M("baxter").rpy_matrix("0", 0.0, 0.0), r"\br\b")
-case("cell_env.Cell", "params a dict", lambda: M("cell_env").Cell(params={}), r"params")
-case("cell_env.make_env", "seed a bool", lambda: M("cell_env").make_env(True), r"seed")
-case("cell_env.CellTask.action_spec", "physics None",
-     lambda: M("cell_env").CellTask().action_spec(None), r"physics")
-case("cell_env.CellTask.before_step", "action of three",
-     lambda: M("cell_env").CellTask().before_step(None, np.zeros(3), None), r"action|physics")
-case("cell_env.CellTask.get_reward", "physics a dict",
-     lambda: M("cell_env").CellTask().get_reward({}), r"physics")
-case("cell_env.CellTask.initialize_episode", "physics None",
-     lambda: M("cell_env").CellTask().initialize_episode(None, rng()), r"physics")
-CR = M("classroom")
-case("classroom.Rating", "lo >= hi",
+case("cell.env.Cell", "params a dict", lambda: M("cell.env").Cell(params={}), r"params")
+case("cell.env.make_env", "seed a bool", lambda: M("cell.env").make_env(True), r"seed")
+case("cell.env.CellTask.action_spec", "physics None",
+     lambda: M("cell.env").CellTask().action_spec(None), r"physics")
+case("cell.env.CellTask.before_step", "action of three",
+     lambda: M("cell.env").CellTask().before_step(None, np.zeros(3), None), r"action|physics")
+case("cell.env.CellTask.get_reward", "physics a dict",
+     lambda: M("cell.env").CellTask().get_reward({}), r"physics")
+case("cell.env.CellTask.initialize_episode", "physics None",
+     lambda: M("cell.env").CellTask().initialize_episode(None, rng()), r"physics")
+CR = M("play.classroom")
+case("play.classroom.Rating", "lo >= hi",
      lambda: CR.Rating("r", "r", "q?", "low", "high", 7, 1), r"\blo\b|\bhi\b|Rating")
-case("classroom.InstrumentScore", "lo >= hi",
+case("play.classroom.InstrumentScore", "lo >= hi",
      lambda: CR.InstrumentScore("c", "n", 5, 1, "mean"), r"\blo\b|\bhi\b|InstrumentScore")
-case("class_analysis.add_parser", "subparsers None", lambda: M("class_analysis").add_parser(None),
+case("play.analysis.add_parser", "subparsers None", lambda: M("play.analysis").add_parser(None),
      r"subparsers")
-case("class_analysis.analyze", "df a list", lambda: M("class_analysis").analyze([1], scratch("hrc-never")), r"\bdf\b")
-case("class_analysis.beside", "df None", lambda: M("class_analysis").beside(None), r"\bdf\b")
-case("classroom.check_class_table", "df a dict", lambda: CR.check_class_table({}), r"\bdf\b")
-case("classroom.check_name", "name with a slash", lambda: CR.check_name("../anna"), r"name|player")
-case("class_analysis.class_measures", "df a list", lambda: M("class_analysis").class_measures([1]),
+case("play.analysis.analyze", "df a list", lambda: M("play.analysis").analyze([1], scratch("hrc-never")), r"\bdf\b")
+case("play.analysis.beside", "df None", lambda: M("play.analysis").beside(None), r"\bdf\b")
+case("play.classroom.check_class_table", "df a dict", lambda: CR.check_class_table({}), r"\bdf\b")
+case("play.classroom.check_name", "name with a slash", lambda: CR.check_name("../anna"), r"name|player")
+case("play.analysis.class_measures", "df a list", lambda: M("play.analysis").class_measures([1]),
      r"\bdf\b")
-case("classroom.class_orders", "names empty", lambda: CR.class_orders([]), r"names")
-case("class_analysis.cmd_analyze", "args None", lambda: M("class_analysis").cmd_analyze(None), r"args")
-case("class_analysis.figures", "df a string", lambda: M("class_analysis").figures("table"), r"\bdf\b")
-case("classroom.make_row", "measures None",
+case("play.classroom.class_orders", "names empty", lambda: CR.class_orders([]), r"names")
+case("play.analysis.cmd_analyze", "args None", lambda: M("play.analysis").cmd_analyze(None), r"args")
+case("play.analysis.figures", "df a string", lambda: M("play.analysis").figures("table"), r"\bdf\b")
+case("play.classroom.make_row", "measures None",
      lambda: CR.make_row(None, player="anna", condition="C1", order=1, sequence="C1-C2-C3-C4", trial_seed=0, ratings={}),
      r"measures")
-case("classroom.read_rows", "paths empty", lambda: CR.read_rows([]), r"paths")
-case("classroom.row_filename", "row a list", lambda: CR.row_filename([1]), r"\brow\b")
-case("classroom.write_row", "row a list", lambda: CR.write_row("/nonexistent/dir", [1]), r"\brow\b|out_dir")
-PL, PY, PSN = M("play"), M("player"), M("play_session")
-case("play.add_parser", "subparsers None", lambda: PL.add_parser(None), r"subparsers")
-case("play.check_args", "args None", lambda: PL.check_args(None), r"args")
-case("play.cmd_play", "args None", lambda: PL.cmd_play(None), r"args")
-case("play.loopback_host", "host an int", lambda: PL.loopback_host(3), r"host")
-case("play.serve", "port 70000", lambda: PL.serve(None, port=70000), r"port|game")
-case("play_session.Game", "condition C9", lambda: PSN.Game("C9", scratch("hrc-never"), "anna", DEFAULT), r"condition")
-case("play_session.Game.frame", "snap a list", lambda: _game().frame([1]), r"snap")
-case("play_session.Game.handle", "msg a string", lambda: _game().handle("click"), r"msg")
-case("play_session.Game.submit", "ratings a list", lambda: _game().submit([1], {}), r"ratings")
-case("play_session.check_sequence", "C1-C1", lambda: PSN.check_sequence("C1-C1-C3-C4"), r"sequence")
-case("play_session.moving_links", "sc None", lambda: PSN.moving_links(None), r"\bsc\b")
-case("play_session.save_session", "game None", lambda: PSN.save_session(None, {}, {}), r"game")
-case("play_session.session_dir", "name empty", lambda: PSN.session_dir(scratch("hrc-never"), "", "C1"),
+case("play.classroom.read_rows", "paths empty", lambda: CR.read_rows([]), r"paths")
+case("play.classroom.row_filename", "row a list", lambda: CR.row_filename([1]), r"\brow\b")
+case("play.classroom.write_row", "row a list", lambda: CR.write_row("/nonexistent/dir", [1]), r"\brow\b|out_dir")
+PL, PY, PSN = M("play.server"), M("play.player"), M("play.session")
+case("play.server.add_parser", "subparsers None", lambda: PL.add_parser(None), r"subparsers")
+case("play.server.check_args", "args None", lambda: PL.check_args(None), r"args")
+case("play.server.cmd_play", "args None", lambda: PL.cmd_play(None), r"args")
+case("play.server.loopback_host", "host an int", lambda: PL.loopback_host(3), r"host")
+case("play.server.serve", "port 70000", lambda: PL.serve(None, port=70000), r"port|game")
+case("play.session.Game", "condition C9", lambda: PSN.Game("C9", scratch("hrc-never"), "anna", DEFAULT), r"condition")
+case("play.session.Game.frame", "snap a list", lambda: _game().frame([1]), r"snap")
+case("play.session.Game.handle", "msg a string", lambda: _game().handle("click"), r"msg")
+case("play.session.Game.submit", "ratings a list", lambda: _game().submit([1], {}), r"ratings")
+case("play.session.check_sequence", "C1-C1", lambda: PSN.check_sequence("C1-C1-C3-C4"), r"sequence")
+case("play.session.moving_links", "sc None", lambda: PSN.moving_links(None), r"\bsc\b")
+case("play.session.save_session", "game None", lambda: PSN.save_session(None, {}, {}), r"game")
+case("play.session.session_dir", "name empty", lambda: PSN.session_dir(scratch("hrc-never"), "", "C1"),
      r"name")
-case("player.PacedTrial", "time_scale = 0", lambda: PY.PacedTrial(_loop(), time_scale=0.0), r"time_scale")
-case("player.PlayerHand", "assembly_time = 0", lambda: PY.PlayerHand(DEFAULT, assembly_time=0.0), r"assembly_time")
-case("player.PlayerHand.click", "x NaN", lambda: PY.PlayerHand(DEFAULT).click(NAN, 0.0), r"\bx\b")
-case("player.PlayerHand.point", "y a string", lambda: PY.PlayerHand(DEFAULT).point(0.5, "0.2"), r"\by\b")
-case("player.PlayerHand.step", "dt = 0",
+case("play.player.PacedTrial", "time_scale = 0", lambda: PY.PacedTrial(_loop(), time_scale=0.0), r"time_scale")
+case("play.player.PlayerHand", "assembly_time = 0", lambda: PY.PlayerHand(DEFAULT, assembly_time=0.0), r"assembly_time")
+case("play.player.PlayerHand.click", "x NaN", lambda: PY.PlayerHand(DEFAULT).click(NAN, 0.0), r"\bx\b")
+case("play.player.PlayerHand.point", "y a string", lambda: PY.PlayerHand(DEFAULT).point(0.5, "0.2"), r"\by\b")
+case("play.player.PlayerHand.step", "dt = 0",
      lambda: PY.PlayerHand(DEFAULT).step(0.0, M("human").HumanContext(0.0, 0)), r"\bdt\b")
-case("player.PlayerHand.turn_wheel", "clicks a float", lambda: PY.PlayerHand(DEFAULT).turn_wheel(1.5), r"clicks")
-case("player.hand_plane_z", "params a dict", lambda: PY.hand_plane_z({}), r"params")
-case("player.robot_part_names", "params a dict", lambda: PY.robot_part_names({}), r"params")
-case("player.slack_summary", "slack_s a string", lambda: PY.slack_summary("abc"), r"slack_s")
-case("player.snapshot", "loop None", lambda: PY.snapshot(None), r"loop")
-case("power.n_trials", "n_rep = 0", lambda: M("power").n_trials([8], 0), r"n_rep")
-RE = M("response")
-case("response.InstrumentSpec", "gamma NaN", lambda: RE.InstrumentSpec(NAN, 1.0, 1.0, 1.0, [0.0] * 4), r"gamma")
-case("response.ResponseModel", "kind unknown", lambda: RE.ResponseModel(kind="between"), r"kind")
-case("response.ResponseModel.from_dict", "a list", lambda: RE.ResponseModel.from_dict([1]), r"model")
-RS = M("resume")
-case("resume.TrialStore", "manifest empty", lambda: RS.TrialStore(scratch("hrc-never-store"), {}), r"manifest")
-case("resume.TrialStore.load", "key with a slash", lambda: _store().load("../x"), r"key")
-case("resume.TrialStore.path", "key empty", lambda: _store().path(""), r"key")
-case("resume.TrialStore.save", "record a list", lambda: _store().save("k", [1]), r"record")
-case("resume.TrialStore.view", "prefix with a slash", lambda: _store().view("a/b"), r"prefix")
-case("resume.count_kept", "folder a number", lambda: RS.count_kept(3), r"folder")
-case("resume.describe", "fn not callable", lambda: RS.describe(3), r"\bfn\b")
-case("resume.params_hash", "params a dict", lambda: RS.params_hash({}), r"params")
-case("resume.trial_key", "condition C9", lambda: RS.trial_key(0, "C9"), r"condition")
-case("resume.write_atomic", "text a number", lambda: RS.write_atomic(scratch("hrc-never.txt"), 3), r"text")
-case("trial.TrialLoop.result", "max_time NaN", lambda: _loop().result(NAN, 0.0), r"max_time")
+case("play.player.PlayerHand.turn_wheel", "clicks a float", lambda: PY.PlayerHand(DEFAULT).turn_wheel(1.5), r"clicks")
+case("play.player.hand_plane_z", "params a dict", lambda: PY.hand_plane_z({}), r"params")
+case("play.player.robot_part_names", "params a dict", lambda: PY.robot_part_names({}), r"params")
+case("play.player.slack_summary", "slack_s a string", lambda: PY.slack_summary("abc"), r"slack_s")
+case("play.player.snapshot", "loop None", lambda: PY.snapshot(None), r"loop")
+case("study.power.n_trials", "n_rep = 0", lambda: M("study.power").n_trials([8], 0), r"n_rep")
+RE = M("study.response")
+case("study.response.InstrumentSpec", "gamma NaN", lambda: RE.InstrumentSpec(NAN, 1.0, 1.0, 1.0, [0.0] * 4), r"gamma")
+case("study.response.ResponseModel", "kind unknown", lambda: RE.ResponseModel(kind="between"), r"kind")
+case("study.response.ResponseModel.from_dict", "a list", lambda: RE.ResponseModel.from_dict([1]), r"model")
+RS = M("study.resume")
+case("study.resume.TrialStore", "manifest empty", lambda: RS.TrialStore(scratch("hrc-never-store"), {}), r"manifest")
+case("study.resume.TrialStore.load", "key with a slash", lambda: _store().load("../x"), r"key")
+case("study.resume.TrialStore.path", "key empty", lambda: _store().path(""), r"key")
+case("study.resume.TrialStore.save", "record a list", lambda: _store().save("k", [1]), r"record")
+case("study.resume.TrialStore.view", "prefix with a slash", lambda: _store().view("a/b"), r"prefix")
+case("study.resume.count_kept", "folder a number", lambda: RS.count_kept(3), r"folder")
+case("study.resume.describe", "fn not callable", lambda: RS.describe(3), r"\bfn\b")
+case("study.resume.params_hash", "params a dict", lambda: RS.params_hash({}), r"params")
+case("study.resume.trial_key", "condition C9", lambda: RS.trial_key(0, "C9"), r"condition")
+case("study.resume.write_atomic", "text a number", lambda: RS.write_atomic(scratch("hrc-never.txt"), 3), r"text")
+case("trial.loop.TrialLoop.result", "max_time NaN", lambda: _loop().result(NAN, 0.0), r"max_time")
 case("trust.load_v_ref", "no such file", lambda: M("trust").load_v_ref("/nonexistent/v.json"), r"v\.json|path")
-case("viewer.hex_color", "rgb of two", lambda: M("viewer").hex_color((0.1, 0.2)), r"rgb")
-case("viewer.start_server", "zmq_port a string", lambda: M("viewer").start_server("6000"), r"zmq_port")
+case("scene.viewer.hex_color", "rgb of two", lambda: M("scene.viewer").hex_color((0.1, 0.2)), r"rgb")
+case("scene.viewer.start_server", "zmq_port a string", lambda: M("scene.viewer").start_server("6000"), r"zmq_port")
 
-case("bench_direct.direct_split", "problem unknown", lambda: M("bench_direct").direct_split("lqr"), r"problem")
-case("bench_direct.update_cost", "N a string", lambda: M("bench_direct").update_cost("15"), r"\bN\b")
-case("bench_direct.update_ab", "N a string", lambda: M("bench_direct").update_ab("15"), r"\bN\b")
+case("book.bench_direct.direct_split", "problem unknown", lambda: M("book.bench_direct").direct_split("lqr"), r"problem")
+case("book.bench_direct.update_cost", "N a string", lambda: M("book.bench_direct").update_cost("15"), r"\bN\b")
+case("book.bench_direct.update_ab", "N a string", lambda: M("book.bench_direct").update_ab("15"), r"\bN\b")
 
 
 def _game():
@@ -915,36 +915,36 @@ case("figures.trust.fig_v_ref", "samples a list", lambda: FG["trust"].fig_v_ref(
 case("figures.trust.fig_identification", "err None", lambda: FG["trust"].fig_identification(None), r"\berr\b")
 case("figures.study.condition_panels", "df None", lambda: FG["study"].condition_panels(None, [("v_avg", "v", None)]), r"\bdf\b")
 
-# ---- the trial's blocks (split from hrc/trial.py in da0f0c5)
-EV, SQ, SP, TK = M("events"), M("sequencer"), M("speed"), M("tracking")
-case("events.Events.add", "t NaN",
+# ---- the trial's blocks (split from hrc/trial/loop.py in da0f0c5)
+EV, SQ, SP, TK = M("trial.events"), M("trial.sequencer"), M("trial.speed"), M("trial.tracking")
+case("trial.events.Events.add", "t NaN",
      lambda: EV.Events().add(NAN, "stop"), r"\bt\b")
-case("sequencer.initial_q", "params a dict", lambda: SQ.initial_q({}), r"params")
-case("sequencer.Sequencer", "params a dict", lambda: SQ.Sequencer(None, {}, False, EV.Events()), r"params|cell")
-case("sequencer.Sequencer.start_path", "T_avg a string",
+case("trial.sequencer.initial_q", "params a dict", lambda: SQ.initial_q({}), r"params")
+case("trial.sequencer.Sequencer", "params a dict", lambda: SQ.Sequencer(None, {}, False, EV.Events()), r"params|cell")
+case("trial.sequencer.Sequencer.start_path", "T_avg a string",
      lambda: _sequencer().start_path("0.7", np.zeros(7)), r"T_avg")
-case("sequencer.Sequencer.gains", "N = 0",
+case("trial.sequencer.Sequencer.gains", "N = 0",
      lambda: _sequencer().gains(0, 0.7), r"\bN\b")
-case("sequencer.Sequencer.tick", "v NaN",
+case("trial.sequencer.Sequencer.tick", "v NaN",
      lambda: _sequencer().tick(np.zeros(7), NAN, False, 0.7, 0.0), r"\bv\b")
-case("speed.make_mpc", "condition C9",
+case("trial.speed.make_mpc", "condition C9",
      lambda: SP.make_mpc("C9", DEFAULT), r"condition")
-case("speed.WheelSpeed", "rng an int", lambda: SP.WheelSpeed(_loop(), 3), r"rng")
-case("speed.WheelSpeed.decide", "line of two",
+case("trial.speed.WheelSpeed", "rng an int", lambda: SP.WheelSpeed(_loop(), 3), r"rng")
+case("trial.speed.WheelSpeed.decide", "line of two",
      lambda: SP.WheelSpeed(_loop(), rng()).decide(_loop(), np.zeros(2)), r"line")
-case("speed.MPCSpeed", "mpc_factory not callable",
+case("trial.speed.MPCSpeed", "mpc_factory not callable",
      lambda: SP.MPCSpeed(_loop(), rng(), mpc_factory=3), r"mpc_factory")
-case("speed.MPCSpeed.decide", "L None",
+case("trial.speed.MPCSpeed.decide", "L None",
      lambda: SP.MPCSpeed(_loop(), rng()).decide(None, np.zeros(3)), r"\bL\b")
-case("speed.PHRISpeed", "loop None",
+case("trial.speed.PHRISpeed", "loop None",
      lambda: SP.PHRISpeed(None, rng()), r"loop")
-case("speed.TrustSpeed", "loop None",
+case("trial.speed.TrustSpeed", "loop None",
      lambda: SP.TrustSpeed(None, rng()), r"loop")
-case("tracking.HandTracker", "params a dict",
+case("trial.tracking.HandTracker", "params a dict",
      lambda: TK.HandTracker({}, rng(), None, EV.Events()), r"params")
-case("tracking.HandTracker.tick", "p_true of two",
+case("trial.tracking.HandTracker.tick", "p_true of two",
      lambda: _tracker().tick(0.0, np.zeros(2)), r"p_true")
-case("tracking.HandTracker.velocity_along", "line a string",
+case("trial.tracking.HandTracker.velocity_along", "line a string",
      lambda: _tracker().velocity_along("x"), r"line")
 
 
@@ -953,53 +953,53 @@ def _sequencer():
 
 
 def _tracker():
-    return TK.HandTracker(DEFAULT, rng(), M("trial").Faults(), EV.Events())
+    return TK.HandTracker(DEFAULT, rng(), M("trial.loop").Faults(), EV.Events())
 
 # ---- issue 31 / 30 (reliability round 2): hrc play's player, the class analysis, the kept trials
-PLR = M("player")
-case("player.gripper_clearance", "spot of two", lambda: PLR.gripper_clearance([0.7, 0.2], 0.1), r"\bspot\b")
-case("player.assembly_spot", "params a dict", lambda: PLR.assembly_spot({}), r"params")
-case("player.stop_reason", "loop an int", lambda: PLR.stop_reason(3), r"\bloop\b")
-case("player.stop_episodes", "log a str", lambda: PLR.stop_episodes("log", pd.DataFrame()), r"\blog\b")
-case("class_analysis.posthoc", "df a str", lambda: M("class_analysis").posthoc("bad", "v_avg"), r"\bdf\b")
-case("classroom.partly_filled", "df a str", lambda: M("classroom").partly_filled("bad"), r"\bdf\b")
-case("classroom.complete_row", "no such file", lambda: M("classroom").complete_row("nowhere.csv", {}), r"\bpath\b")
-case("resume.fingerprint", "a list", lambda: M("resume").fingerprint([1]), r"manifest")
+PLR = M("play.player")
+case("play.player.gripper_clearance", "spot of two", lambda: PLR.gripper_clearance([0.7, 0.2], 0.1), r"\bspot\b")
+case("play.player.assembly_spot", "params a dict", lambda: PLR.assembly_spot({}), r"params")
+case("play.player.stop_reason", "loop an int", lambda: PLR.stop_reason(3), r"\bloop\b")
+case("play.player.stop_episodes", "log a str", lambda: PLR.stop_episodes("log", pd.DataFrame()), r"\blog\b")
+case("play.analysis.posthoc", "df a str", lambda: M("play.analysis").posthoc("bad", "v_avg"), r"\bdf\b")
+case("play.classroom.partly_filled", "df a str", lambda: M("play.classroom").partly_filled("bad"), r"\bdf\b")
+case("play.classroom.complete_row", "no such file", lambda: M("play.classroom").complete_row("nowhere.csv", {}), r"\bpath\b")
+case("study.resume.fingerprint", "a list", lambda: M("study.resume").fingerprint([1]), r"manifest")
 # new callables of this session's other issues whose first argument is already checked
-case("bench_tick.loop_vs_physics", "condition unknown", lambda: M("bench_tick").loop_vs_physics("C9"), r"condition")
-case("bench_tick.tick_levers", "condition unknown", lambda: M("bench_tick").tick_levers("C9"), r"condition")
-case("booktools.chapter_number", "not NN_title", lambda: M("booktools").chapter_number("bad"), r"\bname\b")
-case("booktools.cells_digest", "nb a str", lambda: M("booktools").cells_digest("bad"), r"\bnb\b")
-case("constraint_effect.shadow_factory", "rows a str", lambda: M("constraint_effect").shadow_factory("bad"), r"rows")
-case("constraint_effect.study_trials", "participants a str", lambda: M("constraint_effect").study_trials("bad"),
+case("book.bench_tick.loop_vs_physics", "condition unknown", lambda: M("book.bench_tick").loop_vs_physics("C9"), r"condition")
+case("book.bench_tick.tick_levers", "condition unknown", lambda: M("book.bench_tick").tick_levers("C9"), r"condition")
+case("book.booktools.chapter_number", "not NN_title", lambda: M("book.booktools").chapter_number("bad"), r"\bname\b")
+case("book.booktools.cells_digest", "nb a str", lambda: M("book.booktools").cells_digest("bad"), r"\bnb\b")
+case("study.constraint_effect.shadow_factory", "rows a str", lambda: M("study.constraint_effect").shadow_factory("bad"), r"rows")
+case("study.constraint_effect.study_trials", "participants a str", lambda: M("study.constraint_effect").study_trials("bad"),
      r"participants")
-case("constraint_effect.row_trial", "row a str", lambda: M("constraint_effect").row_trial("bad"), r"\brow\b")
-case("constraint_effect.horizon_error", "ticks a str", lambda: M("constraint_effect").horizon_error("bad"), r"ticks")
+case("study.constraint_effect.row_trial", "row a str", lambda: M("study.constraint_effect").row_trial("bad"), r"\brow\b")
+case("study.constraint_effect.horizon_error", "ticks a str", lambda: M("study.constraint_effect").horizon_error("bad"), r"ticks")
 case("figures.mpc.smoothness", "log a str", lambda: M("figures.mpc").smoothness("bad"), r"\blog\b")
 case("figures.mpc.weighting_trials", "results empty", lambda: M("figures.mpc").weighting_trials({}), r"results")
-case("mpc_model.equal_effect_scale", "params a dict", lambda: M("mpc_model").equal_effect_scale({}), r"params")
-case("power.decision_classes", "study_df a str", lambda: M("power").decision_classes("bad"), r"study_df")
-case("power.class_counts", "classes a str", lambda: M("power").class_counts("bad"), r"classes")
-case("power.physics_effects", "study_df a str", lambda: M("power").physics_effects("bad"), r"df")
-case("power.reproduction_report", "study_df a str", lambda: M("power").reproduction_report("bad"), r"study_df")
-case("reproducibility.decisions", "study_df a str", lambda: M("reproducibility").decisions("bad"), r"study_df")
-case("study.training_caps", "n_products a str", lambda: M("study").training_caps("bad"), r"n_products")
-case("study.training_record", "block a str", lambda: M("study").training_record("bad"), r"\bblock\b")
+case("nmpc.model.equal_effect_scale", "params a dict", lambda: M("nmpc.model").equal_effect_scale({}), r"params")
+case("study.power.decision_classes", "study_df a str", lambda: M("study.power").decision_classes("bad"), r"study_df")
+case("study.power.class_counts", "classes a str", lambda: M("study.power").class_counts("bad"), r"classes")
+case("study.power.physics_effects", "study_df a str", lambda: M("study.power").physics_effects("bad"), r"df")
+case("study.power.reproduction_report", "study_df a str", lambda: M("study.power").reproduction_report("bad"), r"study_df")
+case("study.reproducibility.decisions", "study_df a str", lambda: M("study.reproducibility").decisions("bad"), r"study_df")
+case("study.design.training_caps", "n_products a str", lambda: M("study.design").training_caps("bad"), r"n_products")
+case("study.design.training_record", "block a str", lambda: M("study.design").training_record("bad"), r"\bblock\b")
 case("trust.product_performance", "log a str", lambda: M("trust").product_performance("bad"), r"\blog\b")
 case("trust.T_min_from_reports", "T_report a str", lambda: M("trust").T_min_from_reports("bad"), r"T_report")
 # issue 27-31 callables that had no case (H9): the first argument of each, checked in the callable
-case("booktools.exercise_numbers", "nb a str", lambda: M("booktools").exercise_numbers("bad", 3), r"\bnb\b")
-case("booktools.plain_notebook", "name not NN_title", lambda: M("booktools").plain_notebook(nb(), "x"), r"\bname\b")
-case("booktools.lab_edition", "edition unknown", lambda: M("booktools").lab_edition("bad", out_dir=scratch("lab")),
+case("book.booktools.exercise_numbers", "nb a str", lambda: M("book.booktools").exercise_numbers("bad", 3), r"\bnb\b")
+case("book.booktools.plain_notebook", "name not NN_title", lambda: M("book.booktools").plain_notebook(nb(), "x"), r"\bname\b")
+case("book.booktools.lab_edition", "edition unknown", lambda: M("book.booktools").lab_edition("bad", out_dir=scratch("lab")),
      r"\bedition\b")
-case("calibration.realised_moments", "name unknown",
-     lambda: M("calibration").realised_moments("mood", None, None, None, None, rng()), r"\bname\b")
-case("constraint_effect.trial_with_shadow", "participant a str",
-     lambda: M("constraint_effect").trial_with_shadow("bad", "C4", 0), r"participant")
-case("constraint_effect.compare", "task a str", lambda: M("constraint_effect").compare("bad"), r"\btask\b")
-case("constraint_effect.compare", "task a dict without params",
-     lambda: M("constraint_effect").compare({"index": 0}), r"\btask\b.*study_trials")
-case("constraint_effect.resolve", "tick a str", lambda: M("constraint_effect").resolve("bad", DEFAULT), r"\btick\b")
+case("study.calibration.realised_moments", "name unknown",
+     lambda: M("study.calibration").realised_moments("mood", None, None, None, None, rng()), r"\bname\b")
+case("study.constraint_effect.trial_with_shadow", "participant a str",
+     lambda: M("study.constraint_effect").trial_with_shadow("bad", "C4", 0), r"participant")
+case("study.constraint_effect.compare", "task a str", lambda: M("study.constraint_effect").compare("bad"), r"\btask\b")
+case("study.constraint_effect.compare", "task a dict without params",
+     lambda: M("study.constraint_effect").compare({"index": 0}), r"\btask\b.*study_trials")
+case("study.constraint_effect.resolve", "tick a str", lambda: M("study.constraint_effect").resolve("bad", DEFAULT), r"\btick\b")
 case("figures.conditions.constraint_timeline", "res a str",
      lambda: M("figures.conditions").constraint_timeline("bad", pd.DataFrame(), 0.5), r"\bres\b")
 case("figures.conditions.constraint_moment", "res_T a str",
@@ -1008,55 +1008,55 @@ case("figures.trust.fig_training", "reports a str", lambda: M("figures.trust").f
      r"reports")
 case("params.PathSelectionParams.rows_for", "T_min a str", lambda: DEFAULT.paths.rows_for("0.55"), r"T_min")
 case("params.PathSelectionParams.rows_for", "T_min NaN", lambda: DEFAULT.paths.rows_for(NAN), r"T_min")
-case("response.draw_scores", "name unknown", lambda: M("response").draw_scores("mood", None, None, None, None, rng(), 10),
+case("study.response.draw_scores", "name unknown", lambda: M("study.response").draw_scores("mood", None, None, None, None, rng(), 10),
      r"\bname\b")
-case("response.draw_scores", "model a list", lambda: M("response").draw_scores("trust", [1], None, None, None, rng(), 10),
+case("study.response.draw_scores", "model a list", lambda: M("study.response").draw_scores("trust", [1], None, None, None, rng(), 10),
      r"\bmodel\b")
-case("response.null_features", "feat a str", lambda: M("response").null_features("bad", [], "participant_mean"),
+case("study.response.null_features", "feat a str", lambda: M("study.response").null_features("bad", [], "participant_mean"),
      r"\bfeat\b")
-case("speed.constraint_state", "res a str", lambda: SP.constraint_state("bad", 0.5), r"\bres\b")
+case("trial.speed.constraint_state", "res a str", lambda: SP.constraint_state("bad", 0.5), r"\bres\b")
 case("stats.decisions_batch", "Ys a str", lambda: S.decisions_batch("bad"), r"\bYs\b")
 case("stats.decisions_batch", "Ys 2-D", lambda: S.decisions_batch(Y()), r"\bYs\b")
-case("study.TrainingMPC", "caps a str", lambda: M("study").TrainingMPC("bad"), r"caps")
-case("study.TrainingMPC", "caps lo > hi", lambda: M("study").TrainingMPC(((0.8, 0.2),)), r"caps")
-case("study.training_block", "participant a str",
-     lambda: M("study").training_block("bad", np.random.SeedSequence(0)), r"participant")
-case("study.synthetic_training", "participant a str",
-     lambda: M("study").synthetic_training("bad", np.random.SeedSequence(0)), r"participant")
-case("study.trial_setup", "participant_index a str", lambda: M("study").trial_setup("bad", "C4"), r"participant_index")
+case("study.design.TrainingMPC", "caps a str", lambda: M("study.design").TrainingMPC("bad"), r"caps")
+case("study.design.TrainingMPC", "caps lo > hi", lambda: M("study.design").TrainingMPC(((0.8, 0.2),)), r"caps")
+case("study.design.training_block", "participant a str",
+     lambda: M("study.design").training_block("bad", np.random.SeedSequence(0)), r"participant")
+case("study.design.synthetic_training", "participant a str",
+     lambda: M("study.design").synthetic_training("bad", np.random.SeedSequence(0)), r"participant")
+case("study.design.trial_setup", "participant_index a str", lambda: M("study.design").trial_setup("bad", "C4"), r"participant_index")
 case("trust.report_trust", "participant a str", lambda: T.report_trust("bad", [0.5], [0.5], rng()), r"participant")
 case("trust.fit_profile", "reports a str", lambda: T.fit_profile("bad", [0.5], [0.5], [0.5]), r"reports")
-case("bench_tick.pass_accuracy", "max_time a str", lambda: M("bench_tick").pass_accuracy("5"), r"max_time")
-case("bench_tick.recorded_passes", "max_time negative", lambda: M("bench_tick").recorded_passes(-1.0), r"max_time")
+case("book.bench_tick.pass_accuracy", "max_time a str", lambda: M("book.bench_tick").pass_accuracy("5"), r"max_time")
+case("book.bench_tick.recorded_passes", "max_time negative", lambda: M("book.bench_tick").recorded_passes(-1.0), r"max_time")
 case("rls.LinearKF", "dim_x a str", lambda: R.LinearKF("4", 3), r"dim_x")
 case("rls.LinearKF", "dim_z = 0", lambda: R.LinearKF(4, 0), r"dim_z")
 case("rls.LinearKF.update", "z of shape (3,)", lambda: R.LinearKF(4, 3).update(np.zeros(3)), r"\bz\b")
 case("rls.LinearKF.update", "z with NaN", lambda: R.LinearKF(4, 3).update(np.full((3, 1), NAN)), r"\bz\b")
-RP = M("reproducibility")
-case("reproducibility.file_sha256", "no such file", lambda: RP.file_sha256("/nonexistent/x.csv"), r"\bpath\b")
-case("reproducibility.provenance_path", "model_path an int", lambda: RP.provenance_path(3), r"model_path")
-case("reproducibility.provenance", "command an int", lambda: RP.provenance(3, {}, {}), r"command")
-case("reproducibility.provenance", "files a list", lambda: RP.provenance("hrc calibrate", {}, ["m.json"]), r"\bfiles\b")
-case("reproducibility.write_provenance", "folder missing",
+RP = M("study.reproducibility")
+case("study.reproducibility.file_sha256", "no such file", lambda: RP.file_sha256("/nonexistent/x.csv"), r"\bpath\b")
+case("study.reproducibility.provenance_path", "model_path an int", lambda: RP.provenance_path(3), r"model_path")
+case("study.reproducibility.provenance", "command an int", lambda: RP.provenance(3, {}, {}), r"command")
+case("study.reproducibility.provenance", "files a list", lambda: RP.provenance("hrc calibrate", {}, ["m.json"]), r"\bfiles\b")
+case("study.reproducibility.write_provenance", "folder missing",
      lambda: RP.write_provenance("/nonexistent/dir/m.json", {}, {}), r"model_path")
-case("reproducibility.load_provenance", "no such file", lambda: RP.load_provenance("/nonexistent/p.json"),
+case("study.reproducibility.load_provenance", "no such file", lambda: RP.load_provenance("/nonexistent/p.json"),
      r"no provenance at /nonexistent/p\.json")
-case("reproducibility.provenance_line", "prov a str", lambda: RP.provenance_line("bad"), r"\bprov\b")
-case("reproducibility.load_spread", "no such file", lambda: RP.load_spread("/nonexistent/s.json"),
+case("study.reproducibility.provenance_line", "prov a str", lambda: RP.provenance_line("bad"), r"\bprov\b")
+case("study.reproducibility.load_spread", "no such file", lambda: RP.load_spread("/nonexistent/s.json"),
      r"no measured spread at /nonexistent/s\.json")
-case("reproducibility.tolerances", "spread a str", lambda: RP.tolerances("bad"), r"\bspread\b")
-case("reproducibility.model_tolerances", "spread without calibration",
+case("study.reproducibility.tolerances", "spread a str", lambda: RP.tolerances("bad"), r"\bspread\b")
+case("study.reproducibility.model_tolerances", "spread without calibration",
      lambda: RP.model_tolerances({"measures": {}}), r"\bspread\b.*calibration")
-case("reproducibility.measure_columns", "df a str", lambda: RP.measure_columns("bad"), r"\bdf\b")
-case("reproducibility.differences", "fresh a str", lambda: RP.differences("bad", table()), r"\bfresh\b")
-case("reproducibility.different_decisions", "a a str", lambda: RP.different_decisions("bad", table()), r"\ba = ")
-case("reproducibility.Comparison", "fresh a str", lambda: RP.Comparison("bad", table()), r"\bfresh\b")
-case("reproducibility.compare_with_shipped", "fresh a str", lambda: RP.compare_with_shipped("bad"), r"\bfresh\b")
-case("reproducibility.model_differences", "a a str", lambda: RP.model_differences("bad", {}), r"\ba = ")
-case("reproducibility.perturbed_refits", "measures a str", lambda: RP.perturbed_refits("bad"), r"measures")
-case("reproducibility.default_vs_shipped", "williams a str", lambda: RP.default_vs_shipped("bad", {}), r"williams")
-case("reproducibility.measure", "args a str", lambda: RP.measure("bad"), r"\bargs\b")
-case("reproducibility.main", "argv a str", lambda: RP.main("measure"), r"\bargv\b")
+case("study.reproducibility.measure_columns", "df a str", lambda: RP.measure_columns("bad"), r"\bdf\b")
+case("study.reproducibility.differences", "fresh a str", lambda: RP.differences("bad", table()), r"\bfresh\b")
+case("study.reproducibility.different_decisions", "a a str", lambda: RP.different_decisions("bad", table()), r"\ba = ")
+case("study.reproducibility.Comparison", "fresh a str", lambda: RP.Comparison("bad", table()), r"\bfresh\b")
+case("study.reproducibility.compare_with_shipped", "fresh a str", lambda: RP.compare_with_shipped("bad"), r"\bfresh\b")
+case("study.reproducibility.model_differences", "a a str", lambda: RP.model_differences("bad", {}), r"\ba = ")
+case("study.reproducibility.perturbed_refits", "measures a str", lambda: RP.perturbed_refits("bad"), r"measures")
+case("study.reproducibility.default_vs_shipped", "williams a str", lambda: RP.default_vs_shipped("bad", {}), r"williams")
+case("study.reproducibility.measure", "args a str", lambda: RP.measure("bad"), r"\bargs\b")
+case("study.reproducibility.main", "argv a str", lambda: RP.main("measure"), r"\bargv\b")
 
 # ---- the CLI: every option of every subcommand (errors name the option; nothing runs before the check)
 cli_case("trial", "--participant", ["trial", "--participant", "x", "--condition", "C2", "--out", "{out}"], r"--participant")

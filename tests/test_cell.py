@@ -1,4 +1,4 @@
-"""hrc.cell: MuJoCo FK against placo and the URDF chain, the velocity servo, joint limits,
+"""hrc.cell.sim: MuJoCo FK against placo and the URDF chain, the velocity servo, joint limits,
 reachability of the cell's points (placo IK), parts, the hand, the composer env, bad input."""
 import dataclasses
 
@@ -11,7 +11,8 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 from test_baxter import rot_err, urdf_chain_fk
 
-from hrc import baxter, cell
+from hrc import baxter
+from hrc.cell import sim as cell
 from hrc.params import DEFAULT
 
 LIM = baxter.limits()
@@ -369,7 +370,7 @@ def test_make_env_spec_and_observables():
 def test_make_env_steps_cellsim_bit_for_bit():
     # the composer task is a thin adaptor over the same MJCF: from the same start, the same actions
     # give the same joint angles and gripper position as CellSim's, to the last bit
-    from hrc import cell_env
+    from hrc.cell import env as cell_env
 
     env = cell.make_env(seed=0)
     assert type(env.task) is cell_env.CellTask and type(env.task.root_entity) is cell_env.Cell
@@ -440,4 +441,4 @@ def test_bad_params_and_seeds_are_named():
     with pytest.raises(ValueError, match="seed"):
         cell.make_env(-1)
     with pytest.raises(ValueError, match="params"):
-        cell.CellTask({})                 # hrc.cell_env.CellTask, through hrc.cell on first use
+        cell.CellTask({})                 # hrc.cell.env.CellTask, through hrc.cell.sim on first use

@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from hrc import _checks, baxter, kinematics, nmpc, paths, progress
+from hrc import _checks, baxter, kinematics, paths, progress
+from hrc.nmpc import problems as nmpc
 from hrc.params import DEFAULT
 
 

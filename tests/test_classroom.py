@@ -1,4 +1,4 @@
-"""hrc.classroom: the rows a play session writes, reading them back, a class's Williams orders, and
+"""hrc.play.classroom: the rows a play session writes, reading them back, a class's Williams orders, and
 ``hrc analyze`` on a class's table."""
 import csv
 import math
@@ -7,7 +7,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from hrc import class_analysis, classroom, study
+from hrc.play import analysis as class_analysis
+from hrc.play import classroom
+from hrc.study import design as study
 
 RATINGS = {"effort": 3, "rushed": 5, "trust": 6, "ease": 4}
 
@@ -15,7 +17,8 @@ RATINGS = {"effort": 3, "rushed": 5, "trust": 6, "ease": 4}
 @pytest.fixture(scope="module")
 def measures():
     """The measures of a real (short) trial: what a play session hands to make_row."""
-    from hrc import human, trial
+    from hrc import human
+    from hrc.trial import loop as trial
 
     p = human.population(2, 0)[0]
     return trial.run_trial(p, "C2", seed=1, max_time=2.0).measures
@@ -39,7 +42,7 @@ def test_row_columns_are_the_study_tables_then_ratings_and_player():
 
 
 def test_instrument_ranges_are_the_synthetic_studys():
-    """Raw TLX 0-100, Jian 1-7, CSUQ 1-7 (as hrc.questionnaires.QUESTIONNAIRES scores them)."""
+    """Raw TLX 0-100, Jian 1-7, CSUQ 1-7 (as hrc.study.questionnaires.QUESTIONNAIRES scores them)."""
     got = {c: (i.lo, i.hi) for c, i in classroom.INSTRUMENTS.items()}
     assert got == {"workload_tlx": (0.0, 100.0), "trust_jian": (1.0, 7.0), "usability_ibm": (1.0, 7.0)}
     for r in classroom.RATINGS.values():
@@ -154,7 +157,7 @@ def test_read_rows_refuses_what_is_not_rows(tmp_path, measures):
     study.load_default_study().head(2).to_csv(tmp_path / "study.csv", index=False)
     with pytest.raises(ValueError, match="missing column.*rating_effort"):
         classroom.read_rows(tmp_path / "study.csv")
-    with pytest.raises(ValueError, match="must be a dict from hrc.classroom.make_row"):
+    with pytest.raises(ValueError, match="must be a dict from hrc.play.classroom.make_row"):
         classroom.write_row(tmp_path, {"player": "x"})
     with pytest.raises(ValueError, match="not a folder"):
         classroom.write_row(tmp_path / "study.csv", _row(measures))

@@ -1,4 +1,4 @@
-"""The conditions as data (``hrc.conditions``) and the trial loop built from them (``hrc.trial``):
+"""The conditions as data (``hrc.conditions``) and the trial loop built from them (``hrc.trial.loop``):
 what C1..C4 mean is written once, the log's columns are declared once, the speed decision is one
 object per kind of condition, and an MPC can be handed to a trial (``mpc_factory``)."""
 from __future__ import annotations
@@ -10,8 +10,12 @@ import numpy as np
 import pytest
 
 from hrc import __main__ as cli
-from hrc import bench, conditions, human, response, screen, stats, study, trial
+from hrc import conditions, human, screen, stats
+from hrc.book import bench
 from hrc.params import DEFAULT
+from hrc.study import design as study
+from hrc.study import response
+from hrc.trial import loop as trial
 
 HRC = Path(__file__).resolve().parent.parent / "hrc"
 

@@ -1,7 +1,7 @@
 """Determinism: the same seed gives the same trial log and the same study table, in this process,
 in a fresh process (another hash seed), and whatever the executor (1 worker, 2 worker processes,
 a dask LocalCluster). Studies here are real but short: 2 participants x 4 conditions, each trial
-``hrc.trial.run_trial`` cut at ``MAX_TIME`` through ``run_study``'s ``trial_fn`` hook."""
+``hrc.trial.loop.run_trial`` cut at ``MAX_TIME`` through ``run_study``'s ``trial_fn`` hook."""
 from __future__ import annotations
 
 import functools
@@ -14,7 +14,9 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from hrc import human, study, trial
+from hrc import human
+from hrc.study import design as study
+from hrc.trial import loop as trial
 
 MAX_TIME = 2.0
 TIMING = {"wall_time_s", "mpc_solve_ms_median"}

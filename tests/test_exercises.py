@@ -1,4 +1,4 @@
-"""The checkers of the "write it yourself" exercises (``hrc.exercises``).
+"""The checkers of the "write it yourself" exercises (``hrc.book.exercises``).
 
 Each checker is fed (1) a correct answer written here independently of the library, which it must
 accept; (2) a typical wrong answer (a flipped sign, a missing transpose, a wrong denominator, an
@@ -15,9 +15,9 @@ import pinocchio as pin
 import pytest
 from scipy.interpolate import CubicSpline
 
-from hrc import exercises
 from hrc import kinematics as kin
-from hrc.exercises import WrongAnswer
+from hrc.book import exercises
+from hrc.book.exercises import WrongAnswer
 from hrc.trust import v_ref
 
 

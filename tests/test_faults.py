@@ -1,4 +1,4 @@
-"""Faults injected into real closed-loop trials (``hrc.trial.Faults``): each trial must finish or
+"""Faults injected into real closed-loop trials (``hrc.trial.loop.Faults``): each trial must finish or
 stop safely, log the fault in ``result.events``, and keep the safety invariant (unsafe tick ->
 zero joint velocity sent). ``python -m pytest -s tests/test_faults.py`` prints the table
 (fault, what the controller did, finished, minimum human-robot distance).
@@ -16,8 +16,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from hrc import baxter, human, trial
+from hrc import baxter, human
 from hrc.params import DEFAULT
+from hrc.trial import loop as trial
 
 P = dataclasses.replace(DEFAULT, task=dataclasses.replace(DEFAULT.task, N_p=1))
 L_S = P.emotion.L_S
@@ -32,7 +33,7 @@ def _participant():
 
 def _forced_status(status: str):
     """An ``mpc_factory`` that makes every convex solve of the trust MPC report ``status`` (the
-    solver's answer is kept: only its status word is forced), on either backend of ``hrc.nmpc``."""
+    solver's answer is kept: only its status word is forced), on either backend of ``hrc.nmpc.problems``."""
 
     def hook(condition, params):
         ctrl = trial.make_mpc(condition, params)
@@ -178,7 +179,7 @@ def test_mpc_always_failing_keeps_the_robot_still(runs):
 
 def test_forced_statuses_reach_the_loop(runs):
     ok = runs["MPC status optimal_inaccurate (C3)"]
-    # "optimal_inaccurate" is accepted by hrc.nmpc (_OK): the plan is used and the status is logged per tick.
+    # "optimal_inaccurate" is accepted by hrc.nmpc.problems (_OK): the plan is used and the status is logged per tick.
     assert (ok.log["mpc_status"] == "optimal_inaccurate").mean() > 0.99
     assert ok.log["v"].between(0.0, 1.0).all() and ok.measures["v_avg"] > 0.5
     bad = runs["MPC status infeasible_inaccurate (C3)"]

@@ -278,9 +278,9 @@ def test_placo_backend_follows_too(line):
 
 # ------------------------------------------------------------------ Algorithm 1 in the dm-control cell
 def _cellsim():
-    cell = pytest.importorskip("hrc.cell")
+    cell = pytest.importorskip("hrc.cell.sim")
     if not hasattr(cell, "CellSim"):
-        pytest.skip("hrc.cell.CellSim not there yet")
+        pytest.skip("hrc.cell.sim.CellSim not there yet")
     return cell.CellSim
 
 

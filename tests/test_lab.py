@@ -1,4 +1,4 @@
-"""make lab: python -m hrc.lab starts JupyterLab on 127.0.0.1 (with --allow-root only as root),
+"""make lab: python -m hrc.book.lab starts JupyterLab on 127.0.0.1 (with --allow-root only as root),
 prints the URL with its token, and serves the student edition (_build/lab/student), never chapters/;
 the edition is brought up to date without overwriting a student's edited notebook."""
 from __future__ import annotations
@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from hrc import lab
+from hrc.book import lab
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -46,7 +46,7 @@ def test_lab_serves_the_student_edition(tmp_path):
     env = dict(os.environ, JUPYTER_RUNTIME_DIR=str(tmp_path / "runtime"), JUPYTER_CONFIG_DIR=str(tmp_path / "cfg"),
                JUPYTERLAB_WORKSPACES_DIR=str(tmp_path / "ws"), PYTHONUNBUFFERED="1")
     env.pop("JUPYTER_TOKEN", None)
-    proc = subprocess.Popen([sys.executable, "-m", "hrc.lab", "--port", str(port), "--no-browser"], cwd=ROOT, env=env,
+    proc = subprocess.Popen([sys.executable, "-m", "hrc.book.lab", "--port", str(port), "--no-browser"], cwd=ROOT, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
     lines: queue.Queue = queue.Queue()
     threading.Thread(target=lambda: [lines.put(line) for line in proc.stdout], daemon=True).start()
@@ -100,7 +100,7 @@ def test_lab_serves_the_student_edition(tmp_path):
 
 
 def _edition(tmp_path, edition="student"):
-    from hrc import booktools
+    from hrc.book import booktools
 
     src = tmp_path / "chapters"
     src.mkdir(exist_ok=True)
@@ -152,7 +152,7 @@ def test_the_instructor_edition_is_a_plain_copy_with_its_solutions(tmp_path):
 
 
 def test_the_lab_never_serves_the_chapters_folder():
-    from hrc import booktools
+    from hrc.book import booktools
 
     with pytest.raises(ValueError, match="out_dir"):
         booktools.lab_edition("student", ROOT / "chapters")

@@ -1,7 +1,7 @@
 """What a student sees in JupyterLab: a real browser (playwright driving the project's Chromium,
-``make chromium``) on the lab that ``hrc.lab`` serves, with no JupyterLab extension.
+``make chromium``) on the lab that ``hrc.book.lab`` serves, with no JupyterLab extension.
 
-Chapter 04 in its student edition (``hrc.booktools``' plain Jupyter markdown): an exercise heading
+Chapter 04 in its student edition (``hrc.book.booktools``' plain Jupyter markdown): an exercise heading
 carries its book number (Exercise 4.1), the paper's eq. (15) is rendered by MathJax with the tag
 15, no MyST syntax shows (``:::``, ``(eq-``), and no sentence of a solution is on the page. The
 instructor edition of the same chapter shows a solution under its heading.
@@ -24,7 +24,7 @@ from pathlib import Path
 import nbformat
 import pytest
 
-from hrc import booktools, browser, lab
+from hrc.book import booktools, browser, lab
 
 ROOT = Path(__file__).resolve().parents[1]
 CHAPTER = ROOT / "chapters" / "04_progress_and_phri_mpc.ipynb"
@@ -37,7 +37,7 @@ pytestmark = pytest.mark.skipif(not browser.available(),
 
 
 class _Lab:
-    """``python -m hrc.lab --notebook-dir DIR`` in its own process group, its URL read from its output."""
+    """``python -m hrc.book.lab --notebook-dir DIR`` in its own process group, its URL read from its output."""
 
     def __init__(self, folder: Path, tmp: Path):
         self.port = lab.free_port()
@@ -46,7 +46,7 @@ class _Lab:
                    PYTHONUNBUFFERED="1")
         env.pop("JUPYTER_TOKEN", None)
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "hrc.lab", "--port", str(self.port), "--no-browser", "--notebook-dir", str(folder)],
+            [sys.executable, "-m", "hrc.book.lab", "--port", str(self.port), "--no-browser", "--notebook-dir", str(folder)],
             cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
         lines: queue.Queue = queue.Queue()
         threading.Thread(target=lambda: [lines.put(line) for line in self.proc.stdout], daemon=True).start()
@@ -61,7 +61,7 @@ class _Lab:
             found = pattern.match(line)
         if not found:
             self.close()
-            pytest.fail(f"hrc.lab printed no URL (exit {self.proc.poll()}):\n" + "".join(log[-40:]))
+            pytest.fail(f"hrc.book.lab printed no URL (exit {self.proc.poll()}):\n" + "".join(log[-40:]))
         self.token = found.group(1)
 
     def url(self, notebook: str, workspace: str) -> str:

@@ -5,8 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from hrc import bench, bench_direct, mpc_model, mpc_reference, nmpc, power
+from hrc.book import bench, bench_direct
+from hrc.nmpc import model as mpc_model
+from hrc.nmpc import problems as nmpc
+from hrc.nmpc import reference as mpc_reference
 from hrc.params import DEFAULT
+from hrc.study import power
 
 
 def test_human_progress_toy_by_hand_and_its_bound():
@@ -96,8 +100,8 @@ def test_bench_checks_come_before_the_recorded_trial(call, pattern):
 def _recorded_passes(max_time: float = 12.0):
     """Every convex pass of eq. (23) the direct backend solved in the first ``max_time`` s of a C3
     trial of participant 3 (seed 0): (the pass's conic QP, A, b, status, Clarabel's x), as the loop
-    solved it (``hrc.bench_tick.recorded_passes``; the reference below is computed here)."""
-    from hrc import bench_tick
+    solved it (``hrc.book.bench_tick.recorded_passes``; the reference below is computed here)."""
+    from hrc.book import bench_tick
 
     return bench_tick.recorded_passes(max_time, participant=3, seed=0)
 

@@ -1,4 +1,4 @@
-"""Tests of hrc.nmpc: the pHRI MPC of eq. (15) and the trust-constrained MPC of eq. (23).
+"""Tests of hrc.nmpc.problems: the pHRI MPC of eq. (15) and the trust-constrained MPC of eq. (23).
 
 Solutions are checked against independent solves: scipy's bounded least squares (BVLS) of the
 same QP, a brute-force grid for N = 2, a hand-derived unconstrained minimiser, and SLSQP on
@@ -13,8 +13,9 @@ import numpy as np
 import pytest
 from scipy.optimize import lsq_linear
 
-from hrc import nmpc, paths
-from hrc.mpc_model import equal_effect_scale
+from hrc import paths
+from hrc.nmpc import problems as nmpc
+from hrc.nmpc.model import equal_effect_scale
 from hrc.params import DEFAULT, Params
 
 
@@ -429,11 +430,16 @@ def test_trust_direct_partial_updates_bit_identical_to_full(N):
 
 def test_mpc_modules_stay_small_and_nmpc_keeps_every_public_name():
     """The split of nmpc.py holds: each MPC module under 450 lines, each function under 60, and
-    the names users import from ``hrc.nmpc`` are the very objects of their new modules."""
+    the names users import from ``hrc.nmpc.problems`` are the very objects of their new modules."""
     import ast
     import inspect
 
-    from hrc import bench, mpc_direct, mpc_fallback, mpc_model, mpc_reference, peers
+    from hrc.book import bench
+    from hrc.nmpc import direct as mpc_direct
+    from hrc.nmpc import fallback as mpc_fallback
+    from hrc.nmpc import model as mpc_model
+    from hrc.nmpc import peers
+    from hrc.nmpc import reference as mpc_reference
 
     for mod in (nmpc, mpc_model, mpc_fallback, mpc_direct, mpc_reference, peers, bench):
         src = inspect.getsource(mod)
@@ -452,7 +458,7 @@ def test_trust_out_of_its_range_falls_back_and_never_raises(backend):
     """Eq. (21) lets P_H go below 0, so the simulator's T can leave [0, 1]: the trust MPC then
     reports a fallback (logged, the previous plan shifted), as for any solver fault, not a crash
     in the middle of a trial."""
-    from hrc import mpc_reference
+    from hrc.nmpc import reference as mpc_reference
 
     m = nmpc.TrustMPC(DEFAULT, backend=backend)
     state = dict(mpc_reference.sample_trust_states(1, np.random.default_rng(0))[0])

@@ -1,6 +1,6 @@
 """Notebook hygiene: chapters are code, stored clean (nbmake runs them in `make test`).
 
-Exercises follow sphinx-exercise's directives (``hrc.booktools`` describes the convention): every
+Exercises follow sphinx-exercise's directives (``hrc.book.booktools`` describes the convention): every
 exercise is an ``{exercise}`` with a label, every solution a collapsed ``{solution}`` or a gated
 ``{solution-start}`` ... ``{solution-end}`` block whose code is executed cells, and chapters 02-07
 have "write it yourself" exercises: a stub, a check call on it, and the reference solution that
@@ -14,7 +14,7 @@ from pathlib import Path
 import nbformat
 import pytest
 
-from hrc import booktools, exercises
+from hrc.book import booktools, exercises
 
 CHAPTERS = sorted((Path(__file__).resolve().parents[1] / "chapters").glob("*.ipynb"))
 LEGACY: set[str] = set()

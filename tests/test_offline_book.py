@@ -2,7 +2,7 @@
 
 Book: a two-page book is built in a temporary folder with the project's ``hrc_book/conf.py``
 (MathJax copied into the build): the index with display math and a chapter page with math and
-the 3D scene of ``hrc.scene.export_trial_html(hrc.scene.synthetic_log(), ...)`` in an iframe.
+the 3D scene of ``hrc.scene.cell_scene.export_trial_html(hrc.scene.cell_scene.synthetic_log(), ...)`` in an iframe.
 Headless Chromium opens both pages with every route off the machine closed (a dead proxy on
 127.0.0.1:9 and a host resolver that resolves nothing but localhost) and a network log. We check
 that MathJax typeset the math (``mjx-container`` in the DOM after a virtual-time budget), that
@@ -31,7 +31,7 @@ from urllib.parse import urlparse
 import numpy as np
 import pytest
 
-from hrc import browser
+from hrc.book import browser
 
 ROOT = Path(__file__).resolve().parent.parent
 needs_chromium = pytest.mark.skipif(not browser.available(),
@@ -145,7 +145,7 @@ def warm_pixels(png: Path) -> int:
 # --------------------------------------------------------------------------- the book
 @pytest.fixture(scope="module")
 def book(tmp_path_factory):
-    from hrc import scene
+    from hrc.scene import cell_scene as scene
 
     src = tmp_path_factory.mktemp("book_src")
     shutil.copy(ROOT / "hrc_book" / "conf.py", src / "conf.py")
@@ -275,7 +275,7 @@ def test_loopback_still_works(tmp_path):
 def test_meshcat_server_binds_loopback_only():
     import psutil
 
-    from hrc import viewer
+    from hrc.scene import viewer
 
     with viewer.LocalServer() as srv:
         listening = [c for c in psutil.Process(srv.proc.pid).net_connections(kind="inet")

@@ -24,7 +24,9 @@ import pandas as pd
 import pytest
 
 from hrc import __main__ as cli
-from hrc import reproducibility, response, study, trust
+from hrc import trust
+from hrc.study import design as study
+from hrc.study import reproducibility, response
 
 ROOT = Path(__file__).resolve().parent.parent
 ASSET_FILES = ["cross_machine.json", "paper_results.json", "response_model.json", "response_model_provenance.json",
@@ -83,8 +85,8 @@ def test_wheel_carries_the_data_and_the_console_script(installed):
     assert not [n for n in names if n.startswith(("hrc_book/", "tests/", "chapters/"))]
     entry = [n for n in names if n.endswith("entry_points.txt")]
     assert "hrc = hrc.__main__:main" in zipfile.ZipFile(wheel).read(entry[0]).decode()
-    probe = ("import json, hrc, hrc.stats, hrc.response, hrc.trust; print(json.dumps({'hrc': hrc.__file__, "
-             "'assets': str(hrc.stats.ASSETS), 'model': str(hrc.response.MODEL_PATH), "
+    probe = ("import json, hrc, hrc.stats, hrc.study.response, hrc.trust; print(json.dumps({'hrc': hrc.__file__, "
+             "'assets': str(hrc.stats.ASSETS), 'model': str(hrc.study.response.MODEL_PATH), "
              "'v_ref': str(hrc.trust.V_REF_PATH)}))")
     where = json.loads(_run([venv / "bin" / "python", "-c", probe], cwd=run, env=env).stdout)
     for key in ("hrc", "assets", "model", "v_ref"):
@@ -124,7 +126,7 @@ def test_installed_hrc_runs_the_study(installed):
 
 
 def test_python_m_hrc_is_the_one_command_line():
-    """``python -m hrc.study`` and ``python -m hrc.trust`` are no command lines any more: the
+    """``python -m hrc.study.design`` and ``python -m hrc.trust`` are no command lines any more: the
     calibration and the v_ref refit are ``hrc calibrate`` and ``hrc fit-vref``."""
     assert not hasattr(study, "main")
     for module in (study, trust):

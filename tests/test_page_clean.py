@@ -1,5 +1,5 @@
 """The page-cleanliness rule: no executed output shows a warning, a traceback or an absolute path of
-the machine that built it (``hrc.booktools``; ``make book`` runs the same check on the built HTML).
+the machine that built it (``hrc.book.booktools``; ``make book`` runs the same check on the built HTML).
 
 The scanners are tested on small synthetic pages and notebooks; then the chapters that used to break
 the rule (01: a raw spec repr, 08: an IPython warning, 11: do-mpc and CasADi warnings) are executed
@@ -10,7 +10,7 @@ from pathlib import Path
 import nbformat
 import pytest
 
-from hrc import booktools
+from hrc.book import booktools
 
 CHAPTERS = Path(__file__).resolve().parents[1] / "chapters"
 

@@ -1,10 +1,12 @@
-"""The do-mpc peers (CasADi + IPOPT) solve the same problems as hrc.nmpc (a second method)."""
+"""The do-mpc peers (CasADi + IPOPT) solve the same problems as hrc.nmpc.problems (a second method)."""
 import warnings
 
 import numpy as np
 import pytest
 
-from hrc import bench, nmpc, peers
+from hrc.book import bench
+from hrc.nmpc import peers
+from hrc.nmpc import problems as nmpc
 from hrc.params import DEFAULT
 
 

@@ -19,8 +19,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from hrc import browser, classroom, human, play, player
+from hrc import human
+from hrc.book import browser
 from hrc.params import DEFAULT
+from hrc.play import classroom, player
+from hrc.play import server as play
 
 
 # --------------------------------------------------------------------------- the hand, without a browser
@@ -106,7 +109,7 @@ def test_slack_summary_by_hand():
 def test_paced_trial_runs_the_real_loop_and_records_every_tick():
     """A C2 trial of a scripted player (stays at the workspace), paced at 50x for 1 simulated second:
     100 ticks, each with its slack; the log is the trial loop's, row for row."""
-    from hrc import trial
+    from hrc.trial import loop as trial
 
     hand = player.PlayerHand(DEFAULT)
     loop = trial.TrialLoop(human.mean_participant(), trial.conditions.get("C2"), 0, DEFAULT, human_model=hand)

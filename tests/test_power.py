@@ -1,7 +1,7 @@
-"""Power from new participants (``hrc.power.power_curve(..., resimulate=True)`` and ``hrc power``): every
+"""Power from new participants (``hrc.study.power.power_curve(..., resimulate=True)`` and ``hrc power``): every
 replicate is a fresh seeded population run through ``run_study``, so the objective measures come from
 the physics. A tiny real case: sample sizes 2 and 3, 2 replicates each (40 trials), each trial
-``hrc.trial.run_trial`` cut at ``MAX_TIME``; the same curve and the same trial tables in this process,
+``hrc.trial.loop.run_trial`` cut at ``MAX_TIME``; the same curve and the same trial tables in this process,
 on a ProcessPoolExecutor, on a dask LocalCluster (its Client's executor, and ``hrc power --scheduler``)
 and from ``hrc power --workers 2``."""
 from __future__ import annotations
@@ -16,8 +16,11 @@ import pandas as pd
 import pytest
 
 from hrc import __main__ as cli
-from hrc import power, stats, study, trial
+from hrc import stats
 from hrc.params import DEFAULT
+from hrc.study import design as study
+from hrc.study import power
+from hrc.trial import loop as trial
 
 MAX_TIME = 1.0
 SHORT = functools.partial(trial.run_trial, max_time=MAX_TIME)
@@ -84,7 +87,7 @@ def test_replicates_are_fresh_populations_from_the_physics(serial):
         for b in keys[i + 1:]:
             assert not np.isin(reps[a].trial_seed, reps[b].trial_seed).any(), (a, b)
             # identified coefficients are the replicate's own; a training block cut too short by SHORT
-            # (fewer than 6 products) falls back to the population's (hrc.study.training_block)
+            # (fewer than 6 products) falls back to the population's (hrc.study.design.training_block)
             pop = (DEFAULT.trust.a, DEFAULT.trust.b, DEFAULT.trust.c)
             abc = [set(map(tuple, reps[k][["a_hat", "b_hat", "c_hat"]].to_numpy())) - {pop} for k in (a, b)]
             assert not abc[0] & abc[1], (a, b)
@@ -226,7 +229,7 @@ def test_bad_power_arguments():
 
 
 # --------------------------------------------------------------------------- the honest scoreboard
-from hrc import calibration, response  # noqa: E402
+from hrc.study import calibration, response  # noqa: E402
 
 
 def _measures_by_hand():

@@ -10,8 +10,12 @@ import pytest
 from test_bad_input import CLIFailed, run_cli, tidy
 
 from hrc import __main__ as cli
-from hrc import _checks, human, nmpc, paths, power, response, stats, study, trial, trust
+from hrc import _checks, human, paths, stats, trust
+from hrc.nmpc import problems as nmpc
 from hrc.params import DEFAULT
+from hrc.study import design as study
+from hrc.study import power, response
+from hrc.trial import loop as trial
 
 POIS = [[0.6, 0.3, 0.0], [0.55, 0.5, 0.05], [0.45, 0.7, 0.0]]
 PERSON = human.population(1, seed=0)[0]
@@ -256,8 +260,10 @@ from pathlib import Path as _Path  # noqa: E402
 
 import pandas as _pd  # noqa: E402
 
-from hrc import class_analysis, classroom, resume  # noqa: E402
 from hrc import params as P  # noqa: E402
+from hrc.play import analysis as class_analysis  # noqa: E402
+from hrc.play import classroom  # noqa: E402
+from hrc.study import resume  # noqa: E402
 
 ROOT = _Path(__file__).resolve().parent.parent
 
@@ -403,7 +409,7 @@ def test_cli_study_signal_one_line_and_exit_code(sig, code, line, tmp_path, caps
 def test_cli_trial_signal_during_html_export_leaves_no_temporary(sig, code, word, tmp_path, capsys, monkeypatch):
     """The signal arrives while the replay is being written: its hidden temporary file is removed,
     --out is not written, one line, 128 + the signal (no KeyboardInterrupt traceback)."""
-    from hrc import scene
+    from hrc.scene import cell_scene as scene
 
     def fake_trial(*a, **k):
         raise _Stop
@@ -422,7 +428,7 @@ def test_cli_trial_signal_during_html_export_leaves_no_temporary(sig, code, word
     monkeypatch.setattr(trial, "run_trial", lambda *a, **k: Result())
     monkeypatch.setattr(scene, "export_trial_html", slow_export)
     try:
-        from hrc import study as _study
+        from hrc.study import design as _study
         monkeypatch.setattr(_study, "trial_setup", lambda *a, **k: {
             "participant": PERSON, "seed": 0, "params": DEFAULT, "trust_coeffs": (0.8, 0.1, 0.1),
             "products_before": 0, "position": 1, "training": {}}, raising=False)
@@ -517,10 +523,10 @@ def _doc(**change):
     (_doc(measures={"condition": "C1", "v_avg": 0.5}), "of condition 'C1', not C2"),
     (_doc(measures=["a", "list"]), "measures are not a JSON object"),
     (_doc(measures={"v_avg": [1, 2]}), "is not a number"),
-    (_doc(format="hrc.resume/1"), "format"),
-    ('["a", "list"]', "not a hrc.resume/2 record: a list"),
-    ('{"condition": "C2", "v_avg": 0.5}', "not a hrc.resume/2 record"),    # a bare record of before
-    ('"a string"', "not a hrc.resume/2 record: a str"),
+    (_doc(format="hrc.study.resume/1"), "format"),
+    ('["a", "list"]', "not a hrc.study.resume/2 record: a list"),
+    ('{"condition": "C2", "v_avg": 0.5}', "not a hrc.study.resume/2 record"),    # a bare record of before
+    ('"a string"', "not a hrc.study.resume/2 record: a str"),
     (_doc()[:40], "not valid JSON"),                                        # truncated
     (b"\xff\xfe{}", "not UTF-8"),
     ("[" * 100_000 + "]" * 100_000, "nests arrays or objects more than"),
@@ -707,7 +713,7 @@ def test_params_file_messages_name_option_and_file_and_are_short(content, messag
     ({}, "unknown message type None"),
 ])
 def test_page_messages_get_short_replies_naming_what_is_needed(msg, message):
-    from hrc import play_session
+    from hrc.play import session as play_session
 
     game = object.__new__(play_session.Game)
     game.hand = player.PlayerHand(DEFAULT)
@@ -716,7 +722,7 @@ def test_page_messages_get_short_replies_naming_what_is_needed(msg, message):
     assert reply["type"] == "error" and message in reply["message"] and len(reply["message"]) < 400, reply
 
 
-from hrc import player  # noqa: E402
+from hrc.play import player  # noqa: E402
 
 
 # ----------------------------------------------------------------------------- class 7: hrc trial --html
@@ -734,7 +740,7 @@ def test_trial_html_options_checked_before_the_trial(argv, message, tmp_path, ca
     ro.chmod(0o500)
     monkeypatch.setattr(trial, "run_trial", lambda *a, **k: (_ for _ in ()).throw(AssertionError("ran")))
     try:
-        from hrc import study as _study
+        from hrc.study import design as _study
         monkeypatch.setattr(_study, "trial_setup", lambda *a, **k: (_ for _ in ()).throw(AssertionError("ran")),
                             raising=False)
         args = [a.format(tmp=tmp_path, ro=ro) for a in argv]
@@ -749,7 +755,7 @@ def test_trial_html_options_checked_before_the_trial(argv, message, tmp_path, ca
 @pytest.mark.parametrize("condition", ["C1", "C2", "C3"])
 def test_replay_of_a_condition_without_faces(condition, tmp_path):
     """A C1-C3 log has an empty emotion column (no face shown): the replay is written, its face hidden."""
-    from hrc import scene
+    from hrc.scene import cell_scene as scene
 
     log = scene.synthetic_log(duration=2.0, rate=5.0)
     log["emotion"] = ""
@@ -782,7 +788,7 @@ def test_a_quick_study_reports_what_it_can_instead_of_failing(cut):
 
 # ----------------------------------------------------------------------------- class 9: smaller items
 def test_submit_into_an_unwritable_out_replies_and_keeps_the_form(tmp_path, monkeypatch):
-    from hrc import play_session
+    from hrc.play import session as play_session
 
     game = object.__new__(play_session.Game)
     game.out, game.status = tmp_path / "out", "form"
@@ -822,7 +828,7 @@ def test_written_files_follow_the_umask(mask, tmp_path):
 
 # ----------------------------------------------------------------------------- class 5/6: the play websocket
 class _FakeGame:
-    """What hrc.play's websocket handler asks of a Game, with the real Game.handle (no scene, no loop)."""
+    """What hrc.play.server's websocket handler asks of a Game, with the real Game.handle (no scene, no loop)."""
     state = None
 
     def __init__(self):
@@ -836,12 +842,12 @@ class _FakeGame:
     def scene_bytes(self):
         return b"\x00\x00\x00\x00"
 
-    from hrc.play_session import Game as _G
+    from hrc.play.session import Game as _G
     handle = _G.handle
 
 
 def test_play_websocket_bounds_size_depth_numbers_and_names_fields():
-    """The server's real app and socket handler (hrc.play._make_app): a 10 MB message closes the
+    """The server's real app and socket handler (hrc.play.server._make_app): a 10 MB message closes the
     connection (1009) and is never echoed; deep nesting, 1e999, a 400-digit integer, a list and a move
     without coordinates get one short reply each, naming the rule."""
     import asyncio
@@ -851,7 +857,7 @@ def test_play_websocket_bounds_size_depth_numbers_and_names_fields():
     import tornado.netutil
     import tornado.websocket
 
-    from hrc import play
+    from hrc.play import server as play
 
     sent = ['[' * 20_000 + ']' * 20_000, '{"type": "move", "x": 1e999, "y": 0}', '{"type": "move"}',
             '{"type": "move", "x": 0.7, "y": ' + '9' * 400 + '}', '[1, 2]', '{"type": "move", "x": 0.7}']

@@ -1,4 +1,4 @@
-"""hrc.reproducibility: tolerances from the measured spread, the comparison of fresh trials with shipped
+"""hrc.study.reproducibility: tolerances from the measured spread, the comparison of fresh trials with shipped
 rows (and its words), the decisions, the spread's bookkeeping and the provenance ``hrc calibrate`` writes.
 The measurement itself (minutes of trials under several BLAS kernels) is ``MEASURE_COMMAND``; here its
 pieces run on hand-made inputs whose answers are worked out by hand."""
@@ -9,7 +9,8 @@ from pathlib import Path
 import pytest
 
 from hrc import __main__ as cli
-from hrc import calibration, reproducibility, response, study
+from hrc.study import calibration, reproducibility, response
+from hrc.study import design as study
 
 ROOT = Path(__file__).resolve().parent.parent
 SPREAD = {"measures": {"v_avg": {"max_abs": 1e-8, "max_rel": 2e-8}, "wheel_changes": {"max_abs": 0.0, "max_rel": 0.0}},

@@ -1,5 +1,5 @@
 """An interrupted study or power analysis loses nothing (issue 19): every finished trial is kept as it
-completes (``hrc.resume``), a rerun with the same arguments runs only the missing trials and writes
+completes (``hrc.study.resume``), a rerun with the same arguments runs only the missing trials and writes
 the same table byte for byte, a rerun with other arguments is refused, and Ctrl-C in ``hrc study`` /
 ``hrc power`` prints one line and exits with 130."""
 from __future__ import annotations
@@ -18,7 +18,9 @@ from pathlib import Path
 import pytest
 
 from hrc import __main__ as cli
-from hrc import power, resume, study, trial
+from hrc.study import design as study
+from hrc.study import power, resume
+from hrc.trial import loop as trial
 
 ROOT = Path(__file__).resolve().parent.parent
 SHORT = functools.partial(trial.run_trial, max_time=1.0)
@@ -88,8 +90,8 @@ def test_store_refuses_trials_without_a_manifest_and_bad_folders(tmp_path):
 
 
 def test_describe_names_the_trial_function():
-    assert resume.describe(SHORT) == "hrc.trial.run_trial(max_time=1.0)"
-    assert resume.describe(trial.run_trial) == "hrc.trial.run_trial"
+    assert resume.describe(SHORT) == "hrc.trial.loop.run_trial(max_time=1.0)"
+    assert resume.describe(trial.run_trial) == "hrc.trial.loop.run_trial"
     assert resume.describe(functools.partial(trial.run_trial, max_time=2.0)) != resume.describe(SHORT)
 
 
@@ -107,8 +109,8 @@ def test_run_study_resumes_only_the_missing_trials(tmp_path, uninterrupted):
     kept = _kept(keep)
     assert kept == set(hook.ran) and len(kept) == 3
     assert json.loads((keep / resume.MANIFEST).read_text()) == {
-        "what": "trials of hrc.study.run_study", "n_participants": 2, "seed": 3, "order": "williams",
-        "params_sha256": resume.params_hash(study.DEFAULT), "trial_fn": "hrc.trial.run_trial(max_time=1.0)"}
+        "what": "trials of hrc.study.design.run_study", "n_participants": 2, "seed": 3, "order": "williams",
+        "params_sha256": resume.params_hash(study.DEFAULT), "trial_fn": "hrc.trial.loop.run_trial(max_time=1.0)"}
     again = StopAfter()
     resumed = study.run_study(2, 3, workers=2, trial_fn=SHORT, progress=False, keep=keep, on_trial=again)
     assert sorted(again.ran) == sorted(ALL_KEYS - kept)      # only the five missing trials ran
@@ -163,7 +165,7 @@ def test_power_curve_resumes_only_the_missing_trials(tmp_path):
 
 # ----------------------------------------------------------------------------- the command line
 def _stop_run_trial_after(monkeypatch, k: int | None) -> list:
-    """Replace hrc.trial.run_trial (in this process: --workers 1) by a counting wrapper that raises
+    """Replace hrc.trial.loop.run_trial (in this process: --workers 1) by a counting wrapper that raises
     KeyboardInterrupt on call k + 1; the wrapper keeps run_trial's name, so the manifest is the same."""
     calls, real = [], RUN_TRIAL
 

@@ -10,7 +10,7 @@ Whatever the hand does, the participant, the condition (C2-C4) or the motion-cap
 4. physically, the gripper coasts at most one tick of full-speed motion after a stop begins;
 5. no numeric value of the log is NaN or infinite.
 
-The hand is scripted (``human_model`` of ``hrc.trial.run_trial``): piecewise-linear through
+The hand is scripted (``human_model`` of ``hrc.trial.loop.run_trial``): piecewise-linear through
 random via points placed on or near the robot's efficient forward path, with random timing and
 dwells, speed capped at a fast human reach (2 m/s). Trials are short (``MAX_TIME``) so that the
 default run has >= 1,000 cases; ``pytest -m slow`` runs a longer, larger sample.
@@ -22,8 +22,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from hrc import human, paths, trial
+from hrc import human, paths
 from hrc.params import DEFAULT
+from hrc.trial import loop as trial
 
 L_S = DEFAULT.emotion.L_S
 TS = DEFAULT.control.Ts_clik

@@ -1,4 +1,4 @@
-"""meshcat scene (hrc.scene, hrc.viewer, hrc.meshes): localhost-only server, self-contained export,
+"""meshcat scene (hrc.scene.cell_scene, hrc.scene.viewer, hrc.scene.meshes): localhost-only server, self-contained export,
 recording, COLLADA reading by hand, browser screenshot."""
 import re
 
@@ -7,7 +7,10 @@ import psutil
 import pytest
 import umsgpack
 
-from hrc import baxter, browser, meshes, scene, viewer
+from hrc import baxter
+from hrc.book import browser
+from hrc.scene import cell_scene as scene
+from hrc.scene import meshes, viewer
 
 
 @pytest.fixture(scope="module")

@@ -91,7 +91,7 @@ def test_bad_inputs(log):
 
 
 def test_robot_parts_by_hand():
-    """N_p = 3 consoles, r = 2 robot parts each, I-drive first (the order hrc.trial fetches them)."""
+    """N_p = 3 consoles, r = 2 robot parts each, I-drive first (the order hrc.trial.loop fetches them)."""
     assert screen.robot_parts(0) == ("I-drive, console 1", "switch row, console 1")
     assert screen.robot_parts(1) == ("switch row, console 1", "I-drive, console 2")
     assert screen.robot_parts(5) == ("switch row, console 3", "-")
@@ -100,7 +100,7 @@ def test_robot_parts_by_hand():
 
 
 def test_robot_parts_follow_the_cell():
-    from hrc.cell import PARTS
+    from hrc.cell.sim import PARTS
 
     assert screen.ROBOT_PARTS == tuple(p for p in PARTS if p != "face_plate")
 
@@ -108,7 +108,8 @@ def test_robot_parts_follow_the_cell():
 def test_parts_from_a_trial_log_match_its_pick_events():
     """The screen derives the parts of a run_trial log (no part columns) from parts_delivered; at
     every pick event the part it names as current is the one the robot picks."""
-    from hrc import human, trial
+    from hrc import human
+    from hrc.trial import loop as trial
 
     res = trial.run_trial(human.population(3, 0)[0], "C2", seed=0, max_time=25.0)
     log, ev = res.log, res.events

@@ -1,6 +1,6 @@
 """The student edition (``make student``): the chapters without their solutions, and a book of them.
 
-* The mechanism (``hrc.booktools``) on small synthetic notebooks: plain and gated solutions are
+* The mechanism (``hrc.book.booktools``) on small synthetic notebooks: plain and gated solutions are
   removed, legacy admonition solutions are cut from the text, malformed blocks are refused.
 * Every chapter: its student notebook keeps the exercises, stubs and check calls, contains no
   sentence or line of code of an instructor solution, and uses no name that only a solution
@@ -29,7 +29,7 @@ import nbformat
 import pytest
 from nbformat.v4 import new_code_cell, new_markdown_cell, new_notebook
 
-from hrc import booktools
+from hrc.book import booktools
 
 ROOT = Path(__file__).resolve().parents[1]
 CHAPTERS = sorted((ROOT / "chapters").glob("*.ipynb"))
@@ -241,7 +241,7 @@ def test_a_small_book_in_both_editions(tmp_path):
 
 
 def test_the_student_command_writes_every_chapter(tmp_path):
-    proc = subprocess.run([sys.executable, "-m", "hrc.booktools", "student", str(tmp_path), "--no-book"],
+    proc = subprocess.run([sys.executable, "-m", "hrc.book.booktools", "student", str(tmp_path), "--no-book"],
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     written = sorted(p.name for p in (tmp_path / "chapters").glob("*.ipynb"))

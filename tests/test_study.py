@@ -1,4 +1,4 @@
-"""hrc.study: Williams square, questionnaire scoring, calibration, determinism across executors, bad input."""
+"""hrc.study.design: Williams square, questionnaire scoring, calibration, determinism across executors, bad input."""
 import concurrent.futures as cf
 import dataclasses
 import json
@@ -10,7 +10,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from hrc import calibration, power, questionnaires, response, stats, study
+from hrc import stats
+from hrc.study import calibration, power, questionnaires, response
+from hrc.study import design as study
 
 # ------------------------------------------------------------------ a tiny fake trial (tests only)
 STYLE_CHANGES = {"competitive": 2, "distracted": 1, "careful": 8}
@@ -176,10 +178,10 @@ def test_calibration_rejects_an_unbalanced_table():
 
 def test_shipped_model_is_the_calibration_of_the_shipped_study():
     """Refit on the shipped table, the model is the shipped one: every coefficient within the refit
-    tolerance measured between BLAS kernels (``hrc.reproducibility.model_tolerances``: SAFETY x the
+    tolerance measured between BLAS kernels (``hrc.study.reproducibility.model_tolerances``: SAFETY x the
     spread in assets/cross_machine.json; the chosen gamma exactly), and scored with either model the
     table gives every decision alike. On the machine that wrote the model the two are identical."""
-    from hrc import reproducibility
+    from hrc.study import reproducibility
 
     shipped = response.load_model()
     table, paper = study.load_default_study(), stats.load_paper()
@@ -518,7 +520,7 @@ def test_training_caps_by_hand():
 
 
 def test_capped_training_mpc_caps_the_solved_speed_per_robot_product():
-    from hrc.mpc_fallback import MPCResult
+    from hrc.nmpc.fallback import MPCResult
 
     class Inner:
         fail_next = False
@@ -606,7 +608,7 @@ def test_hrc_trial_is_the_study_row(tmp_path):
     import functools
 
     from hrc import __main__ as cli
-    from hrc import trial
+    from hrc.trial import loop as trial
     short = functools.partial(trial.run_trial, max_time=4.0)
     df = study.run_study(2, 11, workers=1, trial_fn=short, progress=False)
     for c in ("C1", "C3"):

@@ -1,12 +1,13 @@
 """The shipped study tables (assets/study_default.csv, study_fixed_order.csv) are what the code produces now.
 
 Across machines "what the code produces" is within round-off: a fresh run is compared with the shipped
-rows within the tolerance measured between BLAS kernels (``hrc.reproducibility``, SAFETY x the spread in
+rows within the tolerance measured between BLAS kernels (``hrc.study.reproducibility``, SAFETY x the spread in
 assets/cross_machine.json) and every decision must be the same; on the machine that wrote them the rows
 are identical. The provenance beside the model says what wrote the three files."""
 import pandas as pd
 
-from hrc import reproducibility, response, study
+from hrc.study import design as study
+from hrc.study import reproducibility, response
 
 OBJECTIVE = ["participant", "condition", "order", "trial_seed", "v_avg", "assembly_time_s",
              "wheel_changes", "wait_human_s", "rms_sync", "safety_stops", "min_distance_m", "mean_trust"]

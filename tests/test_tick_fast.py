@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import pytest
 
-from hrc import conditions, human, trial
+from hrc import conditions, human
 from hrc.params import DEFAULT
+from hrc.trial import loop as trial
 
 
 @pytest.mark.parametrize("condition", ["C1", "C4"])
@@ -20,13 +21,13 @@ def test_log_row_is_the_columns_getters(condition):
 
 
 def test_the_levers_switched_back_give_the_same_trial():
-    """hrc.bench_tick's levers switched back (filterpy's filters, Clarabel's refinement and
+    """hrc.book.bench_tick's levers switched back (filterpy's filters, Clarabel's refinement and
     equilibration, the getters' row) run the same trial: 3 s of C3 ticked in lockstep, logs equal
     to 1e-5 in every number (the 1e-5 rule of issue 29) and identical in every label but the
     solver's status, which may read optimal in one and optimal_inaccurate in the other."""
     import numpy as np
 
-    from hrc import bench_tick
+    from hrc.book import bench_tick
 
     before, after = bench_tick._loop("C3", 3, 0, DEFAULT), bench_tick._loop("C3", 3, 0, DEFAULT)
     for lever in bench_tick.LEVERS.values():
@@ -46,7 +47,7 @@ def test_the_levers_switched_back_give_the_same_trial():
 
 
 def test_loop_vs_physics_replays_the_trials_physics():
-    from hrc import bench_tick
+    from hrc.book import bench_tick
 
     res = bench_tick.loop_vs_physics("C2", max_time=1.0)        # asserts the replay's qpos bit for bit
     assert res["ticks"] == 100 and res["simulated_s"] == 1.0

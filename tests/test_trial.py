@@ -3,8 +3,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from hrc import human, trial
+from hrc import human
 from hrc.params import DEFAULT
+from hrc.trial import loop as trial
 
 REQUIRED = ["t", "S_R", "S_H", "v", "qdot_norm", "ee_x", "ee_y", "ee_z", "hand_x", "hand_y", "hand_z",
             "T", "P_R", "P_H", "I_S", "I_E", "emotion", "path"]
@@ -188,7 +189,7 @@ def test_simulator_step_is_the_mpc_model_on_the_trial_log(c3):
     """On 100 MPC ticks of a C3 trial, one step of the MPC's model of eqs. (20)-(22)
     (nmpc.trust_rollout, P_R held where g = 0) from the logged state and the logged v(k), v_h(k)
     gives the trust and performances the trial's simulator logged, to 1e-9."""
-    from hrc import nmpc
+    from hrc.nmpc import problems as nmpc
 
     N = DEFAULT.mpc.N
     n_held = 0
@@ -210,7 +211,7 @@ def test_simulator_step_is_the_mpc_model_on_the_trial_log(c3):
 def test_mpc_prediction_is_one_simulator_step(c3, backend):
     """The MPC's predicted T(1), P_R(1), P_H(1) equal TrustState.update on the same inputs (the
     plan's v(0), the measured v_h(0)), on states taken from a C3 trial, with and without a pause."""
-    from hrc import nmpc
+    from hrc.nmpc import problems as nmpc
 
     N, mpc = DEFAULT.mpc.N, nmpc.TrustMPC(DEFAULT, backend=backend)
     for i, (before, now) in enumerate(_mpc_ticks(c3.log, 20)):
@@ -307,7 +308,7 @@ class _StubClik:
 
 
 def _sequencer(trust_paths, M=5):
-    from hrc import events, sequencer
+    from hrc.trial import events, sequencer
 
     ev = events.Events()
     seq = sequencer.Sequencer(_StubCell(), DEFAULT, trust_paths, ev)
@@ -365,7 +366,7 @@ class _ExactMocap:
 
 
 def test_hand_tracker_plausibility_rule_by_hand():
-    from hrc import events, tracking
+    from hrc.trial import events, tracking
 
     ev = events.Events()
     tr = tracking.HandTracker(DEFAULT, np.random.default_rng(0), trial.Faults(blackout=(0.0, 0.02)), ev)
@@ -391,7 +392,8 @@ def test_hand_tracker_plausibility_rule_by_hand():
 
 
 def test_speed_source_of_each_condition(people):
-    from hrc import conditions, sequencer, speed, tracking
+    from hrc import conditions
+    from hrc.trial import sequencer, speed, tracking
 
     kinds = {}
     for name in trial.CONDITIONS:
@@ -409,7 +411,7 @@ def _two_step(T_min, backend, **state):
     """eq. (23) with N = 2 and a constant reference pace v_ref = 0.2 (so the SCP tangent is exact)."""
     import dataclasses
 
-    from hrc import nmpc
+    from hrc.nmpc import problems as nmpc
 
     p = dataclasses.replace(DEFAULT, mpc=dataclasses.replace(DEFAULT.mpc, N=2, T_min=T_min))
     mpc = nmpc.TrustMPC(p, v_ref=lambda S: np.full(np.shape(S), 0.2), v_ref_slope=lambda S: np.zeros(np.shape(S)),
@@ -428,7 +430,7 @@ def test_trust_constraint_binding_worked_by_hand(backend):
     = 0.862 - 0.05 |v(0) - 0.2|. Without the constraint the lag makes v(0) = 1 (T(2) = 0.822);
     T_min = 0.83 allows |v(0) - 0.2| <= 0.64, so the optimum is v(0) = 0.84 with T(2) = T_min
     exactly and no slack: binding. T_min = 0 leaves v(0) = 1: inactive."""
-    from hrc import speed
+    from hrc.trial import speed
 
     free = _two_step(0.0, backend)
     assert free.v == pytest.approx(1.0, abs=1e-6)
@@ -448,7 +450,7 @@ def test_trust_constraint_relaxed_when_infeasible_without_slack(backend):
     """T(0) = 0.2, P(0) = 0.3: T(1) = 0.16 + 0.03 + 0.03 = 0.22 is fixed below T_min = 0.55, so no
     plan meets the hard constraint; the soft one gives way by sigma = 0.55 - 0.22 = 0.33 (T(2) =
     0.176 + 0.1 P_R(1) + 0.1 >= 0.22 for any v(0)): relaxed."""
-    from hrc import speed
+    from hrc.trial import speed
 
     res = _two_step(0.55, backend, T0=0.2, P_R0=0.3, P_H0=0.3)
     assert not res.fallback
@@ -470,7 +472,7 @@ def test_horizon_error_worked_by_hand():
     applied v = 1 then 0.5, and the simulator moved 0.0100 then 0.0045: at tick 1 S_R = 0.1100
     (model 0.1 + 0.01 = 0.11, error 0), at tick 2 S_R = 0.1145 (model 0.11 + 0.005 = 0.115, error
     0.0005 = 0.05 step; the plan of tick 0 said 0.12: 0.0055 = 0.55 step)."""
-    from hrc import constraint_effect as ce
+    from hrc.study import constraint_effect as ce
 
     g = np.array([0.01, 0.01])
     ticks = pd.DataFrame({"S_R0": [0.1, 0.11, 0.1145], "v": [1.0, 0.5, 0.5],
@@ -488,7 +490,7 @@ def test_horizon_error_worked_by_hand():
 def test_row_trial_sets_up_the_rows_trial():
     """From a study row: the participant, the row's coefficients, T_min and seed, and the practice
     before it (n_training products, then order - 1 trials of N_p)."""
-    from hrc import constraint_effect as ce
+    from hrc.study import constraint_effect as ce
 
     row = {"participant": 2, "condition": "C4", "order": 3, "trial_seed": 17, "a_hat": 0.7, "b_hat": 0.1,
            "c_hat": 0.15, "T_min": 0.6}

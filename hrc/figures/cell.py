@@ -84,9 +84,9 @@ def draw_model(ax, sim, view: str = "top", groups=(0, 1), skip=("floor",)):
 def layout(sim, params=None, figsize=(12, 5.5)):
     """Top and side views of the cell with its points, Baxter, the worker and the gripper site.
 
-    ``sim``: an :class:`hrc.cell.CellSim` (its ``physics``, ``ee_pos()``, ``arm`` and ``params``);
+    ``sim``: an :class:`hrc.cell.sim.CellSim` (its ``physics``, ``ee_pos()``, ``arm`` and ``params``);
     ``params`` defaults to ``sim.params``."""
-    _args.has(sim, "sim", ("physics", "ee_pos", "arm", "params"), "a cell simulation (hrc.cell.CellSim)")
+    _args.has(sim, "sim", ("physics", "ee_pos", "arm", "params"), "a cell simulation (hrc.cell.sim.CellSim)")
     params = sim.params if params is None else _checks.params(params)
     c = params.cell
     fig, (top, side) = plt.subplots(1, 2, figsize=figsize, gridspec_kw={"width_ratios": [1.1, 1]})

@@ -8,7 +8,7 @@ import numpy as np
 from . import _args
 from .emotion import FACE_COLORS  # one palette for the faces in every figure
 
-_RESULT = "a trial result (hrc.trial.TrialResult)"
+_RESULT = "a trial result (hrc.trial.loop.TrialResult)"
 
 
 def _results(results) -> dict:
@@ -81,7 +81,7 @@ _STATE_COLOURS = {"binding": "tab:orange", "relaxed": "tab:purple"}
 
 def constraint_timeline(res, ticks, T_min: float, split: float | None = None, axes=None):
     """A trust-MPC trial (``res``, a TrialResult) with its per-solve table ``ticks``
-    (:func:`hrc.constraint_effect.trial_with_shadow`): progress (top), trust T and T_avg against
+    (:func:`hrc.study.constraint_effect.trial_with_shadow`): progress (top), trust T and T_avg against
     ``T_min`` and the path ``split`` (middle), and the applied v against the v of the same solve at
     T_min = 0 (bottom); the ticks where the constraint binds or is relaxed are marked."""
     _args.has(res, "res", ("log",), _RESULT)
@@ -121,12 +121,12 @@ def constraint_timeline(res, ticks, T_min: float, split: float | None = None, ax
 
 def constraint_moment(res_T, res_free, T_min: float, t: float | None = None):
     """One solve with its trust constraint (``res_T``) and the same solve at T_min = 0 (``res_free``),
-    both :class:`hrc.mpc_fallback.MPCResult` of eq. (23): the two plans v(k) (left) and the two
+    both :class:`hrc.nmpc.fallback.MPCResult` of eq. (23): the two plans v(k) (left) and the two
     predicted trusts T(k) against ``T_min`` (right)."""
     from .. import _checks
 
     for name, r in (("res_T", res_T), ("res_free", res_free)):
-        _args.has(r, name, ("plan", "predicted"), "an MPC result of eq. (23) (hrc.mpc_fallback.MPCResult)")
+        _args.has(r, name, ("plan", "predicted"), "an MPC result of eq. (23) (hrc.nmpc.fallback.MPCResult)")
     T_min = _checks.number(T_min, "T_min", "must be a trust threshold")
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3))
     k = np.arange(len(res_T.plan))

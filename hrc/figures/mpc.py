@@ -14,7 +14,7 @@ V_STOP, V_MOVE = 0.05, 0.2
 def smoothness(log, params=None) -> dict:
     """How smooth the commanded path speed of one trial is (Section IV-A's "stops ... nonsmooth").
 
-    ``log`` is a trial's per-tick log (:attr:`hrc.trial.TrialResult.log`). Counted on the MPC ticks
+    ``log`` is a trial's per-tick log (:attr:`hrc.trial.loop.TrialResult.log`). Counted on the MPC ticks
     (every ``Ts_mpc / Ts_clik``-th row, the ticks where v is decided) on which the robot is on a
     path (``robot_phase == "move"``) and not in a protective stop: picks, places, the robot done and
     safety stops are left out, whatever v says there. A *stop* is v falling below ``V_STOP`` = 0.05
@@ -27,7 +27,7 @@ def smoothness(log, params=None) -> dict:
     from hrc.params import DEFAULT
 
     params = DEFAULT if params is None else _checks.params(params)
-    _args.table(log, "log", ("robot_phase", "stop", "v", "S_R", "S_H"), "a trial log (hrc.trial.TrialResult.log)")
+    _args.table(log, "log", ("robot_phase", "stop", "v", "S_R", "S_H"), "a trial log (hrc.trial.loop.TrialResult.log)")
     if len(log) == 0:
         raise ValueError("log is empty: must hold at least one tick of a trial")
     c = params.control
@@ -80,13 +80,13 @@ def fig6(r: int = 2, n_products: int = 1, ax=None):
 
 
 def closed_loop(runs: dict, figsize=(8, 5)):
-    """S_H and S_R (top) and v (bottom) of :func:`hrc.nmpc.closed_loop_toy` runs, one per label
+    """S_H and S_R (top) and v (bottom) of :func:`hrc.nmpc.problems.closed_loop_toy` runs, one per label
     (``runs``: label -> DataFrame with columns t, S_H, S_R, v)."""
     import matplotlib.pyplot as plt
 
     _args.mapping(runs, "runs", "DataFrame of closed_loop_toy")
     for label, df in runs.items():
-        _args.table(df, f"runs[{label!r}]", ("t", "S_H", "S_R", "v"), "a run of hrc.nmpc.closed_loop_toy")
+        _args.table(df, f"runs[{label!r}]", ("t", "S_H", "S_R", "v"), "a run of hrc.nmpc.problems.closed_loop_toy")
 
     fig, (a1, a2) = plt.subplots(2, 1, figsize=figsize, sharex=True)
     first = next(iter(runs.values()))
@@ -106,14 +106,14 @@ def closed_loop(runs: dict, figsize=(8, 5)):
 
 
 def weighting_trials(results: dict, figsize=None):
-    """One row per weighting (``results``: label -> :class:`hrc.trial.TrialResult`, same participant
+    """One row per weighting (``results``: label -> :class:`hrc.trial.loop.TrialResult`, same participant
     and seed): S_H and S_R (left) and the commanded v on the MPC ticks on a path (right, protective
     stops and pauses greyed), titled with :func:`smoothness`'s stops per minute and mid share."""
     import matplotlib.pyplot as plt
 
     _args.mapping(results, "results", "TrialResult")
     for label, res in results.items():
-        _args.has(res, f"results[{label!r}]", ("log",), "an hrc.trial.TrialResult")
+        _args.has(res, f"results[{label!r}]", ("log",), "an hrc.trial.loop.TrialResult")
     n = len(results)
     fig, axs = plt.subplots(n, 2, figsize=figsize or (10, 1.9 * n + 0.6), sharex=True, squeeze=False)
     for (label, res), (a1, a2) in zip(results.items(), axs):
@@ -141,10 +141,10 @@ def weighting_trials(results: dict, figsize=None):
 
 def plan(res, S_R0: float, S_H, g, ax=None):
     """One MPC plan: the planned v(k) and the predicted S_R(k) against the forecast S_H(k).
-    ``res``: an :class:`hrc.mpc_fallback.MPCResult` (its N inputs ``plan``); ``S_H``, ``g``: N values."""
+    ``res``: an :class:`hrc.nmpc.fallback.MPCResult` (its N inputs ``plan``); ``S_H``, ``g``: N values."""
     import matplotlib.pyplot as plt
 
-    _args.has(res, "res", ("plan",), "an MPC result (hrc.mpc_fallback.MPCResult)")
+    _args.has(res, "res", ("plan",), "an MPC result (hrc.nmpc.fallback.MPCResult)")
     n = len(_args.array(res.plan, "res.plan", 1))
     _checks.number(S_R0, "S_R0")
     _args.array(S_H, "S_H", 1, rows=n, what=f"{n} forecast values, one per planned input")
@@ -168,11 +168,11 @@ def plan(res, S_R0: float, S_H, g, ax=None):
 
 
 def comparison(df):
-    """Convexified SCP solve vs the SLSQP reference (:func:`hrc.nmpc.compare_with_nonlinear`):
+    """Convexified SCP solve vs the SLSQP reference (:func:`hrc.nmpc.problems.compare_with_nonlinear`):
     the two costs, and the distribution of the relative gap."""
     import matplotlib.pyplot as plt
 
-    _args.table(df, "df", ("J_nlp", "J_cvx", "rel_gap"), "the table of hrc.mpc_reference.compare_with_nonlinear")
+    _args.table(df, "df", ("J_nlp", "J_cvx", "rel_gap"), "the table of hrc.nmpc.reference.compare_with_nonlinear")
     if len(df) == 0:
         raise ValueError("df is empty: must hold at least one state")
 
@@ -198,8 +198,8 @@ def comparison(df):
 
 def trust_plan(res, T_min: float, ax=None):
     """Predicted trust T(k) of a trust-MPC plan against T_min (and the slack, if active); ``res``:
-    an :class:`hrc.mpc_fallback.MPCResult` of eq. (23) (``predicted["T"]``, ``slack``)."""
-    _args.has(res, "res", ("predicted", "slack"), "an MPC result of eq. (23) (hrc.mpc_fallback.MPCResult)")
+    an :class:`hrc.nmpc.fallback.MPCResult` of eq. (23) (``predicted["T"]``, ``slack``)."""
+    _args.has(res, "res", ("predicted", "slack"), "an MPC result of eq. (23) (hrc.nmpc.fallback.MPCResult)")
     if not isinstance(res.predicted, dict) or "T" not in res.predicted:
         raise ValueError("res.predicted has no 'T': must be the result of a trust MPC (eq. 23), which predicts T(k)")
     _args.array(res.predicted["T"], 'res.predicted["T"]', 1)

@@ -1,6 +1,6 @@
 """Figures of the overview chapter: the control framework of Fig. 8 as a block diagram.
 
-Every arrow is one piece of data that one block hands to another in ``hrc.trial.run_trial``; the
+Every arrow is one piece of data that one block hands to another in ``hrc.trial.loop.run_trial``; the
 figure follows the code, not the other way round. In particular the MPC box receives everything
 eq. (15) and eq. (23) need, as the paper says of its NMPC node (Section IV-E): the robot progress
 ``S_R``, the forecast of the human progress ``Ŝ_H`` (and, for eq. (23), of the hand velocity),

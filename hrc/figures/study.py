@@ -73,8 +73,8 @@ def _significance_bars(ax, s: pd.DataFrame, ph: pd.DataFrame) -> None:
 
 def power_plot(pc: pd.DataFrame, ax=None):
     """Power curves: chance that each omnibus test is significant against n participants
-    (``pc``: the DataFrame of :func:`hrc.power.power_curve`, a column ``n`` and one per measure)."""
-    _args.table(pc, "pc", ("n",), "a power curve (hrc.power.power_curve)")
+    (``pc``: the DataFrame of :func:`hrc.study.power.power_curve`, a column ``n`` and one per measure)."""
+    _args.table(pc, "pc", ("n",), "a power curve (hrc.study.power.power_curve)")
     if ax is None:
         _, ax = plt.subplots(figsize=(6, 3.8))
     for name, _ in PANELS:

@@ -1,7 +1,7 @@
 """Figures of the trust chapter (06): v_ref from the experts, identification error, Fig. 11.
 
 ``fig11(log)`` takes any DataFrame with columns t, S_R, S_H, T, P_R, P_H (a trial log of
-``hrc.trial.run_trial`` or the kinematic :func:`replay_log` below).
+``hrc.trial.loop.run_trial`` or the kinematic :func:`replay_log` below).
 """
 from __future__ import annotations
 
@@ -205,14 +205,14 @@ def fig_identification(err: pd.DataFrame, ax=None):
 
 
 def fig_training(reports: pd.DataFrame, abc_hat, T_min: float | None = None, T0: float = DEFAULT.trust.T0):
-    """A training block in the cell (``hrc.study.training_block``'s ``reports``): each product's mean
+    """A training block in the cell (``hrc.study.design.training_block``'s ``reports``): each product's mean
     P_R and P_H with the speed bounds the robot ran under (top), and the trust reports beside the
     participant's latent trust and the identified model run from ``T0`` on the same performances
     (bottom), with the participant's ``T_min``."""
     import matplotlib.pyplot as plt
 
     _args.table(reports, "reports", ("product", "P_R", "P_H", "T_true", "T_report", "v_lo", "v_hi"),
-                "a training block's reports (hrc.study.training_block)")
+                "a training block's reports (hrc.study.design.training_block)")
     a, b, c = check_coeffs(abc_hat, "abc_hat")
     T0 = _checks.in_range(T0, "T0", 0, 1, "trust")
     j = reports["product"].to_numpy()

@@ -23,8 +23,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from hrc import baxter, cell, human, trial
+from hrc import baxter, human
+from hrc.cell import sim as cell
 from hrc.params import DEFAULT
+from hrc.trial import loop as trial
 
 N_SUB = int(round(DEFAULT.control.Ts_clik / DEFAULT.control.dt_physics))
 SEED, CONDITION = 11, "C3"

@@ -1,10 +1,10 @@
 """Solve-time benchmarks of the MPCs of eq. (15) and eq. (23) at N = 10, 15, 20 (``make bench``).
 
-Inputs: every MPC tick of real closed-loop trials (``hrc.bench.record_mpc_inputs``: participant 0
+Inputs: every MPC tick of real closed-loop trials (``hrc.book.bench.record_mpc_inputs``: participant 0
 of ``hrc.human.population(3, 0)``, seed 0, C2 for eq. (15) and C3 for eq. (23), recorded at
 N = 20 and cut to each horizon), solved in the trial's order so the SCP of eq. (23) starts from the
 previous plan as in the loop.  Methods: cvxpy + Clarabel (the package's formulation, the
-reference), cvxpy + OSQP, the direct backends of ``hrc.nmpc`` and do-mpc (CasADi + IPOPT, eq. (15)).
+reference), cvxpy + OSQP, the direct backends of ``hrc.nmpc.problems`` and do-mpc (CasADi + IPOPT, eq. (15)).
 Nothing is asserted about time; each method's plans are checked against the reference
 (direct <= 1e-5, OSQP <= 1e-4, do-mpc <= 1e-4) so a fast wrong answer cannot pass.
 """
@@ -16,7 +16,8 @@ import itertools
 import numpy as np
 import pytest
 
-from hrc import bench, peers
+from hrc.book import bench
+from hrc.nmpc import peers
 from hrc.params import DEFAULT
 
 HORIZONS = [10, 15, 20]

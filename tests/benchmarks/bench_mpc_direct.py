@@ -1,9 +1,9 @@
 """Where the time of a direct MPC solve goes, and Clarabel's partial data updates (issue 20).
 
 ``make bench`` prints, per tick of the recorded C3 (eq. 23) and C2 (eq. 15) trials at N = 15, the
-thread CPU time of each part of a direct solve (``hrc.bench_direct.direct_split``), and eq. (23)
+thread CPU time of each part of a direct solve (``hrc.book.bench_direct.direct_split``), and eq. (23)
 with the partial data updates against the full updates of before, paired tick by tick
-(``hrc.bench_direct.update_ab``), and the update calls alone (``hrc.bench_direct.update_cost``).
+(``hrc.book.bench_direct.update_ab``), and the update calls alone (``hrc.book.bench_direct.update_cost``).
 Nothing is asserted about time; what is asserted: the two
 update schemes give bit-identical plans on every tick (``update_ab`` raises otherwise), and the
 timed parts are the ones the backend really runs (Clarabel's updates go through ``update``).
@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import pytest
 
-from hrc import bench, bench_direct
+from hrc.book import bench, bench_direct
 
 N_STATES = bench.sizes()["n_states"]
 PARTS = {

@@ -1,10 +1,10 @@
 """Eq. (23) against do-mpc on the same problem (``make bench``).
 
-The package's trust MPC (``hrc.nmpc.TrustMPC``, convexified and solved by sequential convex
-programming through Clarabel's own API, the loop's default backend) against ``hrc.peers.DoMPCTrust``
+The package's trust MPC (``hrc.nmpc.problems.TrustMPC``, convexified and solved by sequential convex
+programming through Clarabel's own API, the loop's default backend) against ``hrc.nmpc.peers.DoMPCTrust``
 (the nonlinear problem as the paper states it, in do-mpc: CasADi + IPOPT, the same horizon,
 weights, P_R hold and soft constraint), on 100 sampled states of the MPC
-(``hrc.nmpc.sample_trust_states``). Nothing is asserted about time; the plans are checked against
+(``hrc.nmpc.problems.sample_trust_states``). Nothing is asserted about time; the plans are checked against
 each other so a fast wrong answer cannot pass: on the states where neither softens the constraint
 the median plan deviation is below 1e-3, and on every state the convexified plan costs no more on
 the exact model (smoothed as the peer is) than IPOPT's plus 1e-4 relative (the SCP tangent of
@@ -17,7 +17,9 @@ import time
 import numpy as np
 import pytest
 
-from hrc import bench, nmpc, peers
+from hrc.book import bench
+from hrc.nmpc import peers
+from hrc.nmpc import problems as nmpc
 from hrc.params import DEFAULT
 
 N_STATES = min(bench.sizes()["n_states"], 100)

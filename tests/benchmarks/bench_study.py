@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from hrc import bench, study
+from hrc.book import bench
+from hrc.study import design as study
 
 STUDY_N = bench.sizes()["study_n"]
 

@@ -1,12 +1,12 @@
 """The 100 Hz tick within a few times its physics (issue 29), ``make bench``: C3 and C2 side by side
 with their own physics in one run, and what each speed lever saves, both lockstep
-(:mod:`hrc.bench_tick`). Participant 3 of ``population(20, 0)``, seed 0. Nothing is timed in an assert;
+(:mod:`hrc.book.bench_tick`). Participant 3 of ``population(20, 0)``, seed 0. Nothing is timed in an assert;
 the replayed physics ends on the trial's joint angles bit for bit (asserted inside)."""
 from __future__ import annotations
 
 import pytest
 
-from hrc import bench_tick
+from hrc.book import bench_tick
 
 
 @pytest.mark.parametrize("condition", ["C3", "C2"])

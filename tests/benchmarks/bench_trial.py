@@ -3,7 +3,9 @@ from __future__ import annotations
 
 import pytest
 
-from hrc import bench, human, trial
+from hrc import human
+from hrc.book import bench
+from hrc.trial import loop as trial
 
 
 @pytest.mark.parametrize("condition", ["C3"])
