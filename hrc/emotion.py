@@ -34,6 +34,8 @@ import numpy as np
 
 from . import _checks
 
+_F64 = np.dtype(np.float64)
+
 EXPRESSIONS = ("happy", "worried", "bored")
 """The three faces of Fig. 7, in the figure's order."""
 
@@ -59,6 +61,12 @@ def safety_index(x, p_h) -> float:
     frame. ``p_h`` may be ``None`` or contain NaN/inf (motion capture lost the hand): the index is
     then unknown and returned as ``nan``, which :func:`expression` reads as unsafe.
     """
+    if (x.__class__ is np.ndarray and x.dtype is _F64 and x.shape == (3,) and math.isfinite(sum(x.tolist()))
+            and p_h.__class__ is np.ndarray and p_h.dtype is _F64 and p_h.shape == (3,)):
+        if not math.isfinite(sum(p_h.tolist())):     # fast path (the loop's): two float 3-vectors
+            return math.nan
+        d = x - p_h
+        return math.sqrt(d.dot(d))                   # |d|, as np.linalg.norm computes it
     x = _point(x, "x")
     if not np.isfinite(x).all():
         raise ValueError(f"x = {x} is invalid: the robot's own position must be finite")

@@ -188,6 +188,24 @@ def mean_participant(params: Params = DEFAULT) -> Participant:
 
 
 # --------------------------------------------------------------------------- hand motion
+_FACES: tuple = ()
+
+
+def _faces() -> tuple:
+    """The faces a hand can see: ``hrc.emotion.EXPRESSIONS`` and "none" (no face shown)."""
+    global _FACES
+    if not _FACES:
+        from .emotion import EXPRESSIONS
+
+        _FACES = (*EXPRESSIONS, "none")
+    return _FACES
+
+
+def _moved(offset: np.ndarray) -> bool:
+    """``offset.any()`` of a 3-vector (NaN counts as moved), without numpy's reduction machinery."""
+    return any(offset.tolist())
+
+
 @dataclass(frozen=True)
 class HumanContext:
     """What the hand can see at one tick: time, parts the robot has placed so far, gripper, face
@@ -199,13 +217,12 @@ class HumanContext:
     emotion: str = "happy"
 
     def __post_init__(self) -> None:
-        from .emotion import EXPRESSIONS
-
         _checks.number(self.t, "HumanContext.t", "must be a finite time (s)")
         _checks.integer(self.parts_delivered, "HumanContext.parts_delivered", 0)
         if self.robot_ee is not None:
             _checks.vector(self.robot_ee, 3, "HumanContext.robot_ee", "a 3-D point (m) or None")
-        _checks.choice(self.emotion, "HumanContext.emotion", (*EXPRESSIONS, "none"))   # "none": no face shown
+        if self.emotion not in _FACES:                   # fast path: a face's name (the import is once)
+            _checks.choice(self.emotion, "HumanContext.emotion", _faces())
 
 
 @runtime_checkable
@@ -323,7 +340,7 @@ class Human:
 
     @property
     def phase(self) -> str:
-        if self._offset.any():
+        if _moved(self._offset):
             return "withdraw"
         if self._intrusion is not None:
             return "intrude"
@@ -404,7 +421,8 @@ class Human:
         if ph in ("reach_out", "reach_back"):
             a, d, via = self._seg
             m = min_jerk(elapsed / self._T)
-            return a + d * m + via * (4.0 * m * (1.0 - m))
+            b = 4.0 * m * (1.0 - m)                   # a + d m + via b, per coordinate as numpy would
+            return np.array([x + y * m + z * b for x, y, z in zip(a.tolist(), d.tolist(), via.tolist())])
         if ph == "grasp":
             return self.bin
         w, t, amp = self._wobble, self._clock, self._amp
@@ -422,7 +440,7 @@ class Human:
         if not isinstance(ctx, HumanContext):
             raise ValueError(f"ctx = {ctx!r:.80} is invalid: must be an hrc.human.HumanContext")
         self.t += dt
-        if self._busy > 0.0 and self._intrusion is None and not self._offset.any():
+        if self._busy > 0.0 and self._intrusion is None and not _moved(self._offset):
             self._busy = max(0.0, self._busy - dt)   # attention on the wheel: the hand holds still
             return self.position.copy()
         ee = ctx.robot_ee
@@ -450,12 +468,12 @@ class Human:
         perceived = worried and self.t - self._worried_since >= delay
         if perceived:
             self._withdraw(dt, ee)
-        elif self._offset.any() and self.t - self._last_worried >= hp.withdraw_hold:
+        elif _moved(self._offset) and self.t - self._last_worried >= hp.withdraw_hold:
             norm = float(np.linalg.norm(self._offset))
             shrink = 0.5 * hp.withdraw_speed * dt
             self._offset = np.zeros(3) if norm <= shrink else self._offset * (1.0 - shrink / norm)
         # no screwing while the hand is pulled back; reaches go on, offset
-        return self._phase == "assemble" and (bool(self._offset.any()) or perceived)
+        return self._phase == "assemble" and (_moved(self._offset) or perceived)
 
     def _withdraw(self, dt: float, ee: np.ndarray) -> None:
         """One tick of pulling back from the gripper at ``ee`` (to ``withdraw_dist``)."""

@@ -30,6 +30,23 @@ toward (-1, -1, 0)/sqrt(2) (the yaw of ``NEUTRAL``, so wrist w2 stays mid-range)
 R_GRASP.setflags(write=False)
 
 
+def _solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """x with A x = b for a 6x6 float matrix A and a 6-vector b: LAPACK's gesv through numpy's
+    own gufunc, as ``np.linalg.solve`` calls it (the same numbers) without its checks and error
+    state (a few µs a tick, issue 29); here A = J Jᵀ + λ² I is positive definite, never singular."""
+    return _SOLVE1(A, b, signature="dd->d")
+
+
+_SOLVE1 = np.linalg._umath_linalg.solve1
+
+
+@functools.lru_cache(maxsize=1)
+def _cubic_path():
+    from .paths import CubicPath
+
+    return CubicPath
+
+
 # ---------------------------------------------------------------------------- the model (eq. 1)
 @functools.lru_cache(maxsize=1)
 def _pin():
@@ -370,6 +387,8 @@ class Clik:
         path, s = self.path, self.s
         if not 0.0 <= v <= 1.0:
             _check_v(v)
+        if path.__class__ is _cubic_path():
+            return self._xdot_cubic(p_a, R_a, v)
         t = path.tangent(s)
         tau = path.position(min(s + v * c.v_phys * c.Ts_clik, path.length)) - p_a
         n = math.sqrt(tau @ tau)
@@ -379,6 +398,54 @@ class Clik:
         out[3:] = c.K * _pin().log3(self.R_d @ R_a.T)
         return out
 
+    def _project(self, p_a: np.ndarray) -> float:
+        """s of the path point nearest the gripper ``p_a``, never behind the last s (monotone).
+
+        On an :class:`hrc.paths.CubicPath` it is warm-started from the last s (issue 29): the same
+        safeguarded Newton iteration as ``path.project``, on f(s) = (p(s) - x)·p'(s) = 0 but from the
+        last s instead of the best point of a 1 cm table, kept within 2 cm ahead (a tick moves the
+        gripper by v_phys Ts = 4 mm at most). It lands on the same local minimum to round-off (the
+        iteration stops at steps under 1e-13 m); when it settles at that bound or does not settle,
+        the full projection decides. Other paths: their ``project``."""
+        path, s0 = self.path, self.s
+        if path.__class__ is not _cubic_path():
+            return path.project(p_a, s_min=s0)
+        lo, hi = s0, min(path.length, s0 + 2.0 * path._coarse_step)
+        x0, x1, x2 = p_a.tolist()
+        s = s0
+        for _ in range(8):
+            p, dp, ddp = path._eval(s, 2)
+            r0, r1, r2 = p[0] - x0, p[1] - x1, p[2] - x2
+            f = r0 * dp[0] + r1 * dp[1] + r2 * dp[2]
+            fp = dp[0] * dp[0] + dp[1] * dp[1] + dp[2] * dp[2] + r0 * ddp[0] + r1 * ddp[1] + r2 * ddp[2]
+            s_new = s - f / fp if fp > 1e-12 else (lo if f > 0 else hi)
+            s_new = lo if s_new < lo else (hi if s_new > hi else s_new)
+            if abs(s_new - s) < 1e-13:
+                if fp > 0.0 and (s_new < hi or hi >= path.length):   # a minimum inside the window
+                    return float(s_new)
+                break                                     # pinned at the far end, or no minimum: look wider
+            s = s_new
+        return path.project(p_a, s_min=s0)
+
+    def _xdot_cubic(self, p_a, R_a, v: float) -> np.ndarray:
+        """:meth:`_xdot` on an :class:`hrc.paths.CubicPath`, in Python floats from its spline
+        pieces: the same operations on each coordinate as the numpy expression there (so the same
+        numbers, bit for bit) without a dozen 3-vector numpy calls (issue 29)."""
+        c, path = self.params.control, self.path
+        s = path._scalar(self.s)
+        P, (dx, dy, dz), _ = path._eval(s, 1)
+        nt = math.sqrt(dx * dx + dy * dy + dz * dz)                          # the unit tangent t
+        t0, t1, t2 = dx / nt, dy / nt, dz / nt
+        a0, a1, a2 = p_a.tolist()
+        ahead = path._eval(path._scalar(min(s + v * c.v_phys * c.Ts_clik, path.length)), 0)[0]
+        u0, u1, u2 = ahead[0] - a0, ahead[1] - a1, ahead[2] - a2             # tau, then tau / |tau|
+        n = math.sqrt((u0 * u0 + u1 * u1) + u2 * u2)
+        u0, u1, u2 = (u0 / n, u1 / n, u2 / n) if n >= 1e-9 else (t0, t1, t2)
+        vp, r1, r2, K = v * c.v_phys, c.rho1, c.rho2, c.K
+        w0, w1, w2 = _pin().log3(self.R_d @ R_a.T).tolist()
+        return np.array((vp * (r1 * t0 + r2 * u0) + K * (P[0] - a0), vp * (r1 * t1 + r2 * u1) + K * (P[1] - a1),
+                         vp * (r1 * t2 + r2 * u2) + K * (P[2] - a2), K * w0, K * w1, K * w2))
+
     def tick(self, q, v: float):
         if self.path is None:
             raise ValueError("Clik.tick called before Clik.start(path, q)")
@@ -386,7 +453,7 @@ class Clik:
             _check_v(v)
         q = baxter.check_q(q)
         p_a, R_a, J = _fk_jac(q)
-        self.s = self.path.project(p_a, s_min=self.s)
+        self.s = self._project(p_a)
         self.done = self.done or self.path.length - self.s <= self.params.planning.end_tol
         if self.done:
             return np.zeros(7), self.s, True
@@ -394,7 +461,7 @@ class Clik:
         if self._placo is not None:
             qd = self._placo.qdot(q, xd)
         else:
-            qd = np.linalg.solve(J @ J.T + self._lam2I, xd) @ J
+            qd = _solve(J @ J.T + self._lam2I, xd) @ J
         return qd, self.s, False
 
 

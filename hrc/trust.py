@@ -70,12 +70,22 @@ class Fourier:
     def n_harmonics(self) -> int:
         return len(self.cos)
 
+    def _arrays(self) -> tuple:
+        """(w, cos, sin): the angular frequencies 2 pi n and the coefficients as arrays, built once
+        (a per-call rebuild was half of an evaluation; issue 29)."""
+        got = self.__dict__.get("_cached")
+        if got is None:
+            got = (2 * np.pi * np.arange(1, self.n_harmonics + 1), np.asarray(self.cos), np.asarray(self.sin))
+            object.__setattr__(self, "_cached", got)          # frozen: the cache is no field
+        return got
+
     def __call__(self, S, deriv: int = 0):
-        S = _arr(S, "S")
-        n = np.arange(1, self.n_harmonics + 1)
-        w = 2 * np.pi * n
+        if S.__class__ is float and S - S == 0.0:          # fast paths: a finite float, a finite float64 array
+            S = np.asarray(S)
+        elif not (S.__class__ is np.ndarray and S.dtype == np.float64 and np.isfinite(S).all()):
+            S = _arr(S, "S")
+        w, c, s = self._arrays()
         ph = np.multiply.outer(S, w)  # (..., K)
-        c, s = np.asarray(self.cos), np.asarray(self.sin)
         if deriv == 0:
             val = self.a0 + np.cos(ph) @ c + np.sin(ph) @ s
         elif deriv == 1:

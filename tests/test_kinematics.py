@@ -317,3 +317,79 @@ def test_drift_compensation_in_the_cell(library):
         params = _with_control(rho1=1.0 - rho2, rho2=rho2)
         errs[rho2] = kin.move_robot(sim, path, lambda t, s: 1.0, params).max_error
     assert errs[0.5] < errs[0.0]
+
+
+# ------------------------------------------------------------------ the tick's fast paths (issue 29)
+class _PlainPath:
+    """A CubicPath behind the path interface only: Clik then takes its numpy code, not the float one."""
+
+    def __init__(self, path):
+        self.p, self.length = path, path.length
+
+    def position(self, s):
+        return self.p.position(s)
+
+    def tangent(self, s):
+        return self.p.tangent(s)
+
+    def project(self, x, s_min=0.0, s_max=None):
+        return self.p.project(x, s_min, s_max)
+
+
+def test_clik_xdot_in_floats_is_the_numpy_expression_bit_for_bit(curve):
+    """Clik's x-dot on a CubicPath, computed in Python floats from the spline's pieces, against the
+    numpy 3-vector expression of eq. (11)'s bracket that any other path gets: the same numbers,
+    bit for bit, at the path's ends, at v = 0 and v = 1 and off the path."""
+    rng = np.random.default_rng(11)
+    fast, plain = kin.Clik(DEFAULT), kin.Clik(DEFAULT)
+    q0, _ = kin.solve_ik(curve.position(0.1))
+    fast.start(curve, q0)
+    plain.start(_PlainPath(curve), q0)
+    for s in (0.0, 0.05, 0.2, curve.length - 1e-3, curve.length):
+        for v in (0.0, 0.37, 1.0):
+            q = q0 + rng.normal(0, 0.02, 7)
+            p_a, R_a = kin.fk(q)[:3, 3], kin.fk(q)[:3, :3]
+            fast.s = plain.s = s
+            a, b = fast.xdot(p_a, R_a, v), plain.xdot(p_a, R_a, v)
+            assert a.tobytes() == b.tobytes(), (s, v)
+
+
+def test_clik_tick_numbers_equal_np_linalg_solve(curve):
+    """The tick's q-dot (LAPACK's gesv through numpy's gufunc, unwrapped) equals np.linalg.solve's
+    on the same J J' + lambda^2 I, bit for bit."""
+    rng = np.random.default_rng(12)
+    q0, _ = kin.solve_ik(curve.position(0.1))
+    cl = kin.Clik(DEFAULT)
+    for _ in range(5):
+        A = rng.normal(size=(6, 7))
+        A = A @ A.T + 0.0025 * np.eye(6)
+        b = rng.normal(size=6)
+        assert kin._solve(A, b).tobytes() == np.linalg.solve(A, b).tobytes()
+    cl.start(curve, q0)
+    q = q0 + rng.normal(0, 0.02, 7)
+    s0 = cl.s
+    qd, s, _ = cl.tick(q, 0.5)
+    p_a, R_a, J = (np.array(x) for x in kin._fk_jac(q))
+    cl.s = s                                              # x-dot at the projected s, as tick used it
+    want = np.linalg.solve(J @ J.T + DEFAULT.control.damping ** 2 * np.eye(6), cl.xdot(p_a, R_a, 0.5)) @ J
+    assert qd.tobytes() == want.tobytes() and s >= s0
+
+
+def test_warm_projection_finds_the_projection_of_the_full_search(curve):
+    """Clik's projection warm-started from the last s against CubicPath.project's full search (a 1 cm
+    table, then Newton): the same nearest point to 1e-9 m for points near the path a tick or more
+    ahead, never behind the last s, and the full search's answer when the point lies beyond the
+    warm start's 2 cm window."""
+    rng = np.random.default_rng(13)
+    cl = kin.Clik(DEFAULT)
+    q0, _ = kin.solve_ik(curve.position(0.0))
+    cl.start(curve, q0)
+    for s_true in np.linspace(0.01, curve.length - 0.01, 25):
+        for back in (0.0, 0.004, 0.015, 0.05):              # last s this far behind (0.05: beyond 2 cm)
+            x = curve.position(s_true) + rng.normal(0, 0.003, 3)
+            cl.s = max(s_true - back, 0.0)
+            got = cl._project(x)
+            want = curve.project(x, s_min=cl.s)
+            assert got >= cl.s and abs(got - want) < 1e-9, (s_true, back, got, want)
+    cl.s = 0.1
+    assert cl._project(curve.position(0.05)) == 0.1         # behind the last s: held (monotone)

@@ -132,3 +132,30 @@ def test_trust_plans_within_1e5_of_the_exact_optimum_of_each_pass():
         v = slice(conic.off["v"], conic.off["v"] + conic.N)
         worst = max(worst, float(np.max(np.abs(x[v] - x_ref[v]))))
     assert worst < 1e-5, f"a plan is {worst:.2e} from the exact optimum of its pass"
+
+
+def test_eq23_predictions_are_the_exact_rollout_computed_when_read():
+    """TrustMPC's ``predicted`` (a LazyRollout: T_model at once, the exact rollout on first use)
+    holds what trust_rollout gives for the plan and the inputs the solve had, computed here
+    independently, even when the caller's arrays change after the solve; reading T_model computes
+    nothing; it reads, iterates and pickles as the plain dict it stands for."""
+    import pickle
+
+    m = nmpc.TrustMPC(DEFAULT)
+    N = m.N
+    S_H, vh, g = np.linspace(0.12, 0.4, N), np.full(N, 0.1), np.full(N, 0.02)
+    args = (0.1, 0.1, S_H, vh, 0.8, 0.8, 0.8, 0.5, 0.25, 0.25, g)
+    res = m.solve(*args)
+    want = mpc_model.trust_rollout(res.plan, *args, params=DEFAULT)
+    pred = res.predicted
+    S_H[:] = 0.0                                             # the caller reuses its arrays
+    assert isinstance(pred, dict) and pred and "T" in pred and "nope" not in pred
+    assert len(pred["T_model"]) == N + 1 and pred.__dict__["_compute"] is not None     # nothing computed yet
+    for key in ("S_R", "S_H", "P_R", "P_H", "T"):
+        np.testing.assert_array_equal(pred[key], want[key])
+    assert list(pred) == ["S_R", "S_H", "P_R", "P_H", "T", "T_model"]
+    assert type(pickle.loads(pickle.dumps(pred))) is dict and pickle.loads(pickle.dumps(pred)).keys() == pred.keys()
+    with pytest.raises(KeyError):
+        pred["nope"]
+    bad = m.solve(0.1, 0.1, S_H, vh, 1.5, 0.8, 0.8, 0.5, 0.25, 0.25, g)     # T0 outside [0, 1]: no rollout
+    assert bad.fallback and "T0" in bad.status

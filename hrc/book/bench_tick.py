@@ -17,6 +17,7 @@ advance tick by tick, side by side in one process, so a busy moment slows both a
 """
 from __future__ import annotations
 
+import os
 import time
 
 import numpy as np
@@ -25,7 +26,7 @@ import pandas as pd
 from hrc import _checks
 from hrc.params import DEFAULT, Params
 
-__all__ = ["loop_vs_physics", "tick_levers", "LEVERS", "pass_accuracy"]
+__all__ = ["loop_vs_physics", "side_by_side", "tick_levers", "LEVERS", "pass_accuracy"]
 
 _CELL_CALLS = ("set_hand", "step", "attach", "release", "ee_pos", "arm_q")
 
@@ -62,8 +63,11 @@ def loop_vs_physics(condition: str = "C3", participant: int = 3, seed: int = 0, 
                     params: Params = DEFAULT, switch_back=()) -> dict:
     """One trial (participant ``participant`` of ``population(20, 0)``), each tick followed by its
     physics replayed alone on a second cell; returns the simulated time, the loop's and the
-    physics' wall time and µs per tick, their real-time factors and ``loop_over_physics``.
-    ``switch_back`` names levers of :data:`LEVERS` to run as before issue 29."""
+    physics' wall time and µs per tick, their real-time factors and ``loop_over_physics``; the
+    same from the CPU time of this thread (``*_cpu_*``: what the two used of a processor, which the
+    other programs of a shared machine disturb less than the wall time) and the machine's load
+    (1-minute average) at the start. ``switch_back`` names levers of :data:`LEVERS` to run as
+    before issue 29."""
     from hrc.cell import sim as cellmod
     from hrc.trial.sequencer import initial_q
 
@@ -74,17 +78,20 @@ def loop_vs_physics(condition: str = "C3", participant: int = 3, seed: int = 0, 
     calls = _record_cell_calls(loop)
     replay = cellmod.CellSim(params, seed=int(seed))
     replay.reset(initial_q(params))
-    t_loop = t_phys = 0.0
+    t_loop = t_phys = c_loop = c_phys = 0.0
     n = int(round(max_time / params.control.Ts_clik))
+    load = os.getloadavg()[0]
+    wall, cpu = time.perf_counter, time.thread_time
     for k in range(n):
-        t0 = time.perf_counter()
+        t0, u0 = wall(), cpu()
         done = loop.tick(k)
-        t1 = time.perf_counter()
+        t1, u1 = wall(), cpu()
         for name, args in calls:
             getattr(replay, name)(*args)
-        t2 = time.perf_counter()
+        t2, u2 = wall(), cpu()
         calls.clear()
         t_loop, t_phys = t_loop + (t1 - t0), t_phys + (t2 - t1)
+        c_loop, c_phys = c_loop + (u1 - u0), c_phys + (u2 - u1)
         if done:
             break
     assert np.array_equal(replay._d.qpos, loop.cell._d.qpos), "the replay left the trial's physics"
@@ -92,7 +99,23 @@ def loop_vs_physics(condition: str = "C3", participant: int = 3, seed: int = 0, 
     return {"condition": condition, "simulated_s": sim, "ticks": ticks,
             "loop_us_per_tick": t_loop / ticks * 1e6, "physics_us_per_tick": t_phys / ticks * 1e6,
             "loop_real_time_factor": sim / t_loop, "physics_real_time_factor": sim / t_phys,
-            "loop_over_physics": t_loop / t_phys}
+            "loop_over_physics": t_loop / t_phys, "loop_cpu_us_per_tick": c_loop / ticks * 1e6,
+            "physics_cpu_us_per_tick": c_phys / ticks * 1e6,
+            "loop_over_physics_cpu": c_loop / c_phys if c_phys > 0 else float("nan"), "load_1min": load}
+
+
+def side_by_side(conditions=("C3", "C2"), repeats: int = 2, max_time: float = 20.0, params: Params = DEFAULT,
+                 switch_back=()) -> pd.DataFrame:
+    """:func:`loop_vs_physics` for each of ``conditions``, ``repeats`` times, interleaved (C3, C2,
+    C3, C2, ...: a busy minute of a shared machine falls on both): one row per run, ``run``
+    numbering the repeats. Read the ratios within one call, the spread of the repeats with them."""
+    repeats = _checks.count(repeats, "repeats", 1, 100)
+    rows = []
+    for run in range(repeats):
+        for cond in conditions:
+            rows.append({"run": run, **loop_vs_physics(cond, max_time=max_time, params=params,
+                                                       switch_back=switch_back)})
+    return pd.DataFrame(rows)
 
 
 # --------------------------------------------------------------------------- the levers, switched back
@@ -161,23 +184,140 @@ def _getter_row(loop) -> None:
     loop.log_row = lambda: tuple(get(loop) for get in trial._GETTERS)
 
 
+def _around_ticks(loop, swaps) -> None:
+    """Run ``loop``'s ticks with the module attributes ``swaps`` [(module, name, value)] in place
+    (the other copy of a lockstep pair keeps the module's own: a module attribute is one dict entry,
+    set and restored around each tick)."""
+    tick = loop.tick
+
+    def swapped(k):
+        saved = [(mod, name, getattr(mod, name)) for mod, name, _ in swaps]
+        for mod, name, value in swaps:
+            setattr(mod, name, value)
+        try:
+            return tick(k)
+        finally:
+            for mod, name, value in saved:
+                setattr(mod, name, value)
+
+    loop.tick = swapped
+
+
+def _numpy_xdot(clik, p_a, R_a, v: float) -> np.ndarray:
+    """CLIK's x-dot of eq. (11) in numpy 3-vectors, as before issue 29's float version."""
+    from hrc import kinematics
+
+    c, path, s = clik.params.control, clik.path, clik.s
+    t = path.tangent(s)
+    tau = path.position(min(s + v * c.v_phys * c.Ts_clik, path.length)) - p_a
+    n = np.sqrt(tau @ tau)
+    tau = tau / n if n >= 1e-9 else t
+    out = np.empty(6)
+    out[:3] = (v * c.v_phys) * (c.rho1 * t + c.rho2 * tau) + c.K * (path.position(s) - p_a)
+    out[3:] = c.K * kinematics._pin().log3(clik.R_d @ R_a.T)
+    return out
+
+
+def _clik_numpy(loop) -> None:
+    from hrc import kinematics
+
+    clik = loop.robot.clik
+    clik._xdot_cubic = lambda p_a, R_a, v: _numpy_xdot(clik, p_a, R_a, v)
+    _around_ticks(loop, [(kinematics, "_solve", np.linalg.solve)])
+
+
+def _projection_cold(loop) -> None:
+    clik = loop.robot.clik
+    clik._project = lambda p_a: clik.path.project(p_a, s_min=clik.s)
+
+
+def _rollout_every_solve(loop) -> None:
+    ctrl = getattr(loop.speed, "ctrl", None)
+    if ctrl is None or not hasattr(ctrl, "_T_model"):
+        return                                          # C1, C2: no eq. (23)
+    solve = ctrl.solve
+
+    def eager(*args):
+        res = solve(*args)
+        len(res.predicted)                              # the rollout computed now, as every solve did
+        return res
+
+    ctrl.solve = eager
+
+
+def _old_safety_index(x, p_h) -> float:
+    from hrc import emotion
+
+    x = emotion._point(x, "x")
+    if not np.isfinite(x).all():
+        raise ValueError("x must be finite")
+    if p_h is None:
+        return float("nan")
+    p = emotion._point(p_h, "p_h")
+    return float("nan") if not np.isfinite(p).all() else float(np.linalg.norm(x - p))
+
+
+def _safety_numpy(loop) -> None:
+    from hrc import emotion
+
+    _around_ticks(loop, [(emotion, "safety_index", _old_safety_index)])
+
+
+class _RebuiltFourier:
+    """v_ref's Fourier series rebuilding its frequency and coefficient arrays at every call, as before."""
+
+    def __init__(self, f) -> None:
+        self.f = f
+
+    def __call__(self, S, deriv: int = 0):
+        from hrc import trust
+
+        f, S = self.f, trust._arr(S, "S")
+        w = 2 * np.pi * np.arange(1, f.n_harmonics + 1)
+        ph = np.multiply.outer(S, w)
+        c, s = np.asarray(f.cos), np.asarray(f.sin)
+        val = f.a0 + np.cos(ph) @ c + np.sin(ph) @ s if deriv == 0 else (-np.sin(ph) * w) @ c + (np.cos(ph) * w) @ s
+        return trust._out(np.asarray(val))
+
+
+def _vref_rebuilt(loop) -> None:
+    from hrc import trust
+
+    rebuilt = _RebuiltFourier(trust.load_v_ref())
+    _around_ticks(loop, [(trust, "load_v_ref", lambda path=None: rebuilt)])
+
+
+def _box_qp_numpy(loop) -> None:
+    from hrc.nmpc import direct
+
+    _around_ticks(loop, [(direct, "_SOLVE1", lambda A, b, signature=None: np.linalg.solve(A, b))])
+
+
 LEVERS = {
     "Clarabel without refinement and equilibration (eq. 23)": _refinement_on,
     "hand-velocity filter in closed form": lambda L: setattr(L.tracker.rls, "vkf", _FilterpyVelocityKF(L.tracker.rls.vkf)),
     "RLS step (eq. 18) without filterpy": _filterpy_rls,
     "log row in one function": _getter_row,
+    "CLIK's x-dot in floats, LAPACK unwrapped": _clik_numpy,
+    "path projection warm-started from the last s": _projection_cold,
+    "exact rollout only when read (eq. 23)": _rollout_every_solve,
+    "safety index on two float vectors": _safety_numpy,
+    "v_ref's arrays built once": _vref_rebuilt,
+    "box QP's solve unwrapped (eq. 15)": _box_qp_numpy,
 }
 """Each lever of issue 29 by name, with how to switch it back to the code before (on a fresh loop)."""
 
 
 def _lockstep(a, b, n: int) -> tuple[np.ndarray, np.ndarray, int]:
-    """Tick loops ``a`` and ``b`` alternately (who goes first alternates too) for up to ``n`` ticks."""
+    """Tick loops ``a`` and ``b`` alternately (who goes first alternates too) for up to ``n`` ticks;
+    each tick's CPU time (of this thread: what another program running meanwhile takes is not counted)."""
     ta, tb = np.zeros(n), np.zeros(n)
+    cpu = time.thread_time
     for k in range(n):
         for loop, out in ((a, ta), (b, tb)) if k % 2 == 0 else ((b, tb), (a, ta)):
-            t0 = time.perf_counter()
+            t0 = cpu()
             done = loop.tick(k)
-            out[k] = time.perf_counter() - t0
+            out[k] = cpu() - t0
             if done:
                 return ta[:k + 1], tb[:k + 1], k + 1
     return ta, tb, n

@@ -26,6 +26,10 @@ import numpy as np
 from hrc.nmpc.model import held_P_R
 from hrc.params import Params
 
+_SOLVE1 = np.linalg._umath_linalg.solve1
+"""The gufunc ``np.linalg.solve`` calls for a vector right-hand side (the same numbers without its
+checks and error state: a positive definite P's principal block is never singular)."""
+
 _BOX = 10.0
 """Bound on the auxiliary variables of the trust MPC, far outside any value they can take."""
 
@@ -55,8 +59,9 @@ def _box_qp_active_set(P: np.ndarray, q: np.ndarray, x0: np.ndarray, ub: float, 
         free = ~(lo | hi)
         x = np.where(hi, ub, 0.0)
         if free.any():
-            rhs = -(q[free] + P[np.ix_(free, ~free)] @ x[~free])
-            x[free] = np.linalg.solve(P[np.ix_(free, free)], rhs)
+            Pf = P[free]                                     # the rows, then the columns: P[np.ix_(...)]
+            rhs = -(q[free] + Pf[:, ~free] @ x[~free])
+            x[free] = _SOLVE1(Pf[:, free], rhs, signature="dd->d")    # np.linalg.solve's LAPACK call, unwrapped
         grad = P @ x + q
         scale = 1e-10 * (1.0 + np.max(np.abs(q)) + np.max(np.abs(P)) * ub)
         out_lo, out_hi = free & (x < 0), free & (x > ub)

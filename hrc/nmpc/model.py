@@ -180,6 +180,71 @@ def trust_rollout(v, S_R0, S_H0, S_H, vh, T0, P_R0, P_H0, a, b, c, g, *, params:
     return {"S_R": S_R, "S_H": S_Hf, "P_R": P_R, "P_H": P_H, "T": T}
 
 
+class LazyRollout(dict):
+    """The ``predicted`` trajectories of an eq. (23) solve: ``T_model`` (the convex pass's T,
+    which the loop reads every solve, :func:`hrc.trial.speed.constraint_state`) at once, and the exact
+    rollout's S_R, S_H, P_R, P_H, T (:func:`trust_rollout`) computed on first use: the loop never
+    reads them, and a rollout per solve was ~4 % of a C3 tick (issue 29). A plain dict to every
+    reader (keys in the rollout's order, then T_model; pickled as a dict)."""
+
+    _KEYS = ("S_R", "S_H", "P_R", "P_H", "T")
+
+    def __init__(self, compute: Callable[[], dict], T_model: np.ndarray) -> None:
+        super().__init__(T_model=T_model)
+        self._compute = compute
+
+    def _fill(self) -> None:
+        compute = self.__dict__.get("_compute")
+        if compute is not None:
+            self._compute = None
+            T_model = dict.pop(self, "T_model")
+            dict.update(self, compute())
+            dict.__setitem__(self, "T_model", T_model)
+
+    def __missing__(self, key):
+        if self.__dict__.get("_compute") is None:
+            raise KeyError(key)
+        self._fill()
+        return dict.__getitem__(self, key)
+
+    def get(self, key, default=None):
+        if key in self._KEYS:
+            self._fill()
+        return dict.get(self, key, default)
+
+    def __contains__(self, key) -> bool:
+        return dict.__contains__(self, key) or (self.__dict__.get("_compute") is not None and key in self._KEYS)
+
+    def __bool__(self) -> bool:
+        return True                                   # T_model is always there
+
+    __hash__ = None
+
+    def copy(self) -> dict:
+        self._fill()
+        return dict(self)
+
+    def __reduce__(self):
+        self._fill()
+        return (dict, (dict(self),))
+
+
+def _filled(name: str):
+    """A dict method of :class:`LazyRollout` that computes the rollout first."""
+    def method(self, *args, **kwargs):
+        self._fill()
+        return getattr(dict, name)(self, *args, **kwargs)
+
+    method.__name__ = name
+    return method
+
+
+for _name in ("__iter__", "__len__", "__eq__", "__ne__", "__repr__", "keys", "items", "values", "pop", "popitem",
+              "setdefault", "update", "__setitem__", "__delitem__"):
+    setattr(LazyRollout, _name, _filled(_name))
+del _name
+
+
 def trust_cost(v, roll: dict, params: Params = DEFAULT, slack: float = 0.0) -> float:
     """The cost of eq. (23) for inputs v and their rollout (same quadratic reading as eq. (15)),
     plus the exact penalty ``slack_penalty * slack`` of the soft trust constraint.  ``roll``: the

@@ -34,6 +34,7 @@ from hrc import _checks
 from hrc.nmpc.direct import _BOX, _clarabel_tols, _PHRIDirect, _polish_box_qp, _TrustConic
 from hrc.nmpc.fallback import _OK, ForcedFailure, MPCResult, _Fallback, _FallbackAPI
 from hrc.nmpc.model import (
+    LazyRollout,
     _default_v_ref,
     _horizon,
     _number,
@@ -374,15 +375,19 @@ class TrustMPC(_FallbackAPI):
             return failed
         sigma = float(sigma)
         sigma = sigma if sigma > 1e-7 else 0.0
-        try:      # the predictions; a trust the simulator drove out of [0, 1] (P_H < 0 is allowed) falls back too
-            roll = trust_rollout(plan, x["S_R0"], x["S_H0"], x["S_H"], x["vh"], x["T0"], x["P_R0"], x["P_H0"],
-                                 x["a"], x["b"], x["c"], x["g"], params=self.params, v_ref=self.v_ref)
+        try:      # a trust out of [0, 1] has no rollout (trust_rollout refuses it): the solve falls back
+            _checks.in_range(x["T0"], "T0", 0, 1, "trust")
         except ValueError as exc:
             self._fb._plan = previous          # this tick's plan is no solution: shift the previous one
             return self._fb._fallback(f"error: {exc}", t0)
-        # T(0..N) of the convex pass the plan solves (hypograph T, v_ref on its tangent): the numbers
-        # the constraint T >= T_min - sigma holds on, so hrc.trial.speed.constraint_state reads its binding here
-        roll["T_model"] = np.r_[x["T0"], self._T_model]
+        # the predictions: T(0..N) of the convex pass the plan solves (hypograph T, v_ref on its
+        # tangent), the numbers the constraint T >= T_min - sigma holds on (hrc.trial.speed.constraint_state
+        # reads its binding there), and the exact rollout of the plan, computed when first read
+        v_plan, S_H, vh, g = plan.copy(), x["S_H"].copy(), x["vh"].copy(), x["g"].copy()   # as they are now
+        params, v_ref = self.params, self.v_ref
+        roll = LazyRollout(lambda: trust_rollout(v_plan, x["S_R0"], x["S_H0"], S_H, vh, x["T0"], x["P_R0"], x["P_H0"],
+                                                 x["a"], x["b"], x["c"], g, params=params, v_ref=v_ref),
+                           np.r_[x["T0"], self._T_model])
         return MPCResult(float(plan[0]), plan.copy(), status, time.perf_counter() - t0, False, sigma, roll)
 
 
