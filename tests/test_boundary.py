@@ -44,9 +44,9 @@ EXEMPT = {
     "book.booktools.SolutionStructureError": "an exception class: its argument is the message",
     "nmpc.fallback.ForcedFailure": "an exception class: its argument is the message",
     "study.design.Stopped": "an exception class: its argument is the message",
-    "book.exercises.NotAFunction": "an exception class raised by the checkers: its argument is the message",
+    "book.exercises.core.NotAFunction": "an exception class raised by the checkers: its argument is the message",
     "study.resume.ManifestMismatch": "an exception class raised by TrialStore: its arguments are the message's parts",
-    "book.exercises.WrongAnswer": "an exception class raised by the checkers: its arguments are the message's parts",
+    "book.exercises.core.WrongAnswer": "an exception class raised by the checkers: its arguments are the message's parts",
     "book.lab.main": "the `hrc-lab` command line: its options are argparse's (checked there), argv is a list of strings",
 }
 """Public callables that need no bad-input case, each with its reason (keep this short)."""
@@ -529,16 +529,34 @@ case("screen.LiveScreen", "params a dict", lambda: SC.LiveScreen("C4", {}), r"pa
 case("screen.LiveScreen.update", "row a list", lambda: SC.LiveScreen("C4").update([1, 2]), r"\brow\b")
 case("screen.live_screen", "log a dict", lambda: SC.live_screen({"t": [0]}), r"\blog\b")
 
-# ---- hrc.book.exercises
-X = M("book.exercises")
-for _name in ("check_arc_length", "check_damped_pinv", "check_clik_tick", "check_rollout", "check_qp", "check_rls_update",
-              "check_trust_tick", "check_trust_rollout", "check_face", "check_rm_anova"):
-    case(f"book.exercises.{_name}", "fn not callable", functools.partial(getattr(X, _name), 42), r"fn = 42 is invalid")
-case("book.exercises.Result", "status unknown", lambda: X.Result("e", "maybe", "m"), r"Result\.status|status")
-case("book.exercises.Result", "n_cases < 0", lambda: X.Result("e", "passed", "m", -1), r"n_cases")
-case("book.exercises.Case", "args a list", lambda: X.Case("c", [1], 0), r"Case\.args|args")
-case("book.exercises.Case", "name empty", lambda: X.Case("", (1,), 0), r"Case\.name|name")
-case("book.exercises.Case.hint_for", "part a number", lambda: X.Case("c", (1,), 0).hint_for(3), r"part")
+# ---- hrc.book.exercises: the checkers, one module per chapter, and their shared core
+for _nn, _names in {"02": ("check_arc_length",), "03": ("check_damped_pinv", "check_clik_tick"),
+                    "04": ("check_rollout", "check_qp"), "05": ("check_rls_update",), "06": ("check_trust_tick",),
+                    "07": ("check_trust_rollout",), "08": ("check_face",), "10": ("check_rm_anova",)}.items():
+    for _name in _names:
+        case(f"book.exercises.ch{_nn}.{_name}", "fn not callable",
+             functools.partial(getattr(M(f"book.exercises.ch{_nn}"), _name), 42), r"fn = 42 is invalid")
+X = M("book.exercises.core")
+case("book.exercises.core.Result", "status unknown", lambda: X.Result("e", "maybe", "m"), r"Result\.status|status")
+case("book.exercises.core.Result", "n_cases < 0", lambda: X.Result("e", "passed", "m", -1), r"n_cases")
+case("book.exercises.core.Case", "args a list", lambda: X.Case("c", [1], 0), r"Case\.args|args")
+case("book.exercises.core.Case", "name empty", lambda: X.Case("", (1,), 0), r"Case\.name|name")
+case("book.exercises.core.Case.hint_for", "part a number", lambda: X.Case("c", (1,), 0).hint_for(3), r"part")
+
+
+def _a_case():
+    return X.Case("c", (1,), 1)
+
+
+case("book.exercises.core.run_cases", "title empty", lambda: X.run_cases("", "ref", abs, [_a_case()], X.compare_parts(("a",))),
+     r"title")
+case("book.exercises.core.run_cases", "no cases", lambda: X.run_cases("t", "ref", abs, [], X.compare_parts(("a",))), r"cases")
+case("book.exercises.core.run_cases", "compare not a function",
+     lambda: X.run_cases("t", "ref", abs, [_a_case()], "close"), r"compare")
+case("book.exercises.core.compare_parts", "names a string", lambda: X.compare_parts("PQ"), r"names")
+case("book.exercises.core.compare_parts", "rtol < 0", lambda: X.compare_parts(("P", "q"), rtol=-1e-6), r"rtol")
+case("book.exercises.core.compare_with_relation", "atol NaN", lambda: X.compare_with_relation(atol=NAN), r"atol")
+case("book.exercises.core.compare_with_relation", "what empty", lambda: X.compare_with_relation(what=" "), r"what")
 
 # ---- hrc.book.booktools
 B = M("book.booktools")

@@ -9,7 +9,10 @@ instructor notebooks run the same checkers on their reference solutions (nbmake)
 from __future__ import annotations
 
 import math
+import re
+from pathlib import Path
 
+import nbformat
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -279,3 +282,38 @@ def test_a_done_function_calling_an_unfinished_stub_names_the_stub(capsys):
     assert res.status == "not done"
     assert "`clik_tick` calls `damped_pinv`, which still raises NotImplementedError" in out
     assert "Finish `damped_pinv` first" in out and "Fill in `clik_tick`" not in out
+
+
+def test_each_chapter_module_holds_the_checkers_its_chapter_calls():
+    """The checker modules follow the chapters: the ``exercises.check_x(...)`` calls in the code
+    cells of chapters/NN_*.ipynb (read off the notebooks) are exactly the checkers defined in
+    ``hrc.book.exercises.chNN``, and the package's ``check_x`` is that function."""
+    calls = {}
+    for path in sorted((Path(__file__).resolve().parents[1] / "chapters").glob("*.ipynb")):
+        nb = nbformat.read(path, as_version=4)
+        found = {m for c in nb.cells if c.cell_type == "code"
+                 for m in re.findall(r"\bexercises\.(?:ch\d\d\.)?(check_\w+)\(", c.source)}
+        if found:
+            calls[path.name[:2]] = found
+    assert calls and set(calls) == set(exercises.CHAPTERS)
+    for nn, mod in exercises.CHAPTERS.items():
+        assert mod.__name__ == f"hrc.book.exercises.ch{nn}"
+        defined = {n for n, f in vars(mod).items() if n.startswith("check_") and getattr(f, "__module__", None) == mod.__name__}
+        assert defined == set(mod.__all__) == calls[nn], nn
+        assert all(getattr(exercises, n) is getattr(mod, n) for n in defined)
+    shared = {n for mod in exercises.CHAPTERS.values() for n in vars(mod) if n.startswith("check_")}
+    assert shared == {n for n in exercises.__all__ if n.startswith("check_")}
+
+
+def test_an_error_raised_inside_the_library_points_at_the_students_line():
+    """The student's function passes a bad argument to the library, which raises: the message names
+    the student's line (the call), not the library's (hrc/kinematics.py is the package's, wherever
+    the checkers live)."""
+    def calls_the_library(J, lam):
+        return kin.damped_pinv(J, -lam)
+
+    with pytest.raises(WrongAnswer, match="raised ValueError") as info:
+        exercises.check_damped_pinv(calls_the_library)
+    msg = str(info.value)
+    assert "in `calls_the_library`, line" in msg and "kin.damped_pinv(J, -lam)" in msg, msg
+    assert "in `damped_pinv`" not in msg
