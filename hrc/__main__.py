@@ -867,6 +867,9 @@ def parser() -> argparse.ArgumentParser:
 
     play.add_parser(sub)
     class_analysis.add_parser(sub)
+    from .study import sensitivity
+
+    sensitivity.add_parser(sub)
     return p
 
 
