@@ -29,65 +29,31 @@ import dataclasses
 import json
 import os
 import shutil
-import signal
 import sys
 import tempfile
 import textwrap
-import threading
 from pathlib import Path
 
+from ._cli import (  # noqa: F401 (LIMITS, atomic_dir, interruptible, ...: hrc.__main__'s names before issue 32)
+    LIMITS,
+    HelpFormatter,
+    atomic_dir,
+    example,
+    int_at_least,
+    interrupt_code,
+    interruptible,
+    out_dir,
+    positive,
+    scheduler_address,
+    seconds,
+    signal_note,
+)
 from .conditions import CONDITIONS
 
 MAX_TRIAL_TIME = 3600.0
 """The longest ``--max-time`` (simulated s): an hour, 30 times the longest trial of the default study."""
 SCHEDULER_TIMEOUT_S = 30.0
 """Deadline (s) for a ``--scheduler`` to answer (connection and handshake), and again for a worker to join."""
-LIMITS = {"--participants": 1000, "--population": 1_000_000, "--reps": 10_000, "--ns": 1000,
-          "--products": 1000, "--harmonics": 50, "--seed": 2 ** 63 - 1}
-"""Upper bound of each count option (its help says it): a study of 1000 participants is 4000 trials,
-about a day on two cores; a population is drawn lazily (hrc.human.MAX_POPULATION); 10 000 replicates
-give a Monte Carlo error of 0.005; v_ref's fit is of a few hundred samples per product and a few harmonics."""
-
-
-def _int_at_least(name: str, lo: int = 0, why: str = ""):
-    """An argparse type: an integer >= ``lo`` and <= the option's bound in :data:`LIMITS` (the message
-    names the option and says why)."""
-    hi = LIMITS.get(name, LIMITS["--seed"] if "seed" in name else None)
-
-    def parse(text: str) -> int:
-        if len(text.strip()) > 25:            # int() of a thousand digits is slow and no count is that big
-            raise argparse.ArgumentTypeError(f"{name} must be an integer of at most 20 digits, "
-                                             f"got {len(text.strip())} characters")
-        try:
-            val = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be an integer, got {text[:40]!r}") from None
-        if val < lo:
-            raise argparse.ArgumentTypeError(f"{name} must be >= {lo}{why}, got {val}")
-        if hi is not None and val > hi:
-            raise argparse.ArgumentTypeError(f"{name} must be <= {hi} (hrc.__main__.LIMITS), got {val}")
-        return val
-    return parse
-
-
-def _seconds(name: str):
-    """An argparse type: a finite number of seconds > 0 (the message names the option)."""
-    return _positive(name, "a number of seconds")
-
-
-def _positive(name: str, what: str = "a number"):
-    """An argparse type: a finite number > 0 (the message names the option and ``what`` it is)."""
-    def parse(text: str) -> float:
-        try:
-            val = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be {what}, got {text[:40]!r}") from None
-        if not (val > 0 and val < float("inf")):
-            raise argparse.ArgumentTypeError(f"{name} must be a finite number > 0, got {text!r}")
-        return val
-    return parse
-
-
 def _check_file(path: Path, option: str, out: Path | None = None) -> None:
     """Fail before any work unless ``path`` can become a file: in an existing folder (or in ``out``,
     the command's --out folder, which is created)."""
@@ -111,13 +77,6 @@ def _versions() -> dict:
     return out
 
 
-def _out_dir(text: str) -> Path:
-    """An argparse type for ``--out``: a folder path, not empty (``''`` is not "here")."""
-    if not text.strip():
-        raise argparse.ArgumentTypeError(f"--out must name a folder, got {text!r} (use --out . for this folder)")
-    return Path(text)
-
-
 def _check_out(out: Path) -> None:
     """Fail before any work when ``--out`` cannot become a folder: a file in the way, or the
     nearest existing folder above it not writable (tried by making and removing a probe folder)."""
@@ -131,21 +90,6 @@ def _check_out(out: Path) -> None:
                 raise ValueError(f"--out {out} is invalid: cannot write in {p} "
                                  f"({err.strerror or type(err).__name__})") from None
             return
-
-
-@contextlib.contextmanager
-def atomic_dir(out: Path):
-    """Yield a staging folder; on success move its files into ``out`` (created), else discard it."""
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
-    try:
-        yield stage
-        out.mkdir(parents=True, exist_ok=True)
-        for f in sorted(stage.iterdir()):
-            os.replace(f, out / f.name)
-    finally:
-        shutil.rmtree(stage, ignore_errors=True)
 
 
 def _json(obj, path: Path) -> None:
@@ -382,53 +326,9 @@ def _interrupted(keep: Path, total: int, out) -> int:
     """Ctrl-C or SIGTERM: one line saying what is kept, exit code 128 + the signal, no traceback."""
     from hrc.study import resume
 
-    print(f"interrupted{_signal_note()}: {resume.count_kept(keep)} of {total} trials kept in {out}; "
+    print(f"interrupted{signal_note()}: {resume.count_kept(keep)} of {total} trials kept in {out}; "
           "rerun to resume", file=sys.stderr)
     return interrupt_code()
-
-
-from ._checks import INTERRUPT as _GOT  # noqa: E402  (one record, also when this file runs as __main__)
-
-_MAIN_PID = os.getpid()
-
-
-def _on_signal(signum, frame) -> None:
-    """SIGTERM (and SIGINT) in the command's process: raise KeyboardInterrupt, once, so that the command
-    unwinds as after Ctrl-C. A process forked from it (a pool worker) ends as the signal would end it."""
-    if os.getpid() != _MAIN_PID:
-        signal.signal(signum, signal.SIG_DFL)
-        os.kill(os.getpid(), signum)
-        return
-    _GOT["signal"] = signum
-    signal.signal(signal.SIGTERM, signal.SIG_IGN)      # the clean-up itself is not interrupted again
-    raise KeyboardInterrupt(signal.Signals(signum).name)
-
-
-def interrupt_code() -> int:
-    """The exit code after an interruption: 128 + the signal (130 for Ctrl-C, 143 for SIGTERM)."""
-    return 128 + (_GOT["signal"] or signal.SIGINT)
-
-
-def _signal_note() -> str:
-    sig = _GOT["signal"]
-    return "" if sig in (None, signal.SIGINT) else f" ({signal.Signals(sig).name})"
-
-
-@contextlib.contextmanager
-def interruptible():
-    """Within: SIGTERM and SIGINT raise KeyboardInterrupt in the main thread (:func:`_on_signal`);
-    the previous handlers are put back after (so a test that calls :func:`main` keeps its own)."""
-    global _MAIN_PID
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    _MAIN_PID, _GOT["signal"] = os.getpid(), None
-    old = {s: signal.signal(s, _on_signal) for s in (signal.SIGTERM, signal.SIGINT)}
-    try:
-        yield
-    finally:
-        for s, h in old.items():
-            signal.signal(s, h)
 
 
 def _check_max_time(max_time: float, params) -> None:
@@ -534,17 +434,6 @@ def _int_list(name: str, lo: int, why: str = ""):
             raise argparse.ArgumentTypeError(f"{name} must be distinct, got {text!r}")
         return vals
     return parse
-
-
-def _scheduler_address(text: str) -> str:
-    """An argparse type: a dask scheduler address, [tcp|tls|ws|wss|ucx://]host:port."""
-    import re
-
-    m = re.fullmatch(r"(?:(?:tcp|tls|ws|wss|ucx)://)?(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+):(\d{1,5})", text.strip())
-    if m is None or not 1 <= int(m.group(2)) <= 65535:
-        raise argparse.ArgumentTypeError(f"--scheduler must be a dask scheduler address such as "
-                                         f"tcp://10.0.0.5:8786 (host:port, port 1-65535), got {text!r}")
-    return text.strip()
 
 
 POWER_FILES = ("power.csv", "trials.csv", "power.png")
@@ -674,27 +563,13 @@ def _write_power(out, pc, trials, reps: int) -> None:
         plt.close(ax.figure)
 
 
-class HelpFormatter(argparse.RawDescriptionHelpFormatter, argparse.ArgumentDefaultsHelpFormatter):
-    """Descriptions and epilogs as written (line breaks kept); each option's default appended to its
-    help, except for required options and for those whose None default the help text explains."""
-
-    def _get_help_string(self, action):
-        if action.required or action.default is None:
-            return action.help
-        return super()._get_help_string(action)
-
-
-def _example(line: str) -> str:
-    return f"Example:\n  {line}"
-
-
 SEED_HELP = "integer >= 0, no unit"
 
 
-def _add(sub, name: str, help: str, example: str) -> argparse.ArgumentParser:
+def _add(sub, name: str, help: str, line: str) -> argparse.ArgumentParser:
     """A subcommand with its help as description and one example command line as epilog."""
     return sub.add_parser(name, help=help, description=textwrap.fill(help[0].upper() + help[1:] + ".", 78),
-                          epilog=_example(example), formatter_class=HelpFormatter)
+                          epilog=example(line), formatter_class=HelpFormatter)
 
 
 def _trial_parser(sub) -> None:
@@ -702,22 +577,22 @@ def _trial_parser(sub) -> None:
     t = _add(sub, "trial", "run the study's closed-loop trial of one participant under one condition "
              "(their training block first: identified a, b, c and T_min; the study's trial seed and practice)",
              "python -m hrc trial --participant 3 --condition C4 --seed 0 --out out/trial")
-    t.add_argument("--participant", type=_int_at_least("--participant"), required=True, metavar="I",
+    t.add_argument("--participant", type=int_at_least("--participant"), required=True, metavar="I",
                    help="index of the synthetic participant in the seeded population: integer 0 .. N-1 "
                         "with N = --population; required")
     t.add_argument("--condition", choices=CONDITIONS, required=True,
                    help="experimental condition: C1 manual speed wheel, C2 pHRI MPC, C3 trust MPC, "
                         "C4 trust MPC with the faces shown; required")
-    t.add_argument("--seed", type=_int_at_least("--seed"), default=0, metavar="S",
+    t.add_argument("--seed", type=int_at_least("--seed"), default=0, metavar="S",
                    help="seed of the study (hrc study --seed): it draws the population, the participant's "
                         f"training and the trial's random streams, so the trial is that study's row: {SEED_HELP}")
-    t.add_argument("--population", type=_int_at_least("--population", 1), default=20, metavar="N",
+    t.add_argument("--population", type=int_at_least("--population", 1), default=20, metavar="N",
                    help="size of the seeded population, in participants: integer 1 .. 1000000 "
                         "(hrc.human.MAX_POPULATION); the study has 20; only --participant is drawn")
-    t.add_argument("--population-seed", type=_int_at_least("--population-seed"), default=None, metavar="S",
+    t.add_argument("--population-seed", type=int_at_least("--population-seed"), default=None, metavar="S",
                    help=f"seed that draws the population's participants: must equal --seed, the study's: "
                         f"{SEED_HELP} (default: --seed)")
-    t.add_argument("--max-time", type=_seconds("--max-time"), default=600.0, metavar="SECONDS",
+    t.add_argument("--max-time", type=seconds("--max-time"), default=600.0, metavar="SECONDS",
                    help="longest trial, in simulated seconds: number >= Ts_clik (0.01 s); a trial not done by "
                         "then stops there and its measures say finished: false")
     t.add_argument("--params", type=Path, default=None, metavar="FILE",
@@ -729,7 +604,7 @@ def _trial_parser(sub) -> None:
                    help="also write the trial's 3D replay (meshcat: the arm, the hand, the faces) as one "
                         "self-contained HTML page, about 3-4.5 MB, in an existing folder or in --out "
                         "(default: not written)")
-    t.add_argument("--out", type=_out_dir, required=True, metavar="DIR",
+    t.add_argument("--out", type=out_dir, required=True, metavar="DIR",
                    help="folder for log.csv, measures.json, params.json, run.json (created); required")
     t.set_defaults(func=cmd_trial)
 
@@ -738,20 +613,20 @@ def _study_parser(sub) -> None:
     """The ``study`` subcommand and its options."""
     s = _add(sub, "study", "run the synthetic within-subject study and its statistics",
              "python -m hrc study --out out/study --participants 20 --seed 0 --workers 2")
-    s.add_argument("--out", type=_out_dir, required=True, metavar="DIR",
+    s.add_argument("--out", type=out_dir, required=True, metavar="DIR",
                    help="folder for study.csv, anova.csv, reproduction.md, fig12.png (created); each finished "
                         "trial is kept in DIR/trials as it completes, so a rerun with the same arguments after an "
                         "interruption (Ctrl-C) runs only the missing trials; other arguments are refused; DIR/trials "
                         "is removed once the files are written; required")
-    s.add_argument("--participants", type=_int_at_least("--participants", 2, " (an RM-ANOVA needs two)"), default=20,
+    s.add_argument("--participants", type=int_at_least("--participants", 2, " (an RM-ANOVA needs two)"), default=20,
                    metavar="N", help="number of synthetic participants, each in all four conditions: "
                                      "integer >= 2 (an RM-ANOVA needs two)")
-    s.add_argument("--seed", type=_int_at_least("--seed"), default=0, metavar="S",
+    s.add_argument("--seed", type=int_at_least("--seed"), default=0, metavar="S",
                    help=f"seed of the whole study (population, training, trials, answers): {SEED_HELP}")
-    s.add_argument("--workers", type=_int_at_least("--workers", 1), default=2, metavar="W",
+    s.add_argument("--workers", type=int_at_least("--workers", 1), default=2, metavar="W",
                    help="parallel worker processes for the trials: integer >= 1 (1: all in this process); "
                         "the results do not depend on it")
-    s.add_argument("--max-time", type=_seconds("--max-time"), default=600.0, metavar="SECONDS",
+    s.add_argument("--max-time", type=seconds("--max-time"), default=600.0, metavar="SECONDS",
                    help="longest trial, in simulated seconds: number >= Ts_clik (0.01 s); shorter trials make a "
                         "quick check, not the study (assembly time is then the cut)")
     s.set_defaults(func=cmd_study)
@@ -763,12 +638,12 @@ def _calibrate_parser(sub) -> None:
              "(writes the package's hrc/assets/response_model.json unless --model says otherwise; in a "
              "checkout assets/ is a link to hrc/assets/)",
              "python -m hrc calibrate --save-study assets/study_default.csv --save-fixed assets/study_fixed_order.csv")
-    k.add_argument("--participants", type=_int_at_least("--participants", 2, " (an RM-ANOVA needs two)"), default=20,
+    k.add_argument("--participants", type=int_at_least("--participants", 2, " (an RM-ANOVA needs two)"), default=20,
                    metavar="N", help="number of synthetic participants to fit on: integer >= 2 "
                                      "(an RM-ANOVA needs two)")
-    k.add_argument("--seed", type=_int_at_least("--seed"), default=0, metavar="S",
+    k.add_argument("--seed", type=int_at_least("--seed"), default=0, metavar="S",
                    help=f"seed of the study that is fitted: {SEED_HELP}")
-    k.add_argument("--workers", type=_int_at_least("--workers", 1), default=2, metavar="W",
+    k.add_argument("--workers", type=int_at_least("--workers", 1), default=2, metavar="W",
                    help="parallel worker processes for the trials: integer >= 1 (1: all in this process)")
     k.add_argument("--model", type=Path, default=None, metavar="FILE",
                    help="JSON file for the fitted model, in an existing folder "
@@ -787,7 +662,7 @@ def _figures_parser(sub) -> None:
     """The ``figures`` subcommand and its options."""
     f = _add(sub, "figures", "write the control-framework diagram (Fig. 8) as PNG",
              "python -m hrc figures --out out/figures")
-    f.add_argument("--out", type=_out_dir, default=Path("out/figures"), metavar="DIR",
+    f.add_argument("--out", type=out_dir, default=Path("out/figures"), metavar="DIR",
                    help="folder for fig8_control_framework.png (created)")
     f.set_defaults(func=cmd_figures)
 
@@ -801,11 +676,11 @@ def _fit_vref_parser(sub) -> None:
     v.add_argument("--v-ref", type=Path, default=None, metavar="FILE",
                    help="JSON file for the fitted series, in an existing folder "
                         "(default: the shipped hrc/assets/v_ref.json)")
-    v.add_argument("--seed", type=_int_at_least("--seed"), default=0, metavar="S",
+    v.add_argument("--seed", type=int_at_least("--seed"), default=0, metavar="S",
                    help=f"seed of the experts' hand motion: {SEED_HELP}")
-    v.add_argument("--products", type=_int_at_least("--products", 1), default=6, metavar="N",
+    v.add_argument("--products", type=int_at_least("--products", 1), default=6, metavar="N",
                    help="products each expert assembles for the samples: integer >= 1")
-    v.add_argument("--harmonics", type=_int_at_least("--harmonics", 1), default=6, metavar="H",
+    v.add_argument("--harmonics", type=int_at_least("--harmonics", 1), default=6, metavar="H",
                    help="harmonics of the Fourier series in progress S (period 1 product): integer >= 1")
     v.set_defaults(func=cmd_fit_vref)
 
@@ -820,22 +695,22 @@ def _power_parser(sub) -> None:
     w.add_argument("--ns", type=_int_list("--ns", 2, " (an RM-ANOVA needs two participants)"),
                    default="8,12,16,20,24", metavar="N,N,...",
                    help="sample sizes of the curve, in participants: comma-separated distinct integers >= 2")
-    w.add_argument("--reps", type=_int_at_least("--reps", 1), default=20, metavar="R",
+    w.add_argument("--reps", type=int_at_least("--reps", 1), default=20, metavar="R",
                    help="replicates per sample size, each a fresh population and 4 n trials: integer >= 1 "
                         "(the Monte Carlo error of a power p is about sqrt(p (1 - p) / R))")
-    w.add_argument("--participants-seed", type=_int_at_least("--participants-seed"), default=0, metavar="S",
+    w.add_argument("--participants-seed", type=int_at_least("--participants-seed"), default=0, metavar="S",
                    help="seed from which every replicate's population seed is derived (and so its training, "
                         f"trials and answers; hrc.study.power.power_seeds): {SEED_HELP}")
-    w.add_argument("--scheduler", type=_scheduler_address, default=None, metavar="ADDRESS",
+    w.add_argument("--scheduler", type=scheduler_address, default=None, metavar="ADDRESS",
                    help="address of a running dask.distributed scheduler, e.g. tcp://10.0.0.5:8786, whose workers "
                         "(with this hrc installed) run the trials (default: none, a local pool of --workers)")
-    w.add_argument("--workers", type=_int_at_least("--workers", 1), default=None, metavar="W",
+    w.add_argument("--workers", type=int_at_least("--workers", 1), default=None, metavar="W",
                    help="local worker processes when there is no --scheduler: integer >= 1 (1: all in this process; "
                         "more: a dask LocalCluster on 127.0.0.1); the results do not depend on it (default: 2)")
-    w.add_argument("--max-time", type=_seconds("--max-time"), default=600.0, metavar="SECONDS",
+    w.add_argument("--max-time", type=seconds("--max-time"), default=600.0, metavar="SECONDS",
                    help="longest trial, in simulated seconds: number >= Ts_clik (0.01 s); shorter trials make a "
                         "quick check, not a power estimate (assembly time is then the cut)")
-    w.add_argument("--out", type=_out_dir, required=True, metavar="DIR",
+    w.add_argument("--out", type=out_dir, required=True, metavar="DIR",
                    help="folder for power.csv (the curve), trials.csv (every replicate's study table) and "
                         "power.png (created); each finished trial is kept in DIR/trials as it completes, so a rerun "
                         "with the same arguments after an interruption (Ctrl-C) runs only the missing trials; other "
@@ -853,7 +728,7 @@ def parser() -> argparse.ArgumentParser:
                     "Outputs are written atomically: a failed run leaves no half-written file in --out.\n"
                     "hrc study and hrc power keep each finished trial in --out/trials: after Ctrl-C\n"
                     "(exit code 130), the same command resumes where it stopped.",
-        epilog=_example("python -m hrc trial --participant 3 --condition C4 --seed 0 --out out/trial"))
+        epilog=example("python -m hrc trial --participant 3 --condition C4 --seed 0 --out out/trial"))
     sub = p.add_subparsers(dest="command", required=True)
 
     _trial_parser(sub)
@@ -884,7 +759,7 @@ def main(argv=None) -> int:
             print(f"error: {err}", file=sys.stderr)
             return 2
         except KeyboardInterrupt:
-            print(f"interrupted{_signal_note() or ' (Ctrl-C)'}: stopped; no half-written file is left",
+            print(f"interrupted{signal_note() or ' (Ctrl-C)'}: stopped; no half-written file is left",
                   file=sys.stderr)
             return interrupt_code()
 

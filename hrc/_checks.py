@@ -154,11 +154,6 @@ def probability(value, name: str) -> float:
     return number(value, name, "must lie strictly between 0 and 1", lambda x: 0 < x < 1)
 
 
-INTERRUPT = {"signal": None}
-"""The signal that interrupted an ``hrc`` command (``hrc.__main__.interruptible``; None: none, or Ctrl-C
-through Python's own handler). Kept here, in a module imported once, because ``python -m hrc`` runs
-``hrc/__main__.py`` as ``__main__`` while ``hrc.play.server`` imports it again as ``hrc.__main__``."""
-
 MIN_WORKER_CAP = 2
 """The cap on local worker processes is ``max(MIN_WORKER_CAP, os.cpu_count())``: the default of
 two workers is never clamped, a thousand are."""

@@ -144,7 +144,7 @@ def analyze(df: pd.DataFrame, out_dir, alpha: float = 0.05) -> dict:
     import matplotlib.pyplot as plt
 
     from .. import stats
-    from ..__main__ import atomic_dir
+    from .._cli import atomic_dir
 
     alpha = _checks.probability(alpha, "alpha")
     if isinstance(out_dir, str) and not out_dir.strip():
@@ -237,7 +237,7 @@ def _alpha(text: str) -> float:
 
 def add_parser(subparsers):
     """Add ``analyze`` to the ``hrc`` command line (``subparsers`` from ``add_subparsers``)."""
-    from ..__main__ import HelpFormatter, _example, _out_dir
+    from .._cli import HelpFormatter, example, out_dir
 
     if not isinstance(subparsers, argparse._SubParsersAction):
         raise ValueError(f"subparsers = {subparsers!r:.80} is invalid: must be what ArgumentParser.add_subparsers() "
@@ -246,12 +246,12 @@ def add_parser(subparsers):
             "Greenhouse-Geisser correction and partial eta squared, Bonferroni post hoc, Fig. 12, the class beside "
             "the paper and the synthetic study")
     a = subparsers.add_parser("analyze", help=help, description=textwrap.fill(help[0].upper() + help[1:] + ".", 78),
-                              epilog=_example("python -m hrc analyze out/class --out out/class-analysis"),
+                              epilog=example("python -m hrc analyze out/class --out out/class-analysis"),
                               formatter_class=HelpFormatter)
     a.add_argument("files", nargs="+", type=Path, metavar="FILES",
                    help="row files (<player>_<condition>.csv) and/or folders of them; every player needs all four "
                         "conditions, at least 2 players")
-    a.add_argument("--out", type=_out_dir, default=Path("out/analyze"), metavar="DIR",
+    a.add_argument("--out", type=out_dir, default=Path("out/analyze"), metavar="DIR",
                    help="folder for anova.csv, posthoc.csv, fig12.png, ratings.png, report.md (created)")
     a.add_argument("--alpha", type=_alpha, default=0.05, metavar="A",
                    help="significance level of every test: number strictly between 0 and 1, no unit")

@@ -129,7 +129,7 @@ class _Hub:
         self.port, self.clients = port, set()
 
     def broadcast(self, kind, payload) -> None:
-        data, binary = (payload, True) if kind == "scene" else (json.dumps(payload), False)
+        data, binary = (payload, True) if kind in ("scene", "poses") else (json.dumps(payload), False)
         if binary and not data:
             return
         for c in list(self.clients):
@@ -157,6 +157,9 @@ class _Socket(tornado.websocket.WebSocketHandler):
         self.hub.clients.add(self)
         _send(self, json.dumps(self.game.init_message()))
         _send(self, self.game.scene_bytes(), binary=True)
+        poses = getattr(self.game, "pose_bytes", lambda: b"")()     # where the moving parts are now
+        if poses:
+            _send(self, poses, binary=True)
         if self.game.state is not None:
             _send(self, json.dumps(self.game.state))
 
@@ -258,7 +261,7 @@ def _out(text: str) -> Path:
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
     """Add ``play`` to the subcommands of ``python -m hrc``."""
-    from ..__main__ import HelpFormatter, _example, _int_at_least, _positive
+    from .._cli import HelpFormatter, example, int_at_least, positive
 
     if not isinstance(subparsers, argparse._SubParsersAction):
         raise ValueError(f"subparsers = {subparsers!r:.80} is invalid: must be what ArgumentParser.add_subparsers() "
@@ -270,7 +273,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                     "assembles; in C1 the mouse wheel is Baxter's wrist wheel. The robot runs the real trial loop in "
                     "real time. After the trial a short form asks your ratings; the row, the trial's log and its "
                     "timing are written into --out.", 78),
-        epilog=_example("python -m hrc play --condition C4 --out out/me --name ana"),
+        epilog=example("python -m hrc play --condition C4 --out out/me --name ana"),
         formatter_class=HelpFormatter)
     p.add_argument("--condition", choices=CONDITIONS, required=True,
                    help="experimental condition: C1 manual speed wheel, C2 pHRI MPC, C3 trust MPC, C4 trust MPC with "
@@ -285,15 +288,15 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                         "gives each student a Williams order); the row's order is --condition's place in it")
     p.add_argument("--port", type=_port, default=0, metavar="P",
                    help="port on 127.0.0.1: 0 for a free one, or 1024 .. 65535")
-    p.add_argument("--seed", type=_int_at_least("--seed"), default=0, metavar="S", help="seed of the motion capture and physics streams, "
+    p.add_argument("--seed", type=int_at_least("--seed"), default=0, metavar="S", help="seed of the motion capture and physics streams, "
                    "integer >= 0")
     p.add_argument("--params", type=Path, default=None, metavar="FILE",
                    help="parameters as JSON (e.g. {\"task\": {\"N_p\": 1}} for a one-console trial) "
                         "(default: the package's)")
-    p.add_argument("--assembly-time", type=_positive("--assembly-time"), default=None, metavar="SECONDS",
+    p.add_argument("--assembly-time", type=positive("--assembly-time"), default=None, metavar="SECONDS",
                    help="holding time at the workspace to assemble one console, s "
                         "(default: the population mean, params.human.assembly_time_mean)")
-    p.add_argument("--time-scale", type=_positive("--time-scale"), default=1.0, metavar="X",
+    p.add_argument("--time-scale", type=positive("--time-scale"), default=1.0, metavar="X",
                    help="FOR TESTS ONLY: run the clock X times faster than real time (1: real time)")
     p.set_defaults(func=cmd_play)
     return p
@@ -349,10 +352,10 @@ def cmd_play(args, on_ready=None) -> int:
     except (ValueError, OSError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:              # Ctrl-C, or SIGTERM through hrc.__main__.interruptible
-        from ..__main__ import _signal_note, interrupt_code
+    except KeyboardInterrupt:              # Ctrl-C, or SIGTERM through hrc._cli.interruptible
+        from .._cli import interrupt_code, signal_note
 
-        print(f"stopped ({_signal_note().strip(' ()') or 'Ctrl-C'}): no row written", file=sys.stderr)
+        print(f"stopped ({signal_note().strip(' ()') or 'Ctrl-C'}): no row written", file=sys.stderr)
         return interrupt_code()
     if game.status != "saved":
         print(f"error: the trial ended without a row ({game.status})", file=sys.stderr)
