@@ -34,9 +34,10 @@ chromium:
 	  echo "installing Debian's chromium for the browser tests"; \
 	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; }
 
-# Lint: ruff (rules in pyproject.toml) over the library and the tests, and notebooks stored without outputs.
+# Lint: ruff (rules in pyproject.toml) over the library, the tests and the chapters' code cells (ruff reads
+# .ipynb), and notebooks stored without outputs.
 lint: $(STAMP)
-	$(BIN)/ruff check hrc tests
+	$(BIN)/ruff check hrc tests chapters
 	$(BIN)/python -m pytest -q -p no:cacheprovider tests/test_notebooks.py -k clean
 
 test: $(STAMP) chromium lint
