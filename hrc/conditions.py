@@ -1,6 +1,9 @@
-"""The four experimental conditions of Section V-A, as data: the one place that says what C1..C4 mean.
+"""The conditions a trial can run, as data: the one place that says what C1..C4 (and any other) mean.
 
-Every other module asks a :class:`Condition` what to do instead of comparing condition names:
+Two things kept apart: :data:`RUNNABLE`, the one table of every condition a trial can run (a new
+condition is one entry there, runnable by ``hrc trial --condition NAME``), and
+:data:`STUDY_CONDITIONS`, the four of Section V-A that the study, its seeds and its statistics run
+over. Every other module asks a :class:`Condition` what to do instead of comparing condition names:
 
 ========  ===============  ==================  =======================  ======================
 name      speed source     trust-based paths   information screen       faces (shown, reacted to)
@@ -24,6 +27,7 @@ off); that is why it is no field here.
 """
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -39,7 +43,7 @@ SCREEN_TRUST = ("v", "S_H", "S_R", "T", "P_R", "P_H")
 class Condition:
     """One experimental condition (Section V-A)."""
 
-    name: str                   # "C1" .. "C4"
+    name: str                   # "C1" .. "C4", or a new condition's
     label: str                  # a few words for tables and plots
     speed: str                  # one of SPEED_SOURCES
     trust_paths: bool           # trust-based path selection (Algorithm 2) on
@@ -79,35 +83,78 @@ class Condition:
         return self.name
 
 
-C1 = Condition("C1", "manual", "wheel", False, SCREEN_PROGRESS, False)
-C2 = Condition("C2", "pHRI", "phri_mpc", False, SCREEN_PROGRESS, False)
-C3 = Condition("C3", "pHRI + trust", "trust_mpc", True, SCREEN_TRUST, False)
-C4 = Condition("C4", "pHRI + trust + emotion", "trust_mpc", True, SCREEN_TRUST, True)
+RUNNABLE: dict[str, Condition] = {c.name: c for c in (
+    Condition("C1", "manual", "wheel", False, SCREEN_PROGRESS, False),
+    Condition("C2", "pHRI", "phri_mpc", False, SCREEN_PROGRESS, False),
+    Condition("C3", "pHRI + trust", "trust_mpc", True, SCREEN_TRUST, False),
+    Condition("C4", "pHRI + trust + emotion", "trust_mpc", True, SCREEN_TRUST, True),
+)}
+"""Every condition a trial can run, by name: the one table of what a condition means (its speed
+source, path rule, screen and faces). A new condition is one more entry here (or
+:func:`register`), and ``hrc trial --condition NAME`` runs it; it joins the study only if it is
+also named in :data:`STUDY_CONDITIONS`."""
 
+STUDY_CONDITIONS: tuple[str, ...] = ("C1", "C2", "C3", "C4")
+"""The study's conditions (Section V-A), in the paper's order: what the design (Williams orders,
+seeds), the questionnaires and the statistics run over. Adding a runnable condition leaves it as it is."""
+CONDITIONS: tuple[str, ...] = STUDY_CONDITIONS
+"""The same tuple as :data:`STUDY_CONDITIONS` (the name every module of the study imports): the
+study's four conditions, never "what can run" (that is :data:`RUNNABLE`)."""
+
+C1, C2, C3, C4 = (RUNNABLE[name] for name in STUDY_CONDITIONS)
 ALL: tuple[Condition, ...] = (C1, C2, C3, C4)
-"""The conditions in the paper's order."""
-CONDITIONS: tuple[str, ...] = tuple(c.name for c in ALL)
-"""Their names, ("C1", "C2", "C3", "C4"): the one definition every module imports."""
-_BY_NAME = {c.name: c for c in ALL}
+"""The study's conditions as :class:`Condition` objects, in the paper's order."""
+
+
+def runnable() -> tuple[str, ...]:
+    """The names of every runnable condition (:data:`RUNNABLE`), the study's first."""
+    return tuple(RUNNABLE)
+
+
+def register(condition: Condition) -> Condition:
+    """Add ``condition`` to :data:`RUNNABLE` (a name already there is refused unless it is that very
+    condition); returns it. The study's conditions stay :data:`STUDY_CONDITIONS`."""
+    if not isinstance(condition, Condition):
+        raise ValueError(f"condition = {condition!r:.80} is invalid: must be an hrc.conditions.Condition")
+    known = RUNNABLE.get(condition.name)
+    if known is not None and known != condition:
+        raise ValueError(f"condition {condition.name!r} is already registered as {known!r}: choose another name")
+    RUNNABLE[condition.name] = condition
+    return condition
 
 
 def get(condition) -> Condition:
-    """The :class:`Condition` called ``condition`` ("C1".."C4"; a Condition is returned as is);
-    ValueError naming the valid names otherwise."""
+    """The runnable :class:`Condition` called ``condition`` (a name of :data:`RUNNABLE`; a Condition
+    is returned as is); ValueError naming the runnable names otherwise."""
     if isinstance(condition, Condition):
         return condition
-    if isinstance(condition, str) and condition in _BY_NAME:
-        return _BY_NAME[condition]
-    raise ValueError(f"condition = {condition!r} is invalid: must be one of {', '.join(CONDITIONS)}")
+    if isinstance(condition, str) and condition in RUNNABLE:
+        return RUNNABLE[condition]
+    raise ValueError(f"condition = {condition!r:.80} is invalid: must be one of {', '.join(RUNNABLE)}")
 
 
 def index(condition) -> int:
-    """Position of ``condition`` in :data:`CONDITIONS` (0 for C1 ... 3 for C4)."""
-    return CONDITIONS.index(get(condition).name)
+    """Position of ``condition`` in :data:`STUDY_CONDITIONS` (0 for C1 ... 3 for C4); ValueError for a
+    condition outside the study."""
+    cond = get(condition)
+    if cond.name not in STUDY_CONDITIONS:
+        raise ValueError(f"condition = {cond.name!r} is invalid here: not one of the study's conditions "
+                         f"{', '.join(STUDY_CONDITIONS)} (hrc.conditions.STUDY_CONDITIONS)")
+    return STUDY_CONDITIONS.index(cond.name)
+
+
+def seed_key(condition) -> int:
+    """The integer that keys ``condition``'s random streams in a trial (``hrc.trial``): its
+    :func:`index` for the study's conditions (0..3, so their trials are what they always were), and
+    for any other the first 8 bytes of SHA-256 of its name, plus 4 (never one of the study's keys)."""
+    cond = get(condition)
+    if cond.name in STUDY_CONDITIONS:
+        return STUDY_CONDITIONS.index(cond.name)
+    return len(STUDY_CONDITIONS) + int.from_bytes(hashlib.sha256(cond.name.encode()).digest()[:8], "big")
 
 
 def where(rule: Callable[[Condition], bool]) -> tuple[str, ...]:
-    """Names of the conditions for which ``rule(condition)`` holds, in order, e.g.
+    """Names of the study's conditions for which ``rule(condition)`` holds, in order, e.g.
     ``where(lambda c: c.faces) == ("C4",)``."""
     if not callable(rule):
         raise ValueError(f"rule = {rule!r} is invalid: must be a function of a Condition, e.g. lambda c: c.faces")

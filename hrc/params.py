@@ -178,6 +178,65 @@ class ControlParams:
 
 
 @dataclass(frozen=True)
+class Solver:
+    """One solver of eqs. (15) and (23), an entry of :data:`MPC_SOLVERS`."""
+
+    module: str     # the Python module it is imported as
+    method: str     # how it solves, in a few words
+    tol: float      # the tolerance it runs at, unless MPCParams.solver_tol says otherwise
+    source: str     # why that tolerance ("chosen: ...")
+
+    def __post_init__(self) -> None:
+        for name in ("module", "method"):
+            val = getattr(self, name)
+            _check(isinstance(val, str) and bool(val.strip()), f"Solver.{name}", "must be a non-empty string", val)
+        _check(_is_number(self.tol) and 0.0 < self.tol < 1e-4, "Solver.tol", "must be a number in (0, 1e-4)", self.tol)
+        _check(isinstance(self.source, str) and self.source.startswith("chosen: "), "Solver.source",
+               "must say why the tolerance: 'chosen: ...'", self.source)
+
+
+MPC_SOLVERS: dict[str, Solver] = {
+    "CLARABEL": Solver("clarabel", "interior point (conic)", 1e-13,
+                       "chosen: at Clarabel's default 1e-8 the plans of eq. (23) are only ~1e-3 accurate (the |.| kinks "
+                       "of eqs. (21)-(22) are weakly active, where an interior point converges like sqrt(tolerance)); at "
+                       "1e-13 they are within 5e-6 of the exact optimum of each pass (tests/test_mpc_bounds.py)"),
+    "OSQP": Solver("osqp", "ADMM (first order), then an exact solve on its active set (polish)", 1e-9,
+                   "chosen: ADMM converges linearly and OSQP's default 1e-3 is a plan off by ~1e-3; at 1e-9 with polish "
+                   "its plans are within 1e-6 of Clarabel's on the passes of a C3 trial (tests/test_solver_settings.py)"),
+    "HIGHS": Solver("highspy", "active set (HiGHS's QP solver)", 1e-9,
+                    "chosen: an active-set answer is exact on its active set; the primal and dual feasibility "
+                    "tolerances (default 1e-7) say when a bound counts as met: 1e-9, within 1e-6 of Clarabel's plans"),
+    "DAQP": Solver("daqp", "dual active set (exact)", 1e-10,
+                   "chosen: the primal tolerance of the exact-optimum reference of tests/test_mpc_bounds.py "
+                   "(hrc.book.bench_tick.pass_accuracy)"),
+    "SCS": Solver("scs", "ADMM (first order) on the conic form", 1e-9,
+                  "chosen: as OSQP's (its default 1e-4 is far too loose for a plan): within 1e-6 of Clarabel's plans"),
+}
+"""The one list of the solvers of eqs. (15) and (23), by cvxpy's name, the default first: the ones
+installed with hrc (clarabel, osqp, scs and highspy come with cvxpy, daqp is hrc's own dependency);
+ECOS and the other solvers cvxpy knows are not installed here, so not listed. How a problem
+reaches each of them and each one's options: :mod:`hrc.nmpc.solvers`."""
+
+_installed: dict[str, bool] = {}
+"""Whether each solver module is importable (found once per process, without importing it)."""
+
+
+def check_solver(name: Any, what: str = "MPCParams.solver") -> str:
+    """``name`` if it is a solver of :data:`MPC_SOLVERS` whose module is installed; ValueError naming
+    ``what`` and the choices otherwise."""
+    _check(isinstance(name, str), what, "must be a string", name)
+    _check(name in MPC_SOLVERS, what, f"must be one of {', '.join(MPC_SOLVERS)} (the solvers of eqs. (15) and (23) "
+           "installed with hrc, hrc.params.MPC_SOLVERS)", name)
+    module = MPC_SOLVERS[name].module
+    if module not in _installed:
+        import importlib.util
+
+        _installed[module] = importlib.util.find_spec(module) is not None
+    _check(_installed[module], what, f"its module {module} is not installed (pip install {module})", name)
+    return name
+
+
+@dataclass(frozen=True)
 class MPCParams:
     """The pHRI MPC of eq. (15) and the trust-constrained MPC of eq. (23)."""
 
@@ -191,9 +250,9 @@ class MPCParams:
     T_bar: float = _f(1.0, "chosen: trust is normalised to [0, 1]", "T_bar")
     slack_penalty: float = _f(100.0, "chosen: exact-penalty weight on the trust slack, above any multiplier seen", None)
     scp_iters: int = _f(2, "chosen: the linearisation of v_ref(S_R) settles in two passes", None)
-    solver: str = _f("CLARABEL", "chosen: interior point, robust on this small conic problem", None)
-    solver_tol: float = _f(1e-13, "chosen: Clarabel's gap and feasibility tolerance; at its default 1e-8 the plan of eq. (23) is only ~1e-3 accurate (weakly active |.| kinks), at 1e-13 the two backends agree to < 5e-6", None)
-    backend: str = _f("direct", "chosen: how PHRIMPC / TrustMPC solve; 'cvxpy' = the DPP reference with `solver`, 'direct' = the same problems built once by hand and solved through OSQP's / Clarabel's own API (tested equal to 1e-5)", None)
+    solver: str = _f("CLARABEL", "chosen: interior point, robust on this small conic problem; one of MPC_SOLVERS, the solvers installed with hrc (how each is reached and its options: hrc.nmpc.solvers; hrc ... --mpc-solver NAME)", None)
+    solver_tol: float | None = _f(None, "chosen: null = the chosen solver's own tolerance of MPC_SOLVERS (Clarabel's 1e-13); a number in (0, 1e-4) runs whichever solver at that tolerance instead", None)
+    backend: str = _f("direct", "chosen: how PHRIMPC / TrustMPC reach the solver; 'direct' = the problems built once by hand and handed to the solver's own API (eq. (23)'s convex passes; eq. (15) by an exact active-set iteration, OSQP when it does not settle), 'cvxpy' = the DPP reference formulation with `solver` (tested equal to 1e-5)", None)
 
     def __post_init__(self) -> None:
         _finite(self)
@@ -204,10 +263,11 @@ class MPCParams:
         _check(0.0 <= self.T_min < self.T_bar, "MPCParams.T_min", "must satisfy 0 <= T_min < T_bar", self.T_min)
         _check(isinstance(self.scp_iters, int) and self.scp_iters >= 1, "MPCParams.scp_iters",
                "must be an integer >= 1", self.scp_iters)
-        _check(self.solver in ("CLARABEL", "OSQP", "ECOS", "SCS"), "MPCParams.solver",
-               "must be one of CLARABEL, OSQP, ECOS, SCS", self.solver)
-        _check(0.0 < self.solver_tol < 1e-4, "MPCParams.solver_tol", "must be in (0, 1e-4)", self.solver_tol)
-        _check(self.backend in ("cvxpy", "direct"), "MPCParams.backend", "must be 'cvxpy' or 'direct'", self.backend)
+        check_solver(self.solver)
+        _check(self.solver_tol is None or (_is_number(self.solver_tol) and 0.0 < self.solver_tol < 1e-4),
+               "MPCParams.solver_tol", "must be null (the solver's own tolerance, MPC_SOLVERS) or a number in (0, 1e-4)",
+               self.solver_tol)
+        _check(self.backend in ("direct", "cvxpy"), "MPCParams.backend", "must be 'direct' or 'cvxpy'", self.backend)
 
 
 @dataclass(frozen=True)
@@ -625,7 +685,7 @@ def _to_json_value(v: Any) -> Any:
 
 
 _JSON_TYPES = {"bool": "true or false", "int": "an integer", "float": "a number", "str": "a string", "tuple": "a list",
-               "tuple | None": "a list or null"}
+               "tuple | None": "a list or null", "float | None": "a number or null"}
 
 
 def _from_json_value(v: Any, annotation: str, where: str) -> Any:
@@ -635,6 +695,12 @@ def _from_json_value(v: Any, annotation: str, where: str) -> Any:
 
     if annotation not in _JSON_TYPES:  # pragma: no cover - a new kind of field needs a rule here
         raise TypeError(f"{where}: no JSON rule for a field of type {annotation!r}")
+    if annotation == "float | None":
+        if v is None:
+            return None
+        if not _is_number(v):
+            raise bad()
+        annotation = "float"
     if annotation == "bool":
         if not isinstance(v, bool):
             raise bad()

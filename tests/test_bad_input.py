@@ -163,7 +163,7 @@ CASES = [
     ("stats: unknown condition", lambda: stats.rm_anova(_unknown_condition(), "v_avg"), ValueError, r"condition.*C9"),
     ("stats: one participant", lambda: stats.rm_anova(tidy(n=1), "v_avg"), ValueError, r"participants"),
     # --- trial arguments (hrc.trial.loop)
-    ("trial: condition C5", lambda: trial.run_trial(PERSON, "C5", 0), ValueError, r"condition"),
+    ("trial: unknown condition", lambda: trial.run_trial(PERSON, "no-such-condition", 0), ValueError, r"condition"),
     ("trial: seed = -1", lambda: trial.run_trial(PERSON, "C2", -1), ValueError, r"seed"),
     ("trial: max_time = 0", lambda: trial.run_trial(PERSON, "C2", 0, max_time=0.0), ValueError, r"max_time"),
     ("trial: params a dict", lambda: trial.run_trial(PERSON, "C2", 0, params={"N": 3}), ValueError, r"params"),
@@ -207,8 +207,8 @@ CASES = [
     ("study: score a scalar", lambda: questionnaires.QUESTIONNAIRES["trust"].score(3), ValueError, r"12 items"),
     ("study: model not a response model", lambda: study.run_study(2, model={}), ValueError, r"model is invalid"),
     ("nmpc: unknown cvxpy solver", lambda: _mpc(backend="cvxpy", solver="FOO"), ValueError, r"solver = 'FOO'"),
-    ("nmpc: solver with the direct backend", lambda: _mpc(backend="direct", solver="OSQP"), ValueError,
-     r"only the 'cvxpy' backend"),
+    ("nmpc: a solver not installed", lambda: _mpc(backend="direct", solver="ECOS"), ValueError,
+     r"solver = 'ECOS' is invalid: must be one of CLARABEL"),
     # --- CLI (python -m hrc ...): argparse / cmd_* errors, exit code != 0, option named on stderr
     ("cli: trial --condition C9",
      lambda: run_cli(["trial", "--participant", 0, "--condition", "C9", "--out", "{out}"]), CLIFailed, r"--condition"),

@@ -67,7 +67,7 @@ def test_make_row_fills_every_column(measures):
     ({"player": ""}, "player = ''"),
     ({"player": "../x"}, "player = '../x'"),
     ({"player": 3}, "player = 3"),
-    ({"condition": "C5"}, "condition = 'C5'"),
+    ({"condition": "no-such-condition"}, "condition = 'no-such-condition'"),
     ({"order": 0}, "order = 0"),
     ({"order": 5}, "order = 5"),
     ({"order": 2.0}, "order = 2.0"),

@@ -36,7 +36,7 @@ def test_get_and_index():
     assert conditions.get(conditions.C2) is conditions.C2
     assert [conditions.index(c) for c in conditions.CONDITIONS] == [0, 1, 2, 3]
     assert conditions.where(lambda c: c.faces) == ("C4",)
-    for bad in ("C5", "c1", "", None, 1, ("C1",)):
+    for bad in ("no-such-condition", "c1", "", None, 1, ("C1",)):
         with pytest.raises(ValueError, match=r"condition = .* is invalid: must be one of C1, C2, C3, C4"):
             conditions.get(bad)
     with pytest.raises(ValueError, match="speed"):
@@ -139,3 +139,57 @@ def test_human_model_must_be_a_hand_model():
     assert isinstance(human.Human(human.population(1, 0)[0], rng=np.random.default_rng(0)), human.WheelHand)
     with pytest.raises(ValueError, match=r"human_model = .*HandModel"):
         trial.run_trial(human.population(1, 0)[0], "C2", 0, max_time=0.1, human_model=object())
+
+
+# --------------------------------------------------------------------------- runnable vs the study's
+C5 = conditions.Condition("C5", "trust MPC, screen, no faces", "trust_mpc", True, conditions.SCREEN_TRUST, False)
+"""Issue 32's new condition: C4's controller, its faces off, its screen on (one entry, in a test)."""
+
+
+@pytest.fixture
+def with_c5(monkeypatch):
+    """C5 added to the one table of runnable conditions, and only there, for one test."""
+    monkeypatch.setitem(conditions.RUNNABLE, "C5", C5)
+    return C5
+
+
+def test_the_study_and_the_runnable_conditions_are_apart(with_c5):
+    assert conditions.runnable() == ("C1", "C2", "C3", "C4", "C5") and conditions.get("C5") is C5
+    assert conditions.STUDY_CONDITIONS == conditions.CONDITIONS == ("C1", "C2", "C3", "C4")
+    assert conditions.ALL == (conditions.C1, conditions.C2, conditions.C3, conditions.C4)
+    # the study's design, flags and statistics are the four's still
+    assert all(sorted(o) == ["C1", "C2", "C3", "C4"] for o in study.condition_orders(8))
+    assert response.FLAG_CONDITIONS["faces"] == ("C4",) and conditions.where(lambda c: c.shows_trust) == ("C3", "C4")
+    assert stats.CONDITIONS == ("C1", "C2", "C3", "C4")
+    with pytest.raises(ValueError, match=r"'C5' is invalid here: not one of the study's conditions C1, C2, C3, C4"):
+        conditions.index("C5")
+    # what the screen and the faces of C5 are, read from its entry
+    assert screen.quantities("C5") == conditions.SCREEN_TRUST and not screen.shows_face("C5")
+
+
+def test_seed_keys_keep_the_study_and_give_a_new_condition_its_own(with_c5):
+    import hashlib
+
+    assert [conditions.seed_key(c) for c in ("C1", "C2", "C3", "C4")] == [0, 1, 2, 3]   # as conditions.index
+    # 4 + the first 8 bytes of SHA-256("C5"), big-endian: worked out here from hashlib alone
+    assert conditions.seed_key("C5") == 4 + int(hashlib.sha256(b"C5").hexdigest()[:16], 16)
+    assert conditions.seed_key(C5) == conditions.seed_key("C5") > 3
+
+
+def test_a_new_condition_runs_a_short_trial(with_c5, short_c3):
+    calls: list = []
+    res = trial.run_trial(human.population(2, 0)[1], "C5", 5, max_time=1.0,
+                          mpc_factory=bench.recording_mpc_factory(calls))
+    assert len(res.log) == 100 and len(calls) == 10 and all(kind == "trust" for kind, _ in calls)   # eq. (23)
+    assert res.log["emotion"].eq("").all()                               # faces off
+    # C3's entry says the same, but C5's streams are its own: another hand, another trial
+    c3, _ = short_c3
+    assert not np.array_equal(res.log[["hand_x", "hand_y"]].to_numpy(), c3.log[["hand_x", "hand_y"]].to_numpy())
+
+
+def test_an_unknown_condition_is_refused_naming_the_runnable_ones(with_c5, capsys):
+    with pytest.raises(ValueError, match=r"condition = 'no-such-condition' is invalid: must be one of C1, C2, C3, C4, C5"):
+        trial.run_trial(human.population(1, 0)[0], "no-such-condition", 0, max_time=0.1)
+    with pytest.raises(ValueError, match=r"condition 'C1' is already registered"):
+        conditions.register(conditions.Condition("C1", "x", "trust_mpc", True, (), False))
+    assert conditions.register(C5) is C5                                 # the same entry again is fine

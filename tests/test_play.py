@@ -153,7 +153,7 @@ def test_cmd_play_refuses_bad_input_before_any_work(tmp_path, capsys, argv, mess
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["--condition", "C5", "--out", "o"], "invalid choice: 'C5'"),
+    (["--condition", "no-such-condition", "--out", "o"], "invalid choice: 'no-such-condition'"),
     (["--condition", "C1", "--out", "o", "--name", "a b"], "--name must be 1-40 letters"),
     (["--condition", "C1", "--out", "o", "--time-scale", "0"], "--time-scale must be a finite number > 0"),
     (["--condition", "C1", "--out", "o", "--port", "80"], "--port must be 0"),

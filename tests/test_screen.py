@@ -79,7 +79,7 @@ def test_live_widget_updates(log):
 
 def test_bad_inputs(log):
     with pytest.raises(ValueError, match="condition"):
-        screen.info_screen(log, condition="C5")
+        screen.info_screen(log, condition="no-such-condition")
     with pytest.raises(ValueError, match="'T'"):
         screen.info_screen(log.drop(columns=["T"]), condition="C3")
     with pytest.raises(ValueError, match="'P_H'"):

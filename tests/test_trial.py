@@ -92,7 +92,7 @@ def test_timeout_is_reported(people):
 
 
 @pytest.mark.parametrize("kwargs, name", [
-    ({"condition": "C5"}, "condition"),
+    ({"condition": "no-such-condition"}, "condition"),
     ({"seed": -1}, "seed"),
     ({"max_time": float("nan")}, "max_time"),
     ({"params": {"N": 3}}, "params"),

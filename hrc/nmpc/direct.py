@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from hrc.nmpc import solvers
 from hrc.nmpc.model import held_P_R
 from hrc.params import Params
 
@@ -35,8 +36,8 @@ _BOX = 10.0
 
 
 def _clarabel_tols(tol: float) -> dict:
-    """Clarabel's termination tolerances from ``params.mpc.solver_tol``."""
-    return {"tol_gap_abs": tol, "tol_gap_rel": tol, "tol_feas": tol, "tol_ktratio": min(1e-6, 100 * tol)}
+    """Clarabel's termination tolerances at ``tol`` (:data:`hrc.nmpc.solvers.OPTIONS`)."""
+    return solvers.options("CLARABEL", tol)
 
 
 # --------------------------------------------------------------------------- eq. (15): box QP
@@ -234,7 +235,11 @@ class _TrustConic:
         self._cost(params)
         self._P_H_bar, self._w2 = tp.P_H_bar, tp.w2
         self._P_R_bar, self._w3, self._w4 = tp.P_R_bar, tp.w3, tp.w4
-        self._clarabel_setup(m.solver_tol)
+        # the solver seam (hrc.nmpc.solvers): Clarabel through its data updates (below), any other
+        # solver of the list through its own API
+        self._own = None if m.solver == "CLARABEL" else solvers.direct_qp(m.solver, solvers.tolerance(m))
+        if self._own is None:
+            self._clarabel_setup(solvers.tolerance(m))
 
     def _layout(self, N: int) -> None:
         """Offsets of the blocks of x (``off``) and its length ``n``."""
@@ -350,7 +355,12 @@ class _TrustConic:
         one only the entries :meth:`set_tick` / :meth:`set_tangent` write (a partial update,
         ``(indices, values)``).  Bit-identical to full updates: Clarabel keeps the scaling of its
         set-up and stores each updated entry as value x that scaling, so an entry rewritten with
-        the value it had is stored as it was (only the first update rescales every entry)."""
+        the value it had is stored as it was (only the first update rescales every entry).
+        Another solver (``self._own``) gets the pass's matrices as they are, set up afresh."""
+        if self._own is not None:
+            A = self._A.copy()
+            A.data[:] = self._Adata
+            return self._own.solve(self._P, self._q, A, self._b, self.n_eq, self.n_in)
         if self._solver is None:
             A = self._A
             A.data[:] = self._Adata

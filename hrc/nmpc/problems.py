@@ -3,11 +3,12 @@ trust-constrained MPC of eq. (23) (Section IV-A and IV-C).
 
 Both controllers are cvxpy problems built and compiled once, with every per-tick number a
 ``cvxpy.Parameter`` (disciplined parametrized programming, DPP), and re-solved at each
-10 Hz MPC tick with Clarabel (``params.mpc.solver``): the package's reference formulation,
-``backend="cvxpy"``.  ``backend="direct"`` solves the same problems without cvxpy's per-solve
-overhead, through OSQP's and Clarabel's own APIs (:mod:`hrc.nmpc.direct`).  The backend defaults
-to ``params.mpc.backend`` ("direct"); tests hold both to the same plan (<= 1e-5), status,
-fallback and slack.  Clarabel runs at ``params.mpc.solver_tol`` (1e-13, see :mod:`hrc.nmpc.direct`).
+10 Hz MPC tick with the solver ``params.mpc.solver`` (Clarabel by default): the package's reference
+formulation, ``backend="cvxpy"``.  ``backend="direct"`` solves the same problems without cvxpy's
+per-solve overhead, built by hand and handed to the solvers' own APIs (:mod:`hrc.nmpc.direct`).  The
+backend defaults to ``params.mpc.backend`` ("direct"); tests hold both to the same plan (<= 1e-5),
+status, fallback and slack.  Which solvers, their options and tolerances (Clarabel's 1e-13): the
+one list of :mod:`hrc.nmpc.solvers`.
 
 Reading of the paper's weighted norms.  ``||x||_Q`` is read as the quadratic penalty
 ``Q x^2``.  The progress gap is measured in units of ``params.mpc.S_scale``, so the cost of
@@ -23,6 +24,7 @@ nonlinear reference solves that check the convexification of eq. (23) are in
 """
 from __future__ import annotations
 
+import dataclasses
 import time
 import warnings
 from collections.abc import Callable
@@ -31,12 +33,13 @@ import cvxpy as cp
 import numpy as np
 
 from hrc import _checks
-from hrc.nmpc.direct import _BOX, _clarabel_tols, _PHRIDirect, _polish_box_qp, _TrustConic
+from hrc.nmpc import solvers as _solvers
+from hrc.nmpc.direct import _BOX, _PHRIDirect, _polish_box_qp, _TrustConic
 from hrc.nmpc.fallback import _OK, ForcedFailure, MPCResult, _Fallback, _FallbackAPI
 from hrc.nmpc.model import (
+    LazyRollout,
     _default_v_ref,
     _horizon,
-    _LazyRollout,
     _number,
     _vref_eval,
     _vref_lin,
@@ -56,37 +59,23 @@ __all__ = [
     "human_progress_toy", "closed_loop_toy", "ForcedFailure",
 ]
 
-SOLVERS = ("CLARABEL", "OSQP", "ECOS", "SCS")
+SOLVERS = _solvers.SOLVERS
+"""The solvers of eqs. (15) and (23): :data:`hrc.nmpc.solvers.SOLVERS` (:data:`hrc.params.MPC_SOLVERS`)."""
 
 
 def _check_backend(backend: str | None, params: Params) -> str:
-    backend = params.mpc.backend if backend is None else backend
-    if backend not in ("cvxpy", "direct"):
-        raise ValueError(f"backend must be 'cvxpy' or 'direct', got {backend!r}")
-    return backend
+    return _solvers.check_backend(params.mpc.backend if backend is None else backend)
 
 
-def _check_solver(solver: str | None, default: str, backend: str) -> str:
-    """The cvxpy solver to use: a name from ``SOLVERS``; the direct backend has its own and takes none."""
-    if solver is None:
-        return default
-    if solver not in SOLVERS:
-        raise ValueError(f"solver = {solver!r} is invalid: must be one of {', '.join(SOLVERS)}")
-    if backend != "cvxpy":
-        raise ValueError(f"solver = {solver!r} is invalid with backend = {backend!r}: only the 'cvxpy' "
-                         "backend takes a solver (the direct one drives OSQP / Clarabel itself)")
-    return solver
+def _check_solver(solver: str | None, default: str) -> str:
+    """The solver to use: ``default`` (``params.mpc.solver``) or ``solver``, one of :data:`SOLVERS`,
+    through either backend."""
+    return default if solver is None else _solvers.check(solver)
 
 
-def _solve_kwargs(solver: str, tol: float = 1e-8) -> dict:
-    if solver == "CLARABEL":
-        return {"solver": cp.CLARABEL, "verbose": False, **_clarabel_tols(tol)}
-    if solver == "OSQP":
-        # warm_start=False: cvxpy's warm path (osqp.update) fails "Problem data validation" on
-        # eq. (23) and OSQP then silently re-solves the previous tick's data
-        return {"solver": cp.OSQP, "verbose": False, "eps_abs": 1e-9, "eps_rel": 1e-9,
-                "polish": True, "max_iter": 20000, "warm_start": False}
-    return {"solver": solver, "verbose": False}
+def _solve_kwargs(solver: str, m) -> dict:
+    """cvxpy's keyword arguments for ``solver`` at its tolerance under the settings ``m`` (MPCParams)."""
+    return _solvers.cvxpy_options(solver, _solvers.tolerance(m, solver))
 
 
 # --------------------------------------------------------------------------- eq. (15)
@@ -112,7 +101,7 @@ class PHRIMPC(_FallbackAPI):
         self.params, self.backend = params, backend
         m = params.mpc
         self.N, self.v_bar = m.N, m.v_bar_R
-        self.solver = _check_solver(solver, m.solver, backend)
+        self.solver = _check_solver(solver, m.solver)
         self.qS = m.Q / m.S_scale ** 2                       # weight on the raw progress gap
         self._fb = _Fallback(self.N, self.v_bar)
         N = self.N
@@ -127,7 +116,7 @@ class PHRIMPC(_FallbackAPI):
         cost = self.qS * cp.sum_squares(self.S_R - self._SH) + m.R * cp.sum_squares(self.v - self.v_bar)
         self.problem = cp.Problem(cp.Minimize(cost), [self.v >= 0, self.v <= self.v_bar])
         assert self.problem.is_dcp(dpp=True) and self.problem.is_dpp()
-        self._kw = _solve_kwargs(self.solver, m.solver_tol)
+        self._kw = _solve_kwargs(self.solver, m)
         self._direct = _PHRIDirect(N, self.v_bar) if backend == "direct" else None
 
     def qp(self, S_R0: float, S_H, g):
@@ -230,7 +219,7 @@ class TrustMPC(_FallbackAPI):
         self._v_ref_slope = v_ref_slope
         m = params.mpc
         self.N, self.v_bar = m.N, m.v_bar_R
-        self.solver = _check_solver(solver, m.solver, backend)
+        self.solver = _check_solver(solver, m.solver)
         if not callable(v_ref):
             raise ValueError(f"v_ref = {v_ref!r} is invalid: must be a function of the progress S")
         self._v_ref = v_ref
@@ -239,8 +228,10 @@ class TrustMPC(_FallbackAPI):
         self._par = _trust_parameters(self.N)
         self.problem = self._build_problem()
         assert self.problem.is_dcp(dpp=True) and self.problem.is_dpp()
-        self._kw = _solve_kwargs(self.solver, m.solver_tol)
-        self._conic = _TrustConic(params) if backend == "direct" else None
+        self._kw = _solve_kwargs(self.solver, m)
+        conic = params if self.solver == m.solver else dataclasses.replace(
+            params, mpc=dataclasses.replace(m, solver=self.solver))        # the solver asked for, not the params'
+        self._conic = _TrustConic(conic) if backend == "direct" else None
 
     def _build_problem(self) -> cp.Problem:
         """The convex SCP pass as a cvxpy problem over the parameters ``self._par``."""
@@ -385,7 +376,7 @@ class TrustMPC(_FallbackAPI):
         # reads its binding there), and the exact rollout of the plan, computed when first read
         v_plan, S_H, vh, g = plan.copy(), x["S_H"].copy(), x["vh"].copy(), x["g"].copy()   # as they are now
         params, v_ref = self.params, self.v_ref
-        roll = _LazyRollout(lambda: trust_rollout(v_plan, x["S_R0"], x["S_H0"], S_H, vh, x["T0"], x["P_R0"], x["P_H0"],
+        roll = LazyRollout(lambda: trust_rollout(v_plan, x["S_R0"], x["S_H0"], S_H, vh, x["T0"], x["P_R0"], x["P_H0"],
                                                  x["a"], x["b"], x["c"], g, params=params, v_ref=v_ref),
                            np.r_[x["T0"], self._T_model])
         return MPCResult(float(plan[0]), plan.copy(), status, time.perf_counter() - t0, False, sigma, roll)

@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .. import _checks
+from .. import _checks, conditions
 from ..conditions import CONDITIONS
 from ..params import DEFAULT, Params
 from ..stats import ASSETS
@@ -435,7 +435,9 @@ def trial_setup(participant_index: int, condition: str, n_participants: int = 20
     Returns a dict: ``participant``, ``condition``, ``seed``, ``params`` (with the participant's
     T_min), ``trust_coeffs``, ``products_before``, ``training`` (the record) and ``position``
     (1-based); ``trial_fn(participant, condition, seed=..., params=..., trust_coeffs=...,
-    products_before=...)`` then gives that row's measures (``hrc trial`` does exactly that)."""
+    products_before=...)`` then gives that row's measures (``hrc trial`` does exactly that). A
+    runnable condition outside the study (``hrc.conditions.RUNNABLE``) is set up as the trial after
+    the participant's four, with a seed of its own (the study's trials are unchanged)."""
     from .. import human
 
     n_participants, seed, _, params, trial_fn, _ = _check_study_args(
@@ -444,15 +446,18 @@ def trial_setup(participant_index: int, condition: str, n_participants: int = 20
     if i >= n_participants:
         raise ValueError(f"participant_index = {i} is invalid: the study has n_participants = {n_participants} "
                          f"(0 .. {n_participants - 1})")
-    condition = _checks.choice(condition, "condition", CONDITIONS)
+    condition = _checks.choice(condition, "condition", conditions.runnable())
     training_fn = _check_training_fn(training_fn)
     person = human.population_member(i, n_participants, seed)
     sequence = condition_orders(n_participants)[i] if order == "williams" else CONDITIONS
     s_train, trial_seeds = _participant_stream(i, seed)
     trained = dict(training_fn(person, s_train, params, trial_fn))
-    pos = list(sequence).index(condition)
-    _, p, c, s, p_params, coeffs, before = _trial_task(trial_fn, person, condition, pos, trial_seeds[condition],
-                                                       trained, params)
+    # a runnable condition outside the study (hrc.conditions.RUNNABLE) comes after the participant's four,
+    # with a seed of its own from their stream and its seed key (the study's seeds stay as they are)
+    pos = list(sequence).index(condition) if condition in sequence else len(sequence)
+    trial_seed = trial_seeds[condition] if condition in trial_seeds else int(np.random.SeedSequence(
+        seed, spawn_key=(i, conditions.seed_key(condition))).generate_state(1)[0])
+    _, p, c, s, p_params, coeffs, before = _trial_task(trial_fn, person, condition, pos, trial_seed, trained, params)
     return {"participant": p, "condition": c, "seed": s, "params": p_params, "trust_coeffs": coeffs,
             "products_before": before, "training": trained, "position": pos + 1}
 

@@ -202,7 +202,7 @@ class TrialLoop:
         self.faults = faults = faults or Faults()
         c = params.control
         self.per_mpc = int(round(c.Ts_mpc / c.Ts_clik))
-        streams = np.random.SeedSequence([int(seed), int(participant.index), conditions.index(cond)]).spawn(5)
+        streams = np.random.SeedSequence([int(seed), int(participant.index), conditions.seed_key(cond)]).spawn(5)
         rng_h, rng_m, rng_w, self.rng_f, _rng_c = (np.random.default_rng(s) for s in streams)
         self.events = Events()
         self.cell = cellmod.CellSim(params, seed=int(seed))
