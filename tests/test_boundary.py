@@ -1000,6 +1000,7 @@ case("study.resume.fingerprint", "a list", lambda: M("study.resume").fingerprint
 # new callables of this session's other issues whose first argument is already checked
 case("book.bench_tick.loop_vs_physics", "condition unknown", lambda: M("book.bench_tick").loop_vs_physics("C9"), r"condition")
 case("book.bench_tick.tick_levers", "condition unknown", lambda: M("book.bench_tick").tick_levers("C9"), r"condition")
+case("book.bench_tick.side_by_side", "repeats 0", lambda: M("book.bench_tick").side_by_side(repeats=0), r"repeats")
 case("book.booktools.chapter_number", "not NN_title", lambda: M("book.booktools").chapter_number("bad"), r"\bname\b")
 case("book.booktools.cells_digest", "nb a str", lambda: M("book.booktools").cells_digest("bad"), r"\bnb\b")
 case("study.constraint_effect.shadow_factory", "rows a str", lambda: M("study.constraint_effect").shadow_factory("bad"), r"rows")

@@ -60,11 +60,11 @@ def rollout_ok(S_R0, v, g):
     return out                            # a list is fine
 
 
-def qp_ok(S_R0, S_H, g, params, factor=2.0, transpose=False):
+def qp_ok(S_R0, S_H, g, params, factor=2.0, transpose=False, scale=True):
     m = params.mpc
     N = len(g)
     M = np.tril(np.ones((N, N))) * np.asarray(g)[None, :]
-    qS = m.Q / m.S_scale ** 2
+    qS = m.Q / m.S_scale ** 2 if scale else m.Q
     MM = M @ M.T if transpose else M.T @ M
     return (factor * (qS * MM + m.R * np.eye(N)),
             factor * (qS * M.T @ (S_R0 - np.asarray(S_H)) - m.R * m.v_bar_R * np.ones(N)))
@@ -144,7 +144,8 @@ CASES = {
         (lambda J, lam: np.linalg.inv(J @ J.T + lam ** 2 * np.eye(len(J))) @ J,        # missing transpose
          "Baxter's J at the neutral pose, lambda = 0.05", "transpose"),
         (lambda J, lam: J.T @ np.linalg.inv(J @ J.T + lam * np.eye(len(J))),           # lambda, not lambda^2
-         "Baxter's J at the neutral pose, lambda = 0.05", "lambda^2")]),
+         "Baxter's J at the neutral pose, lambda = 0.05", "lambda is not squared"),
+        (lambda J, lam: np.linalg.pinv(J), "Baxter's J at the neutral pose, lambda = 0.05", "damping is left out")]),
     "clik_tick": (clik_ok, [
         (lambda *a: clik_ok(*a, sign=-1.0), "near the path, v = 0.8", "wrong sign")]),
     "rollout": (rollout_ok, [
@@ -153,7 +154,8 @@ CASES = {
          "leave out the starting value")]),
     "qp": (qp_ok, [
         (lambda *a: qp_ok(*a, factor=1.0), "the chapter's N = 3 case", "factor 2 missing"),
-        (lambda *a: qp_ok(*a, transpose=True), "the chapter's N = 3 case", "M^T M")]),
+        (lambda *a: qp_ok(*a, transpose=True), "the chapter's N = 3 case", "M M^T in place of M^T M"),
+        (lambda *a: qp_ok(*a, scale=False), "the chapter's N = 3 case", "not by Q / S_scale^2")]),
     "rls_update": (rls_ok, [
         (lambda *a: rls_ok(*a, sign=-1.0), "first update, F(0) = 1e3 I (the chapter's check)", "sign is flipped")]),
     "trust_tick": (tick_ok, [
@@ -317,3 +319,14 @@ def test_an_error_raised_inside_the_library_points_at_the_students_line():
     msg = str(info.value)
     assert "in `calls_the_library`, line" in msg and "kin.damped_pinv(J, -lam)" in msg, msg
     assert "in `damped_pinv`" not in msg
+
+
+def test_a_difference_below_the_printed_precision_is_given_its_size():
+    """Two arrays that print alike (a 1e-9 slip at 6 digits) do not leave the student comparing
+    identical-looking numbers: the message says by how much they differ and what the tolerance is."""
+    with pytest.raises(WrongAnswer) as info:
+        exercises.check_rollout(lambda S0, v, g: np.asarray(rollout_ok(S0, v, g)) * (1 + 1e-9))
+    msg = str(info.value)
+    lines = [ln.split(":", 1)[1].strip() for ln in msg.splitlines() if ln.strip().startswith(("expected", "got"))]
+    assert len(lines) == 2 and lines[0] == lines[1], msg           # they do print alike
+    assert "below the printed precision" in msg and re.search(r"differ by up to [1-9]\.?\d*e-10", msg), msg   # ~ 0.4 x 1e-9

@@ -135,7 +135,7 @@ def test_trust_plans_within_1e5_of_the_exact_optimum_of_each_pass():
 
 
 def test_eq23_predictions_are_the_exact_rollout_computed_when_read():
-    """TrustMPC's ``predicted`` (a LazyRollout: T_model at once, the exact rollout on first use)
+    """TrustMPC's ``predicted`` (a _LazyRollout: T_model at once, the exact rollout on first use)
     holds what trust_rollout gives for the plan and the inputs the solve had, computed here
     independently, even when the caller's arrays change after the solve; reading T_model computes
     nothing; it reads, iterates and pickles as the plain dict it stands for."""

@@ -49,6 +49,8 @@ def _side(name, side, frac=0.5):
 
 # (source, target, label, points, label position (fraction along the polyline), label offset).
 # Points are explicit so that no arrow runs through a block or a label (tests/test_figures_overview.py).
+# Where two arrows cross (hp -> mpc and trust -> path), each label sits by its own arrow's head, so that
+# T_avg reads as going into path selection and the forecasts as going into the MPC.
 EDGES = [
     ("mocap", "hk", "$p_h$", [_side("mocap", "r"), _side("hk", "l")], 0.5, (0, 0.14)),
     ("hk", "hp", "$\\hat p_h$", [_side("hk", "r"), _side("hp", "l")], 0.5, (0, 0.14)),
@@ -57,13 +59,13 @@ EDGES = [
     ("hp", "trust", "$S_H$", [_side("hp", "b", 0.55), _side("trust", "t", 0.55)], 0.5, (0.18, 0)),
     ("hk", "trust", "$v_h$", [_side("hk", "r", 0.15), (_COL[2] - 0.3, _ROW["top"] + 0.15 * H),
                               (_COL[2] - 0.3, _ROW["mid"] + 0.5 * H), _side("trust", "l", 0.5)], 0.62, (0.17, 0)),
-    ("hp", "mpc", "$\\hat S_H,\\ \\hat v_h$", [_side("hp", "b", 0.9), _side("mpc", "t", 0.3)], 0.22, (0.55, 0.02)),
+    ("hp", "mpc", "$\\hat S_H,\\ \\hat v_h$", [_side("hp", "b", 0.9), _side("mpc", "t", 0.3)], 0.8, (0.55, 0.02)),
     ("rp", "face", "$x,\\ S_R$", [_side("rp", "t", 0.12), _side("face", "b", 0.88)], 0.5, (-0.16, -0.26)),
     ("rp", "trust", "$S_R$", [_side("rp", "t", 0.55), _side("trust", "b", 0.55)], 0.5, (0.18, 0)),
     ("rp", "mpc", "$S_R$", [_side("rp", "t", 0.9), _side("mpc", "b", 0.3)], 0.75, (0.22, -0.08)),
     ("trust", "mpc", "$T, P_R, P_H$", [_side("trust", "r", 0.72), _side("mpc", "l", 0.72)], 0.5, (0, 0.13)),
     ("mpc", "trust", "$v$", [_side("mpc", "l", 0.28), _side("trust", "r", 0.28)], 0.5, (0, -0.16)),
-    ("trust", "path", "$T_{avg}$", [_side("trust", "t", 0.9), _side("path", "b", 0.3)], 0.86, (0.38, -0.16)),
+    ("trust", "path", "$T_{avg}$", [_side("trust", "t", 0.9), _side("path", "b", 0.3)], 0.8, (0.42, -0.06)),
     ("path", "clik", "$p(s)$", [_side("path", "r"), (_COL[4] + W / 2, _ROW["top"] + H / 2),
                                 _side("clik", "t")], 0.3, (0, 0.13)),
     ("mpc", "clik", "$v$", [_side("mpc", "r", 0.72), _side("clik", "l", 0.72)], 0.5, (0, 0.13)),

@@ -180,7 +180,7 @@ def trust_rollout(v, S_R0, S_H0, S_H, vh, T0, P_R0, P_H0, a, b, c, g, *, params:
     return {"S_R": S_R, "S_H": S_Hf, "P_R": P_R, "P_H": P_H, "T": T}
 
 
-class LazyRollout(dict):
+class _LazyRollout(dict):
     """The ``predicted`` trajectories of an eq. (23) solve: ``T_model`` (the convex pass's T,
     which the loop reads every solve, :func:`hrc.trial.speed.constraint_state`) at once, and the exact
     rollout's S_R, S_H, P_R, P_H, T (:func:`trust_rollout`) computed on first use: the loop never
@@ -230,7 +230,7 @@ class LazyRollout(dict):
 
 
 def _filled(name: str):
-    """A dict method of :class:`LazyRollout` that computes the rollout first."""
+    """A dict method of :class:`_LazyRollout` that computes the rollout first."""
     def method(self, *args, **kwargs):
         self._fill()
         return getattr(dict, name)(self, *args, **kwargs)
@@ -241,7 +241,7 @@ def _filled(name: str):
 
 for _name in ("__iter__", "__len__", "__eq__", "__ne__", "__repr__", "keys", "items", "values", "pop", "popitem",
               "setdefault", "update", "__setitem__", "__delitem__"):
-    setattr(LazyRollout, _name, _filled(_name))
+    setattr(_LazyRollout, _name, _filled(_name))
 del _name
 
 

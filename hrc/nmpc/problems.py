@@ -37,9 +37,9 @@ from hrc.nmpc import solvers as _solvers
 from hrc.nmpc.direct import _BOX, _PHRIDirect, _polish_box_qp, _TrustConic
 from hrc.nmpc.fallback import _OK, ForcedFailure, MPCResult, _Fallback, _FallbackAPI
 from hrc.nmpc.model import (
-    LazyRollout,
     _default_v_ref,
     _horizon,
+    _LazyRollout,
     _number,
     _vref_eval,
     _vref_lin,
@@ -376,7 +376,7 @@ class TrustMPC(_FallbackAPI):
         # reads its binding there), and the exact rollout of the plan, computed when first read
         v_plan, S_H, vh, g = plan.copy(), x["S_H"].copy(), x["vh"].copy(), x["g"].copy()   # as they are now
         params, v_ref = self.params, self.v_ref
-        roll = LazyRollout(lambda: trust_rollout(v_plan, x["S_R0"], x["S_H0"], S_H, vh, x["T0"], x["P_R0"], x["P_H0"],
+        roll = _LazyRollout(lambda: trust_rollout(v_plan, x["S_R0"], x["S_H0"], S_H, vh, x["T0"], x["P_R0"], x["P_H0"],
                                                  x["a"], x["b"], x["c"], g, params=params, v_ref=v_ref),
                            np.r_[x["T0"], self._T_model])
         return MPCResult(float(plan[0]), plan.copy(), status, time.perf_counter() - t0, False, sigma, roll)

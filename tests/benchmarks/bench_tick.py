@@ -9,12 +9,14 @@ import pytest
 from hrc.book import bench_tick
 
 
-@pytest.mark.parametrize("condition", ["C3", "C2"])
-def test_bench_loop_vs_physics(benchmark, bench_rows, condition):
-    res = benchmark.pedantic(lambda: bench_tick.loop_vs_physics(condition), rounds=1, iterations=1)
-    assert res["ticks"] > 1000
-    bench_rows.append({"kind": "the tick against its physics (lockstep, one run; issue 29 target C3 <= 4, C2 <= 3)",
-                       **res})
+def test_bench_loop_vs_physics(benchmark, bench_rows):
+    """C3 and C2, whole trials, interleaved twice (side_by_side): wall and CPU ratios and the load."""
+    runs = benchmark.pedantic(lambda: bench_tick.side_by_side(("C3", "C2"), repeats=2, max_time=600.0),
+                              rounds=1, iterations=1)
+    assert list(runs["condition"]) == ["C3", "C2", "C3", "C2"] and (runs["ticks"] > 1000).all()
+    for _, r in runs.iterrows():
+        bench_rows.append({"kind": "the tick against its physics (lockstep, C3/C2 interleaved; issue 29 target "
+                                   "C3 <= 4, C2 <= 3)", **r.to_dict()})
 
 
 @pytest.mark.parametrize("condition", ["C3", "C2"])

@@ -38,7 +38,22 @@ def check_damped_pinv(fn) -> Result:
     ]:
         cases.append(Case(name, (J, lam), kin.damped_pinv(J, lam), hint))
     return run_cases("Damped pseudo-inverse, eq. (9) (chapter 03)", "hrc.kinematics.damped_pinv", fn, cases,
-                     compare_with_relation(rtol=1e-8, atol=1e-10, what="J*"))
+                     compare_with_relation(rtol=1e-8, atol=1e-10, what="J*"), _diagnose_dls)
+
+
+def _diagnose_dls(case, got) -> str | None:
+    """Which known slip of eq. (9) a wrong J* matches (for :func:`check_damped_pinv`)."""
+    J, lam = case.args
+    eye = np.eye(J.shape[0])
+    variants = [("lambda is not squared: the damping term is lambda^2 I, not lambda I.",
+                 J.T @ np.linalg.inv(J @ J.T + lam * eye)),
+                ("the damping is left out: that is the plain pseudo-inverse J^+, unbounded near a singularity.",
+                 np.linalg.pinv(J))]
+    g = np.asarray(got, dtype=float)
+    for text, alt in variants:
+        if g.shape == alt.shape and np.abs(alt - case.expected).max() > 1e-9 and np.allclose(g, alt, rtol=1e-7, atol=1e-10):
+            return text
+    return None
 
 
 def check_clik_tick(fn) -> Result:

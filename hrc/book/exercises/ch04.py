@@ -77,8 +77,9 @@ def check_qp(fn) -> Result:
         cases.append(Case(name, (S_R0, np.asarray(S_H, float), np.asarray(g, float), params), (P, q), hint))
 
     add("the chapter's N = 3 case", 0.0, [0.005, 0.010, 0.015], np.full(3, 0.01), _mpc_params(3),
-        "with S_R(1..N) = S_R(0) + M v, M[k, j] = g(j) for j <= k: P = 2 (qS M^T M + R I), "
-        "q = 2 (qS M^T (S_R(0) - S_H) - R v_bar 1), qS = Q / S_scale^2.")
+        "write S_R(1..N) = S_R(0) + M v with M[k, j] = g(j) for j <= k, put it into the cost of eq. (15) "
+        "and collect the terms quadratic in v (1/2 v'Pv) and linear in v (q'v); the gap is weighed by "
+        "qS = Q / S_scale^2.")
     N = DEFAULT.mpc.N
     S_R0 = 0.55
     add("N = 15 with a place and the next path", S_R0, S_R0 + 0.01 + 0.004 * np.arange(1, N + 1),
@@ -89,5 +90,20 @@ def check_qp(fn) -> Result:
     add("the paper-literal S_scale = 1", 0.1, 0.12 + 0.01 * np.arange(1, 7), np.full(6, 0.012),
         _mpc_params(6, S_scale=1.0), "the gap weight is Q / S_scale^2.")
     add("human far ahead, random gains", 0.0, 0.05 + 0.01 * np.arange(10), rng.uniform(0, 0.02, 10), _mpc_params(10), "")
+    def diagnose(case, got):
+        S_R0, S_H, g, params = case.args
+        P_got = np.asarray(got["P"] if isinstance(got, dict) else got[0], dtype=float)
+        m, N = params.mpc, len(g)
+        M = np.tril(np.ones((N, N))) * g[None, :]
+        qS = m.Q / m.S_scale ** 2
+        variants = [("M M^T in place of M^T M: the cost sums over the steps k (the rows of M), the decisions v(j) "
+                     "are its columns.", 2 * (qS * M @ M.T + m.R * np.eye(N))),
+                    ("the gap is weighed by Q, not by Q / S_scale^2: measure it in units of params.mpc.S_scale.",
+                     2 * (m.Q * M.T @ M + m.R * np.eye(N)))]
+        for text, alt in variants:
+            if P_got.shape == alt.shape and np.abs(alt - case.expected[0]).max() > 1e-9 and np.allclose(P_got, alt, rtol=1e-9):
+                return text
+        return None
+
     return run_cases("The eq. (15) QP (chapter 04)", "hrc.nmpc.problems.PHRIMPC.qp", fn, cases,
-                     compare_parts(("P", "q"), rtol=1e-9, atol=1e-12))
+                     compare_parts(("P", "q"), rtol=1e-9, atol=1e-12), diagnose)

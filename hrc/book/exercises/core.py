@@ -256,6 +256,9 @@ def _compare_array(expected, got, rtol: float = 1e-6, atol: float = 1e-9, what: 
         return f"{what} (shape {exp.shape}) differs by up to {float(err.max()):.3g}, {where}"
     pad = " " * len(f"expected {what}: ")
     where = f"\n(largest difference {where})" if idx and exp.size > 1 else ""
+    if _fmt(exp) == _fmt(g):                               # they print alike: say by how much they differ
+        where += (f"\n(they differ by up to {float(err.max()):.2g}, below the printed precision; "
+                  f"the tolerance is {tol:.2g})")
     return f"expected {what}: {_fmt(exp)}\n{'got:'.ljust(len(pad))}{_fmt(g)}{where}"
 
 
