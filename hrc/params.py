@@ -140,7 +140,7 @@ class TaskParams:
     r: int = _f(2, "paper (Section V-D): the robot fetches the I-drive and the switch row", "r")
     t_pick: float = _f(0.8, "chosen: Baxter's gripper closes and lifts in under a second", None, "s")
     t_place: float = _f(0.8, "chosen: same as a pick", None, "s")
-    n_training: int = _f(12, "chosen: products in the training block, assembled in the simulated cell (Section V-E: until the worker is familiar; hrc.study.design.training): 4 to get familiar with the unchanged pHRI controller, then 8 with the robot slowed, unchanged, hurried, unchanged (2 each), one trust report after each; about 3 to 5 minutes of the worker's time, like one condition and a half, and the largest block the 20-participant study affords on two cores (chapter 06 gives the identification error it leaves)", None)
+    n_training: int = _f(12, "chosen: products in the training block, assembled in the simulated cell (Section V-E: until the worker is familiar; hrc.study.design.training): 4 to get familiar with the unchanged pHRI controller, then 8 with the robot slowed, unchanged, hurried, unchanged (2 each), one trust report after each; several minutes of the worker's time (328 s simulated for chapter 06's participant 15, about three of its trials), four conditions' worth of products (N_p = 3 each), and the largest block the 20-participant study affords on two cores (chapter 06 gives the identification error it leaves)", None)
 
     def __post_init__(self) -> None:
         _finite(self)
