@@ -37,18 +37,39 @@ def test_shipped_study_matches_a_fresh_cli_run(tmp_path):
     assert "all of the above" in report
 
 
+TRAINED = ["a_hat", "b_hat", "c_hat", "T_min"]
+"""The columns of a study row that its participant's training block decides."""
+
+
+def trained_as_in_the_williams_table(participant, ss, params, trial_fn) -> dict:
+    """A ``training_fn`` for ``run_study``: the participant's training outcome as the shipped Williams
+    table records it, instead of simulating the block again. The block is the same under either order
+    (it comes from the participant's own stream, before any trial), and
+    test_shipped_study_matches_a_fresh_cli_run runs participants 0 and 1's blocks live against these
+    columns; a picklable module function, as the study's process pool needs."""
+    rows = study.load_default_study()
+    row = rows[rows.participant == participant.index].iloc[0]
+    return {k: float(row[k]) for k in TRAINED}
+
+
 def test_shipped_fixed_order_table_is_current():
     """The fixed-order comparison table (participants 0 and 1 re-run in the order C1..C4) is what
     the code produces now (within the measured tolerance, same decisions), and it shares the Williams
-    table's trial seeds per participant and condition (only the practice before each trial differs)."""
-    fresh = study.run_study(n_participants=2, seed=0, workers=2, order="fixed", progress=False)
+    table's trial seeds and training outcomes per participant and condition (only the practice before
+    each trial differs). The training blocks are not simulated a second time here: their outcome is
+    read from the Williams table (checked live by the test above), and the fixed-order table's own
+    training columns must equal those exactly."""
+    fresh = study.run_study(n_participants=2, seed=0, workers=2, order="fixed", progress=False,
+                            training_fn=trained_as_in_the_williams_table)
     shipped = study.load_fixed_order_study()
     assert len(shipped) == 20 * 4 and (shipped["sequence"] == "C1-C2-C3-C4").all()
     print(reproducibility.compare_with_shipped(fresh, fixed=True).check().in_words())
     williams = study.load_default_study()
     key = ["participant", "condition"]
-    both = williams[key + ["trial_seed"]].merge(shipped[key + ["trial_seed"]], on=key)
-    assert (both.trial_seed_x == both.trial_seed_y).all()
+    both = williams[key + ["trial_seed"] + TRAINED].merge(shipped[key + ["trial_seed"] + TRAINED], on=key)
+    assert len(both) == 20 * 4
+    for col in ["trial_seed"] + TRAINED:
+        assert (both[f"{col}_x"] == both[f"{col}_y"]).all(), col
 
 
 def test_shipped_tables_carry_their_provenance():
