@@ -47,6 +47,7 @@ EXEMPT = {
     "book.exercises.core.NotAFunction": "an exception class raised by the checkers: its argument is the message",
     "study.resume.ManifestMismatch": "an exception class raised by TrialStore: its arguments are the message's parts",
     "book.exercises.core.WrongAnswer": "an exception class raised by the checkers: its arguments are the message's parts",
+    "trial.speed.SpeedInputs": "a NamedTuple of one tick's values, built by TrialLoop.decide; the speed source's decide checks it",
     "book.lab.main": "the `hrc-lab` command line: its options are argparse's (checked there), argv is a list of strings",
 }
 """Public callables that need no bad-input case, each with its reason (keep this short)."""
@@ -702,7 +703,7 @@ case("book.bench.study_timings", "workers 0", lambda: BE.study_timings(workers=(
 case("book.bench.quick_tables", "a horizon above N_rec", lambda: BE.quick_tables(horizons=(25,)), r"N must be <= N_rec|horizons")
 
 TR = M("trial.loop")
-case("trial.loop.Faults", "dropout = 1.5", lambda: TR.Faults(dropout=1.5), r"dropout")
+case("trial.faults.Faults", "dropout = 1.5", lambda: TR.Faults(dropout=1.5), r"dropout")
 case("trial.loop.TrialResult", "log a list", lambda: TR.TrialResult([1], {}, None, "C1", 0, None), r"log|TrialResult")
 case("trial.loop.Column", "unit not a string", lambda: TR.Column("t", 3, "time", None), r"unit|Column")
 case("trial.loop.TrialLoop", "cond a string", lambda: TR.TrialLoop(person(), "C2", 0, DEFAULT), r"cond")
@@ -961,17 +962,25 @@ case("trial.sequencer.Sequencer.tick", "v NaN",
      lambda: _sequencer().tick(np.zeros(7), NAN, False, 0.7, 0.0), r"\bv\b")
 case("trial.speed.make_mpc", "condition C9",
      lambda: SP.make_mpc("C9", DEFAULT), r"condition")
-case("trial.speed.WheelSpeed", "rng an int", lambda: SP.WheelSpeed(_loop(), 3), r"rng")
+case("trial.speed.WheelSpeed", "rng an int", lambda: SP.WheelSpeed(person(), None, 3, DEFAULT), r"rng")
 case("trial.speed.WheelSpeed.decide", "line of two",
-     lambda: SP.WheelSpeed(_loop(), rng()).decide(_loop(), np.zeros(2)), r"line")
+     lambda: SP.WheelSpeed(person(), None, rng(), DEFAULT).decide(_speed_inputs(line=np.zeros(2))), r"line")
 case("trial.speed.MPCSpeed", "mpc_factory not callable",
-     lambda: SP.MPCSpeed(_loop(), rng(), mpc_factory=3), r"mpc_factory")
-case("trial.speed.MPCSpeed.decide", "L None",
-     lambda: SP.MPCSpeed(_loop(), rng()).decide(None, np.zeros(3)), r"\bL\b")
-case("trial.speed.PHRISpeed", "loop None",
-     lambda: SP.PHRISpeed(None, rng()), r"loop")
-case("trial.speed.TrustSpeed", "loop None",
-     lambda: SP.TrustSpeed(None, rng()), r"loop")
+     lambda: SP.MPCSpeed(M("conditions").C2, DEFAULT, EV.Events(), mpc_factory=3), r"mpc_factory")
+case("trial.speed.MPCSpeed", "fail_rate 2",
+     lambda: SP.MPCSpeed(M("conditions").C2, DEFAULT, EV.Events(), fail_rate=2.0, rng_fail=rng()), r"fail_rate")
+case("trial.speed.MPCSpeed.decide", "x None (not the tick's SpeedInputs)",
+     lambda: SP.MPCSpeed(M("conditions").C2, DEFAULT, EV.Events()).decide(None), r"\bx\b")
+case("trial.speed.MPCSpeed.decide", "gains missing",
+     lambda: SP.MPCSpeed(M("conditions").C2, DEFAULT, EV.Events()).decide(_speed_inputs()), r"gains")
+case("trial.speed.PHRISpeed", "events None",
+     lambda: SP.PHRISpeed(M("conditions").C2, DEFAULT, None), r"events")
+case("trial.speed.TrustSpeed", "params a dict",
+     lambda: SP.TrustSpeed(M("conditions").C3, {}, EV.Events()), r"params")
+case("trial.speed.make_speed", "condition C9",
+     lambda: SP.make_speed("C9", DEFAULT, participant=person(), hand=None, rng=rng(), events=EV.Events()), r"condition")
+case("trial.tracking.HandTracker.forecast", "n = 0",
+     lambda: _tracker().forecast(0, 10), r"\bn\b")
 case("trial.tracking.HandTracker", "params a dict",
      lambda: TK.HandTracker({}, rng(), None, EV.Events()), r"params")
 case("trial.tracking.HandTracker.tick", "p_true of two",
@@ -985,7 +994,13 @@ def _sequencer():
 
 
 def _tracker():
-    return TK.HandTracker(DEFAULT, rng(), M("trial.loop").Faults(), EV.Events())
+    return TK.HandTracker(DEFAULT, rng(), M("trial.faults").Faults(), EV.Events())
+
+
+def _speed_inputs(line=None):
+    """One tick's values for a speed source (no forecast, no gains: what the loop gives the wheel)."""
+    line = np.ones(3) / np.sqrt(3) if line is None else line
+    return SP.SpeedInputs(0.0, 0.0, 0.0, 0.0, 0.0, line, np.zeros(3), np.ones(3), 0, False, 0.8, 0.5, 0.5, None, None)
 
 # ---- issue 31 / 30 (reliability round 2): hrc play's player, the class analysis, the kept trials
 PLR = M("play.player")

@@ -1,5 +1,5 @@
 """One closed-loop trial (Alg. 2, §V): the loop, its log and `run_trial` (`loop`), the sensing block
-(`tracking`), who sets the speed (`speed`), the robot's side of the task (`sequencer`) and the
+(`tracking`), the injected faults (`faults`), who sets the speed (`speed`), the robot's side of the task (`sequencer`) and the
 event log (`events`).
 
 The package imports its submodules lazily (PEP 562): ``hrc.trial.NAME`` and ``from hrc.trial import NAME``
@@ -10,7 +10,7 @@ from the package.
 """
 import importlib
 
-_SUBMODULES = ('events', 'loop', 'sequencer', 'speed', 'tracking')
+_SUBMODULES = ('events', 'faults', 'loop', 'sequencer', 'speed', 'tracking')
 _EXPORTS = {
     "COLUMN_NAMES": "loop", "CONDITIONS": "loop", "Column": "loop", "Condition": "loop", "DEFAULT": "loop",
     "Events": "loop", "Faults": "loop", "HandTracker": "loop", "LOG_COLUMNS": "loop", "Params": "loop",

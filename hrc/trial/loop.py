@@ -16,8 +16,11 @@ protective stop is not a feature one switches off; the face that explains it is 
 The blocks live in their own modules: the motion-capture tracker (:mod:`hrc.trial.tracking`), Algorithm 2's
 sequencer of paths, picks and places (:mod:`hrc.trial.sequencer`), the speed decision of each condition kind
 (:mod:`hrc.trial.speed`: wheel, eq. (15), eq. (23)) and the event log (:mod:`hrc.trial.events`). This module keeps
-the injected :class:`Faults`, the loop that wires them (:class:`TrialLoop`), the log's columns with
-their units, declared once in :data:`LOG_COLUMNS`, the trial's measures and :func:`run_trial`.
+the loop that wires them (:class:`TrialLoop`), the log's columns with their units, declared once in
+:data:`LOG_COLUMNS`, the trial's measures and :func:`run_trial`; the injected faults are
+:class:`hrc.trial.faults.Faults` (re-exported here). Every block takes what it reads (issue 32): the
+tracker, the sequencer and the speed source get their inputs as values (the speed source one
+:class:`hrc.trial.speed.SpeedInputs` per decision), none of them imports this module.
 """
 from __future__ import annotations
 
@@ -34,45 +37,13 @@ from .. import _checks, baxter, conditions, emotion, progress, trust
 from ..conditions import CONDITIONS, Condition
 from ..params import DEFAULT, Params
 from .events import Events
+from .faults import Faults
 from .sequencer import Sequencer, initial_q
-from .speed import SPEED_SOURCES, make_mpc
+from .speed import SPEED_SOURCES, SpeedInputs, make_mpc, make_speed
 from .tracking import TRACKING_LOST_FRAMES, HandTracker
 
 __all__ = ["CONDITIONS", "TRACKING_LOST_FRAMES", "Faults", "TrialResult", "Column", "LOG_COLUMNS", "COLUMN_NAMES",
-           "make_mpc", "TrialLoop", "run_trial"]
-
-
-@dataclass(frozen=True)
-class Faults:
-    """Faults injected into a trial (reliability tests). All off by default."""
-
-    dropout: float = 0.0            # extra fraction of motion-capture frames lost
-    blackout: tuple | None = None   # (t_start, duration) with no motion capture at all
-    outlier_rate: float = 0.0       # fraction of frames displaced by ``outlier_size``
-    outlier_size: float = 1.0       # m
-    nan_rate: float = 0.0           # fraction of frames delivered as NaN
-    T0: float | None = None         # start trust (e.g. below T_min: infeasible hard constraint)
-    mpc_fail_rate: float = 0.0      # fraction of MPC solves forced to fail
-    qdot_scale: float = 1.0         # scales the CLIK command (beyond the limits when large)
-
-    def __post_init__(self) -> None:
-        def number(name, val, ok, rule):
-            return baxter.check_number(val, f"Faults.{name}", rule, ok)
-
-        for name in ("dropout", "outlier_rate", "nan_rate", "mpc_fail_rate"):
-            number(name, getattr(self, name), lambda x: 0.0 <= x <= 1.0, "must lie in [0, 1]")
-        number("qdot_scale", self.qdot_scale, lambda x: x >= 0, "must be finite and >= 0")
-        number("outlier_size", self.outlier_size, lambda x: x >= 0, "must be finite and >= 0 (m)")
-        if self.T0 is not None:
-            number("T0", self.T0, lambda x: 0.0 <= x <= 1.0, "must lie in [0, 1] (a trust value) or be None")
-        if self.blackout is not None:
-            b = self.blackout
-            if isinstance(b, (str, bytes, dict)) or not (hasattr(b, "__len__") and len(b) == 2):
-                raise ValueError(f"Faults.blackout = {b!r} is invalid: must be (t_start, duration >= 0)")
-            b = (number("blackout", b[0], lambda x: x >= 0, "must be (t_start >= 0, duration >= 0)"),
-                 number("blackout", b[1], lambda x: x >= 0, "must be (t_start >= 0, duration >= 0)"))
-            if not isinstance(self.blackout, tuple):      # a list or array: kept as the tuple it means
-                object.__setattr__(self, "blackout", b)
+           "make_mpc", "SPEED_SOURCES", "TrialLoop", "run_trial"]
 
 
 @dataclass
@@ -213,7 +184,9 @@ class TrialLoop:
         a, b, cc = trust_coeffs if trust_coeffs is not None else (params.trust.a, params.trust.b, params.trust.c)
         self.coeffs = (a, b, cc)
         self.tstate = trust.TrustState(params, a, b, cc, T0=faults.T0)
-        self.speed = SPEED_SOURCES[cond.speed](self, rng_w, mpc_factory)
+        self.speed = make_speed(cond, params, participant=participant, hand=self.hand, rng=rng_w, events=self.events,
+                                coeffs=self.coeffs, fail_rate=faults.mpc_fail_rate, rng_fail=self.rng_f,
+                                mpc_factory=mpc_factory)
         self.lim_v = baxter.limits()["velocity"]
         self.robot.start_path(self.tstate.T_avg, self.cell.arm_q())
         self.v = self.speed.first()
@@ -252,7 +225,13 @@ class TrialLoop:
         quantities and the v(k) just decided."""
         line = (self.pf - self.p0) / max(np.linalg.norm(self.pf - self.p0), 1e-9)
         self.v_h = self.tracker.velocity_along(line)       # v_h(k) of eq. (21), measured (filtered)
-        self.v = self.speed.decide(self, line)
+        sp, ts = self.speed, self.tstate
+        N = sp.horizon                                      # the MPC's horizon; 0: the wheel reads no forecast
+        fc = self.tracker.forecast(N, every=self.per_mpc) if N else None
+        g = self.robot.gains(N, ts.T_avg) if N else None
+        self.v = sp.decide(SpeedInputs(self.t, self.v, self.S_R, self.S_H, self.v_h, line, self.p0, self.pf,
+                                       self.hand.c_h, self.p_hat is not None, ts.T, ts.P_R, ts.P_H, fc, g))
+        self.status = sp.status
         self.tstate.update(self.S_R, self.S_H, self.v, self.v_h, hold_P_R=self.robot.phase != "move")
 
     def act(self) -> None:

@@ -1,33 +1,56 @@
 """The speed decision of each condition kind (Section V-A): who sets the robot's path velocity v.
 
-One object per :attr:`hrc.conditions.Condition.speed`, chosen by :data:`SPEED_SOURCES` and called
-by :meth:`hrc.trial.loop.TrialLoop.decide` every ``Ts_mpc`` (10 Hz):
+One object per :attr:`hrc.conditions.Condition.speed`, chosen by :data:`SPEED_SOURCES`, built by
+:func:`make_speed` and called by :meth:`hrc.trial.loop.TrialLoop.decide` every ``Ts_mpc`` (10 Hz):
 
 * ``wheel`` (C1), :class:`WheelSpeed`: the worker turns Baxter's wrist wheel;
 * ``phri_mpc`` (C2), :class:`PHRISpeed`: the pHRI MPC of eq. (15), progress synchronisation;
 * ``trust_mpc`` (C3, C4), :class:`TrustSpeed`: the trust MPC of eq. (23), synchronisation under
   the (softened) trust constraint T >= T_min.
 
-Each has ``first()`` (v before the first decision), ``decide(loop, line)`` and the bookkeeping the
-trial's measures read: ``wheel``, ``solve_times``, ``fallbacks``, ``slack_ticks``, ``binding_ticks``,
-``relaxed_ticks`` (the last two: how eq. (23)'s trust constraint stood at each solve,
-:func:`constraint_state`; 0 in C1 and C2, which have no trust constraint).
+Each takes what it reads (issue 32), never the whole loop: at construction the blocks it acts on
+(the wheel the worker's hand turns; the MPC, the event log, the injected failure rate and its
+stream), at each decision the tick's values as one :class:`SpeedInputs` (time, progress, trust,
+the hand's reference line, the RLS forecast and eq. (13)'s gains over ``horizon`` steps, which
+the loop computes only for a source with ``horizon > 0``). Each has ``first()`` (v before the first
+decision), ``decide(x)`` -> v, ``status`` (the last MPC status, "none" for the wheel) and the
+bookkeeping the trial's measures read: ``wheel``, ``solve_times``, ``fallbacks``, ``slack_ticks``,
+``binding_ticks``, ``relaxed_ticks`` (the last two: how eq. (23)'s trust constraint stood at each
+solve, :func:`constraint_state`; 0 in C1 and C2, which have no trust constraint).
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import NamedTuple
 
 import numpy as np
 
 from .. import _checks, conditions, progress
 from ..conditions import Condition
 from ..params import Params
+from .events import Events
 
-if TYPE_CHECKING:
-    from .loop import TrialLoop
+__all__ = ["make_mpc", "SpeedInputs", "WheelSpeed", "MPCSpeed", "PHRISpeed", "TrustSpeed", "SPEED_SOURCES",
+           "make_speed", "constraint_state", "SLACK_TOL", "BIND_TOL"]
 
-__all__ = ["make_mpc", "WheelSpeed", "MPCSpeed", "PHRISpeed", "TrustSpeed", "SPEED_SOURCES", "constraint_state",
-           "SLACK_TOL", "BIND_TOL"]
+
+class SpeedInputs(NamedTuple):
+    """What a speed source reads at one decision, as values (built by :meth:`hrc.trial.loop.TrialLoop.decide`)."""
+
+    t: float                 # s, the tick's time
+    v: float                 # the v decided last (normalised path velocity)
+    S_R: float               # robot progress, eq. (12)
+    S_H: float               # human progress, eq. (14) (held while the hand is unknown)
+    v_h: float               # m/s, measured hand velocity along the reference line (eq. 21's input)
+    line: np.ndarray         # the reference line's unit vector
+    p0: np.ndarray           # the hand's reference line: start (m)
+    pf: np.ndarray           # and end (m)
+    c_h: int                 # reference lines travelled (eq. 14)
+    tracked: bool            # the hand estimate is valid
+    T: float                 # trust, eq. (20), and the performances of eqs. (21), (22)
+    P_R: float
+    P_H: float
+    forecast: np.ndarray | None   # RLS forecast of the hand, (horizon, 3) m; None before a valid frame or at horizon 0
+    gains: np.ndarray | None      # eq. (13)'s gains over the horizon; None at horizon 0
 
 
 def make_mpc(condition: Condition, params: Params):
@@ -85,13 +108,12 @@ def constraint_state(res, T_min: float, slack_tol: float = SLACK_TOL, bind_tol: 
     return "binding" if float(np.min(np.asarray(T)[2:])) - T_min <= bind_tol else "inactive"
 
 
-def _check_loop(loop, name: str = "loop") -> None:
-    """``loop`` must be the :class:`hrc.trial.loop.TrialLoop` whose speed is decided."""
-    from .loop import TrialLoop
-
-    if not isinstance(loop, TrialLoop):
-        raise ValueError(f"{name} = {loop!r:.80} is invalid: must be the hrc.trial.loop.TrialLoop whose speed is decided, "
-                         f"not {_checks._what(loop)}")
+def _check_inputs(x) -> None:
+    """``x`` must be the tick's :class:`SpeedInputs`, its ``line`` a 3-D direction."""
+    if x.__class__ is not SpeedInputs:
+        raise ValueError(f"x = {x!r:.80} is invalid: must be the tick's hrc.trial.speed.SpeedInputs, "
+                         f"not {_checks._what(x)}")
+    _check_line(x.line)
 
 
 def _check_rng(rng) -> None:
@@ -110,14 +132,20 @@ class WheelSpeed:
 
     solve_times: tuple = ()
     fallbacks = slack_ticks = binding_ticks = relaxed_ticks = 0
+    horizon = 0              # no forecast, no gains: the wheel reads none
+    status = "none"
 
-    def __init__(self, loop: TrialLoop, rng: np.random.Generator, mpc_factory=None):
+    def __init__(self, participant, hand, rng: np.random.Generator, params: Params):
+        """``participant`` (an :class:`hrc.human.Participant`) turns the wheel with ``hand`` (the trial's
+        :class:`hrc.human.HandModel`, which pays for each turn if it is a :class:`hrc.human.WheelHand`,
+        or sets v itself if it has ``wheel_speed()``); ``rng`` the wheel's stream."""
         from .. import human
 
-        _check_loop(loop)
-        self.wheel = human.SpeedWheel(loop.participant, rng, loop.params)
-        self.hand_pays = isinstance(loop.hand, human.WheelHand)  # a wheel turn costs the worker task time
-        self.player = getattr(loop.hand, "wheel_speed", None)   # a real hand on the wheel (hrc.play.server)
+        _check_rng(rng)
+        self.wheel = human.SpeedWheel(participant, rng, params)
+        self.hand = hand
+        self.hand_pays = isinstance(hand, human.WheelHand)  # a wheel turn costs the worker task time
+        self.player = getattr(hand, "wheel_speed", None)   # a real hand on the wheel (hrc.play.server)
         if not callable(self.player):
             self.player = None
 
@@ -132,16 +160,15 @@ class WheelSpeed:
             return self._played(0.0, None)
         return self.wheel.update(0.0, 0.0, 0.0, 0.0)
 
-    def decide(self, L: TrialLoop, line: np.ndarray) -> float:
-        """v at the loop ``L``'s time: the wheel's (``line``, the reference line's direction, unused)."""
-        _check_loop(L, "L")
-        _check_line(line)
+    def decide(self, x: SpeedInputs) -> float:
+        """v at the tick ``x`` (:class:`SpeedInputs`; the wheel reads t, S_R, S_H and the last v)."""
+        _check_inputs(x)
         if self.player is not None:
-            return self._played(L.t, L.v)
+            return self._played(x.t, x.v)
         n_changes = len(self.wheel.changes)
-        v = self.wheel.update(L.t, L.S_R, L.S_H, L.v)
+        v = self.wheel.update(x.t, x.S_R, x.S_H, x.v)
         if len(self.wheel.changes) > n_changes and self.hand_pays:
-            L.hand.use_wheel()
+            self.hand.use_wheel()
         return v
 
 
@@ -154,53 +181,65 @@ class MPCSpeed:
 
     wheel = None
 
-    def __init__(self, loop: TrialLoop, rng: np.random.Generator, mpc_factory=None):
-        _check_loop(loop)
-        _check_rng(rng)
+    def __init__(self, condition: Condition, params: Params, events: Events, mpc_factory=None, *,
+                 fail_rate: float = 0.0, rng_fail: np.random.Generator | None = None):
+        """The MPC of ``condition`` under ``params`` (built by ``mpc_factory(condition, params)``, default
+        :func:`make_mpc`); ``events`` the trial's event log (fallbacks, relaxed trust constraint);
+        ``fail_rate`` the share of solves forced to fail (``Faults.mpc_fail_rate``), drawn from ``rng_fail``."""
+        params = _checks.params(params)
+        if not isinstance(events, Events):
+            raise ValueError(f"events = {events!r:.80} is invalid: must be the trial's hrc.trial.events.Events")
         if mpc_factory is not None and not callable(mpc_factory):
             raise ValueError(f"mpc_factory = {mpc_factory!r:.80} is invalid: must be callable as "
                              "mpc_factory(condition, params) (or None: make_mpc)")
-        self.ctrl = (mpc_factory or make_mpc)(loop.cond, loop.params)
+        self.fail_rate = _checks.in_range(fail_rate, "fail_rate", 0.0, 1.0, "share of solves forced to fail")
+        if self.fail_rate:
+            _check_rng(rng_fail)
+        self.ctrl = (mpc_factory or make_mpc)(condition, params)
+        self.params, self.events, self.rng_fail = params, events, rng_fail
+        self.horizon = params.mpc.N
+        self.status = "none"
         self.solve_times: list[float] = []
         self.fallbacks = self.slack_ticks = self.binding_ticks = self.relaxed_ticks = 0
 
     def first(self) -> float:
         return 0.0
 
-    def decide(self, L: TrialLoop, line: np.ndarray) -> float:
-        """v from the MPC at the loop ``L``'s tick; ``line`` is the reference line's unit vector î_h."""
-        _check_loop(L, "L")
-        _check_line(line)
-        N, h = L.params.mpc.N, L.params.task.h
-        if L.tracker.last is None:  # no valid frame yet: hold S_H, no hand motion predicted
-            fc = np.tile(L.p0, (N, 1))
-            S_H_fc = np.full(N, L.S_H)
+    def decide(self, x: SpeedInputs) -> float:
+        """v from the MPC at the tick ``x`` (:class:`SpeedInputs`, with the forecast and gains over
+        ``horizon`` steps)."""
+        _check_inputs(x)
+        N, h = self.horizon, self.params.task.h
+        if x.gains is None or len(x.gains) != N:
+            raise ValueError(f"x.gains = {_checks.short(x.gains)} is invalid: must be eq. (13)'s gains over the "
+                             f"horizon, {N} numbers (TrialLoop.decide computes them for horizon > 0)")
+        if x.forecast is None:  # no valid frame yet: hold S_H, no hand motion predicted
+            fc = np.tile(x.p0, (N, 1))
+            S_H_fc = np.full(N, x.S_H)
         else:
-            fc = L.tracker.rls.forecast(N, every=L.per_mpc)
-            S_H_fc = progress.human_progress_forecast(fc, L.p0, L.pf, L.hand.c_h, h)
-        if L.p_hat is None:
-            S_H_fc[:] = L.S_H
-        g = L.robot.gains(N, L.tstate.T_avg)
-        rate = L.faults.mpc_fail_rate
-        if rate and L.rng_f.random() < rate:
+            fc = x.forecast
+            S_H_fc = progress.human_progress_forecast(fc, x.p0, x.pf, x.c_h, h)
+        if not x.tracked:
+            S_H_fc[:] = x.S_H
+        if self.fail_rate and self.rng_fail.random() < self.fail_rate:
             self.ctrl.fail_next = True
-        res = self._solve(L, S_H_fc, fc, line, g)
-        L.status = res.status
+        res = self._solve(x, S_H_fc, fc)
+        self.status = res.status
         self.solve_times.append(res.solve_time)
         if res.fallback:
             self.fallbacks += 1
-            L.events.add(L.t, "mpc_fallback", res.status)
+            self.events.add(x.t, "mpc_fallback", res.status)
         return float(res.v)
 
-    def _solve(self, L: TrialLoop, S_H_fc, fc, line, g):
+    def _solve(self, x: SpeedInputs, S_H_fc, fc):
         raise NotImplementedError
 
 
 class PHRISpeed(MPCSpeed):
     """C2: eq. (15), progress synchronisation only."""
 
-    def _solve(self, L: TrialLoop, S_H_fc, fc, line, g):
-        return self.ctrl.solve(L.S_R, S_H_fc, g)
+    def _solve(self, x: SpeedInputs, S_H_fc, fc):
+        return self.ctrl.solve(x.S_R, S_H_fc, x.gains)
 
 
 class TrustSpeed(MPCSpeed):
@@ -208,17 +247,26 @@ class TrustSpeed(MPCSpeed):
 
     _slack_prev = False
 
-    def _solve(self, L: TrialLoop, S_H_fc, fc, line, g):
+    def __init__(self, condition: Condition, params: Params, events: Events, mpc_factory=None, *,
+                 coeffs=None, fail_rate: float = 0.0, rng_fail: np.random.Generator | None = None):
+        """As :class:`MPCSpeed`, and ``coeffs``: the (a, b, c) of eq. (20) the MPC plans with (the
+        identified ones; default: the population values of ``params.trust``)."""
+        super().__init__(condition, params, events, mpc_factory, fail_rate=fail_rate, rng_fail=rng_fail)
+        if coeffs is None:
+            coeffs = (self.params.trust.a, self.params.trust.b, self.params.trust.c)
+        self.coeffs = tuple(coeffs)
+
+    def _solve(self, x: SpeedInputs, S_H_fc, fc):
         # v_h(k) measured, then the forecast's mean speed over each later step
-        N, Ts = L.params.mpc.N, L.params.control.Ts_mpc
-        vh_fc = np.zeros(N) if L.p_hat is None else np.r_[L.v_h, np.diff(fc, axis=0) @ line / Ts]
-        ts, (a, b, c) = L.tstate, L.coeffs
-        res = self.ctrl.solve(L.S_R, L.S_H, S_H_fc, vh_fc, ts.T, ts.P_R, ts.P_H, a, b, c, g)
+        N, Ts = self.horizon, self.params.control.Ts_mpc
+        vh_fc = np.zeros(N) if not x.tracked else np.r_[x.v_h, np.diff(fc, axis=0) @ x.line / Ts]
+        a, b, c = self.coeffs
+        res = self.ctrl.solve(x.S_R, x.S_H, S_H_fc, vh_fc, x.T, x.P_R, x.P_H, a, b, c, x.gains)
         if res.slack > SLACK_TOL and not self._slack_prev:
-            L.events.add(L.t, "trust_slack", f"T >= T_min relaxed by {res.slack:.3f}")
+            self.events.add(x.t, "trust_slack", f"T >= T_min relaxed by {res.slack:.3f}")
         self._slack_prev = res.slack > SLACK_TOL
         self.slack_ticks += int(self._slack_prev)
-        state = constraint_state(res, L.params.mpc.T_min)
+        state = constraint_state(res, self.params.mpc.T_min)
         self.binding_ticks += state == "binding"
         self.relaxed_ticks += state == "relaxed"
         return res
@@ -226,3 +274,18 @@ class TrustSpeed(MPCSpeed):
 
 SPEED_SOURCES = {"wheel": WheelSpeed, "phri_mpc": PHRISpeed, "trust_mpc": TrustSpeed}
 """The speed decision of each :attr:`hrc.conditions.Condition.speed`."""
+
+
+def make_speed(condition: Condition, params: Params, *, participant, hand, rng: np.random.Generator,
+               events: Events, coeffs=None, fail_rate: float = 0.0, rng_fail: np.random.Generator | None = None,
+               mpc_factory=None):
+    """The speed source of ``condition`` (:data:`SPEED_SOURCES`), given what it reads: the wheel gets
+    the ``participant``, their ``hand`` and the wheel stream ``rng``; an MPC source the condition, the
+    event log, ``mpc_factory`` and the injected failure rate with its stream (and eq. (23) the
+    planning ``coeffs``). :meth:`hrc.trial.loop.TrialLoop.__init__` calls it."""
+    cond = conditions.get(condition)
+    cls = SPEED_SOURCES[cond.speed]
+    if issubclass(cls, WheelSpeed):
+        return cls(participant, hand, rng, params)
+    kw = {"coeffs": coeffs} if issubclass(cls, TrustSpeed) else {}
+    return cls(cond, params, events, mpc_factory, fail_rate=fail_rate, rng_fail=rng_fail, **kw)

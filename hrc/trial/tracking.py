@@ -2,7 +2,7 @@
 
 :class:`HandTracker` is the sensing block of one trial (:class:`hrc.trial.loop.TrialLoop.sense`): each
 100 Hz tick it takes one motion-capture frame (:class:`hrc.human.Mocap`), applies the injected
-faults (:class:`hrc.trial.loop.Faults`), rejects NaN frames and jumps no hand can make, and feeds the
+faults (:class:`hrc.trial.faults.Faults`), rejects NaN frames and jumps no hand can make, and feeds the
 rest to the hand-velocity filter and RLS of eqs. (16)-(19) (:class:`hrc.rls.HandRLS`). After
 :data:`TRACKING_LOST_FRAMES` frames without a valid sample the hand counts as unknown, which the
 safety index treats as unsafe (Section IV-D): the robot stops.
@@ -16,6 +16,7 @@ import numpy as np
 from .. import _checks
 from ..params import Params
 from .events import Events
+from .faults import Faults
 
 __all__ = ["TRACKING_LOST_FRAMES", "HandTracker"]
 
@@ -26,12 +27,11 @@ TRACKING_LOST_FRAMES = 3
 class HandTracker:
     """Motion capture + hand-velocity filter + RLS, with the fault injection and the 'tracking lost' rule.
 
-    ``faults`` is the trial's :class:`hrc.trial.loop.Faults` (dropout, blackout, outliers, NaN frames;
+    ``faults`` is the trial's :class:`hrc.trial.faults.Faults` (dropout, blackout, outliers, NaN frames;
     None: no faults); ``events`` the trial's :class:`hrc.trial.events.Events`."""
 
     def __init__(self, params: Params, rng: np.random.Generator, faults, events: Events):
         from .. import human, rls
-        from .loop import Faults
 
         params = _checks.params(params)
         if not isinstance(rng, np.random.Generator):
@@ -39,7 +39,7 @@ class HandTracker:
         if faults is None:
             faults = Faults()
         elif not isinstance(faults, Faults):
-            raise ValueError(f"faults = {faults!r:.80} is invalid: must be an hrc.trial.loop.Faults (or None)")
+            raise ValueError(f"faults = {faults!r:.80} is invalid: must be an hrc.trial.faults.Faults (or None)")
         if not isinstance(events, Events):
             raise ValueError(f"events = {events!r:.80} is invalid: must be an hrc.trial.events.Events")
 
@@ -114,6 +114,15 @@ class HandTracker:
         if self.age == 0:
             return self.last
         return self.rls.position
+
+    def forecast(self, n: int, every: int):
+        """The RLS forecast of the hand over the next ``n`` decisions, ``every`` ticks apart (an (n, 3)
+        array, m; :meth:`hrc.rls.HandRLS.forecast`), or None before the first valid frame."""
+        _checks.integer(n, "n", 1)                  # fast path: an int >= 1 (HandRLS checks the bound)
+        _checks.integer(every, "every", 1)
+        if self.last is None:
+            return None
+        return self.rls.forecast(n, every=every)
 
     def velocity_along(self, line: np.ndarray) -> float:
         """v_h(k) of eq. (21): the measured (filtered) hand velocity along î_h (``line``, a 3-D unit
