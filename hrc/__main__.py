@@ -353,7 +353,7 @@ def cmd_calibrate(args) -> int:
     for option, path in zip(options, targets):      # before minutes of physics, not after
         if path.is_dir() or not path.parent.is_dir():
             raise ValueError(f"{option} {path} is invalid: must be a file in an existing folder")
-    df = study.run_study(args.participants, args.seed, workers=args.workers, model=response._identity_model(),
+    df = study.run_study(args.participants, args.seed, workers=args.workers, model=response.identity_model(),
                          progress=True)
     model = calibration.calibrate(df, load_paper())       # reads the trial measures only, not the scores
     model = dataclasses.replace(model, fitted_on={"n_participants": args.participants, "seed": args.seed})

@@ -21,7 +21,7 @@ FINITE = "must be finite"
 """The default rule of :func:`number`."""
 
 
-def _what(value) -> str:
+def kind(value) -> str:
     """'a str', 'a bool', 'None', ... for the message about a value of the wrong type."""
     if value is None:
         return "None"
@@ -29,7 +29,7 @@ def _what(value) -> str:
     return f"an {name}" if name[:1] in "aeiou" else f"a {name}"
 
 
-def _real(value) -> float | None:
+def real_or_none(value) -> float | None:
     """``value`` as a float when it is a real number (a 0-d numeric array included); None when it
     is not one (bools and strings are not)."""
     if isinstance(value, (bool, np.bool_)):
@@ -47,10 +47,10 @@ def number(value, name: str, rule: str = FINITE, ok: Callable[[float], bool] | N
     is no number at all the message says so first)."""
     if value.__class__ is float and math.isfinite(value) and (ok is None or ok(value)):
         return value                       # fast path: a finite Python float that passes (float(value) is value)
-    x = _real(value)
+    x = real_or_none(value)
     if x is None:
         extra = "" if rule == FINITE else f"; {rule}"
-        raise ValueError(f"{name} = {value!r} is invalid: must be a real number, not {_what(value)}{extra}")
+        raise ValueError(f"{name} = {value!r} is invalid: must be a real number, not {kind(value)}{extra}")
     if not math.isfinite(x) or (ok is not None and not ok(x)):
         raise ValueError(f"{name} = {value!r} is invalid: {rule}")
     return x
@@ -98,7 +98,7 @@ def table(df, name: str, columns=(), what: str = "a pandas DataFrame", hint: str
     import pandas as pd
 
     if not isinstance(df, pd.DataFrame):
-        raise ValueError(f"{name} = {df!r:.80} is invalid: must be {what}, not {_what(df)}")
+        raise ValueError(f"{name} = {df!r:.80} is invalid: must be {what}, not {kind(df)}")
     missing = [c for c in columns if c not in df.columns]
     if missing:
         raise ValueError(f"{name} is invalid: it lacks the column(s) {', '.join(map(repr, missing))}{hint}")
@@ -182,7 +182,7 @@ def params(value, name: str = "params"):
     if isinstance(value, Params):
         return value
     hint = "; build one from a dict with hrc.params.Params.from_dict(d)" if isinstance(value, dict) else ""
-    raise ValueError(f"{name} = {value!r:.80} is invalid: must be an hrc.params.Params, not {_what(value)}{hint}")
+    raise ValueError(f"{name} = {value!r:.80} is invalid: must be an hrc.params.Params, not {kind(value)}{hint}")
 
 
 # --------------------------------------------------------------------------- the door for JSON from outside
@@ -260,7 +260,7 @@ def json_document(data, source: str, max_bytes: int = MAX_JSON_BYTES, max_depth:
             raise ValueError(f"{source}: is not UTF-8 text (byte {err.start} is {data[err.start]:#04x}); "
                              "save it as UTF-8 JSON") from None
     if not isinstance(data, str):
-        raise ValueError(f"{source}: JSON text must be a str or bytes, not {_what(data)}")
+        raise ValueError(f"{source}: JSON text must be a str or bytes, not {kind(data)}")
     if len(data) > max_bytes:
         raise ValueError(f"{source}: is {len(data)} characters, more than the {max_bytes} allowed")
     depth = 0

@@ -34,14 +34,15 @@ NEUTRAL = np.array([0.0, -0.55, 0.0, 0.75, 0.0, 1.26, 0.0])
 """Baxter's neutral arm pose (s0..w2), the rest pose of both arms."""
 
 
-def _check_arm(arm: str) -> None:
+def check_arm(arm: str) -> None:
+    """``arm`` must be one of Baxter's two arms, "left" or "right"."""
     if arm not in ("left", "right"):
         raise ValueError(f"arm = {arm!r} is invalid: must be 'left' or 'right'")
 
 
 def joints(arm: str = ARM) -> tuple[str, ...]:
     """The seven joint names of ``arm`` in order s0..w2, as in the URDF (``left_s0`` ...)."""
-    _check_arm(arm)
+    check_arm(arm)
     return tuple(f"{arm}_{j}" for j in JOINT_SUFFIXES)
 
 
@@ -101,7 +102,7 @@ def limits(arm: str = ARM) -> dict[str, np.ndarray]:
 
     Read from the URDF's ``<limit>`` tags (no placo load, so ``hrc.cell.sim`` builds fast); the
     tests check they equal the limits placo/pinocchio read from the same file."""
-    _check_arm(arm)
+    check_arm(arm)
     tags = {j.get("name"): j.find("limit") for j in urdf_root().findall("joint")}
     out = {k: np.array([float(tags[n].get(k)) for n in joints(arm)]) for k in ("lower", "upper", "velocity")}
     for v in out.values():

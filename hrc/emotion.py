@@ -85,7 +85,8 @@ def efficiency_index(S_R: float, S_H: float) -> float:
     return S_R - S_H
 
 
-def _check_thresholds(L_S: float, L_E: float) -> None:
+def check_thresholds(L_S: float, L_E: float) -> None:
+    """The thresholds of the expression rule: ``L_S`` a finite distance > 0 (m), ``L_E`` finite."""
     _checks.number(L_S, "L_S", "the safety threshold must be a finite distance > 0", lambda x: x > 0)
     _checks.number(L_E, "L_E", "the efficiency threshold must be finite")
 
@@ -95,7 +96,7 @@ def is_safe(I_S, L_S: float) -> bool:
 
     Unknown ``I_S`` (``None`` or NaN: tracking lost) is not safe.
     """
-    _check_thresholds(L_S, 0.0)
+    check_thresholds(L_S, 0.0)
     if _is_unknown(I_S):
         return False
     d = _checks.number(I_S, "I_S", "a distance must be >= 0 (None or NaN when the hand is lost)", lambda x: x >= 0)
@@ -114,7 +115,7 @@ def expression(I_S, I_E, L_S: float, L_E: float = 0.5) -> str:
     ``I_E > L_E``; otherwise happy. An unknown ``I_E`` (``None``/NaN) while safe gives happy: the
     robot has no evidence that the worker lags behind.
     """
-    _check_thresholds(L_S, L_E)
+    check_thresholds(L_S, L_E)
     if not is_safe(I_S, L_S):
         return "worried"
     if _is_unknown(I_E):
@@ -147,7 +148,7 @@ class EmotionState:
     stops: int = 0
 
     def __post_init__(self) -> None:
-        _check_thresholds(self.L_S, self.L_E)
+        check_thresholds(self.L_S, self.L_E)
         _checks.choice(self.face, "EmotionState.face", EXPRESSIONS)
         if not isinstance(self.stopped, (bool, np.bool_)):
             raise ValueError(f"EmotionState.stopped = {self.stopped!r} is invalid: must be True or False")

@@ -52,7 +52,7 @@ class Participant:
         for name in ("peak_speed", "speed_cv", "assembly_time", "reach_dev", "attention",
                      "intrusion_rate", "wheel_start", "a", "b", "c", "trust_noise"):
             v = getattr(self, name)
-            if _checks._real(v) is None or not math.isfinite(v):      # numpy scalars too; no bools, strings
+            if _checks.real_or_none(v) is None or not math.isfinite(v):      # numpy scalars too; no bools, strings
                 bad(name, "must be a finite number")
         if isinstance(self.index, bool) or not isinstance(self.index, (int, np.integer)):
             bad("index", "must be an integer")
@@ -73,7 +73,7 @@ class Participant:
         if self.a + self.b + self.c > 1 + 1e-9:
             raise ValueError(f"Participant.a + b + c = {self.a + self.b + self.c!r} is invalid: must be <= 1 so that "
                              "eq. (20) keeps trust in [0, 1]")
-        if _checks._real(self.learning_rate) is None or not 0.5 <= self.learning_rate <= 1.0:
+        if _checks.real_or_none(self.learning_rate) is None or not 0.5 <= self.learning_rate <= 1.0:
             bad("learning_rate", "must lie in [0.5, 1] (1 = no practice effect)")
         if self.wheel_style not in WHEEL_STYLES:
             bad("wheel_style", f"must be one of {WHEEL_STYLES}")

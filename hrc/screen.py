@@ -142,7 +142,7 @@ def robot_parts(parts_delivered: int, robot_phase: str = "move", params: Params 
     """(current, next) part of the robot after ``parts_delivered`` deliveries, e.g.
     ``("I-drive, console 1", "switch row, console 1")``; "-" once there is none (all
     ``N_p * r`` delivered, or ``robot_phase`` "done")."""
-    if isinstance(parts_delivered, (bool, np.bool_)) or _checks._real(parts_delivered) is None \
+    if isinstance(parts_delivered, (bool, np.bool_)) or _checks.real_or_none(parts_delivered) is None \
             or int(parts_delivered) != parts_delivered or parts_delivered < 0:
         raise ValueError(f"parts_delivered = {parts_delivered!r} is invalid: must be an integer >= 0")
     _checks.choice(robot_phase, "robot_phase", ROBOT_PHASES)

@@ -35,7 +35,7 @@ def _arr(x, name: str) -> np.ndarray:
     else:
         raw = np.asarray(x)
         if raw.dtype.kind not in "iuf":     # text, bools, None, dicts: not numbers
-            raise ValueError(f"{name} = {x!r:.80} is invalid: must be real numbers, not {_checks._what(x)}")
+            raise ValueError(f"{name} = {x!r:.80} is invalid: must be real numbers, not {_checks.kind(x)}")
         a = np.asarray(raw, dtype=float)
     if not np.isfinite(a).all():
         raise ValueError(f"{name} must be finite (no NaN or inf), got {x!r}")

@@ -613,6 +613,8 @@ case("book.lab.wait_ready", "timeout < 0", lambda: L.wait_ready(None, 8888, "abc
 
 # ---- modules other engineers own: cases written here; a missing check is marked pending="<file>"
 BX = M("baxter")
+case("baxter.check_arm", "arm 'middle'", lambda: M("baxter").check_arm("middle"), r"\barm\b")
+case("emotion.check_thresholds", "L_S = 0", lambda: M("emotion").check_thresholds(0.0, 0.1), r"L_S")
 case("baxter.joints", "arm unknown", lambda: BX.joints("middle"), r"arm")
 case("baxter.limits", "arm unknown", lambda: BX.limits("middle"), r"arm")
 case("baxter.check_vector", "of two", lambda: BX.check_vector([1, 2], 3, "p", "a 3-D point"), r"\bp\b")

@@ -37,7 +37,7 @@ class Cell(composer.Entity):
     """The whole cell as one composer entity; its MJCF is a copy of :func:`hrc.cell.model.cell_mjcf`."""
 
     def _build(self, params: Params = DEFAULT, arm: str = baxter.ARM):
-        baxter._check_arm(arm)
+        baxter.check_arm(arm)
         self._mjcf_root = root = cell_mjcf(params, arm)
         # the working arm: joints s0..w2 and their velocity actuators (Baxter's joint velocity mode)
         self.arm_joints = [root.find("joint", n) for n in baxter.joints(arm)]
@@ -59,14 +59,14 @@ def _check_physics(physics) -> None:
     (None, a dict) is named here instead of failing inside ``physics.bind``."""
     if not isinstance(physics, mjcf.Physics):
         raise ValueError(f"physics = {physics!r:.80} is invalid: must be a dm_control mjcf.Physics "
-                         f"(the environment's physics), not {_checks._what(physics)}")
+                         f"(the environment's physics), not {_checks.kind(physics)}")
 
 
 class CellTask(composer.Task):
     """Joint velocity actions on the working arm, the cell's observables, reward 0."""
 
     def __init__(self, params: Params = DEFAULT, arm: str = baxter.ARM):
-        baxter._check_arm(arm)
+        baxter.check_arm(arm)
         self.params, self.arm = _checks.params(params), arm
         self._cell = Cell(params, arm)
         lim = baxter.limits(arm)

@@ -304,7 +304,7 @@ def _add_cameras(world, cp) -> None:
 @functools.lru_cache(maxsize=8)
 def _cell_root(params: Params, arm: str):
     """The cell as a ``dm_control.mjcf`` root element (cached: do not mutate, copy it)."""
-    baxter._check_arm(arm)
+    baxter.check_arm(arm)
     from dm_control import mjcf
 
     root = mjcf.from_xml_string(_baxter_urdf_xml()[0])

@@ -52,7 +52,7 @@ class CellSim:
     def __init__(self, params: Params = DEFAULT, seed: int = 0, arm: str = baxter.ARM):
         from dm_control import mjcf
 
-        baxter._check_arm(arm)
+        baxter.check_arm(arm)
         self.params, self.seed, self.arm = _checks.params(params), _checks.seed(seed), arm
         self.physics = mjcf.Physics.from_xml_string(cell_xml(params, arm))
         m, d = self.physics.model, self.physics.data

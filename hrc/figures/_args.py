@@ -12,7 +12,7 @@ from collections.abc import Mapping
 import numpy as np
 import pandas as pd
 
-from .._checks import _what
+from .._checks import kind
 
 
 def _show(value) -> str:
@@ -23,7 +23,7 @@ def _show(value) -> str:
 def mapping(value, name: str, what: str) -> Mapping:
     """A non-empty dict-like ``{label: what}``."""
     if not isinstance(value, Mapping):
-        raise ValueError(f"{name} = {_show(value)} is invalid: must be a dict {{label: {what}}}, not {_what(value)}")
+        raise ValueError(f"{name} = {_show(value)} is invalid: must be a dict {{label: {what}}}, not {kind(value)}")
     if not value:
         raise ValueError(f"{name} = {{}} is invalid: must hold at least one {what}")
     return value
@@ -34,7 +34,7 @@ def has(value, name: str, attrs: tuple[str, ...], what: str):
     missing = [a for a in attrs if not hasattr(value, a)]
     if value is None or missing:
         raise ValueError(f"{name} = {_show(value)} is invalid: must be {what} (with {', '.join(attrs)}), "
-                         f"not {_what(value)}{f' lacking {missing[0]!r}' if value is not None else ''}")
+                         f"not {kind(value)}{f' lacking {missing[0]!r}' if value is not None else ''}")
     return value
 
 
@@ -42,7 +42,7 @@ def table(value, name: str, columns: tuple[str, ...] = (), what: str = "a DataFr
     """A pandas DataFrame holding ``columns``."""
     if not isinstance(value, pd.DataFrame):
         raise ValueError(f"{name} = {_show(value)} is invalid: must be {what} (a pandas DataFrame"
-                         f"{' with columns ' + ', '.join(columns) if columns else ''}), not {_what(value)}")
+                         f"{' with columns ' + ', '.join(columns) if columns else ''}), not {kind(value)}")
     for col in columns:
         if col not in value:
             raise ValueError(f"{name} is missing column {col!r} (need {', '.join(columns)})")
@@ -56,7 +56,7 @@ def array(value, name: str, ndim: int, rows: int | None = None, min_cols: int | 
     desc = what or f"a {ndim}-D array of numbers"
     raw = np.asarray(value) if value is not None else None
     if raw is None or raw.dtype.kind not in "iuf":
-        raise ValueError(f"{name} = {_show(value)} is invalid: must be {desc}, not {_what(value)}")
+        raise ValueError(f"{name} = {_show(value)} is invalid: must be {desc}, not {kind(value)}")
     if raw.ndim != ndim:
         raise ValueError(f"{name} has shape {raw.shape}: must be {desc}")
     if rows is not None and raw.shape[0] != rows:
@@ -71,5 +71,5 @@ def axes(value, name: str = "ax"):
     from matplotlib.axes import Axes
 
     if value is not None and not isinstance(value, Axes):
-        raise ValueError(f"{name} = {_show(value)} is invalid: must be None or a matplotlib Axes, not {_what(value)}")
+        raise ValueError(f"{name} = {_show(value)} is invalid: must be None or a matplotlib Axes, not {kind(value)}")
     return value

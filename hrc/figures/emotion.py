@@ -76,12 +76,12 @@ def timeline(log, L_S: float, L_E: float = 0.5):
     tracked hand (``tracking`` False, where the log holds I_S = 0) are gaps in I_S, marked below it."""
     import matplotlib.pyplot as plt
 
-    from ..emotion import EXPRESSIONS, _check_thresholds
+    from ..emotion import EXPRESSIONS, check_thresholds
 
     _args.table(log, "log", ("t", "I_S", "I_E", "emotion"), "a trial log")
     if len(log) == 0:
         raise ValueError("log is empty: must hold at least one tick")
-    _check_thresholds(L_S, L_E)                          # the rules of hrc.emotion: L_S > 0, L_E finite
+    check_thresholds(L_S, L_E)                          # the rules of hrc.emotion: L_S > 0, L_E finite
     t = log["t"].to_numpy(float)
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 4), sharex=True)
     I_S = log["I_S"].to_numpy(float).copy()

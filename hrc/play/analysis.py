@@ -241,7 +241,7 @@ def add_parser(subparsers):
 
     if not isinstance(subparsers, argparse._SubParsersAction):
         raise ValueError(f"subparsers = {subparsers!r:.80} is invalid: must be what ArgumentParser.add_subparsers() "
-                         f"returns, not {_checks._what(subparsers)}")
+                         f"returns, not {_checks.kind(subparsers)}")
     help = ("analyse a class's own rows written by hrc play: repeated-measures ANOVA with Mauchly's test, the "
             "Greenhouse-Geisser correction and partial eta squared, Bonferroni post hoc, Fig. 12, the class beside "
             "the paper and the synthetic study")

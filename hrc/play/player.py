@@ -234,7 +234,7 @@ def snapshot(loop) -> dict:
 
     if not isinstance(loop, TrialLoop) or not hasattr(loop, "robot_part_names"):
         raise ValueError(f"loop = {loop!r:.80} is invalid: must be the hrc.trial.loop.TrialLoop a PacedTrial runs "
-                         f"(it sets loop.robot_part_names), not {_checks._what(loop)}")
+                         f"(it sets loop.robot_part_names), not {_checks.kind(loop)}")
     hand, robot, ts = loop.hand, loop.robot, loop.tstate
     cur, nxt = screen.robot_parts(robot.parts_delivered, robot.phase, loop.params)
     parts = {name: loop.cell.part_pos(name).tolist() for name in loop.robot_part_names}
@@ -262,7 +262,7 @@ def stop_reason(loop) -> str:
     robot), or ``""`` when it is not stopped."""
     if not (hasattr(loop, "stop") and hasattr(loop, "p_hat")):
         raise ValueError(f"loop = {loop!r:.80} is invalid: must be an hrc.trial.loop.TrialLoop (with stop and p_hat), "
-                         f"not {_checks._what(loop)}")
+                         f"not {_checks.kind(loop)}")
     if not loop.stop:
         return ""
     return "tracking lost" if loop.p_hat is None else "hand too close"

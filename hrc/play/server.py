@@ -49,7 +49,7 @@ _ASSETS = ("index.html", "play.js", "play.css")
 def loopback_host(host: str | None) -> bool:
     """Whether a ``Host`` header (``name`` or ``name:port``, IPv6 in brackets) names this machine's loopback."""
     if host is not None and not isinstance(host, str):
-        raise ValueError(f"host = {host!r:.80} is invalid: must be a Host header (a str) or None, not {_checks._what(host)}")
+        raise ValueError(f"host = {host!r:.80} is invalid: must be a Host header (a str) or None, not {_checks.kind(host)}")
     if not host:
         return False
     host = host.strip().lower()
@@ -167,7 +167,7 @@ class _Socket(tornado.websocket.WebSocketHandler):
         try:                                   # the one JSON door: size, depth, digits, finite numbers
             msg = _checks.json_document(message, "the page's message", max_bytes=MAX_MESSAGE_BYTES, max_depth=4)
             if not isinstance(msg, dict):
-                raise ValueError(f"the page's message: must be a JSON object, not {_checks._what(msg)}")
+                raise ValueError(f"the page's message: must be a JSON object, not {_checks.kind(msg)}")
         except ValueError as err:
             _send(self, json.dumps({"type": "error", "message": f"bad message: {_checks.clip(err, 200)}"}))
             return
@@ -225,7 +225,7 @@ def serve(game: Game, port: int = 0, on_ready=None) -> None:
     """Serve ``game`` on 127.0.0.1:``port`` (0: a free port) until its row is saved, the loop fails or
     :meth:`Game.close` is called; ``on_ready(game)`` is called once it listens (``game.url``, ``game.address``)."""
     if not isinstance(game, Game):
-        raise ValueError(f"game = {game!r:.80} is invalid: must be an hrc.play.server.Game, not {_checks._what(game)}")
+        raise ValueError(f"game = {game!r:.80} is invalid: must be an hrc.play.server.Game, not {_checks.kind(game)}")
     port = _checks.integer(port, "port", 0)
     if not (port == 0 or 1024 <= port <= 65535):
         raise ValueError(f"port = {port} is invalid: must be 0 (a free port) or in 1024 .. 65535")
@@ -265,7 +265,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
     if not isinstance(subparsers, argparse._SubParsersAction):
         raise ValueError(f"subparsers = {subparsers!r:.80} is invalid: must be what ArgumentParser.add_subparsers() "
-                         f"returns, not {_checks._what(subparsers)}")
+                         f"returns, not {_checks.kind(subparsers)}")
     p = subparsers.add_parser(
         "play", help="be the worker: play one condition in the browser (the mouse is your hand) and save your ratings",
         description=textwrap.fill("Be the worker: a local page (127.0.0.1 only) shows the cell in 3D; the mouse over the table is "

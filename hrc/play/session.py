@@ -52,7 +52,7 @@ def moving_links(sc) -> list[str]:
     from ..scene.cell_scene import CellScene
 
     if not isinstance(sc, CellScene):
-        raise ValueError(f"sc = {sc!r:.80} is invalid: must be an hrc.scene.cell_scene.CellScene, not {_checks._what(sc)}")
+        raise ValueError(f"sc = {sc!r:.80} is invalid: must be an hrc.scene.cell_scene.CellScene, not {_checks.kind(sc)}")
     a, b = sc.link_poses(baxter.NEUTRAL), sc.link_poses(baxter.NEUTRAL + 0.3)
     return [n for n in sc.link_names if not np.allclose(a[n], b[n], atol=1e-9)]
 
@@ -137,7 +137,7 @@ class Game:
         """One message from the page; returns a reply for that page only (or None)."""
         if not isinstance(msg, dict):
             raise ValueError(f"msg = {msg!r:.80} is invalid: must be a dict (the page's JSON object), "
-                             f"not {_checks._what(msg)}")
+                             f"not {_checks.kind(msg)}")
         kind = msg.get("type")
         if not isinstance(kind, str) or kind not in MESSAGES:
             return {"type": "error", "message": f"unknown message type {_checks.short(kind, 40)}: the types are "
@@ -264,10 +264,10 @@ _SNAP_KEYS = frozenset({"q", "hand", "hand_est", "parts", "expression", "product
 def _check_answers(ratings, instruments) -> None:
     if not isinstance(ratings, dict):
         raise ValueError(f"ratings = {ratings!r:.80} is invalid: must be a dict of the answers by name "
-                         f"(hrc.play.classroom.RATINGS), not {_checks._what(ratings)}")
+                         f"(hrc.play.classroom.RATINGS), not {_checks.kind(ratings)}")
     if instruments is not None and not isinstance(instruments, dict):
         raise ValueError(f"instruments = {instruments!r:.80} is invalid: must be a dict of scores by column "
-                         f"(hrc.play.classroom.INSTRUMENTS) or None, not {_checks._what(instruments)}")
+                         f"(hrc.play.classroom.INSTRUMENTS) or None, not {_checks.kind(instruments)}")
 
 
 def _form_spec(classroom) -> dict:
@@ -304,7 +304,7 @@ def save_session(game: Game, ratings: dict, instruments: dict) -> list[Path]:
     from . import classroom
 
     if not isinstance(game, Game):
-        raise ValueError(f"game = {game!r:.80} is invalid: must be an hrc.play.server.Game, not {_checks._what(game)}")
+        raise ValueError(f"game = {game!r:.80} is invalid: must be an hrc.play.server.Game, not {_checks.kind(game)}")
     if game.result is None:
         raise ValueError("game is invalid: its trial has not ended (no result to save yet)")
     _check_answers(ratings, instruments)

@@ -11,7 +11,8 @@ from the package.
 """
 import importlib
 
-_SUBMODULES = ('calibration', 'constraint_effect', 'design', 'power', 'questionnaires', 'reproducibility', 'response', 'resume', 'sensitivity')
+_SUBMODULES = ('calibration', 'constraint_effect', 'design', 'power', 'questionnaires',
+               'reproducibility', 'response', 'resume', 'sensitivity')
 _EXPORTS = {
     "ASSETS": "design", "CONDITIONS": "design", "DEFAULT": "design", "FIXED_PATH": "design",
     "MIN_TRAINING_REPORTS": "design", "N_TRAINING": "design", "ORDERS": "design", "POLL_S": "design",

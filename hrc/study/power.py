@@ -52,7 +52,7 @@ def agreement_rates(study_df: pd.DataFrame, model: ResponseModel, n_draws: int =
     above"), with the paper's decision and ``agree_share``. A decision the paper made at the edge of
     its own noise agrees in well under all draws; the shipped study is one draw (``rescore`` seed 0).
     """
-    from ..stats import _pair, decisions_numpy
+    from ..stats import decisions_numpy
 
     paper = load_paper() if paper is None else paper
     _table(study_df, "study_df", ("participant", "condition"))
@@ -67,7 +67,7 @@ def agreement_rates(study_df: pd.DataFrame, model: ResponseModel, n_draws: int =
     rows = []
     for name in QUESTIONNAIRES:
         pm = paper["measures"][name]
-        sig = {_pair(*q) for q in pm["bonferroni_pairs"]}
+        sig = {tuple(sorted(q)) for q in pm["bonferroni_pairs"]}
         want = {"omnibus significant": bool(pm["significant"]), "sphericity violated": bool(pm["sphericity_violated"]),
                 **{f"Bonferroni {a}-{b} significant": (a, b) in sig for a, b in itertools.combinations(CONDITIONS, 2)}}
         hits, all_agree = dict.fromkeys(want, 0), 0

@@ -450,7 +450,7 @@ def rescore(study_df: pd.DataFrame, model: ResponseModel, seed: int = 0) -> pd.D
     return out
 
 
-def _identity_model() -> ResponseModel:
+def identity_model() -> ResponseModel:
     """A neutral model used only to run the physics before the first calibration (``hrc calibrate``)."""
     inst = {name: InstrumentSpec(beta={"intercept": (q.lo + q.hi) / 2, **dict.fromkeys(FLAGS, 0.0)}, gamma=0.0,
                                  sigma_u=0.0, sigma_v=0.0, tau=dict.fromkeys(CONDITIONS, 0.0), z_sd=None)

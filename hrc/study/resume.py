@@ -149,7 +149,7 @@ class TrialStore:
             kept = _read_json(path, "the manifest")
             if not isinstance(kept, dict) or not kept:
                 raise ValueError(f"{path} is not a manifest of kept trials (a JSON object of the run's arguments), "
-                                 f"it holds {_checks._what(kept)}: delete {self.folder} to start over, or use "
+                                 f"it holds {_checks.kind(kept)}: delete {self.folder} to start over, or use "
                                  "another folder")
             for key in [*kept, *(k for k in self.manifest if k not in kept)]:
                 if kept.get(key) != self.manifest.get(key):
@@ -193,7 +193,7 @@ class TrialStore:
         except ValueError as err:
             return str(err).split(": ", 1)[-1]
         if not isinstance(doc, dict) or doc.get("format") != FORMAT:
-            return f"not a {FORMAT} record: {_checks._what(doc)}" + ("" if not isinstance(doc, dict) else
+            return f"not a {FORMAT} record: {_checks.kind(doc)}" + ("" if not isinstance(doc, dict) else
                                                                      f" with format {doc.get('format')!r}")
         if doc.get("manifest_sha256") != self.sha256:
             return "it was kept by a run with other arguments (manifest fingerprint differs)"

@@ -63,7 +63,7 @@ class TrialResult:
             value = getattr(self, name)
             if not isinstance(value, pd.DataFrame):
                 raise ValueError(f"TrialResult: {name} = {value!r:.80} is invalid: must be {want}, "
-                                 f"not {_checks._what(value)}")
+                                 f"not {_checks.kind(value)}")
         if not isinstance(self.measures, dict):
             raise ValueError(f"TrialResult: measures = {self.measures!r:.80} is invalid: must be a dict")
         if not isinstance(self.condition, str):
@@ -165,7 +165,7 @@ class TrialLoop:
 
         if not isinstance(cond, Condition):
             raise ValueError(f"cond = {cond!r:.80} is invalid: must be an hrc.conditions.Condition, not "
-                             f"{_checks._what(cond)} (hrc.conditions.get(name) gives one; run_trial takes names)")
+                             f"{_checks.kind(cond)} (hrc.conditions.get(name) gives one; run_trial takes names)")
         params = _checks.params(params)
         _checks.seed(seed, "seed")
         _check_parts(participant, human_model, faults, mpc_factory)
