@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 import numbers
+import sys
 from collections.abc import Callable, Iterable
 
 import numpy as np
@@ -176,10 +177,12 @@ def workers(value, name: str = "workers") -> int:
 
 def params(value, name: str = "params"):
     """``value`` if it is an ``hrc.params.Params``; anything else (a dict included) is refused
-    naming ``name`` (a dict ``{group: {field: value}}`` is turned into one by ``Params.from_dict``)."""
-    from .params import Params
+    naming ``name`` (a dict ``{group: {field: value}}`` is turned into one by ``Params.from_dict``).
 
-    if isinstance(value, Params):
+    The class is looked up in ``sys.modules``, not imported: this module is the floor every other
+    imports, and it imports none of them (a Params exists only once ``hrc.params`` is loaded)."""
+    mod = sys.modules.get("hrc.params")
+    if mod is not None and isinstance(value, mod.Params):
         return value
     hint = "; build one from a dict with hrc.params.Params.from_dict(d)" if isinstance(value, dict) else ""
     raise ValueError(f"{name} = {value!r:.80} is invalid: must be an hrc.params.Params, not {kind(value)}{hint}")
