@@ -193,8 +193,9 @@ BY_CONSTRUCTION = {
     "wheel_changes": "0 outside C1 by construction: only C1 has a wheel. Within C1 it counts real changes "
                      "(the initial setting is not one), so it varies with the worker's wheel style; its C1 "
                      "level follows the chosen wheel parameters (HumanParams wheel_*, p_competitive), not the "
-                     "paper, and it is the feature behind most of the C2 - C1 workload and usability "
-                     "differences (calibration.effect_decomposition)",
+                     "paper, and it carries a large part of the C2 - C1 workload and usability differences "
+                     "(calibration.effect_decomposition says how much; most of the rest is desynchronisation, "
+                     "rms_sync, measured alike in every condition)",
     "worried_seen": "0 outside C4 by construction: only C4 shows the robot's faces. Within C4 it is the share "
                     "of the trial a worried face was shown (a bored face is not counted: it says the robot "
                     "is waiting, not that the hand is unsafe, and gives no reason to distrust the robot)",
