@@ -102,7 +102,7 @@ def constraint_state(res, T_min: float, slack_tol: float = SLACK_TOL, bind_tol: 
     if res.slack > slack_tol:
         return "relaxed"
     pred = res.predicted or {}
-    T = pred.get("T_model", pred.get("T"))
+    T = pred["T_model"] if "T_model" in pred else pred.get("T")     # T_model: the rollout not computed (lazy)
     if T is None or len(T) < 3:            # no step the plan shapes (N = 1) or no prediction
         return "inactive"
     return "binding" if float(np.min(np.asarray(T)[2:])) - T_min <= bind_tol else "inactive"
@@ -112,7 +112,7 @@ def _check_inputs(x) -> None:
     """``x`` must be the tick's :class:`SpeedInputs`, its ``line`` a 3-D direction."""
     if x.__class__ is not SpeedInputs:
         raise ValueError(f"x = {x!r:.80} is invalid: must be the tick's hrc.trial.speed.SpeedInputs, "
-                         f"not {_checks.kind(x)}")
+                         f"not {_checks._what(x)}")
     _check_line(x.line)
 
 
