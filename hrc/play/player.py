@@ -318,7 +318,8 @@ class PacedTrial(threading.Thread):
     ticks are not skipped, the simulation is never sped up by dropping ticks). :attr:`slack` holds,
     per tick, the deadline (the next tick's start) minus the finish time, in seconds: positive is
     margin, negative is late. ``on_frame(snapshot(loop))`` is called after a tick at most every
-    ``frame_dt`` wall seconds and after the last one; :attr:`result` is the
+    ``frame_dt`` wall seconds, after the tick that follows a :meth:`poke` (an input, to be shown at
+    once) and after the last one; :attr:`result` is the
     :class:`hrc.trial.loop.TrialResult` once the thread has ended (also after :meth:`stop`), and then
     ``on_end()`` is called (:attr:`error` holds an exception the loop raised)."""
 
@@ -334,11 +335,16 @@ class PacedTrial(threading.Thread):
         self.result = None
         self.error: BaseException | None = None
         self._halt = threading.Event()
+        self._poked = False
         loop.robot_part_names = robot_part_names(loop.params)
 
     def stop(self) -> None:
         """Ask the loop to stop after the current tick (the result then says finished: false)."""
         self._halt.set()
+
+    def poke(self) -> None:
+        """Ask for a frame after the next tick, however soon after the last one (any thread: the page's input)."""
+        self._poked = True
 
     def run(self) -> None:
         loop = self.loop
@@ -357,8 +363,8 @@ class PacedTrial(threading.Thread):
                 done = loop.tick(k)
                 end = clock()
                 self.slack.append(wall0 + (k + 1) * step - end)
-                if self.on_frame is not None and (done or end - last_frame >= self.frame_dt):
-                    last_frame = end
+                if self.on_frame is not None and (done or self._poked or end - last_frame >= self.frame_dt):
+                    last_frame, self._poked = end, False
                     self.on_frame(snapshot(loop))
                 if done:
                     break

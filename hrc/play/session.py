@@ -1,8 +1,10 @@
 """One person playing one condition in the browser: the scene, the paced loop, the page's messages, the saved files.
 
 No web code here (:mod:`hrc.play.server` serves it): :class:`Game` builds the cell's
-:class:`hrc.scene.cell_scene.CellScene` (its recorded commands are what a new page gets; every later change is
-also packed, msgpack as meshcat's own server sends it, for the websocket), the
+:class:`hrc.scene.cell_scene.CellScene` (its recorded commands are what a new page gets; a later change of
+what is shown, the hand's or a face's visibility, is also packed, msgpack as meshcat's own server sends
+it, for the websocket; what moves, the arm's links, the hand, the parts and the pupils, goes to the page
+as one binary block of poses per frame, :data:`FRAME_DT` apart and right after an input), the
 :class:`hrc.trial.loop.TrialLoop` with :class:`hrc.play.player.PlayerHand` as its worker, and runs it with
 :class:`hrc.play.player.PacedTrial`; it answers the page's messages (mouse, clicks, wheel, start, the
 form) and, on submit, :func:`save_session` writes the row and the recording.
@@ -11,6 +13,7 @@ from __future__ import annotations
 
 import base64
 import json
+import math
 import os
 import struct
 import threading
@@ -22,10 +25,26 @@ from .. import _checks, conditions
 from ..conditions import CONDITIONS
 from . import player
 
-__all__ = ["CAMERA", "Game", "moving_links", "check_sequence", "session_dir", "save_session"]
+__all__ = ["CAMERA", "FRAME_DT", "PLAY_DECIMATE", "POSE_MAGIC", "Game", "moving_links", "check_sequence",
+           "session_dir", "save_session"]
 
 CAMERA = ((2.25, 0.30, 1.05), (0.62, 0.30, -0.12))
 """(position, target) of the camera, base frame (m): behind the worker, over the table, looking at Baxter."""
+
+FRAME_DT = 1.0 / 30.0
+"""chosen: the page is sent the scene 30 times a second (every third or fourth 10 ms tick), the frame rate
+it is to keep; the 100 Hz loop runs on, and an input (a move, a click, a wheel notch) also gets the frame
+after the next tick (:meth:`hrc.play.player.PacedTrial.poke`), so that it shows without waiting (issue 29)."""
+
+PLAY_DECIMATE = 0.025
+"""chosen: the page's meshes, clustered on a 25 mm grid (the replays' 8 mm gives 85 k triangles, this
+17 k): Baxter covers about a sixth of the page's height from the worker's camera, so the finer grid's
+detail is a few pixels, and software WebGL (a 2-core machine without a GPU) draws the coarse one about
+3 times faster (issue 29)."""
+
+POSE_MAGIC = b"HRCP"
+"""The first 4 bytes of a pose block (then a little-endian uint32 n and n 4x4 float32 poses, column-major):
+never the start of a command block, whose first 4 bytes are a command's length (far below 0x48524350)."""
 
 
 class _Forward:
@@ -57,6 +76,12 @@ def moving_links(sc) -> list[str]:
     return [n for n in sc.link_names if not np.allclose(a[n], b[n], atol=1e-9)]
 
 
+def _translation(p) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, 3] = p
+    return T
+
+
 def _frame_all(blobs) -> bytes:
     return b"".join(struct.pack(">I", len(b)) + b for b in blobs)
 
@@ -70,7 +95,7 @@ class Game:
 
     def __init__(self, condition: str, out: Path, name: str, params, time_scale: float = 1.0, seed: int = 0,
                  assembly_time: float | None = None, max_time: float = 900.0, sequence: str = "C1-C2-C3-C4"):
-        from .. import human, paths
+        from .. import faces, human, paths
         from ..scene import cell_scene as scene
         from ..trial import loop as trial
 
@@ -83,7 +108,8 @@ class Game:
         asm = params.human.assembly_time_mean if assembly_time is None else assembly_time
         self.hand = player.PlayerHand(params, asm)
         self.loop = trial.TrialLoop(self.participant, self.cond, self.seed, params, human_model=self.hand)
-        self.scene = sc = scene.CellScene(params=params, paths=paths.library(params), camera=CAMERA[0], target=CAMERA[1])
+        self.scene = sc = scene.CellScene(params=params, paths=paths.library(params), camera=CAMERA[0], target=CAMERA[1],
+                                          decimate=PLAY_DECIMATE)
         self.part_names = player.robot_part_names(params)
         self.plates = [f"face_plate_{i}" for i in range(params.task.N_p)]
         for p in self.part_names + self.plates:
@@ -93,6 +119,14 @@ class Game:
             sc.vis[sc.ROOT]["face"].set_property("visible", False)
         sc.set_arm(self.loop.cell.arm_q())
         self.moving = moving_links(sc)
+        root = sc.vis[sc.ROOT]
+        self.pose_paths = ([root["robot"][n].path.lower() for n in self.moving] + [root["hand"].path.lower()]
+                           + [root["parts"][p].path.lower() for p in self.part_names + self.plates]
+                           + ([root["face"][f"pupil{i}"].path.lower() for i in range(2)] if self.cond.faces else []))
+        """The meshcat paths of a pose block's poses, in its order (the page is told them in init)."""
+        self._face_pose = faces.display_pose()
+        self._hand_visible, self._hand_T, self._expression = True, np.eye(4), "happy"
+        self._poses = b""
         self.forward = _Forward()
         sc.window.forward = self.forward      # from now on every change also goes to the page
         self.state: dict | None = None
@@ -113,6 +147,10 @@ class Game:
         keys = sorted(w.commands, key=lambda k: order.get(k[0], 1))
         return _frame_all(w.commands[k] for k in keys)
 
+    def pose_bytes(self) -> bytes:
+        """The newest pose block (b"" before the first frame): a new page gets it after :meth:`scene_bytes`."""
+        return self._poses
+
     def init_message(self) -> dict:
         from .. import faces, screen
         from . import classroom
@@ -130,6 +168,7 @@ class Game:
             "wheel": self.hand.wheel_speed() if not self.cond.autonomous else None,
             "table": {"center": list(c.table_center), "size": list(c.table_size[:2])},
             "face_png": face_png, "form": _form_spec(classroom), "time_scale": self.time_scale,
+            "pose_paths": self.pose_paths,
         }
 
     # -- the page's requests
@@ -159,6 +198,8 @@ class Game:
                 self.start()
             elif kind == "submit":
                 return self.submit(msg.get("ratings") or {}, msg.get("instruments") or {})
+            if kind in ("move", "click", "wheel") and getattr(self, "paced", None) is not None:
+                self.paced.poke()                # the next tick's frame goes to the page at once
         except (KeyError, TypeError, ValueError) as err:
             return {"type": "error", "message": _checks.clip(err, 300)}
         except OSError as err:                   # --out not writable: the page is told; the form stays for a retry
@@ -177,7 +218,7 @@ class Game:
         self.status = "running"
         self.paced = player.PacedTrial(self.loop, self.time_scale, self.max_time,
                                        on_frame=lambda snap: self.call_soon(self.frame, snap),
-                                       on_end=lambda: self.call_soon(self.ended))
+                                       on_end=lambda: self.call_soon(self.ended), frame_dt=FRAME_DT)
         self.paced.start()
         self.broadcast("status", {"type": "status", "status": self.status})
 
@@ -187,27 +228,44 @@ class Game:
             raise ValueError(f"snap = {snap!r:.80} is invalid: must be a dict from hrc.play.player.snapshot "
                              f"(with {', '.join(sorted(_SNAP_KEYS))})")
         sc = self.scene
-        poses = sc.link_poses(snap["q"])
-        for n in self.moving:
-            sc.vis[sc.ROOT]["robot"][n].set_transform(poses[n])
-        sc.set_hand(snap["hand"])
-        for p in self.part_names:
-            sc.set_part(p, snap["parts"][p])
-        self._plates(snap)
+        from .. import baxter, faces
+
+        baxter.set_arm(sc.robot, snap["q"])                      # the moving links only (not all 38)
+        mats = [sc.robot.get_T_world_frame(n) for n in self.moving]
+        hand = snap["hand"]
+        visible = hand is not None and all(math.isfinite(v) for v in hand)
+        if visible != self._hand_visible:                        # shown or hidden: a command (rare)
+            self._hand_visible = visible
+            sc.set_hand(hand if visible else None)
+        if visible:
+            self._hand_T = _translation(hand)
+        mats.append(self._hand_T)
+        mats += [_translation(snap["parts"][p]) for p in self.part_names]
+        mats += [_translation(p) for p in self._plates(snap)]
         if self.cond.faces:
-            sc.set_face(snap["expression"], snap["hand_est"] or snap["hand"])
+            if snap["expression"] != self._expression:
+                self._expression = snap["expression"]
+                for e in ("happy", "worried", "bored"):
+                    sc.vis[sc.ROOT]["face"][e].set_property("visible", e == self._expression)
+            mats += sc.pupil_transforms(faces.pupil_offset(snap["hand_est"] or hand, self._face_pose))
+        block = np.asarray(mats, dtype="<f4").transpose(0, 2, 1)   # column-major, as three.js's fromArray reads
+        self._poses = POSE_MAGIC + struct.pack("<I", len(mats)) + block.tobytes()
         if self.paced is not None and self.paced.slack:
             snap["slack_ms"] = float(self.paced.slack[-1] * 1e3)
         snap.pop("parts")
         snap["type"] = "state"
         self.state = snap
-        self.broadcast("scene", self.forward.take())
+        commands = self.forward.take()
+        if commands:
+            self.broadcast("scene", commands)
+        self.broadcast("poses", self._poses)
         self.broadcast("state", snap)
 
-    def _plates(self, snap: dict) -> None:
+    def _plates(self, snap: dict) -> list:
         """Where the face plates are drawn (the cell's plates stay in their bin: the worker's plate is the page's)."""
         k = snap["products_done"]
         hand = np.asarray(snap["hand"])
+        out = []
         for i, p in enumerate(self.plates):
             if i < k or (i == k and snap["c_h"] >= 2 * k + 2):    # placed: on the pad at the worker's spot
                 pos = [self.hand.ws[0], self.hand.ws[1] - 0.03 * (k - i), self.params.cell.table_top_z + 0.01]
@@ -215,7 +273,8 @@ class Game:
                 pos = (hand - [0.0, 0.0, 0.03]).tolist()
             else:
                 pos = self._plate_home[p]
-            self.scene.set_part(p, pos)
+            out.append(pos)
+        return out
 
     def ended(self) -> None:
         paced = self.paced

@@ -3,22 +3,47 @@
 // horizontal plane above the table); the server runs the trial loop and answers with states.
 // Frames: base (x ahead of Baxter, y left, z up). meshcat's scene is rotated by -90 deg about x,
 // so a base point (x, y, z) is the three.js world point (x, z, -y).
+// Cost (issue 29): the page does its work once per animation frame, not once per message: a state
+// is shown (screen, overlay) at the next frame, the overlay's rings are projected only when the
+// camera or the window changes, the face's picture is set only when the expression changes, and the
+// moving parts come as one binary block of poses applied straight to their three.js nodes.
 (function () {
   "use strict";
   const THREE = MeshCat.THREE;
   const pane = document.getElementById("meshcat-pane");
+  // Software WebGL (SwiftShader, llvmpipe: no GPU) computes every pixel on the CPU. There the viewer's
+  // context is made without antialiasing (half of a frame's cost in software), and the page draws at a
+  // lower resolution while its frames come slower than MIN_FPS (adapt, below). With a GPU nothing changes.
+  const SOFTWARE = (() => {
+    try {
+      const gl = document.createElement("canvas").getContext("webgl");
+      const ext = gl && gl.getExtension("WEBGL_debug_renderer_info");
+      const name = ext ? String(gl.getParameter(ext.UNMASKED_RENDERER_WEBGL)) : "";
+      const lose = gl && gl.getExtension("WEBGL_lose_context");
+      if (lose) lose.loseContext();
+      return /swiftshader|llvmpipe|softpipe|software/i.test(name);
+    } catch (e) { return false; }
+  })();
+  const getContext = HTMLCanvasElement.prototype.getContext;
+  if (SOFTWARE) HTMLCanvasElement.prototype.getContext = function (kind, attrs) {
+    return getContext.call(this, kind, Object.assign({}, attrs || {}, { antialias: false }));
+  };
   const viewer = new MeshCat.Viewer(pane);
+  HTMLCanvasElement.prototype.getContext = getContext;
   viewer.controls.enabled = false;          // the camera stays over the table: the mouse is the hand
   const $ = (id) => document.getElementById(id);
   const svg = $("overlay");
   let init = null, state = null, status = "connecting", sceneMessages = 0, saved = null, lastError = null;
-  let done = null;
+  let done = null, renders = 0, poseFrames = 0, shown = null, faceShown = "happy";
+
+  const render0 = viewer.render.bind(viewer);   // count what the page draws (the browser tests read it)
+  viewer.render = () => { renders += 1; render0(); };
 
   const ws = new WebSocket(`ws://${location.host}/ws`);
   ws.binaryType = "arraybuffer";
   const send = (msg) => { if (ws.readyState === WebSocket.OPEN) ws.send(JSON.stringify(msg)); };
 
-  function applyScene(bytes) {               // 4-byte big-endian length, then one msgpack command, repeated
+  function applyCommands(bytes) {            // 4-byte big-endian length, then one msgpack command, repeated
     const dv = new DataView(bytes.buffer, bytes.byteOffset, bytes.byteLength);
     let o = 0;
     while (o + 4 <= bytes.length) {
@@ -30,8 +55,30 @@
     sceneMessages += 1;
   }
 
+  // A pose block: "HRCP", a uint32 n (little-endian), then n 4x4 poses as 16 float32 each (column-major,
+  // three.js's Matrix4.fromArray), one per path of init.pose_paths, in that order.
+  const POSE_MAGIC = 0x48524350;
+  let poseNodes = null;
+  function applyPoses(buf) {
+    const dv = new DataView(buf);
+    const n = dv.getUint32(4, true);
+    if (!poseNodes || n !== poseNodes.length || buf.byteLength !== 8 + 64 * n) return;
+    const m = new Float32Array(16);
+    for (let i = 0; i < n; i++) {
+      for (let j = 0; j < 16; j++) m[j] = dv.getFloat32(8 + 64 * i + 4 * j, true);
+      poseNodes[i].set_transform(m);
+    }
+    viewer.set_dirty();
+    poseFrames += 1;
+  }
+
+  function onBinary(buf) {
+    if (buf.byteLength >= 8 && new DataView(buf).getUint32(0) === POSE_MAGIC) applyPoses(buf);
+    else applyCommands(new Uint8Array(buf));
+  }
+
   ws.onmessage = (ev) => {
-    if (typeof ev.data !== "string") { applyScene(new Uint8Array(ev.data)); return; }
+    if (typeof ev.data !== "string") { onBinary(ev.data); return; }
     const msg = JSON.parse(ev.data);
     if (msg.type === "init") onInit(msg);
     else if (msg.type === "state") onState(msg);
@@ -43,36 +90,60 @@
   ws.onclose = () => { if (status !== "saved") onError("the connection to hrc play was closed"); };
 
   // ---------------------------------------------------------------- geometry
-  function rect() { return viewer.renderer.domElement.getBoundingClientRect(); }
-  function camera() { viewer.scene.updateMatrixWorld(true); viewer.camera.updateMatrixWorld(true); return viewer.camera; }
+  let paneRect = null;                       // the canvas's place on the screen, read once per resize
+  function rect() { return paneRect || (paneRect = viewer.renderer.domElement.getBoundingClientRect()); }
+  function camera() {                        // the camera's own chain only, not the whole scene's matrices
+    viewer.camera.updateWorldMatrix(true, false);
+    return viewer.camera;
+  }
 
-  function tableToScreen(x, y, z) {          // the pixel (client coordinates) of base point (x, y, z)
-    const v = new THREE.Vector3(x, z === undefined ? init.plane_z : z, -y).project(camera());
-    const r = rect();
+  function project(x, y, z, cam, r) {        // the pixel (client coordinates) of base point (x, y, z)
+    const v = new THREE.Vector3(x, z, -y).project(cam);
     return [r.left + (v.x + 1) / 2 * r.width, r.top + (1 - v.y) / 2 * r.height];
   }
 
+  function tableToScreen(x, y, z) {
+    return project(x, y, z === undefined ? init.plane_z : z, camera(), rect());
+  }
+
+  const raycaster = new THREE.Raycaster();
   function screenToTable(cx, cy) {           // the point of the hand's plane under pixel (cx, cy), or null
     const r = rect();
     const ndc = new THREE.Vector2((cx - r.left) / r.width * 2 - 1, -((cy - r.top) / r.height) * 2 + 1);
-    const rc = new THREE.Raycaster();
-    rc.setFromCamera(ndc, camera());
+    raycaster.setFromCamera(ndc, camera());
     const hit = new THREE.Vector3();
     const plane = new THREE.Plane(new THREE.Vector3(0, 1, 0), -init.plane_z);
-    if (rc.ray.intersectPlane(plane, hit) === null) return null;
+    if (raycaster.ray.intersectPlane(plane, hit) === null) return null;
     return [hit.x, -hit.z];
   }
 
   // ---------------------------------------------------------------- the hand
+  // Moves are sent at most every MOVE_GAP_MS (the loop reads the mouse once a 10 ms tick): the first
+  // move of a burst at once, the last one of it when the gap has passed, so the hand ends where the mouse is.
+  const MOVE_GAP_MS = 20;
+  let lastMoveSent = -Infinity, moveTimer = null, moveAt = null;
+  function flushMove() {
+    moveTimer = null;
+    if (moveAt === null) return;
+    send({ type: "move", x: moveAt[0], y: moveAt[1] });
+    moveAt = null;
+    lastMoveSent = performance.now();
+  }
   pane.addEventListener("mousemove", (e) => {
     if (!init) return;
     const p = screenToTable(e.clientX, e.clientY);
-    if (p) send({ type: "move", x: p[0], y: p[1] });
+    if (!p) return;
+    moveAt = p;
+    const wait = lastMoveSent + MOVE_GAP_MS - performance.now();
+    if (wait <= 0) flushMove();
+    else if (moveTimer === null) moveTimer = setTimeout(flushMove, wait);
   });
   pane.addEventListener("click", (e) => {
     if (!init) return;
     const p = screenToTable(e.clientX, e.clientY);
-    if (p) send({ type: "click", x: p[0], y: p[1] });
+    if (!p) return;
+    moveAt = null;                           // the click carries the point
+    send({ type: "click", x: p[0], y: p[1] });
   });
   pane.addEventListener("wheel", (e) => {    // C1: Baxter's wrist wheel (never the camera's zoom)
     e.preventDefault();
@@ -81,33 +152,43 @@
   }, { passive: false, capture: true });
 
   // ---------------------------------------------------------------- the overlay: targets and the progress ring
-  function circle(cx, cy, radius, from, to) {
+  const RING_POINTS = 48;
+  function circle(cx, cy, radius, from, to, cam, r) {
     const pts = [];
-    const n = 48;
+    const n = Math.max(1, Math.round(RING_POINTS * (to - from)));
     for (let i = 0; i <= n; i++) {
       const a = 2 * Math.PI * (from + (to - from) * i / n) - Math.PI / 2;
-      pts.push(tableToScreen(cx + radius * Math.sin(a), cy + radius * Math.cos(a)).map((v) => v.toFixed(1)).join(","));
+      pts.push(project(cx + radius * Math.sin(a), cy + radius * Math.cos(a), init.plane_z, cam, r)
+        .map((v) => v.toFixed(1)).join(","));
     }
     return pts.join(" ");
   }
 
+  let overlayKey = null;                     // what the overlay shows now: redrawn only when that changes
   function drawOverlay() {
     if (!init) return;
+    const cam = camera(), r = rect();
     const ph = state ? state.phase : "reach_out";
+    const turn = state && ph === "assemble" && state.assembly > 0
+      ? Math.max(1, Math.round(Math.min(state.assembly, 1) * RING_POINTS)) / RING_POINTS : 0;   // one ring segment
+    const key = [ph, turn, r.left, r.top, r.width, r.height, ...cam.matrixWorld.elements,
+                 ...cam.projectionMatrix.elements].join(" ");
+    if (key === overlayKey) return;
+    overlayKey = key;
     const items = [];
-    const ring = (c, r, color, width, from, to) =>
-      `<polyline points="${circle(c[0], c[1], r, from, to)}" fill="none" stroke="${color}" stroke-width="${width}"/>`;
+    const ring = (c, rad, color, width, from, to) =>
+      `<polyline points="${circle(c[0], c[1], rad, from, to, cam, r)}" fill="none" stroke="${color}" stroke-width="${width}"/>`;
     items.push(ring(init.bin, init.bin_radius, ph === "reach_out" ? "#6a51a3" : "#bcbddc", ph === "reach_out" ? 4 : 1.5, 0, 1));
     const atWs = ph === "reach_back" || ph === "assemble" || ph === "wait";
     items.push(ring(init.ws, init.ws_radius, atWs ? "#e6550d" : "#fdae6b", atWs ? 3 : 1.5, 0, 1));
-    if (state && ph === "assemble" && state.assembly > 0)
-      items.push(ring(init.ws, init.ws_radius * 0.8, "#31a354", 7, 0, Math.min(state.assembly, 1)));
+    if (turn > 0) items.push(ring(init.ws, init.ws_radius * 0.8, "#31a354", 7, 0, turn));
     svg.innerHTML = items.join("");
   }
 
   // ---------------------------------------------------------------- the information screen (chapter 08)
   function onInit(msg) {
     init = msg;
+    poseNodes = (msg.pose_paths || []).map((p) => viewer.scene_tree.find(p.split("/").filter((x) => x.length > 0)));
     status = msg.status;
     $("title").textContent = `${msg.condition} (${msg.label})`;
     $("bars").innerHTML = msg.screen.map((q) =>
@@ -144,26 +225,62 @@
     "tracking lost": "the motion capture lost your hand (the robot cannot see it); keep moving normally",
   };
 
-  function onState(msg) {
+  function setText(el, text) { if (el && el.textContent !== text) el.textContent = text; }
+
+  function onState(msg) {                    // kept; shown at the next animation frame (showState)
     state = msg;
     status = "running";
+    showDialogs();
+  }
+
+  function showState() {                     // the newest state on the screen; only what changed is touched
+    const msg = state;
+    shown = msg;
     for (const q of init.screen) {
       const v = msg[q.key];
       const full = (q.key === "S_H" || q.key === "S_R") ? init.N_p : 1;   // progress counts products
       const f = $(`fill-${q.key}`);
-      if (f) f.style.width = `${100 * Math.min(Math.max(v / full, 0), 1)}%`;
-      const t = $(`val-${q.key}`);
-      if (t) t.textContent = v.toFixed(2);
+      const width = `${(100 * Math.min(Math.max(v / full, 0), 1)).toFixed(1)}%`;
+      if (f && f.style.width !== width) f.style.width = width;
+      setText($(`val-${q.key}`), v.toFixed(2));
     }
-    $("parts").textContent = `t = ${msg.t.toFixed(1)} s   current part: ${msg.part_current}   next: ${msg.part_next}` +
-      (!init.autonomous ? `   wheel v = ${msg.wheel.toFixed(1)}` : "");
-    $("stop").hidden = !msg.stop;
-    if (msg.stop) $("stop").textContent = "PROTECTIVE STOP: " + (STOP_TEXT[msg.stop_reason] || STOP_TEXT["hand too close"]);
-    if (init.faces) $("face").src = "data:image/png;base64," + init.face_png[msg.expression];
-    $("help").textContent = `Console ${Math.min(msg.products_done + 1, init.N_p)} of ${init.N_p}. ` + (HELP[msg.phase] || "");
-    showDialogs();
+    setText($("parts"), `t = ${msg.t.toFixed(1)} s   current part: ${msg.part_current}   next: ${msg.part_next}` +
+      (!init.autonomous ? `   wheel v = ${msg.wheel.toFixed(1)}` : ""));
+    if ($("stop").hidden !== !msg.stop) $("stop").hidden = !msg.stop;
+    if (msg.stop) setText($("stop"), "PROTECTIVE STOP: " + (STOP_TEXT[msg.stop_reason] || STOP_TEXT["hand too close"]));
+    if (init.faces && faceShown !== msg.expression) {
+      faceShown = msg.expression;
+      $("face").src = "data:image/png;base64," + init.face_png[msg.expression];
+    }
+    setText($("help"), `Console ${Math.min(msg.products_done + 1, init.N_p)} of ${init.N_p}. ` + (HELP[msg.phase] || ""));
     drawOverlay();
   }
+
+  // Resolution: while the trial runs, every ADAPT_FRAMES animation frames the page looks at how fast
+  // they came; slower than MIN_FPS, it draws at a lower pixel ratio (3/4 each time, down to MIN_RATIO).
+  const MIN_FPS = 30, ADAPT_FRAMES = 30, MIN_RATIO = 0.5;
+  let adaptFrom = null, adaptFrames = 0;
+  function adapt(now) {
+    if (status !== "running") { adaptFrom = null; return; }
+    adaptFrames += 1;
+    if (adaptFrom === null) { adaptFrom = now; adaptFrames = 0; return; }
+    if (adaptFrames < ADAPT_FRAMES) return;
+    const fps = adaptFrames / ((now - adaptFrom) / 1000);
+    const ratio = viewer.renderer.getPixelRatio();
+    if (fps < MIN_FPS && ratio > MIN_RATIO) {
+      viewer.renderer.setPixelRatio(Math.max(MIN_RATIO, ratio * 0.75));
+      viewer.set_dirty();
+    }
+    adaptFrom = now;
+    adaptFrames = 0;
+  }
+
+  function onFrame(now) {                    // once per animation frame: the newest state, if not yet shown
+    if (init && state && state !== shown) showState();
+    if (SOFTWARE) adapt(now);
+    requestAnimationFrame(onFrame);
+  }
+  requestAnimationFrame(onFrame);
 
   // ---------------------------------------------------------------- start, the form, saving
   function showDialogs() {
@@ -240,7 +357,7 @@
     else { $("error").hidden = false; $("error").textContent = message; }
   }
 
-  window.addEventListener("resize", drawOverlay);
+  window.addEventListener("resize", () => { paneRect = null; drawOverlay(); });
 
   // ---------------------------------------------------------------- for the browser tests
   window.hrcPlay = {
@@ -248,5 +365,7 @@
     ready: () => init !== null && sceneMessages > 0,
     init: () => init, state: () => state, status: () => status, done: () => done, saved: () => saved,
     lastError: () => lastError, sceneMessages: () => sceneMessages,
+    renders: () => renders, poseFrames: () => poseFrames, software: () => SOFTWARE,
+    pixelRatio: () => viewer.renderer.getPixelRatio(),
   };
 })();
