@@ -40,8 +40,11 @@ lint: $(STAMP)
 	$(BIN)/ruff check hrc tests chapters
 	$(BIN)/python -m pytest -q -p no:cacheprovider tests/test_notebooks.py -k clean
 
+# --dist loadfile: a file's tests (and its module fixtures: a wheel, a study) stay on one worker;
+# --no-loadscope-reorder: the files start in tests/conftest.py's order, the costliest first (SLOW_FIRST).
 test: $(STAMP) chromium lint
-	$(BIN)/python -m pytest -q -p no:cacheprovider tests --nbmake chapters -n $(JOBS) --dist loadfile --ignore=tests/benchmarks
+	$(BIN)/python -m pytest -q -p no:cacheprovider tests --nbmake chapters -n $(JOBS) --dist loadfile --no-loadscope-reorder \
+	  --ignore=tests/benchmarks
 
 # The checks that hold across machines (shipped tables within the measured tolerance, the installed
 # package's study, chapter 10), run under another BLAS kernel: CI runs them with
@@ -52,7 +55,7 @@ CROSS_TESTS := tests/test_study_asset.py tests/test_study.py::test_shipped_model
 	tests/test_packaging.py::test_installed_hrc_runs_the_study chapters/10_user_study.ipynb
 cross-machine: $(STAMP)
 	OPENBLAS_CORETYPE=$(CROSS_KERNEL) $(BIN)/python -m pytest -q -p no:cacheprovider $(CROSS_TESTS) --nbmake \
-	  -n $(JOBS) --dist loadfile
+	  -n $(JOBS) --dist loadfile --no-loadscope-reorder
 
 book: $(STAMP)
 	$(BIN)/python -m sphinx -b html -q hrc_book _build/html

@@ -96,6 +96,36 @@ def pytest_configure(config):
     _install()
 
 
+# The files that cost the most CPU time, most expensive first (measured with `pytest -n 0 --durations`
+# and /usr/bin/time, 2026-12-22, issue 29). `make test` runs them first (--dist loadfile with
+# --no-loadscope-reorder keeps this order) so the two workers finish together: by default xdist starts
+# the files with the most tests first, which leaves the one-test notebooks and the few-test study
+# checks to the end, where one of them can keep a worker busy minutes after the other is done.
+# Only the order changes; a file missing here runs after these, in collection order.
+SLOW_FIRST = (
+    "tests/test_student.py",                    # the student editions of 8 chapters, executed
+    "tests/test_study_asset.py",                # two 2-participant studies (CLI and fixed order)
+    "chapters/11_performance.ipynb",
+    "tests/test_packaging.py",                  # a wheel, a venv and the installed package's study
+    "chapters/10_user_study.ipynb",
+    "chapters/07_integrated_mpc.ipynb",
+    "chapters/06_trust_model.ipynb",
+    "chapters/08_emotion_and_transparency.ipynb",
+    "chapters/12_be_the_worker.ipynb",
+    "chapters/09_four_conditions.ipynb",
+    "tests/test_determinism.py",
+    "tests/test_safety.py",
+    "tests/test_study.py",
+)
+
+
+def pytest_collection_modifyitems(session, config, items):
+    """Run the files of :data:`SLOW_FIRST` first, in its order (a stable sort: within a file, and
+    among the other files, the collected order is kept)."""
+    rank = {path: i for i, path in enumerate(SLOW_FIRST)}
+    items.sort(key=lambda item: rank.get(item.nodeid.split("::")[0], len(rank)))
+
+
 def pytest_unconfigure(config):
     _uninstall()
 
