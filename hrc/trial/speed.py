@@ -112,7 +112,7 @@ def _check_inputs(x) -> None:
     """``x`` must be the tick's :class:`SpeedInputs`, its ``line`` a 3-D direction."""
     if x.__class__ is not SpeedInputs:
         raise ValueError(f"x = {x!r:.80} is invalid: must be the tick's hrc.trial.speed.SpeedInputs, "
-                         f"not {_checks._what(x)}")
+                         f"not {_checks.kind(x)}")
     _check_line(x.line)
 
 
