@@ -126,6 +126,27 @@ def test_paced_trial_runs_the_real_loop_and_records_every_tick():
     assert set(paced.result.log["human_phase"]) == {"reach_out"}
 
 
+def test_a_poke_gets_the_frame_after_the_next_tick():
+    """Frames come at most every frame_dt (here 1000 s: only the first tick's), except that a poke (the
+    page's input) gets the frame after the very next tick: 2 frames, 10 ms of simulated time apart."""
+    from hrc.trial import loop as trial
+
+    loop = trial.TrialLoop(human.mean_participant(), trial.conditions.get("C2"), 0, DEFAULT,
+                           human_model=player.PlayerHand(DEFAULT))
+    frames = []
+
+    def on_frame(snap):
+        frames.append(snap["t"])
+        if len(frames) == 1:
+            paced.poke()
+
+    paced = player.PacedTrial(loop, time_scale=50.0, max_time=0.2, on_frame=on_frame, frame_dt=1000.0)
+    paced.start()
+    paced.join(timeout=120)
+    assert paced.error is None and len(paced.slack) == 20
+    assert len(frames) == 2 and frames[1] - frames[0] == pytest.approx(DEFAULT.control.Ts_clik)
+
+
 # --------------------------------------------------------------------------- the command line
 def _args(*argv):
     ap = argparse.ArgumentParser()
@@ -462,6 +483,31 @@ def test_c1_mouse_wheel_is_the_wrist_wheel(chromium, c1_session):
     assert page.evaluate("hrcPlay.state().wheel") == pytest.approx(0.8)
     assert errors == []
     page.close()
+
+
+@needs_browser
+def test_the_page_draws_frames_and_inputs_take_effect_during_a_trial():
+    """Issue 29's probe, functional parts only (its numbers go to make bench): during a C2 trial the page
+    draws frames and applies the pose blocks, one per frame: 8 bytes of header, then a 4x4 float32 pose
+    (64 bytes) for each moving thing, in init's pose_paths: the working (left) arm's 15 links that move
+    with its joints (7 from the upper shoulder to the wrist, 4 on the hand: gripper base, accelerometer,
+    camera, range sensor, and the 4 finger links), the hand, the two parts the robot brings (one console:
+    an I-drive and a switch row) and the one face plate. Every mouse move made from rest and both clicks
+    (grasp at the bin, place at the spot) take effect."""
+    from hrc.play import probe
+
+    res = probe.measure("C2", time_scale=2.0, max_s=240)
+    assert res["finished"] and res["page_errors"] == []
+    assert res["fps_trial"] > 0 and res["renders_per_s"] > 0
+    paths = res["pose_paths"]
+    links = [p.rsplit("/", 1)[1] for p in paths if p.startswith("/meshcat/hrc/robot/")]
+    assert len(links) == 15 and all(n.startswith(("left_", "l_gripper_")) for n in links)
+    assert paths[len(links):] == ["/meshcat/hrc/hand", "/meshcat/hrc/parts/i_drive_0", "/meshcat/hrc/parts/switch_row_0",
+                                  "/meshcat/hrc/parts/face_plate_0"]
+    poses = res["messages"]["poses"]
+    assert poses["per_s"] > 0 and poses["mean_bytes"] == 8 + 64 * 19
+    assert res["move_latency_ms"]["n"] >= 4 and res["move_latency_ms"]["no_effect"] == 0, res["probe_log"]
+    assert res["click_latency_ms"]["n"] == 2 and res["click_latency_ms"]["no_effect"] == 0, res["probe_log"]
 
 
 def _scaled(seconds: float) -> float:

@@ -12,7 +12,9 @@ tests do (grab at the bin, place at the worker's spot, hold there) and records, 
   the hand there (the phase changes);
 * the websocket's messages per type (count per second, bytes) and what the page sends;
 
-and, from the server, the loop's slack per 10 ms tick (the share of late ticks). The numbers depend on
+and, from the server, the loop's slack per 10 ms tick (the share of late ticks); and the CPU seconds per
+second of trial of this Python process (the loop, the server, playwright's client) and of the browser's
+processes (per frame drawn too), which do not grow with the machine's load as wall times do. The numbers depend on
 the machine and its load (both are in the result); ``make bench`` reports them
 (``tests/benchmarks/bench_play_page.py``), the test suite asserts only that frames are drawn and that
 inputs take effect. ``python -m hrc.play.probe C3`` prints one measurement as JSON.
@@ -137,11 +139,14 @@ class _Player:
         inp = self._last_input("mousemove")
         self.probes.append(("move", inp[1], inp[2], None))
 
-    def probe_click(self, x, y, phase_after):
+    def probe_click(self, x, y):
+        """A click with the hand at rest at (x, y): its effect is the phase's change (a grasp, or a place
+        followed at once by assembling when the parts are there)."""
+        phase_before = self.state()["phase"]
         self.page.mouse.click(*self.move(x, y))
         inp = self._last_input("click")
-        self.probes.append(("click", inp[1], inp[2], phase_after))
-        phase_before, t_end = self.state()["phase"], time.monotonic() + 10
+        self.probes.append(("click", inp[1], inp[2], phase_before))
+        t_end = time.monotonic() + 10
         while self.state()["phase"] == phase_before and time.monotonic() < t_end:
             time.sleep(0.02)
 
@@ -163,11 +168,11 @@ class _Player:
                         if self.rest_at(bx, by + d):
                             self.probe_move(bx, by)
                     if self.rest_at(bx, by):
-                        self.probe_click(bx, by, "reach_back")
+                        self.probe_click(bx, by)
             elif s["phase"] == "reach_back":
                 self.move(wx, wy)
                 if self.rest_at(wx, wy):
-                    self.probe_click(wx, wy, "wait")
+                    self.probe_click(wx, wy)
             elif s["phase"] == "done":                     # the hand model is not stepped any more
                 time.sleep(0.1)
             elif self.rest_at(wx, wy, timeout=3):          # waiting or assembling: small moves inside the ring
@@ -177,6 +182,22 @@ class _Player:
             else:
                 self.move(wx, wy)
                 time.sleep(0.05)
+
+
+def _cpu_s() -> tuple[float, float]:
+    """CPU seconds so far (user + system) of this process and of its descendants (playwright's driver and
+    Chromium's processes): what the work costs, whatever the machine's load does to its wall time."""
+    import psutil
+
+    me = psutil.Process()
+    own = sum(me.cpu_times()[:2])
+    kids = 0.0
+    for c in me.children(recursive=True):
+        try:
+            kids += sum(c.cpu_times()[:2])
+        except psutil.Error:
+            pass
+    return own, kids
 
 
 def _latencies(probes, seen) -> dict:
@@ -192,7 +213,7 @@ def _latencies(probes, seen) -> dict:
             h0 = before[-1]
             hit = next((s for s in after if math.hypot(s[2] - h0[2], s[3] - h0[3]) > MOVED_M), None)
         else:
-            hit = next((s for s in after if s[4] == phase), None)
+            hit = next((s for s in after if s[4] != phase), None)
         out[kind].append(math.inf if hit is None else hit[0] - stamp)     # inf: states came, none showed it
         out["log"].append([kind, round(stamp), round(handled), out[kind][-1], phase or
                            [round(v, 4) for v in h0[1:4]], None if hit is None else [round(v, 4) for v in hit[1:4]]])
@@ -260,9 +281,11 @@ def measure(condition: str = "C3", n_p: int = 1, assembly_time: float = 4.0, tim
             init = page.evaluate("hrcPlay.init()")
             page.click("#start")
             t_start, renders0 = page.evaluate("performance.now()"), page.evaluate("hrcPlay.renders()")
+            cpu0 = _cpu_s()
             player = _Player(page)
             player.play(init, max_s)
             t_stop, renders1 = page.evaluate("performance.now()"), page.evaluate("hrcPlay.renders()")
+            cpu1 = _cpu_s()
             data = page.evaluate("__probe")
             status = page.evaluate("hrcPlay.status()")
             ratio, software = page.evaluate("[hrcPlay.pixelRatio(), hrcPlay.software()]")
@@ -288,6 +311,8 @@ def measure(condition: str = "C3", n_p: int = 1, assembly_time: float = 4.0, tim
         "finished": status == "form", "trial_wall_s": dur, "software_webgl": software, "pixel_ratio_end": ratio,
         "fps_before_start": fps_before, "renders_before_start_per_s": (r1 - r0) / 2.0,
         "fps_trial": raf.size / dur, "renders_per_s": (renders1 - renders0) / dur,
+        "python_cpu_per_s": (cpu1[0] - cpu0[0]) / dur, "browser_cpu_per_s": (cpu1[1] - cpu0[1]) / dur,
+        "browser_cpu_ms_per_drawn_frame": 1e3 * (cpu1[1] - cpu0[1]) / max(renders1 - renders0, 1),
         "frame_ms_median": float(np.median(iv)), "frame_ms_p95": float(np.percentile(iv, 95)),
         "move_latency_ms": _stats(lat["move"]), "click_latency_ms": _stats(lat["click"]),
         "messages": {k: {"per_s": v["n"] / dur, "mean_bytes": v["bytes"] / v["n"]} for k, v in sorted(msgs.items())},
