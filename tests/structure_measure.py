@@ -3,6 +3,7 @@
     .venv/bin/python tests/structure_measure.py            # the measures of this checkout, as text
     .venv/bin/python tests/structure_measure.py --json     # the same as JSON
     .venv/bin/python tests/structure_measure.py --arrows   # also list the circles, back-up arrows, private imports
+    .venv/bin/python tests/structure_measure.py --floors   # the rooms floor by floor (ARCHITECTURE.md's drawing)
 
 Definitions (what the numbers count; read statically with ``ast``, nothing is imported):
 
@@ -246,6 +247,7 @@ def measure(pkg: Path | None = None, files: dict[str, str] | None = None) -> dic
     mods = {m for m in files if m != "hrc"}
     mod_arrows = {k: v for k, v in mod_arrows.items() if "hrc" not in k}
     r = graph_measures(rooms, room_arrows)
+    room_floor, _ = layering(rooms, room_arrows)
     m = graph_measures(mods, mod_arrows)
     return {"rooms": r["nodes"], "arrows": r["arrows"], "floors": r["floors"],
             "circles": r["circles"], "back_up_arrows": r["back_up"],
@@ -253,7 +255,8 @@ def measure(pkg: Path | None = None, files: dict[str, str] | None = None) -> dic
             "imports_in_functions": in_functions, "modules_over_450_lines": long_modules,
             "modules": m["nodes"], "module_arrows": m["arrows"], "module_circles": m["circles"],
             "module_back_up_arrows": m["back_up"],
-            "module_arrow_list": sorted([a, b, level] for (a, b), level in mod_arrows.items())}
+            "module_arrow_list": sorted([a, b, level] for (a, b), level in mod_arrows.items()),
+            "room_floors": dict(sorted(room_floor.items()))}
 
 
 def summary(res: dict) -> str:
@@ -275,6 +278,12 @@ def main(argv: list[str]) -> int:
         print(json.dumps(res, indent=1))
         return 0
     print(summary(res))
+    if "--floors" in argv:
+        by: dict[int, list[str]] = defaultdict(list)
+        for room, f in res["room_floors"].items():
+            by[f].append(room.removeprefix("hrc."))
+        for f in sorted(by, reverse=True):
+            print(f"  floor {f:2d}: {'  '.join(sorted(by[f]))}")
     if "--arrows" in argv:
         for key in ("circles", "back_up_arrows", "module_circles", "module_back_up_arrows",
                     "private_across_rooms", "private_across_modules", "modules_over_450_lines"):
