@@ -8,6 +8,9 @@ is moved into place only when all of them are complete, so a failed run leaves n
 A trial's folder is its record: ``params.json`` (``hrc.params.Params.to_json``) and ``run.json``
 (participant, population, condition, seeds, the command that re-runs it) are all that
 ``hrc trial --params`` needs to write the same ``log.csv`` again, byte for byte.
+Every command that runs trials (``trial``, ``study``, ``calibrate``, ``power``, ``play``) takes
+``--params FILE`` and ``--mpc-solver NAME`` (the solver of eqs. (15) and (23), one of
+``hrc.params.MPC_SOLVERS``): :func:`hrc._cli.add_settings`, read by :func:`hrc._cli.settings`.
 
 ``hrc study`` and ``hrc power`` keep every finished trial in ``--out/trials`` as it completes
 (``hrc.study.resume``): Ctrl-C prints one line (``interrupted: K of N trials kept in DIR; rerun to resume``)
@@ -34,9 +37,11 @@ import tempfile
 import textwrap
 from pathlib import Path
 
+from . import conditions
 from ._cli import (  # noqa: F401 (LIMITS, atomic_dir, interruptible, ...: hrc.__main__'s names before issue 32)
     LIMITS,
     HelpFormatter,
+    add_settings,
     atomic_dir,
     example,
     int_at_least,
@@ -46,9 +51,10 @@ from ._cli import (  # noqa: F401 (LIMITS, atomic_dir, interruptible, ...: hrc._
     positive,
     scheduler_address,
     seconds,
+    settings,
     signal_note,
 )
-from .conditions import CONDITIONS
+from .conditions import CONDITIONS  # noqa: F401  (hrc.__main__.CONDITIONS: the study's four, as everywhere)
 
 MAX_TRIAL_TIME = 3600.0
 """The longest ``--max-time`` (simulated s): an hour, 30 times the longest trial of the default study."""
@@ -111,18 +117,13 @@ def _jsonable(x):
 def _trial_params(args):
     """``hrc trial``'s checks before any work, and the trial's parameters (``--params`` or the defaults)."""
     from hrc import human
-    from hrc.params import DEFAULT, Params
 
     if args.participant >= args.population:
         raise ValueError(f"--participant {args.participant} is invalid: the population has --population "
                          f"{args.population} participants (0 .. {args.population - 1})")
     if args.population > human.MAX_POPULATION:
         raise ValueError(f"--population {args.population} is invalid: must be <= {human.MAX_POPULATION}")
-    params = DEFAULT
-    if args.params is not None:
-        if not Path(args.params).is_file():
-            raise ValueError(f"--params {args.params} is invalid: no such file (a params.json, e.g. an earlier trial's)")
-        params = Params.from_json(Path(args.params).read_bytes(), source=f"--params {args.params}")
+    params = settings(args)
     _check_max_time(args.max_time, params)
     if args.html is not None:
         _check_file(args.html, "--html", args.out)
@@ -149,6 +150,7 @@ def _trial_record(args, log_csv: str, setup: dict) -> dict:
             "participant": args.participant, "population": args.population,
             "population_seed": args.seed, "condition": args.condition, "seed": args.seed,
             "max_time_s": args.max_time, "params": "params.json",
+            "mpc_solver": setup["params"].mpc.solver, "mpc_backend": setup["params"].mpc.backend,
             "study_trial": {"trial_seed": setup["seed"], "position": setup["position"],
                             "products_before": setup["products_before"], "trust_coeffs": list(setup["trust_coeffs"]),
                             "T_min": setup["params"].mpc.T_min, "training": setup["training"]},
@@ -211,16 +213,16 @@ TRIAL_FILES = ("log.csv", "measures.json", "params.json", "run.json")
 def cmd_study(args) -> int:
     import functools
 
-    from hrc.params import DEFAULT
     from hrc.study import design as study
     from hrc.study import resume
     from hrc.trial import loop as trial
 
-    _check_max_time(args.max_time, DEFAULT)
+    params = settings(args)
+    _check_max_time(args.max_time, params)
     keep = Path(args.out) / KEPT_TRIALS
     try:
         try:
-            df = study.run_study(n_participants=args.participants, seed=args.seed, workers=args.workers,
+            df = study.run_study(n_participants=args.participants, seed=args.seed, workers=args.workers, params=params,
                                  trial_fn=functools.partial(trial.run_trial, max_time=args.max_time), keep=keep,
                                  progress=sys.stderr.isatty())
         except resume.ManifestMismatch as err:
@@ -308,9 +310,9 @@ def _quick_report(df, defined: dict, skipped: dict, max_time) -> tuple:
 KEPT_TRIALS = "trials"
 """Folder under ``hrc study`` / ``hrc power``'s --out where finished trials are kept while it runs."""
 STUDY_OPTIONS = {"n_participants": "--participants", "seed": "--seed", "trial_fn": "--max-time",
-                 "params_sha256": "the package's parameters", "order": "the condition order"}
+                 "params_sha256": "the parameters (--params, --mpc-solver)", "order": "the condition order"}
 POWER_OPTIONS = {"ns": "--ns", "n_rep": "--reps", "seed": "--participants-seed", "trial_fn": "--max-time",
-                 "params_sha256": "the package's parameters"}
+                 "params_sha256": "the parameters (--params, --mpc-solver)"}
 """The option behind each manifest entry of a kept run (hrc.study.resume), for the message that refuses a rerun."""
 
 
@@ -353,8 +355,9 @@ def cmd_calibrate(args) -> int:
     for option, path in zip(options, targets):      # before minutes of physics, not after
         if path.is_dir() or not path.parent.is_dir():
             raise ValueError(f"{option} {path} is invalid: must be a file in an existing folder")
+    params = settings(args)
     df = study.run_study(args.participants, args.seed, workers=args.workers, model=response.identity_model(),
-                         progress=True)
+                         progress=True, params=params)
     model = calibration.calibrate(df, load_paper())       # reads the trial measures only, not the scores
     model = dataclasses.replace(model, fitted_on={"n_participants": args.participants, "seed": args.seed})
     staged = []
@@ -365,7 +368,7 @@ def cmd_calibrate(args) -> int:
             tables.append(df)
         if args.save_fixed is not None:
             tables.append(study.run_study(args.participants, args.seed, workers=args.workers, model=model,
-                                          progress=True, order="fixed"))
+                                          progress=True, order="fixed", params=params))
         for table, path in zip(tables, targets[1:]):
             staged.append(path.with_name(f".{path.name}.tmp"))
             response.rescore(table, model, args.seed).to_csv(staged[-1], index=False)
@@ -378,6 +381,8 @@ def cmd_calibrate(args) -> int:
     # what wrote these files: the checks across machines read it (hrc.study.reproducibility)
     roles = ["model"] + [r for r, p in (("study", args.save_study), ("fixed", args.save_fixed)) if p is not None]
     arguments = {"participants": args.participants, "seed": args.seed}
+    arguments.update({k: v for k, v in (("params", None if args.params is None else str(args.params)),
+                                         ("mpc_solver", args.mpc_solver)) if v is not None})
     print(f"wrote {reproducibility.write_provenance(targets[0], arguments, dict(zip(roles, targets)))}")
     return 0
 
@@ -510,13 +515,13 @@ def cmd_power(args) -> int:
     import time
 
     from hrc import _checks
-    from hrc.params import DEFAULT
     from hrc.study import power, resume
     from hrc.trial import loop as trial
 
     if args.scheduler is not None and args.workers is not None:
         raise ValueError("--workers is invalid with --scheduler: the cluster's own workers run the trials")
-    _check_max_time(args.max_time, DEFAULT)
+    params = settings(args)
+    _check_max_time(args.max_time, params)
     workers = _checks.workers(2 if args.workers is None else args.workers, "--workers")   # clamped to the cores
     trial_fn = functools.partial(trial.run_trial, max_time=args.max_time)
     keep = Path(args.out) / KEPT_TRIALS
@@ -528,7 +533,7 @@ def cmd_power(args) -> int:
             t0 = time.perf_counter()
             try:
                 pc, trials = power.power_curve(None, ns=args.ns, n_rep=args.reps, seed=args.participants_seed,
-                                               executor=executor, resimulate=True, trial_fn=trial_fn,
+                                               executor=executor, resimulate=True, trial_fn=trial_fn, params=params,
                                                progress=sys.stderr.isatty(), in_flight=in_flight,
                                                return_trials=True, keep=keep)
             except resume.ManifestMismatch as err:
@@ -580,9 +585,10 @@ def _trial_parser(sub) -> None:
     t.add_argument("--participant", type=int_at_least("--participant"), required=True, metavar="I",
                    help="index of the synthetic participant in the seeded population: integer 0 .. N-1 "
                         "with N = --population; required")
-    t.add_argument("--condition", choices=CONDITIONS, required=True,
-                   help="experimental condition: C1 manual speed wheel, C2 pHRI MPC, C3 trust MPC, "
-                        "C4 trust MPC with the faces shown; required")
+    t.add_argument("--condition", choices=conditions.runnable(), required=True,
+                   help="condition, one of hrc.conditions.RUNNABLE: the study's C1 manual speed wheel, C2 pHRI MPC, "
+                        "C3 trust MPC, C4 trust MPC with the faces shown, and any other registered there (run after "
+                        "the participant's four study trials, with a seed of its own); required")
     t.add_argument("--seed", type=int_at_least("--seed"), default=0, metavar="S",
                    help="seed of the study (hrc study --seed): it draws the population, the participant's "
                         f"training and the trial's random streams, so the trial is that study's row: {SEED_HELP}")
@@ -595,11 +601,10 @@ def _trial_parser(sub) -> None:
     t.add_argument("--max-time", type=seconds("--max-time"), default=600.0, metavar="SECONDS",
                    help="longest trial, in simulated seconds: number >= Ts_clik (0.01 s); a trial not done by "
                         "then stops there and its measures say finished: false")
-    t.add_argument("--params", type=Path, default=None, metavar="FILE",
-                   help="parameters as JSON, e.g. the params.json of an earlier trial (nested by group, "
-                        "checked on load; a field left out keeps its default); with that trial's --participant, "
-                        "--condition, seeds and --max-time (its run.json) the log.csv is the same, byte for byte "
-                        "(default: the package's parameters, hrc.params.DEFAULT)")
+    add_settings(t, "parameters as JSON, e.g. the params.json of an earlier trial (nested by group, "
+                    "checked on load; a field left out keeps its default); with that trial's --participant, "
+                    "--condition, seeds and --max-time (its run.json) the log.csv is the same, byte for byte "
+                    "(default: the package's parameters, hrc.params.DEFAULT)")
     t.add_argument("--html", type=Path, default=None, metavar="FILE",
                    help="also write the trial's 3D replay (meshcat: the arm, the hand, the faces) as one "
                         "self-contained HTML page, about 3-4.5 MB, in an existing folder or in --out "
@@ -629,6 +634,7 @@ def _study_parser(sub) -> None:
     s.add_argument("--max-time", type=seconds("--max-time"), default=600.0, metavar="SECONDS",
                    help="longest trial, in simulated seconds: number >= Ts_clik (0.01 s); shorter trials make a "
                         "quick check, not the study (assembly time is then the cut)")
+    add_settings(s)
     s.set_defaults(func=cmd_study)
 
 
@@ -655,6 +661,7 @@ def _calibrate_parser(sub) -> None:
                    help="also run the same participants in the fixed order C1, C2, C3, C4 (no counterbalancing) "
                         "and write that table as CSV; hrc/assets/study_fixed_order.csv is the shipped one "
                         "(default: not run)")
+    add_settings(k)
     k.set_defaults(func=cmd_calibrate)
 
 
@@ -715,6 +722,7 @@ def _power_parser(sub) -> None:
                         "power.png (created); each finished trial is kept in DIR/trials as it completes, so a rerun "
                         "with the same arguments after an interruption (Ctrl-C) runs only the missing trials; other "
                         "arguments are refused; DIR/trials is removed once the files are written; required")
+    add_settings(w)
     w.set_defaults(func=cmd_power)
 
 

@@ -2,8 +2,10 @@
 ``hrc.play.analysis``, and any module that declares a subcommand): argparse types that name their
 option (:func:`int_at_least`, :func:`positive`, :func:`seconds`, :func:`out_dir`,
 :func:`scheduler_address`) and the count bounds they enforce (:data:`LIMITS`), the help formatter and
-its example line, atomic output folders (:func:`atomic_dir`) and the signal handling every command
-runs under (:func:`interruptible`, :func:`interrupt_code`, :func:`signal_note`).
+its example line, atomic output folders (:func:`atomic_dir`), the signal handling every command
+runs under (:func:`interruptible`, :func:`interrupt_code`, :func:`signal_note`), and the settings
+options of every command that runs trials, ``--params FILE`` and ``--mpc-solver NAME``
+(:func:`add_settings`, read by :func:`settings`).
 
 A module of its own (issue 32) so that the subcommands declared outside ``__main__`` need not import
 ``__main__`` (the circle ``__main__`` <-> ``play``), and so that the record of the signal that
@@ -15,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 import os
 import shutil
 import signal
@@ -160,3 +163,55 @@ def interruptible():
         for s, h in old.items():
             signal.signal(s, h)
 
+
+# --------------------------------------------------------------------------- settings (issue 32)
+PARAMS_HELP = ("parameters as JSON, e.g. the params.json of an earlier trial (nested by group, checked on load; a "
+               "field left out keeps its default; {\"mpc\": {\"backend\": \"cvxpy\"}} sends eqs. (15) and (23) "
+               "through cvxpy) (default: the package's parameters, hrc.params.DEFAULT)")
+
+
+def _mpc_solver_help() -> str:
+    from hrc.params import MPC_SOLVERS
+
+    names = ", ".join(MPC_SOLVERS)
+    return (f"solver of the MPCs of eqs. (15) and (23), one of {names} (any case; hrc.params.MPC_SOLVERS, each "
+            "at its own tolerance unless --params sets mpc.solver_tol; hrc.nmpc.solvers), over --params's "
+            "mpc.solver; through the default direct backend it solves eq. (23)'s convex passes by its own API, "
+            "while eq. (15) is solved exactly by an active-set iteration whatever the solver "
+            "(default: --params's mpc.solver, CLARABEL unless it says otherwise)")
+
+
+def mpc_solver(text: str) -> str:
+    """An argparse type for ``--mpc-solver``: a solver of :data:`hrc.params.MPC_SOLVERS`, installed
+    (any case); the message names the choices."""
+    from hrc.params import check_solver
+
+    name = text.strip().upper()
+    try:
+        return check_solver(name, "solver")
+    except ValueError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
+
+
+def add_settings(p: argparse.ArgumentParser, params_help: str = PARAMS_HELP) -> None:
+    """``--params FILE`` and ``--mpc-solver NAME``: the settings options of every command that runs
+    trials (trial, study, calibrate, power, play); :func:`settings` reads them."""
+    p.add_argument("--params", type=Path, default=None, metavar="FILE", help=params_help)
+    p.add_argument("--mpc-solver", type=mpc_solver, default=None, metavar="NAME", help=_mpc_solver_help())
+
+
+def settings(args):
+    """The parameters a trial-running command runs under: ``--params FILE`` (default: the package's),
+    then ``--mpc-solver`` over its ``mpc.solver``; ValueError naming the option for a bad file."""
+    from hrc.params import DEFAULT, Params
+
+    params = DEFAULT
+    path = getattr(args, "params", None)
+    if path is not None:
+        if not Path(path).is_file():
+            raise ValueError(f"--params {path} is invalid: no such file (a params.json, e.g. an earlier trial's)")
+        params = Params.from_json(Path(path).read_bytes(), source=f"--params {path}")
+    solver = getattr(args, "mpc_solver", None)
+    if solver is not None and solver != params.mpc.solver:
+        params = dataclasses.replace(params, mpc=dataclasses.replace(params.mpc, solver=solver))
+    return params

@@ -1123,6 +1123,14 @@ cli_case("trial", "--params", ["trial", "--participant", 0, "--condition", "C2",
 cli_case("trial", "--html", ["trial", "--participant", 0, "--condition", "C2", "--html", "/nonexistent/dir/t.html",
                              "--out", "{out}"], r"--html")
 cli_case("trial", "--out", ["trial", "--participant", 0, "--condition", "C2", "--out", " "], r"--out")
+cli_case("trial", "--mpc-solver", ["trial", "--participant", 0, "--condition", "C2", "--mpc-solver", "ECOS", "--out", "{out}"],
+         r"--mpc-solver.*must be one of CLARABEL")
+cli_case("study", "--params", ["study", "--params", "/nonexistent/p.json", "--out", "{out}"], r"--params")
+cli_case("study", "--mpc-solver", ["study", "--mpc-solver", "no-such-solver", "--out", "{out}"], r"--mpc-solver")
+cli_case("calibrate", "--params", ["calibrate", "--params", "/nonexistent/p.json"], r"--params")
+cli_case("calibrate", "--mpc-solver", ["calibrate", "--mpc-solver", "ECOS"], r"--mpc-solver")
+cli_case("power", "--params", ["power", "--params", "/nonexistent/p.json", "--workers", "1", "--out", "{out}"], r"--params")
+cli_case("power", "--mpc-solver", ["power", "--mpc-solver", "GUROBI", "--out", "{out}"], r"--mpc-solver")
 cli_case("study", "--out", ["study", "--participants", 2, "--out", ""], r"--out")
 cli_case("study", "--participants", ["study", "--participants", "two", "--out", "{out}"], r"--participants")
 cli_case("study", "--seed", ["study", "--seed", "-1", "--out", "{out}"], r"--seed")
@@ -1154,6 +1162,7 @@ cli_case("play", "--sequence", [*_PLAY, "--sequence", "C1-C1-C3-C4"], r"--sequen
 cli_case("play", "--port", [*_PLAY, "--port", "70000"], r"--port")
 cli_case("play", "--seed", [*_PLAY, "--seed", "-1"], r"--seed")
 cli_case("play", "--params", [*_PLAY, "--params", "/nonexistent/p.json"], r"--params")
+cli_case("play", "--mpc-solver", [*_PLAY, "--mpc-solver", "ECOS"], r"--mpc-solver")
 cli_case("play", "--assembly-time", [*_PLAY, "--assembly-time", "nan"], r"--assembly-time")
 cli_case("play", "--time-scale", [*_PLAY, "--time-scale", "0"], r"--time-scale")
 cli_case("analyze", "--out", ["analyze", "/nonexistent/class", "--out", ""], r"--out")

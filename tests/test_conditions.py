@@ -187,9 +187,25 @@ def test_a_new_condition_runs_a_short_trial(with_c5, short_c3):
     assert not np.array_equal(res.log[["hand_x", "hand_y"]].to_numpy(), c3.log[["hand_x", "hand_y"]].to_numpy())
 
 
+def test_hrc_trial_runs_a_new_condition_after_the_study_four(with_c5, tmp_path, capsys):
+    import json
+
+    out = tmp_path / "c5"
+    assert cli.main(["trial", "--participant", "0", "--population", "2", "--condition", "C5", "--max-time", "0.3",
+                     "--out", str(out)]) == 0
+    run = json.loads((out / "run.json").read_text())
+    assert run["condition"] == "C5" and run["study_trial"]["position"] == 5       # after the participant's four
+    assert run["study_trial"]["products_before"] == DEFAULT.task.n_training + 4 * DEFAULT.task.N_p
+    _, study_seeds = study._participant_stream(0, 0)                               # the four study trials' seeds
+    assert sorted(study_seeds) == ["C1", "C2", "C3", "C4"] and run["study_trial"]["trial_seed"] not in study_seeds.values()
+
+
 def test_an_unknown_condition_is_refused_naming_the_runnable_ones(with_c5, capsys):
     with pytest.raises(ValueError, match=r"condition = 'no-such-condition' is invalid: must be one of C1, C2, C3, C4, C5"):
         trial.run_trial(human.population(1, 0)[0], "no-such-condition", 0, max_time=0.1)
+    with pytest.raises(SystemExit):
+        cli.main(["trial", "--participant", "0", "--condition", "no-such-condition", "--out", "o"])
+    assert "invalid choice: 'no-such-condition'" in capsys.readouterr().err
     with pytest.raises(ValueError, match=r"condition 'C1' is already registered"):
         conditions.register(conditions.Condition("C1", "x", "trust_mpc", True, (), False))
     assert conditions.register(C5) is C5                                 # the same entry again is fine

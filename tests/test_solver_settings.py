@@ -3,13 +3,17 @@
 through either backend and from the command line of every command that runs trials."""
 from __future__ import annotations
 
+import argparse
+import contextlib
 import dataclasses
 import importlib.util
+import io
 import json
 
 import numpy as np
 import pytest
 
+from hrc import __main__ as cli
 from hrc import nmpc
 from hrc import params as P
 from hrc.nmpc import direct, solvers
@@ -159,3 +163,80 @@ def test_a_bad_backend_names_the_choices():
         P.MPCParams(backend="gpu")
     with pytest.raises(ValueError, match=r"backend = 'gpu' is invalid: must be one of direct, cvxpy"):
         nmpc.TrustMPC(DEFAULT, backend="gpu")
+
+
+# --------------------------------------------------------------------------- the command line
+TRIAL_COMMANDS = ("trial", "study", "calibrate", "power", "play")
+
+
+def _sub(name: str) -> argparse.ArgumentParser:
+    (action,) = [a for a in cli.parser()._actions if isinstance(a, argparse._SubParsersAction)]
+    return action.choices[name]
+
+
+def _required(name: str) -> list[str]:
+    return {"trial": ["--participant", "0", "--condition", "C3", "--out", "o"], "study": ["--out", "o"],
+            "calibrate": [], "power": ["--out", "o"], "play": ["--condition", "C3", "--out", "o"]}[name]
+
+
+@pytest.mark.parametrize("name", TRIAL_COMMANDS)
+def test_every_trial_command_takes_params_and_mpc_solver(name, tmp_path):
+    sub = _sub(name)
+    options = {o for a in sub._actions for o in a.option_strings}
+    assert {"--params", "--mpc-solver"} <= options, name
+    help_text = " ".join(sub.format_help().split())
+    assert "CLARABEL, OSQP, HIGHS, DAQP, SCS" in help_text
+    f = tmp_path / "p.json"
+    f.write_text('{"mpc": {"N": 12, "solver": "OSQP"}}')
+    args = sub.parse_args([*_required(name), "--params", str(f), "--mpc-solver", "highs"])
+    got = cli.settings(args)
+    assert got.mpc.N == 12 and got.mpc.solver == "HIGHS"              # the file, then the flag over it
+    args = sub.parse_args([*_required(name), "--params", str(f)])
+    assert cli.settings(args).mpc.solver == "OSQP"
+    assert cli.settings(sub.parse_args(_required(name))) == DEFAULT
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), pytest.raises(SystemExit):
+        sub.parse_args([*_required(name), "--mpc-solver", "ECOS"])
+    assert "--mpc-solver" in err.getvalue() and "CLARABEL, OSQP, HIGHS, DAQP, SCS" in err.getvalue()
+
+
+class _Stop(Exception):
+    pass
+
+
+@pytest.mark.parametrize("argv, target", [
+    (["study", "--out", "{tmp}/o"], "hrc.study.design.run_study"),
+    (["calibrate", "--model", "{tmp}/m.json"], "hrc.study.design.run_study"),
+    (["power", "--workers", "1", "--out", "{tmp}/o"], "hrc.study.power.power_curve")])
+def test_study_calibrate_power_run_their_trials_under_the_settings(argv, target, tmp_path, monkeypatch):
+    seen = {}
+
+    def stop(*a, **kw):
+        seen.update(kw)
+        raise _Stop
+
+    monkeypatch.setattr(target, stop)
+    f = tmp_path / "p.json"
+    f.write_text('{"mpc": {"N": 12}}')
+    with pytest.raises(_Stop):
+        cli.main([a.format(tmp=tmp_path) for a in argv] + ["--params", str(f), "--mpc-solver", "DAQP"])
+    assert seen["params"].mpc.solver == "DAQP" and seen["params"].mpc.N == 12
+
+
+def test_a_trial_with_mpc_solver_osqp_runs_and_records_osqp(tmp_path, monkeypatch):
+    calls = []
+    orig = solvers._QP.solve
+
+    def spy(self, *a):
+        calls.append(self.solver)
+        return orig(self, *a)
+
+    monkeypatch.setattr(solvers._QP, "solve", spy)
+    out = tmp_path / "t"
+    with contextlib.redirect_stdout(io.StringIO()):
+        code = cli.main(["trial", "--participant", "0", "--population", "2", "--condition", "C3",
+                         "--max-time", "0.5", "--mpc-solver", "OSQP", "--out", str(out)])
+    assert code == 0
+    assert calls and set(calls) == {"OSQP"}                          # eq. (23)'s passes went to OSQP
+    assert json.loads((out / "params.json").read_text())["mpc"]["solver"] == "OSQP"
+    assert json.loads((out / "run.json").read_text())["mpc_solver"] == "OSQP"

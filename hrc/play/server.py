@@ -261,7 +261,7 @@ def _out(text: str) -> Path:
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
     """Add ``play`` to the subcommands of ``python -m hrc``."""
-    from .._cli import HelpFormatter, example, int_at_least, positive
+    from .._cli import HelpFormatter, add_settings, example, int_at_least, positive
 
     if not isinstance(subparsers, argparse._SubParsersAction):
         raise ValueError(f"subparsers = {subparsers!r:.80} is invalid: must be what ArgumentParser.add_subparsers() "
@@ -290,9 +290,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="port on 127.0.0.1: 0 for a free one, or 1024 .. 65535")
     p.add_argument("--seed", type=int_at_least("--seed"), default=0, metavar="S", help="seed of the motion capture and physics streams, "
                    "integer >= 0")
-    p.add_argument("--params", type=Path, default=None, metavar="FILE",
-                   help="parameters as JSON (e.g. {\"task\": {\"N_p\": 1}} for a one-console trial) "
-                        "(default: the package's)")
+    add_settings(p, "parameters as JSON (e.g. {\"task\": {\"N_p\": 1}} for a one-console trial) "
+                    "(default: the package's)")          # --params and --mpc-solver, as every trial command
     p.add_argument("--assembly-time", type=positive("--assembly-time"), default=None, metavar="SECONDS",
                    help="holding time at the workspace to assemble one console, s "
                         "(default: the population mean, params.human.assembly_time_mean)")
@@ -314,14 +313,10 @@ def _check_namespace(args) -> None:
 
 def check_args(args):
     """The checks before any work; returns the parameters."""
-    from ..params import DEFAULT, Params
+    from .._cli import settings
 
     _check_namespace(args)
-    params = DEFAULT
-    if args.params is not None:
-        if not Path(args.params).is_file():
-            raise ValueError(f"--params {args.params} is invalid: no such file")
-        params = Params.from_json(Path(args.params).read_bytes(), source=f"--params {args.params}")
+    params = settings(args)                 # --params, then --mpc-solver
     if isinstance(args.seed, bool) or args.seed < 0 or args.seed > 2 ** 63 - 1:
         raise ValueError(f"--seed {args.seed} is invalid: must be an integer >= 0")
     out = Path(args.out)
