@@ -9,7 +9,7 @@ They solve the very problems the cvxpy formulation states, without cvxpy's per-s
 * one convex SCP pass of eq. (23) as a hand-built conic QP whose sparsity pattern is fixed once,
   solved through Clarabel's own API with data updates (:class:`_TrustConic`).
 
-Clarabel runs at ``params.mpc.solver_tol`` (1e-13): at its default 1e-8 the plans of eq. (23)
+Clarabel runs at its tolerance of ``hrc.params.MPC_SOLVERS`` (1e-13): at its default 1e-8 the plans of eq. (23)
 are only ~1e-3 accurate (the |.| kinks of eqs. (21)-(22) are weakly active, where an interior
 point converges like sqrt(tolerance)).  Its iterative refinement of each KKT solve is switched
 off (issue 29): it cost ~40 % of a solve, and without it the plans stay within 5e-6 of the exact

@@ -17,9 +17,15 @@ mapping of solver options).
   only when it does not settle), the same whichever solver is chosen; under ``"cvxpy"`` the
   chosen solver solves eq. (15) too.
 
-Every solver of the list solves the recorded passes of a C3 trial within 1e-6 of Clarabel's
-plans (``tests/test_solver_settings.py``): the plans of the default are within 1e-5 of the exact
-optimum (``tests/test_mpc_bounds.py``), so any of them is as exact as the package needs.
+Every solver of the list, through either backend, plans within 1e-5 of the default
+(``tests/test_solver_settings.py``, on three states of eq. (23), the convex passes they take, and
+eq. (15)); measured on the 38 passes of the first 3 s of a C3 trial, within 8.2e-7 of Clarabel's
+plans, and over the first 5 s of that trial the speeds v within 1.7e-6 of the default's. The plans
+of the default are within 1e-5 of the exact optimum (``tests/test_mpc_bounds.py``), so any of them
+is as exact as the package needs. The others cost more per solve than Clarabel's own API (they are
+set up afresh at each pass). One exception seen: through cvxpy, HiGHS ended one solve of those 5 s
+with kSolveError (whatever the tolerance, presolve on or off); that tick fell back to the shifted
+plan, as for any solver fault, and through its own API (the direct backend) HiGHS solved them all.
 
     hrc trial --participant 3 --condition C3 --mpc-solver OSQP --out out/osqp
 """

@@ -72,7 +72,7 @@ already reports sigma <= 1e-7 as 0, and the two backends agree on sigma to 1e-5)
 BIND_TOL = 1e-9
 """Distance T(k) - T_min (k = 2..N, in the convex pass the plan solves) at or under which the trust
 constraint counts as *binding* (chosen, from the solver tolerance: Clarabel stops when the duality
-gap is under ``MPCParams.solver_tol`` = 1e-13, so at an active row the primal distance times the
+gap is under its tolerance 1e-13 (``hrc.params.MPC_SOLVERS``), so at an active row the primal distance times the
 multiplier is of that order, distance <= 1e-13 / lambda; any multiplier above 1e-4, i.e. a constraint
 whose removal changes the cost by more than 1e-4 per unit of T_min, then lies within 1e-9. Measured
 on study participant 0's C3 trial at T_min = 0.65 and 0.70: the tight rows lie within 5e-15, the
