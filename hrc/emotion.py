@@ -115,6 +115,12 @@ def expression(I_S, I_E, L_S: float, L_E: float = 0.5) -> str:
     ``I_E > L_E``; otherwise happy. An unknown ``I_E`` (``None``/NaN) while safe gives happy: the
     robot has no evidence that the worker lags behind.
     """
+    if (I_S.__class__ is float and I_E.__class__ is float and L_S.__class__ is float and L_E.__class__ is float
+            and 0.0 < L_S < math.inf and -math.inf < L_E < math.inf and (I_S != I_S or 0.0 <= I_S < math.inf)
+            and (I_E != I_E or -math.inf < I_E < math.inf)):
+        if not I_S > L_S:                        # fast path (the loop's floats): unknown (NaN) or too close
+            return "worried"
+        return "bored" if I_E > L_E else "happy"     # an unknown (NaN) I_E: happy
     check_thresholds(L_S, L_E)
     if not is_safe(I_S, L_S):
         return "worried"
