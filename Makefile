@@ -42,9 +42,12 @@ lint: $(STAMP)
 
 # --dist loadfile: a file's tests (and its module fixtures: a wheel, a study) stay on one worker;
 # --no-loadscope-reorder: the files start in tests/conftest.py's order, the costliest first (SLOW_FIRST).
+# The chapters of NBMAKE_ELSEWHERE run top to bottom in tests/test_page_clean.py, which also scans their
+# outputs, so nbmake does not execute them a second time (that test holds this list to its own).
+NBMAKE_ELSEWHERE := chapters/01_hybrid_cell.ipynb chapters/08_emotion_and_transparency.ipynb chapters/11_performance.ipynb
 test: $(STAMP) chromium lint
 	$(BIN)/python -m pytest -q -p no:cacheprovider tests --nbmake chapters -n $(JOBS) --dist loadfile --no-loadscope-reorder \
-	  --ignore=tests/benchmarks
+	  --ignore=tests/benchmarks $(addprefix --ignore=,$(NBMAKE_ELSEWHERE))
 
 # The checks that hold across machines (shipped tables within the measured tolerance, the installed
 # package's study, chapter 10), run under another BLAS kernel: CI runs them with

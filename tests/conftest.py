@@ -104,13 +104,12 @@ def pytest_configure(config):
 # Only the order changes; a file missing here runs after these, in collection order.
 SLOW_FIRST = (
     "tests/test_student.py",                    # the student editions of 8 chapters, executed
+    "tests/test_page_clean.py",                 # chapters 01, 08 and 11, executed
     "tests/test_study_asset.py",                # two 2-participant studies (CLI and fixed order)
-    "chapters/11_performance.ipynb",
     "tests/test_packaging.py",                  # a wheel, a venv and the installed package's study
     "chapters/10_user_study.ipynb",
     "chapters/07_integrated_mpc.ipynb",
     "chapters/06_trust_model.ipynb",
-    "chapters/08_emotion_and_transparency.ipynb",
     "chapters/12_be_the_worker.ipynb",
     "chapters/09_four_conditions.ipynb",
     "tests/test_determinism.py",

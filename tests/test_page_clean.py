@@ -3,8 +3,11 @@ the machine that built it (``hrc.book.booktools``; ``make book`` runs the same c
 
 The scanners are tested on small synthetic pages and notebooks; then the chapters that used to break
 the rule (01: a raw spec repr, 08: an IPython warning, 11: do-mpc and CasADi warnings) are executed
-in a fresh kernel and their outputs scanned.
+in a fresh kernel and their outputs scanned. That execution is also their run top to bottom in
+``make test``: its nbmake leaves these chapters out (the Makefile's NBMAKE_ELSEWHERE) rather than
+execute them twice.
 """
+import re
 from pathlib import Path
 
 import nbformat
@@ -83,7 +86,22 @@ def test_notebook_scanner(tmp_path):
                                                    (3, "traceback")]
 
 
-@pytest.mark.parametrize("name", ["01_hybrid_cell", "08_emotion_and_transparency", "11_performance"])
+EXECUTED = ["01_hybrid_cell", "08_emotion_and_transparency", "11_performance"]
+"""The chapters executed here (and so left out of ``make test``'s nbmake)."""
+
+
+def test_make_test_leaves_to_this_test_only_the_chapters_it_executes():
+    """Every chapter runs in ``make test``: nbmake skips exactly the chapters this file executes."""
+    text = (CHAPTERS.parent / "Makefile").read_text()
+    listed = re.search(r"^NBMAKE_ELSEWHERE\s*:=(.*)$", text, re.M)
+    assert listed, "the Makefile defines NBMAKE_ELSEWHERE"
+    assert listed.group(1).split() == [f"chapters/{name}.ipynb" for name in EXECUTED]
+    assert all((CHAPTERS / f"{name}.ipynb").is_file() for name in EXECUTED)
+    recipe = text.split("\ntest:", 1)[1].split("\n\n", 1)[0]
+    assert "--nbmake chapters" in recipe and "$(addprefix --ignore=,$(NBMAKE_ELSEWHERE))" in recipe
+
+
+@pytest.mark.parametrize("name", EXECUTED)
 def test_chapter_outputs_are_clean(name):
     from nbclient import NotebookClient
 
