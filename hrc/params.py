@@ -213,7 +213,7 @@ MPC_SOLVERS: dict[str, Solver] = {
                   "chosen: as OSQP's (its default 1e-4 is far too loose for a plan): within 1e-6 of Clarabel's plans"),
 }
 """The one list of the solvers of eqs. (15) and (23), by cvxpy's name, the default first: the ones
-installed with hrc (clarabel, osqp, scs and highspy come with cvxpy, daqp is hrc's own dependency);
+installed with hrc (each a dependency in pyproject.toml: clarabel, osqp, highspy, daqp, scs);
 ECOS and the other solvers cvxpy knows are not installed here, so not listed. How a problem
 reaches each of them and each one's options: :mod:`hrc.nmpc.solvers`."""
 
