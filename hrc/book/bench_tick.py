@@ -257,6 +257,23 @@ def _old_safety_index(x, p_h) -> float:
     return float("nan") if not np.isfinite(p).all() else float(np.linalg.norm(x - p))
 
 
+def _old_expression(I_S, I_E, L_S, L_E=0.5) -> str:
+    from hrc import emotion
+
+    emotion.check_thresholds(L_S, L_E)
+    if not emotion.is_safe(I_S, L_S):
+        return "worried"
+    if emotion._is_unknown(I_E):
+        return "happy"
+    return "bored" if emotion._checks.number(I_E, "I_E") > float(L_E) else "happy"
+
+
+def _expression_checked(loop) -> None:
+    from hrc import emotion
+
+    _around_ticks(loop, [(emotion, "expression", _old_expression)])
+
+
 def _safety_numpy(loop) -> None:
     from hrc import emotion
 
@@ -302,6 +319,7 @@ LEVERS = {
     "path projection warm-started from the last s": _projection_cold,
     "exact rollout only when read (eq. 23)": _rollout_every_solve,
     "safety index on two float vectors": _safety_numpy,
+    "face chosen on the loop's floats": _expression_checked,
     "v_ref's arrays built once": _vref_rebuilt,
     "box QP's solve unwrapped (eq. 15)": _box_qp_numpy,
 }
