@@ -176,12 +176,25 @@
     if (key === overlayKey) return;
     overlayKey = key;
     const items = [];
-    const ring = (c, rad, color, width, from, to) =>
-      `<polyline points="${circle(c[0], c[1], rad, from, to, cam, r)}" fill="none" stroke="${color}" stroke-width="${width}"/>`;
+    let x0 = Infinity, y0 = Infinity, x1 = -Infinity, y1 = -Infinity;
+    const ring = (c, rad, color, width, from, to) => {
+      const pts = circle(c[0], c[1], rad, from, to, cam, r);
+      for (const xy of pts.split(" ")) {
+        const [x, y] = xy.split(",").map(Number);
+        x0 = Math.min(x0, x); y0 = Math.min(y0, y); x1 = Math.max(x1, x); y1 = Math.max(y1, y);
+      }
+      return `<polyline points="${pts}" fill="none" stroke="${color}" stroke-width="${width}"/>`;
+    };
     items.push(ring(init.bin, init.bin_radius, ph === "reach_out" ? "#6a51a3" : "#bcbddc", ph === "reach_out" ? 4 : 1.5, 0, 1));
     const atWs = ph === "reach_back" || ph === "assemble" || ph === "wait";
     items.push(ring(init.ws, init.ws_radius, atWs ? "#e6550d" : "#fdae6b", atWs ? 3 : 1.5, 0, 1));
     if (turn > 0) items.push(ring(init.ws, init.ws_radius * 0.8, "#31a354", 7, 0, turn));
+    // the overlay covers only the rings' box (a full-window layer would be composited over every pixel
+    // each frame); its viewBox keeps the points in client coordinates
+    const m = 8;
+    x0 -= m; y0 -= m; x1 += m; y1 += m;
+    Object.assign(svg.style, { left: `${x0}px`, top: `${y0}px`, width: `${x1 - x0}px`, height: `${y1 - y0}px` });
+    svg.setAttribute("viewBox", `${x0} ${y0} ${x1 - x0} ${y1 - y0}`);
     svg.innerHTML = items.join("");
   }
 
@@ -256,15 +269,15 @@
     drawOverlay();
   }
 
-  // Resolution: while the trial runs, every ADAPT_FRAMES animation frames the page looks at how fast
-  // they came; slower than MIN_FPS, it draws at a lower pixel ratio (3/4 each time, down to MIN_RATIO).
-  const MIN_FPS = 30, ADAPT_FRAMES = 30, MIN_RATIO = 0.5;
+  // Resolution: while the trial runs, every ADAPT_MS the page looks at how many animation frames came;
+  // fewer than MIN_FPS a second, it draws at a lower pixel ratio (3/4 each time, down to MIN_RATIO).
+  const MIN_FPS = 30, ADAPT_MS = 1000, MIN_RATIO = 0.5;
   let adaptFrom = null, adaptFrames = 0;
   function adapt(now) {
     if (status !== "running") { adaptFrom = null; return; }
     adaptFrames += 1;
     if (adaptFrom === null) { adaptFrom = now; adaptFrames = 0; return; }
-    if (adaptFrames < ADAPT_FRAMES) return;
+    if (now - adaptFrom < ADAPT_MS) return;
     const fps = adaptFrames / ((now - adaptFrom) / 1000);
     const ratio = viewer.renderer.getPixelRatio();
     if (fps < MIN_FPS && ratio > MIN_RATIO) {
@@ -275,8 +288,20 @@
     adaptFrames = 0;
   }
 
+  // The screen's numbers change every state; they are redrawn at most every NUMBERS_MS (each redraw is
+  // a new picture of the panel), while a stop, a new face or a new phase is shown on the next frame.
+  const NUMBERS_MS = 100;
+  let numbersAt = -Infinity;
+  function urgent(a, b) {
+    return !b || a.stop !== b.stop || a.stop_reason !== b.stop_reason || a.expression !== b.expression ||
+      a.phase !== b.phase || a.products_done !== b.products_done;
+  }
+
   function onFrame(now) {                    // once per animation frame: the newest state, if not yet shown
-    if (init && state && state !== shown) showState();
+    if (init && state && state !== shown && (now - numbersAt >= NUMBERS_MS || urgent(state, shown))) {
+      numbersAt = now;
+      showState();
+    }
     if (SOFTWARE) adapt(now);
     requestAnimationFrame(onFrame);
   }
