@@ -17,10 +17,11 @@ from hrc import params as hparams
 from hrc.study import sensitivity as sens
 
 TWO = ["v_phys", "share_experience"]
-TINY = {"n_participants": 4, "seed": 0, "max_time": 2.0, "n_draws": 10}
+TINY = {"n_participants": 4, "seed": 0, "max_time": 2.0, "n_draws": 10, "refine": 0}
 """A tiny design: 2 factors, 2 trajectories (6 points, 2 of them with distinct trials), 4
-participants, 2 s trials (the plumbing, not the study: training identifies nothing, assembly time
-is the cut and its test undefined)."""
+participants, 2 s trials, 10 answer draws and the response model's fit without refinement passes
+(the plumbing, not the study: training identifies nothing, assembly time is the cut and its test
+undefined)."""
 
 
 # --------------------------------------------------------------------------- the design and the analysis
@@ -128,7 +129,12 @@ def test_cli_bad_factors(tmp_path, capsys):
 
     assert main(["sensitivity", "--factors", "v_phys,warp_drive", "--out", str(tmp_path / "o")]) == 2
     assert "--factors" in capsys.readouterr().err
-    assert main(["sensitivity", "--participants", "3", "--out", str(tmp_path / "o")]) != 0
+    with pytest.raises(SystemExit) as exc:                 # argparse refuses it before any work, exit code 2
+        main(["sensitivity", "--participants", "3", "--out", str(tmp_path / "o")])
+    assert exc.value.code == 2 and "Mauchly" in capsys.readouterr().err
+    assert main(["sensitivity", "--trajectories", "500", "--out", str(tmp_path / "o")]) == 2
+    assert "at most 200" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
 
 
 # --------------------------------------------------------------------------- the run
@@ -161,9 +167,12 @@ def test_same_table_on_a_two_worker_local_cluster(serial):
     pd.testing.assert_frame_equal(sens.flip_table(got), sens.flip_table(serial))
 
 
-def test_cli_writes_the_record_and_resumes(serial, tmp_path):
+def test_cli_writes_the_record(serial, tmp_path, monkeypatch):
+    import functools
+
     from hrc.__main__ import main
 
+    monkeypatch.setattr(sens, "point_outputs", functools.partial(sens.point_outputs, refine=0))   # as TINY
     out = tmp_path / "s"
     argv = ["sensitivity", "--factors", ",".join(TWO), "--trajectories", "2", "--participants", "4",
             "--max-time", "2", "--workers", "1", "--no-answer-sweep", "--answer-draws", "10", "--out", str(out)]
@@ -179,8 +188,10 @@ def test_cli_writes_the_record_and_resumes(serial, tmp_path):
 
 def test_shipped_result_reads():
     rec = sens.load_shipped()
-    assert rec["cost"]["trials"] > 0 and rec["provenance"]["salib"]
-    assert len(rec["outputs"]) == len(rec["design"])
-    # its flip table is the one its outputs give (the analysis is re-derivable from the stored points)
-    again = sens.flips(rec["design"], rec["outputs"])
-    assert len(again) == len(rec["flips"])
+    assert rec["provenance"]["salib"] and rec["params_sha256"]
+    sweep = rec["answer_sweep"]
+    assert list(sweep["share_experience"]) == pytest.approx(np.arange(0.10, 0.5001, 0.05))
+    assert ((sweep.filter(like="share|") >= 0) & (sweep.filter(like="share|") <= 1)).all().all()
+    if "outputs" in rec:        # a trial-stage screening: its flips are the ones its stored points give
+        assert rec["cost"]["trials"] > 0 and len(rec["outputs"]) == len(rec["design"])
+        assert len(sens.flips(rec["design"], rec["outputs"])) == len(rec["flips"])

@@ -57,9 +57,9 @@ SHIPPED_COMMAND = ("nice -n 10 python -m hrc sensitivity --participants 4 --traj
                    "--save hrc/assets/sensitivity.json")
 """The one command that writes the shipped result (see :func:`load_shipped` for what it holds): the
 one physical scale chosen against the paper (v_phys) and the response model's one chosen share
-(share_experience), 2 trajectories (6 points, 4 of them with their own trials), 4 participants per
-point: 16 training blocks and 64 closed-loop trials, all that the two shared cores of this machine
-afforded in the session that made it (its cost is in the record). The full design (all of
+(share_experience), 2 trajectories (6 points; at seed 0 both trajectories step v_phys between the
+grid levels 0.3 and 0.433, so 2 points have trials of their own), 4 participants per point: 8 training
+blocks and 32 closed-loop trials (about 7 CPU-minutes; its cost is in the record it writes). The full design (all of
 :data:`FACTORS`, more trajectories, 20 participants) is for a cluster: :func:`cost_estimate`."""
 STAGES = ("trials", "answers")
 
@@ -277,17 +277,18 @@ class PointTraining:
 
 
 def point_outputs(study_df: pd.DataFrame, share: float, paper: dict | None = None,
-                  n_draws: int = ANSWER_DRAWS) -> dict:
+                  n_draws: int = ANSWER_DRAWS, refine: int = 8) -> dict:
     """The outputs of one point from its trials: the response model refitted to them at ``share``
     (``calibration.calibrate``), its answers (seed :data:`ANSWER_SEED`), then every decision of
     ``stats.reproduction_table`` against the paper (``decision|measure|quantity``: 1 agree, 0 not),
     the questionnaire decisions' agreement share over ``n_draws`` answer draws
     (``share|measure|decision``), ``F|measure`` and ``eta2p|measure``, and the means
-    ``mean|v_avg|C1`` ... ``mean|assembly_time_s|C4``."""
+    ``mean|v_avg|C1`` ... ``mean|assembly_time_s|C4``. ``refine``: the fit's refinement passes
+    (``calibration.calibrate``'s, 8 as ``hrc calibrate`` fits; fewer only for quick checks)."""
     from hrc.study import calibration, power, response
 
     paper = load_paper() if paper is None else paper
-    model = calibration.calibrate(study_df, paper, share=float(share))
+    model = calibration.calibrate(study_df, paper, share=float(share), refine=refine)
     df = response.rescore(study_df, model, seed=ANSWER_SEED)
     out: dict = {}
     for name, spec in paper["measures"].items():      # one measure at a time: an undefined test is NaN
@@ -345,7 +346,7 @@ def _run_trial_point(job: tuple) -> tuple[pd.DataFrame, float]:
 def run_sensitivity(design: pd.DataFrame, n_participants: int = 4, seed: int = 0, executor=None,
                     base: Params = DEFAULT, max_time: float = 600.0, keep: str | Path | None = None,
                     in_flight: int = POINTS_IN_FLIGHT, progress: bool = False, paper: dict | None = None,
-                    n_draws: int = ANSWER_DRAWS) -> dict:
+                    n_draws: int = ANSWER_DRAWS, refine: int = 8) -> dict:
     """Run every point of ``design`` (:func:`morris_design`'s table; columns are factor names, a
     factor left out keeps its default) and return the outputs and their analysis.
 
@@ -367,6 +368,7 @@ def run_sensitivity(design: pd.DataFrame, n_participants: int = 4, seed: int = 0
     max_time = _checks.positive(max_time, "max_time", "s")
     base = _checks.params(base, "base")
     in_flight = _checks.count(in_flight, "in_flight", 1, 1000, "1000")
+    refine = _checks.count(refine, "refine", 0, 50, "50")
     if executor is not None and hasattr(executor, "get_executor") and not isinstance(executor, cf.Executor):
         executor = executor.get_executor()
     if executor is not None and not hasattr(executor, "submit"):
@@ -387,7 +389,7 @@ def run_sensitivity(design: pd.DataFrame, n_participants: int = 4, seed: int = 0
     rows = []
     for p, k in zip(points, keys):
         share = float(p.get("share_experience", FACTORS["share_experience"].default))
-        rows.append(point_outputs(tables[distinct.index(k)][0], share, paper, n_draws))
+        rows.append(point_outputs(tables[distinct.index(k)][0], share, paper, n_draws, refine))
     outputs = pd.DataFrame(rows)
     wall = time.perf_counter() - t0
     n_trials = len(distinct) * n_participants * (len(CONDITIONS) + 1)
@@ -547,7 +549,7 @@ def flip_table(result: dict) -> pd.DataFrame:
 
 
 def answer_sweep(study_df: pd.DataFrame | None = None, shares=None, paper: dict | None = None,
-                 n_draws: int = 200) -> pd.DataFrame:
+                 n_draws: int = 2 * ANSWER_DRAWS) -> pd.DataFrame:
     """The answer stage alone on fixed trials (default the shipped 20-participant study): for each
     ``share`` of the experience index (default 0.10 .. 0.50 by 0.05), the response model refitted
     (``calibration.calibrate``) and :func:`point_outputs`' questionnaire decisions and agreement
@@ -631,6 +633,27 @@ def cost_estimate(cost: dict, cores: int = 64) -> dict:
             "wall_s": cpu / cores, "wall_min": cpu / cores / 60}
 
 
+def full_design_estimate(cost: dict, trajectories: int = 10, n_participants: int = 20, cores: int = 64) -> dict:
+    """What the full design would cost, from a run's measured CPU per participant (a training block
+    and four trials): every factor of :data:`FACTORS`, ``trajectories`` trajectories, ``n_participants``
+    per point (the paper's 20). Trial points: ``trajectories`` x (trial factors + 1), an upper bound
+    (the answer factors' steps rerun no trial, and coinciding grid points are run once). Wall time on
+    ``cores`` cores: CPU / cores, when at least cores / (4 n) points are in flight."""
+    trajectories = _checks.count(trajectories, "trajectories", 2, 200, "200")
+    n_participants = _checks.count(n_participants, "n_participants", 4, 1000, "1000")
+    cores = _checks.count(cores, "cores", 1, 1_000_000, "1000000")
+    per_participant = float(cost["cpu_s"]) / max(1, cost["trial_points"] * cost["participants"])
+    k_trials = sum(f.stage == "trials" for f in FACTORS.values())
+    points = trajectories * (len(FACTORS) + 1)
+    trial_points = trajectories * (k_trials + 1)
+    cpu = trial_points * n_participants * per_participant
+    return {"factors": len(FACTORS), "trajectories": trajectories, "participants": n_participants,
+            "points": points, "trial_points": trial_points,
+            "trials": trial_points * n_participants * (len(CONDITIONS) + 1),
+            "cpu_s_per_participant": per_participant, "cpu_hours": cpu / 3600, "cores": cores,
+            "wall_hours": cpu / cores / 3600}
+
+
 # --------------------------------------------------------------------------- the command line
 def _cli(name: str):
     """A helper of the command line by its name: in ``hrc._cli`` (the CLI helper module) or still in
@@ -684,6 +707,9 @@ def add_parser(subparsers):
     s.add_argument("--no-answer-sweep", action="store_true",
                    help="skip the answer stage's grid over share_experience on the shipped 20-participant trials "
                         "(about a minute)")
+    s.add_argument("--answers-only", action="store_true",
+                   help="run only the answer stage: share_experience from 0.1 to 0.5 on the shipped 20-participant "
+                        "trials (refits, no trial; a few minutes); --factors and the trial options are then unused")
     s.add_argument("--save", type=Path, default=None, metavar="FILE",
                    help="also write the record as JSON here, in an existing folder (hrc/assets/sensitivity.json is "
                         "the shipped one; default: only --out)")
@@ -711,6 +737,8 @@ def cmd_sensitivity(args) -> int:
 
     from hrc.study import resume
 
+    if args.answers_only:
+        return _answers_only(args)
     names = _parse_factors(args.factors)
     if args.trajectories > 200:
         raise ValueError(f"--trajectories {args.trajectories} is invalid: must be at most 200")
@@ -742,7 +770,8 @@ def cmd_sensitivity(args) -> int:
                                  f"rerun with the same arguments or use another --out") from None
         sweep = None if args.no_answer_sweep else answer_sweep()
         rec = to_record(res, sweep, command, args.trajectories, args.seed)
-        rec["cost"] = {**res["cost"], "where": where, "estimate_64_cores": cost_estimate(res["cost"], 64)}
+        rec["cost"] = {**res["cost"], "where": where, "estimate_64_cores": cost_estimate(res["cost"], 64),
+                       "full_design_64_cores": full_design_estimate(res["cost"])}
         _write(args.out, rec, res, args.save)
     except KeyboardInterrupt:
         return _cli("interrupted")(keep, len(design) * args.participants * (len(CONDITIONS) + 1), args.out)
@@ -752,6 +781,44 @@ def cmd_sensitivity(args) -> int:
     print(f"{c['trials']} trials ({c['trial_points']} trial points of {c['points']}) in {c['wall_s']:.0f} s on "
           f"{where}, {c['cpu_s'] / 3600:.2f} CPU-hours; on 64 cores about {c['estimate_64_cores']['wall_min']:.1f} min; "
           f"written to {args.out}", file=sys.stderr)
+    return 0
+
+
+def answers_record(sweep: pd.DataFrame, command: str, cost: dict, base: Params = DEFAULT) -> dict:
+    """The record of the answer stage alone (``hrc sensitivity --answers-only``): the grid over
+    share_experience on the shipped 20-participant trials, no trial run."""
+    from hrc.study import resume
+
+    return {"what": "hrc.study.sensitivity: the answer stage alone (share_experience on the shipped trials; "
+                    "the trial stage's Morris screening is not in this record)",
+            "command": command, "provenance": _provenance(base),
+            "factors": [dataclasses.asdict(FACTORS["share_experience"])], "left_out": LEFT_OUT,
+            "params_sha256": resume.params_hash(base), "answer_sweep": json.loads(sweep.to_json(orient="records")),
+            "cost": cost}
+
+
+def _answers_only(args) -> int:
+    """``hrc sensitivity --answers-only``: :func:`answer_sweep` on the shipped trials, written as the record."""
+    import sys
+
+    if args.answer_draws > 100_000:
+        raise ValueError(f"--answer-draws {args.answer_draws} is invalid: must be at most 100000")
+    if args.save is not None and not args.save.parent.is_dir():
+        raise ValueError(f"--save {args.save} is invalid: its folder does not exist")
+    t0, c0 = time.perf_counter(), time.process_time()
+    sweep = answer_sweep(n_draws=args.answer_draws)
+    cost = {"trials": 0, "refits": int(len(sweep)), "cpu_s": time.process_time() - c0,
+            "wall_s": time.perf_counter() - t0, "where": "this process"}
+    rec = answers_record(sweep, f"python -m hrc sensitivity --answers-only --answer-draws {args.answer_draws}", cost)
+    text = json.dumps(rec, indent=1, allow_nan=True, default=float) + "\n"
+    with _cli("atomic_dir")(args.out) as stage:
+        (stage / "sensitivity.json").write_text(text)
+        sweep.to_csv(stage / "answer_sweep.csv", index=False)
+    if args.save is not None:
+        from hrc.study import resume
+
+        resume.write_atomic(Path(args.save), text)
+    print(f"{len(sweep)} refits in {cost['wall_s']:.0f} s; written to {args.out}", file=sys.stderr)
     return 0
 
 
@@ -785,8 +852,8 @@ def key_outputs() -> list[str]:
 
 
 __all__ = ["ANSWER_DRAWS", "FACTORS", "Factor", "LEFT_OUT", "MORRIS_LEVELS", "PointTraining", "PointTrial",
-           "SENSITIVITY_PATH", "SHIPPED_COMMAND", "add_parser", "answer_sweep", "cost_estimate", "elementary_effects",
-           "flip_table", "flips", "holds_share", "key_outputs", "load_shipped", "morris_design", "morris_indices",
+           "SENSITIVITY_PATH", "SHIPPED_COMMAND", "add_parser", "answer_sweep", "answers_record", "cost_estimate", "elementary_effects",
+           "flip_table", "flips", "full_design_estimate", "holds_share", "key_outputs", "load_shipped", "morris_design", "morris_indices",
            "point_outputs", "point_params", "problem", "run_sensitivity", "to_record"]
 
 
