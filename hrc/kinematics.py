@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import functools
 import math
+import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -40,11 +41,12 @@ def _solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
 _SOLVE1 = np.linalg._umath_linalg.solve1
 
 
-@functools.lru_cache(maxsize=1)
 def _cubic_path():
-    from .paths import CubicPath
-
-    return CubicPath
+    """``hrc.paths.CubicPath`` when hrc.paths is loaded, else None: found in ``sys.modules``, not imported,
+    so that kinematics and paths (whose planning imports kinematics) form no import circle (issue 32).
+    A CubicPath instance exists only once hrc.paths is loaded, so the fast-path test is the same."""
+    mod = sys.modules.get("hrc.paths")
+    return None if mod is None else mod.CubicPath
 
 
 # ---------------------------------------------------------------------------- the model (eq. 1)
