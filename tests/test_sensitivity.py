@@ -172,7 +172,7 @@ def test_cli_writes_the_record(serial, tmp_path, monkeypatch):
 
     from hrc.__main__ import main
 
-    monkeypatch.setattr(sens, "point_outputs", functools.partial(sens.point_outputs, refine=0))   # as TINY
+    monkeypatch.setattr(sens, "run_sensitivity", functools.partial(sens.run_sensitivity, refine=0))   # as TINY
     out = tmp_path / "s"
     argv = ["sensitivity", "--factors", ",".join(TWO), "--trajectories", "2", "--participants", "4",
             "--max-time", "2", "--workers", "1", "--no-answer-sweep", "--answer-draws", "10", "--out", str(out)]
