@@ -22,6 +22,10 @@ PRIVATE_ALLOWED = {
         "bench_tick switches the tick's speed levers back one by one: it reaches the internals it measures",
     ("hrc.book.bench_tick", "hrc.emotion", "_point"):
         "bench_tick switches the tick's speed levers back one by one: it reaches the internals it measures",
+    ("hrc.book.bench_tick", "hrc.emotion", "_is_unknown"):
+        "bench_tick switches the tick's speed levers back one by one: it reaches the internals it measures",
+    ("hrc.book.bench_tick", "hrc.emotion", "_checks"):
+        "bench_tick's face lever patches the checks emotion.expression runs (the module emotion imports)",
     ("hrc.book.bench_tick", "hrc.trust", "_arr"):
         "bench_tick switches the tick's speed levers back one by one: it reaches the internals it measures",
     ("hrc.book.bench_tick", "hrc.trust", "_out"):
