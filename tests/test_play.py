@@ -486,7 +486,7 @@ def test_c1_mouse_wheel_is_the_wrist_wheel(chromium, c1_session):
 
 
 @needs_browser
-def test_the_page_draws_frames_and_inputs_take_effect_during_a_trial():
+def test_the_page_draws_frames_and_inputs_take_effect_during_a_trial(chromium):
     """Issue 29's probe, functional parts only (its numbers go to make bench): during a C2 trial the page
     draws frames and applies the pose blocks, one per frame: 8 bytes of header, then a 4x4 float32 pose
     (64 bytes) for each moving thing, in init's pose_paths: the working (left) arm's 15 links that move
@@ -496,7 +496,7 @@ def test_the_page_draws_frames_and_inputs_take_effect_during_a_trial():
     (grasp at the bin, place at the spot) take effect."""
     from hrc.play import probe
 
-    res = probe.measure("C2", time_scale=2.0, max_s=240)
+    res = probe.measure("C2", time_scale=2.0, max_s=240, chromium=chromium)
     assert res["finished"] and res["page_errors"] == []
     assert res["fps_trial"] > 0 and res["renders_per_s"] > 0
     paths = res["pose_paths"]

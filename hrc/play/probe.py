@@ -233,10 +233,11 @@ def _stats(values) -> dict:
 
 
 def measure(condition: str = "C3", n_p: int = 1, assembly_time: float = 4.0, time_scale: float = 1.0,
-            viewport: tuple[int, int] = (960, 640), max_s: float = 180.0) -> dict:
+            viewport: tuple[int, int] = (960, 640), max_s: float = 180.0, chromium=None) -> dict:
     """Play one ``condition`` trial in headless Chromium and return what the page and the loop did (see the
     module's text); ``n_p`` consoles, ``assembly_time`` s of holding each, the clock ``time_scale`` times
-    real time, at most ``max_s`` wall seconds of play."""
+    real time, at most ``max_s`` wall seconds of play. ``chromium``: a playwright ``Browser`` to open the
+    page in (a test's, whose sync playwright is already running in this thread), else one is launched."""
     import numpy as np
     from playwright.sync_api import sync_playwright
 
@@ -256,41 +257,49 @@ def measure(condition: str = "C3", n_p: int = 1, assembly_time: float = 4.0, tim
     game, thread = _start(Path(tempfile.mkdtemp(prefix="hrc-probe-")), condition, n_p, assembly_time, time_scale)
     build_s = time.monotonic() - t0
     flags = [f for f in browser.FLAGS if f != "--headless"]
+    pw = None
     try:
-        with sync_playwright() as pw:
+        if chromium is None:
+            pw = sync_playwright().start()
             b = pw.chromium.launch(executable_path=browser.CHROMIUM, args=flags, headless=True)
-            page = b.new_page(viewport={"width": viewport[0], "height": viewport[1]})
-            errors = []
-            page.on("pageerror", lambda e: errors.append(str(e)))
-            page.add_init_script(PAGE_PROBE)
-            page.goto(game.url)
-            t_end = time.monotonic() + 120
-            while not page.evaluate("window.hrcPlay && hrcPlay.ready()"):
-                if time.monotonic() > t_end:
-                    raise RuntimeError("the page did not get its scene within 120 s")
-                time.sleep(0.1)
-            t_ready = time.monotonic()
-            count = "(() => { const t = performance.now(); return [__probe.raf.filter(x => x > t - 1000).length, t]; })()"
-            while page.evaluate(count)[0] < 20 and time.monotonic() - t_ready < 60:   # the first scene is being built
-                time.sleep(0.5)
-            settle_s = time.monotonic() - t_ready
-            n0, r0 = page.evaluate("[__probe.raf.length, performance.now()]"), page.evaluate("hrcPlay.renders()")
-            time.sleep(2.0)
-            n1, r1 = page.evaluate("[__probe.raf.length, performance.now()]"), page.evaluate("hrcPlay.renders()")
-            fps_before = (n1[0] - n0[0]) / ((n1[1] - n0[1]) / 1000)
-            init = page.evaluate("hrcPlay.init()")
-            page.click("#start")
-            t_start, renders0 = page.evaluate("performance.now()"), page.evaluate("hrcPlay.renders()")
-            cpu0 = _cpu_s()
-            player = _Player(page)
-            player.play(init, max_s)
-            t_stop, renders1 = page.evaluate("performance.now()"), page.evaluate("hrcPlay.renders()")
-            cpu1 = _cpu_s()
-            data = page.evaluate("__probe")
-            status = page.evaluate("hrcPlay.status()")
-            ratio, software = page.evaluate("[hrcPlay.pixelRatio(), hrcPlay.software()]")
+        else:
+            b = chromium
+        page = b.new_page(viewport={"width": viewport[0], "height": viewport[1]})
+        errors = []
+        page.on("pageerror", lambda e: errors.append(str(e)))
+        page.add_init_script(PAGE_PROBE)
+        page.goto(game.url)
+        t_end = time.monotonic() + 120
+        while not page.evaluate("window.hrcPlay && hrcPlay.ready()"):
+            if time.monotonic() > t_end:
+                raise RuntimeError("the page did not get its scene within 120 s")
+            time.sleep(0.1)
+        t_ready = time.monotonic()
+        count = "(() => { const t = performance.now(); return [__probe.raf.filter(x => x > t - 1000).length, t]; })()"
+        while page.evaluate(count)[0] < 20 and time.monotonic() - t_ready < 60:   # the first scene is being built
+            time.sleep(0.5)
+        settle_s = time.monotonic() - t_ready
+        n0, r0 = page.evaluate("[__probe.raf.length, performance.now()]"), page.evaluate("hrcPlay.renders()")
+        time.sleep(2.0)
+        n1, r1 = page.evaluate("[__probe.raf.length, performance.now()]"), page.evaluate("hrcPlay.renders()")
+        fps_before = (n1[0] - n0[0]) / ((n1[1] - n0[1]) / 1000)
+        init = page.evaluate("hrcPlay.init()")
+        page.click("#start")
+        t_start, renders0 = page.evaluate("performance.now()"), page.evaluate("hrcPlay.renders()")
+        cpu0 = _cpu_s()
+        player = _Player(page)
+        player.play(init, max_s)
+        t_stop, renders1 = page.evaluate("performance.now()"), page.evaluate("hrcPlay.renders()")
+        cpu1 = _cpu_s()
+        data = page.evaluate("__probe")
+        status = page.evaluate("hrcPlay.status()")
+        ratio, software = page.evaluate("[hrcPlay.pixelRatio(), hrcPlay.software()]")
+        page.close()
+        if pw is not None:
             b.close()
     finally:
+        if pw is not None:
+            pw.stop()                    # closes the browser it launched
         slack = game.paced.slack_summary if game.paced is not None else None
         game.close()
         thread.join(timeout=30)
