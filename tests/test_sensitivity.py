@@ -34,7 +34,7 @@ def test_design_is_a_morris_design_on_the_grid():
         grid = f.lo + (f.hi - f.lo) * np.arange(4) / 3
         assert np.isclose(d[n].to_numpy(float)[:, None], grid[None, :]).any(axis=1).all()
     assert set(d["n_training"]) <= {9, 11, 13, 15}
-    assert len(sens._steps(d)) == 3 * 3                       # k steps per trajectory, one factor each
+    assert len(sens.steps(d)) == 3 * 3                       # k steps per trajectory, one factor each
     assert d.equals(sens.morris_design(["v_phys", "pace_cv", "n_training"], trajectories=3, seed=1))
 
 
@@ -56,7 +56,7 @@ def test_morris_of_a_product_next_to_our_elementary_effects():
     # analysis and our elementary_effects must both give it
     d = sens.morris_design(["v_phys", "pace_cv"], trajectories=6, seed=5)
     y = (d["v_phys"] * d["pace_cv"]).to_numpy()
-    by_hand = [0.2 * d["pace_cv"].iloc[a] for a, b, n in sens._steps(d) if n == "v_phys"]
+    by_hand = [0.2 * d["pace_cv"].iloc[a] for a, b, n in sens.steps(d) if n == "v_phys"]
     ee = sens.elementary_effects(d, y)
     assert np.allclose(np.sort(ee["v_phys"]), np.sort(by_hand))
     ind = sens.morris_indices(d, pd.DataFrame({"y": y})).set_index("factor")
@@ -70,7 +70,7 @@ def test_flips_of_a_step_decision():
     d = sens.morris_design(["v_phys", "pace_cv"], trajectories=6, seed=7)
     out = pd.DataFrame({"decision|velocity|omnibus significant": (d["v_phys"] > 0.4).astype(float)})
     fl = sens.flips(d, out)
-    crossing = [(a, b) for a, b, n in sens._steps(d) if n == "v_phys"
+    crossing = [(a, b) for a, b, n in sens.steps(d) if n == "v_phys"
                 and (d["v_phys"].iloc[a] > 0.4) != (d["v_phys"].iloc[b] > 0.4)]
     assert len(fl) == len(crossing) > 0
     assert set(fl["factor"]) == {"v_phys"}
@@ -151,7 +151,7 @@ def test_tiny_run_shapes(serial):
             "share|trust|omnibus significant"} <= set(out.columns)
     # points that differ only in share_experience ran the same trials: the physics outputs are equal
     d = serial["design"]
-    for a, b, n in sens._steps(d):
+    for a, b, n in sens.steps(d):
         if n == "share_experience":
             assert out["mean|v_avg|C2"].iloc[a] == out["mean|v_avg|C2"].iloc[b]
     assert set(sens.flip_table(serial).columns) == {"measure", "decision", "holds_share", "flipped by"}
@@ -181,7 +181,7 @@ def test_cli_writes_the_record(serial, tmp_path, monkeypatch):
     got = pd.DataFrame(rec["outputs"])
     pd.testing.assert_frame_equal(got, serial["outputs"], check_dtype=False)
     assert rec["cost"]["trials"] == 40 and rec["params_sha256"]
-    assert {"flips.csv", "morris.csv", "tornado.png", "sensitivity.json"} <= {p.name for p in out.iterdir()}
+    assert {"flips.csv", "morris.csv", "sensitivity.json"} <= {p.name for p in out.iterdir()}
     loaded = sens.load_shipped(out / "sensitivity.json")
     assert isinstance(loaded["flip_table"], pd.DataFrame)
 

@@ -61,7 +61,7 @@ def flip_map(design: pd.DataFrame, outputs: pd.DataFrame, ax=None):
 
     _check(design, outputs)
     fl = sens.flips(design, outputs)
-    steps = pd.Series([n for _, _, n in sens._steps(design)]).value_counts()
+    steps = pd.Series([n for _, _, n in sens.steps(design)]).value_counts()
     holds = sens.holds_share(outputs)
     dec = [(r.measure, r.decision) for r in holds.itertuples()
            if ((fl["measure"] == r.measure) & (fl["decision"] == r.decision)).any()]

@@ -445,7 +445,7 @@ def _drive(jobs: list, executor, in_flight: int, progress: bool, stop: threading
 
 
 # --------------------------------------------------------------------------- the analysis
-def _steps(design: pd.DataFrame) -> list[tuple[int, int, str]]:
+def steps(design: pd.DataFrame) -> list[tuple[int, int, str]]:
     """The Morris steps: (point before, point after, the factor that moved), consecutive points of a
     trajectory (k + 1 points each) that differ in exactly one factor."""
     k = design.shape[1]
@@ -468,7 +468,7 @@ def elementary_effects(design: pd.DataFrame, y) -> dict[str, np.ndarray]:
     if y.shape != (len(design),):
         raise ValueError(f"y is invalid: must hold one value per point of the design ({len(design)})")
     ee: dict[str, list] = {n: [] for n in design.columns}
-    for a, b, n in _steps(design):
+    for a, b, n in steps(design):
         f = FACTORS[n]
         dx = (float(design[n].iloc[b]) - float(design[n].iloc[a])) / (f.hi - f.lo)
         ee[n].append((y[b] - y[a]) / dx)
@@ -501,7 +501,7 @@ def flips(design: pd.DataFrame, outputs: pd.DataFrame) -> pd.DataFrame:
     before and after (1 / 0)."""
     rows = []
     dec = [c for c in outputs.columns if c.startswith("decision|")]
-    for a, b, n in _steps(design):
+    for a, b, n in steps(design):
         for c in dec:
             ya, yb = outputs[c].iloc[a], outputs[c].iloc[b]
             if np.isfinite(ya) and np.isfinite(yb) and ya != yb:
@@ -534,7 +534,7 @@ def flip_table(result: dict) -> pd.DataFrame:
     flip it (``k/m``), with where (the values of the step) in words; decisions that never flip say
     'robust to the chosen factors'."""
     design, fl, holds = result["design"], result["flips"], result["holds"]
-    steps = pd.Series([n for _, _, n in _steps(design)]).value_counts()
+    per_factor = pd.Series([n for _, _, n in steps(design)]).value_counts()
     rows = []
     for h in holds.itertuples():
         f = fl[(fl["measure"] == h.measure) & (fl["decision"] == h.decision)]
@@ -542,7 +542,7 @@ def flip_table(result: dict) -> pd.DataFrame:
         for n, g in f.groupby("factor", sort=False):
             where = "; ".join(f"{r['from']:.3g}->{r['to']:.3g} ({'holds' if r['agree_after'] else 'fails'})"
                               for _, r in g.iterrows())
-            parts.append(f"{n} {len(g)}/{int(steps.get(n, 0))}: {where}")
+            parts.append(f"{n} {len(g)}/{int(per_factor.get(n, 0))}: {where}")
         rows.append({"measure": h.measure, "decision": h.decision, "holds_share": h.holds_share,
                      "flipped by": " | ".join(parts) if parts else "robust to the chosen factors"})
     return pd.DataFrame(rows)
@@ -714,8 +714,8 @@ def add_parser(subparsers):
                    help="also write the record as JSON here, in an existing folder (hrc/assets/sensitivity.json is "
                         "the shipped one; default: only --out)")
     s.add_argument("--out", type=_out_dir, required=True, metavar="DIR",
-                   help="folder for sensitivity.json, flips.csv, morris.csv and tornado.png (created); finished "
-                        "trials are kept in DIR/trials, so a rerun with the same arguments resumes; required")
+                   help="folder for sensitivity.json, flips.csv and morris.csv (created; hrc.figures.sensitivity "
+                        "draws the record); finished trials are kept in DIR/trials, so a rerun with the same arguments resumes; required")
     s.set_defaults(func=cmd_sensitivity)
     return s
 
@@ -823,21 +823,13 @@ def _answers_only(args) -> int:
 
 
 def _write(out, rec: dict, res: dict, save: Path | None) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    from hrc.figures import sensitivity as fsens
-
+    """sensitivity.json, flips.csv and morris.csv (the tornado and the flip map are drawn from the record
+    by ``hrc.figures.sensitivity``, chapter 10; the study does not import the figures)."""
     text = json.dumps(rec, indent=1, allow_nan=True, default=float) + "\n"
     with _cli("atomic_dir")(out) as stage:
         (stage / "sensitivity.json").write_text(text)
         flip_table(res).to_csv(stage / "flips.csv", index=False)
         res["indices"].to_csv(stage / "morris.csv", index=False)
-        fig = fsens.tornado(res["design"], res["outputs"])
-        fig.savefig(stage / "tornado.png", dpi=110, bbox_inches="tight")
-        plt.close(fig)
     if save is not None:
         from hrc.study import resume
 
@@ -854,7 +846,7 @@ def key_outputs() -> list[str]:
 __all__ = ["ANSWER_DRAWS", "FACTORS", "Factor", "LEFT_OUT", "MORRIS_LEVELS", "PointTraining", "PointTrial",
            "SENSITIVITY_PATH", "SHIPPED_COMMAND", "add_parser", "answer_sweep", "answers_record", "cost_estimate", "elementary_effects",
            "flip_table", "flips", "full_design_estimate", "holds_share", "key_outputs", "load_shipped", "morris_design", "morris_indices",
-           "point_outputs", "point_params", "problem", "run_sensitivity", "to_record"]
+           "point_outputs", "point_params", "problem", "run_sensitivity", "steps", "to_record"]
 
 
 
