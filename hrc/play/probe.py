@@ -344,8 +344,10 @@ def summary(res: dict) -> str:
 
 
 def main(argv=None) -> int:
+    from ..conditions import CONDITIONS
+
     ap = argparse.ArgumentParser(prog="python -m hrc.play.probe", description=__doc__.split("\n")[0])
-    ap.add_argument("condition", choices=("C1", "C2", "C3", "C4"))
+    ap.add_argument("condition", choices=CONDITIONS)
     ap.add_argument("--max-s", type=float, default=180.0, help="wall seconds of play at most")
     ap.add_argument("--json", type=Path, default=None, help="also write the result here")
     a = ap.parse_args(argv)
