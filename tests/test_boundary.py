@@ -875,6 +875,11 @@ case("play.player.hand_plane_z", "params a dict", lambda: PY.hand_plane_z({}), r
 case("play.player.robot_part_names", "params a dict", lambda: PY.robot_part_names({}), r"params")
 case("play.player.slack_summary", "slack_s a string", lambda: PY.slack_summary("abc"), r"slack_s")
 case("play.player.snapshot", "loop None", lambda: PY.snapshot(None), r"loop")
+PPR = M("play.probe")
+case("play.probe.measure", "condition C9", lambda: PPR.measure("C9"), r"condition = 'C9' is invalid: must be one of C1")
+case("play.probe.summary", "res lacks the latencies", lambda: PPR.summary({"condition": "C3", "fps_trial": 1.0}),
+     r"res = .* is invalid: must be a dict that measure\(\) returned \(it lacks renders_per_s")
+case("play.probe.main", "argv a str", lambda: PPR.main("C3"), r"argv = 'C3' is invalid")
 case("study.power.n_trials", "n_rep = 0", lambda: M("study.power").n_trials([8], 0), r"n_rep")
 RE = M("study.response")
 case("study.response.InstrumentSpec", "gamma NaN", lambda: RE.InstrumentSpec(NAN, 1.0, 1.0, 1.0, [0.0] * 4), r"gamma")

@@ -238,11 +238,7 @@ def measure(condition: str = "C3", n_p: int = 1, assembly_time: float = 4.0, tim
     module's text); ``n_p`` consoles, ``assembly_time`` s of holding each, the clock ``time_scale`` times
     real time, at most ``max_s`` wall seconds of play. ``chromium``: a playwright ``Browser`` to open the
     page in (a test's, whose sync playwright is already running in this thread), else one is launched."""
-    import numpy as np
-    from playwright.sync_api import sync_playwright
-
     from .. import _checks
-    from ..book import browser
     from ..conditions import CONDITIONS
 
     _checks.choice(condition, "condition", CONDITIONS)
@@ -250,6 +246,16 @@ def measure(condition: str = "C3", n_p: int = 1, assembly_time: float = 4.0, tim
     _checks.positive(assembly_time, "assembly_time", "s")
     _checks.positive(time_scale, "time_scale")
     _checks.positive(max_s, "max_s", "s")
+    if (not isinstance(viewport, (tuple, list)) or len(viewport) != 2
+            or not all(isinstance(v, int) and not isinstance(v, bool) and v > 0 for v in viewport)):
+        raise ValueError(f"viewport = {_checks.short(viewport)} is invalid: must be (width, height), two positive "
+                         "integers (pixels)")
+
+    import numpy as np
+    from playwright.sync_api import sync_playwright
+
+    from ..book import browser
+
     if not browser.available():
         raise FileNotFoundError(f"{browser.CHROMIUM} not found: apt-get install chromium (or `make chromium`)")
     load0 = os.getloadavg()
@@ -335,6 +341,13 @@ def measure(condition: str = "C3", n_p: int = 1, assembly_time: float = 4.0, tim
 
 def summary(res: dict) -> str:
     """One line of a :func:`measure` result."""
+    from .. import _checks
+
+    keys = ("condition", "fps_trial", "renders_per_s", "fps_before_start", "move_latency_ms", "click_latency_ms",
+            "late_ticks", "ticks", "load_before", "load_after", "cpus")
+    if not isinstance(res, dict) or any(k not in res for k in keys):
+        lacks = "" if not isinstance(res, dict) else f" (it lacks {', '.join(k for k in keys if k not in res)})"
+        raise ValueError(f"res = {_checks.short(res, 80)} is invalid: must be a dict that measure() returned{lacks}")
     mv, ck = res["move_latency_ms"], res["click_latency_ms"]
     return (f"{res['condition']}: {res['fps_trial']:.1f} frames/s ({res['renders_per_s']:.1f} drawn) during the trial, "
             f"{res['fps_before_start']:.0f} before; move {mv.get('median', math.nan):.0f} ms median "
@@ -344,7 +357,11 @@ def summary(res: dict) -> str:
 
 
 def main(argv=None) -> int:
+    from .. import _checks
     from ..conditions import CONDITIONS
+
+    if argv is not None and (not isinstance(argv, (list, tuple)) or not all(isinstance(a, str) for a in argv)):
+        raise ValueError(f"argv = {_checks.short(argv, 80)} is invalid: must be a list of strings (the options) or None")
 
     ap = argparse.ArgumentParser(prog="python -m hrc.play.probe", description=__doc__.split("\n")[0])
     ap.add_argument("condition", choices=CONDITIONS)
