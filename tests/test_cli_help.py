@@ -33,7 +33,8 @@ def _help(argv) -> str:
 
 
 def test_all_subcommands_covered():
-    assert SUBCOMMANDS == ["analyze", "calibrate", "figures", "fit-vref", "play", "power", "study", "trial"]
+    assert SUBCOMMANDS == ["analyze", "calibrate", "figures", "fit-vref", "play", "power", "sensitivity", "study",
+                           "trial"]
 
 
 @pytest.mark.parametrize("name", SUBCOMMANDS)

@@ -685,8 +685,9 @@ def add_parser(subparsers):
                     "decision which factors flip it and where, on a local pool or a dask cluster.",
         epilog=_example("python -m hrc sensitivity --participants 4 --trajectories 2 "
                         "--factors v_phys,pace_cv,share_experience --out out/sensitivity"))
-    s.add_argument("--factors", default=",".join(FACTORS), metavar="NAME,NAME,...",
-                   help="factors to vary, comma-separated, at least two, among: " + ", ".join(FACTORS))
+    s.add_argument("--factors", default="all", metavar="NAME,NAME,...",
+                   help="factors to vary, comma-separated, at least two, among: " + ", ".join(FACTORS)
+                        + "; all: every one of them")
     s.add_argument("--trajectories", type=_int_at_least("--trajectories", 2), default=2, metavar="R",
                    help="Morris trajectories: integer 2 .. 200; the design has R (k + 1) points, each a study")
     s.add_argument("--participants", type=_int_at_least("--participants", 4, " (Mauchly's test needs n > 3)"),
@@ -712,7 +713,7 @@ def add_parser(subparsers):
                         "trials (refits, no trial; a few minutes); --factors and the trial options are then unused")
     s.add_argument("--save", type=Path, default=None, metavar="FILE",
                    help="also write the record as JSON here, in an existing folder (hrc/assets/sensitivity.json is "
-                        "the shipped one; default: only --out)")
+                        "the shipped one) (default: none, only --out)")
     s.add_argument("--out", type=_out_dir, required=True, metavar="DIR",
                    help="folder for sensitivity.json, flips.csv and morris.csv (created; hrc.figures.sensitivity "
                         "draws the record); finished trials are kept in DIR/trials, so a rerun with the same arguments resumes; required")
@@ -721,6 +722,8 @@ def add_parser(subparsers):
 
 
 def _parse_factors(text: str) -> list[str]:
+    if str(text).strip() == "all":
+        return list(FACTORS)
     names = [t.strip() for t in str(text).split(",") if t.strip()]
     try:
         return _factor_names(names)
