@@ -424,19 +424,22 @@ def _int_list(name: str, lo: int, why: str = ""):
     def parse(text: str) -> list[int]:
         if len(text) > 1000:
             raise argparse.ArgumentTypeError(f"{name} must be at most 50 sizes, got {len(text)} characters")
+        from hrc import _checks
+
         parts = [s.strip() for s in text.split(",")]
         try:
             vals = [int(s) for s in parts]
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{name} must be comma-separated integers, e.g. 8,12, got {text!r}") \
-                from None
+            raise argparse.ArgumentTypeError(f"{name} must be comma-separated integers, e.g. 8,12, got "
+                                             f"{_checks.short(text, 60)}") from None
         if any(v < lo for v in vals):
-            raise argparse.ArgumentTypeError(f"{name} must all be >= {lo}{why}, got {text[:60]!r}")
-        if any(v > LIMITS[name] for v in vals) or len(vals) > 50:
+            raise argparse.ArgumentTypeError(f"{name} must all be >= {lo}{why}, got {_checks.short(text, 60)}")
+        if any(v > LIMITS[name] for v in vals) or len(vals) > 50:     # the input named by what breaks the rule
+            got = f"{len(vals)} sizes" if len(vals) > 50 else f"{max(vals)}"
             raise argparse.ArgumentTypeError(f"{name} must be at most 50 sizes, each <= {LIMITS[name]} "
-                                             f"(hrc.__main__.LIMITS), got {text[:60]!r}")
+                                             f"(hrc.__main__.LIMITS), got {got}")
         if len(set(vals)) != len(vals):
-            raise argparse.ArgumentTypeError(f"{name} must be distinct, got {text!r}")
+            raise argparse.ArgumentTypeError(f"{name} must be distinct, got {_checks.short(text, 60)}")
         return vals
     return parse
 
