@@ -602,6 +602,34 @@ def test_trial_setup_is_the_study_s_trial(model):
         study.trial_setup(3, "C1", 3, 7, training_fn=fake_training)
 
 
+def test_the_study_draws_its_participants_from_params_human(model):
+    """A trait mean given through ``params`` reaches the participants of run_study and trial_setup:
+    the same streams, so each drawn peak speed moves by exactly the change of the mean (where the
+    draw is above its floor ``peak_speed_min``); with the default params they are the default population's."""
+    from hrc import human
+
+    hp = study.DEFAULT.human
+    moved = dataclasses.replace(study.DEFAULT, human=dataclasses.replace(hp, peak_speed_mean=hp.peak_speed_mean + 0.1))
+    base = [p.peak_speed for p in human.population(3, 7)]
+    assert sum(b > hp.peak_speed_min for b in base) >= 2                # the check below is not vacuous
+    seen = {}
+
+    def recording(participant, condition, seed, params=None, trust_coeffs=None, products_before=None, **kw):
+        seen[participant.index] = participant.peak_speed
+        return fake_trial(participant, condition, seed, params, trust_coeffs, products_before)
+
+    for params, want in ((study.DEFAULT, base), (moved, [b + 0.1 if b > hp.peak_speed_min else None for b in base])):
+        seen.clear()
+        study.run_study(3, 7, workers=1, params=params, trial_fn=recording, model=model, progress=False,
+                        training_fn=fake_training)
+        assert sorted(seen) == [0, 1, 2]
+        for i, w in enumerate(want):
+            alone = study.trial_setup(i, "C1", 3, 7, params=params, training_fn=fake_training)["participant"]
+            assert alone.peak_speed == seen[i]
+            if w is not None:
+                assert seen[i] == pytest.approx(w, abs=1e-12)
+
+
 def test_hrc_trial_is_the_study_row(tmp_path):
     """``hrc trial`` (short trials, so the training falls back to the population model) gives the
     measures of the study's row, for every condition of a 2-participant study."""

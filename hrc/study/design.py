@@ -292,7 +292,8 @@ def run_study(n_participants: int = 20, seed: int = 0, executor: cf.Executor | N
               stop: threading.Event | None = None, training_fn: Callable | None = None):
     """Run the synthetic study: one row per participant x condition (tidy), sorted.
 
-    Participants come from ``hrc.human.population(n, seed)``; every random stream (training,
+    Participants come from ``hrc.human.population(n, seed, params)`` (their traits from
+    ``params.human``); every random stream (training,
     each trial's seed, the questionnaire answers) is derived up front from
     ``SeedSequence(seed)``, so the table is identical whatever the executor and worker count.
     Trials run in ``executor`` (any ``concurrent.futures.Executor``, e.g. a dask.distributed
@@ -324,7 +325,7 @@ def run_study(n_participants: int = 20, seed: int = 0, executor: cf.Executor | N
         if training_fn is not training:
             manifest["training_fn"] = resume.describe(training_fn)
         keep = resume.TrialStore(keep, manifest, name="keep")
-    people, orders, streams = _participants(n_participants, seed, order)
+    people, orders, streams = _participants(n_participants, seed, order, params)
     t_tasks = [(training_fn, p, s_train, params, trial_fn) for p, (s_train, _) in zip(people, streams)]
     t_keys = [f"P{i:02d}_training" for i in range(n_participants)]
     t_store = None if keep is None else resume.TrialStore(keep.folder / "training", keep.manifest, prefix=keep.prefix)
@@ -391,11 +392,12 @@ def _participant_stream(i: int, seed: int) -> tuple[np.random.SeedSequence, dict
     return s_train, dict(zip(CONDITIONS, (int(x) for x in s_trials.generate_state(len(CONDITIONS)))))
 
 
-def _participants(n_participants: int, seed: int, order: str):
-    """The study's participants, their condition orders and streams (training, trial seeds)."""
+def _participants(n_participants: int, seed: int, order: str, params: Params = DEFAULT):
+    """The study's participants (drawn from ``params.human``), their condition orders and streams
+    (training, trial seeds)."""
     from .. import human
 
-    people = human.population(n_participants, seed)
+    people = human.population(n_participants, seed, params)
     orders = condition_orders(n_participants) if order == "williams" else [CONDITIONS] * n_participants
     return people, orders, [_participant_stream(i, seed) for i in range(n_participants)]
 
@@ -429,8 +431,8 @@ def trial_setup(participant_index: int, condition: str, n_participants: int = 20
                 training_fn: Callable | None = None) -> dict:
     """The study's trial of one participant in one condition, set up alone: what
     ``run_study(n_participants, seed, params=params, trial_fn=trial_fn, order=order)`` runs as row
-    (participant_index, condition). The participant (``hrc.human.population_member``), their
-    training block (run here, from the same stream: the same identified a, b, c and T_min), the
+    (participant_index, condition). The participant (``hrc.human.population_member``, from
+    ``params.human``), their training block (run here, from the same stream: the same identified a, b, c and T_min), the
     trial seed and the practice before the trial (from its position in the participant's order).
     Returns a dict: ``participant``, ``condition``, ``seed``, ``params`` (with the participant's
     T_min), ``trust_coeffs``, ``products_before``, ``training`` (the record) and ``position``
@@ -448,7 +450,7 @@ def trial_setup(participant_index: int, condition: str, n_participants: int = 20
                          f"(0 .. {n_participants - 1})")
     condition = _checks.choice(condition, "condition", conditions.runnable())
     training_fn = _check_training_fn(training_fn)
-    person = human.population_member(i, n_participants, seed)
+    person = human.population_member(i, n_participants, seed, params)
     sequence = condition_orders(n_participants)[i] if order == "williams" else CONDITIONS
     s_train, trial_seeds = _participant_stream(i, seed)
     trained = dict(training_fn(person, s_train, params, trial_fn))
