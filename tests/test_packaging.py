@@ -30,7 +30,7 @@ from hrc.study import reproducibility, response
 
 ROOT = Path(__file__).resolve().parent.parent
 ASSET_FILES = ["cross_machine.json", "paper_results.json", "response_model.json", "response_model_provenance.json",
-               "study_default.csv", "study_fixed_order.csv", "v_ref.json"]
+               "sensitivity.json", "study_default.csv", "study_fixed_order.csv", "v_ref.json"]
 PLAY_FILES = ["play/index.html", "play/play.css", "play/play.js"]    # hrc play's page
 OBJECTIVE = ["participant", "condition", "order", "trial_seed", "v_avg", "assembly_time_s",
              "wheel_changes", "wait_human_s", "rms_sync", "safety_stops", "min_distance_m", "mean_trust"]
