@@ -881,6 +881,50 @@ case("play.probe.summary", "res lacks the latencies", lambda: PPR.summary({"cond
      r"res = .* is invalid: must be a dict that measure\(\) returned \(it lacks renders_per_s")
 case("play.probe.main", "argv a str", lambda: PPR.main("C3"), r"argv = 'C3' is invalid")
 case("study.power.n_trials", "n_rep = 0", lambda: M("study.power").n_trials([8], 0), r"n_rep")
+SNS = M("study.sensitivity")
+
+
+def _design():
+    return SNS.morris_design(["v_phys", "pace_cv"], 2, 0)
+
+
+case("study.sensitivity.Factor", "lo above hi", lambda: SNS.Factor("x", 1.0, 0.5, 0.7, "trials", "w", "y"),
+     r"Factor x: needs lo < hi")
+case("study.sensitivity.problem", "unknown factor", lambda: SNS.problem(["warp_drive", "v_phys"]),
+     r"factors = \['warp_drive', 'v_phys'\] is invalid")
+case("study.sensitivity.morris_design", "trajectories = 1", lambda: SNS.morris_design(["v_phys", "pace_cv"], 1),
+     r"trajectories = 1 is invalid")
+case("study.sensitivity.point_params", "unknown factor", lambda: SNS.point_params({"warp_drive": 1.0}),
+     r"point is invalid: 'warp_drive' is not a factor")
+case("study.sensitivity.PointTrial", "n = 0", lambda: SNS.PointTrial(0, 0), r"\bn = 0 is invalid")
+case("study.sensitivity.PointTraining", "quantile 1.5", lambda: SNS.PointTraining(4, 0, 1.5), r"quantile = 1\.5")
+case("study.sensitivity.point_outputs", "study_df a str", lambda: SNS.point_outputs("bad", 0.25), r"is invalid")
+case("study.sensitivity.run_sensitivity", "design a str", lambda: SNS.run_sensitivity("bad"), r"design is invalid")
+case("study.sensitivity.steps", "design a str", lambda: SNS.steps("bad"), r"design = 'bad' is invalid")
+case("study.sensitivity.elementary_effects", "y of two", lambda: SNS.elementary_effects(_design(), [1.0, 2.0]),
+     r"\by is invalid: must hold one value per point")
+case("study.sensitivity.morris_indices", "outputs a str", lambda: SNS.morris_indices(_design(), "bad"),
+     r"outputs = 'bad' is invalid")
+case("study.sensitivity.flips", "outputs of one row",
+     lambda: SNS.flips(_design(), pd.DataFrame({"decision|velocity|x": [1.0]})), r"outputs is invalid: it has 1 rows")
+case("study.sensitivity.holds_share", "outputs a list", lambda: SNS.holds_share([1]), r"outputs = \[1\] is invalid")
+case("study.sensitivity.flip_table", "result without flips", lambda: SNS.flip_table({"design": _design()}),
+     r"result is invalid: must be the dict run_sensitivity returns \(it lacks flips, holds\)")
+case("study.sensitivity.answer_sweep", "share NaN", lambda: SNS.answer_sweep(pd.DataFrame(), shares=[NAN]),
+     r"shares = .*nan.* is invalid")
+case("study.sensitivity.to_record", "result a str", lambda: SNS.to_record("bad"), r"result = 'bad' is invalid")
+case("study.sensitivity.load_shipped", "no such file", lambda: SNS.load_shipped("/nonexistent/s.json"),
+     r"path = '/nonexistent/s\.json' is invalid: no such file")
+case("study.sensitivity.cost_estimate", "cores = 0", lambda: SNS.cost_estimate({"cpu_s": 1.0, "trials": 1}, 0),
+     r"cores = 0")
+case("study.sensitivity.cost_estimate", "cost without cpu_s", lambda: SNS.cost_estimate({"trials": 1}),
+     r"cost = .* is invalid")
+case("study.sensitivity.full_design_estimate", "cpu_s NaN",
+     lambda: SNS.full_design_estimate({"cpu_s": NAN, "trial_points": 1, "participants": 4}), r"cost\['cpu_s'\] = nan")
+case("study.sensitivity.add_parser", "subparsers None", lambda: SNS.add_parser(None), r"subparsers")
+case("study.sensitivity.cmd_sensitivity", "args None", lambda: SNS.cmd_sensitivity(None), r"\bargs = None is invalid")
+case("study.sensitivity.answers_record", "sweep a str", lambda: SNS.answers_record("bad", "", {}),
+     r"sweep = 'bad' is invalid")
 RE = M("study.response")
 case("study.response.InstrumentSpec", "gamma NaN", lambda: RE.InstrumentSpec(NAN, 1.0, 1.0, 1.0, [0.0] * 4), r"gamma")
 case("study.response.ResponseModel", "kind unknown", lambda: RE.ResponseModel(kind="between"), r"kind")
@@ -954,6 +998,11 @@ case("figures.trust.fig11", "log None", lambda: FG["trust"].fig11(None), r"\blog
 case("figures.trust.fig_v_ref", "samples a list", lambda: FG["trust"].fig_v_ref([1]), r"samples")
 case("figures.trust.fig_identification", "err None", lambda: FG["trust"].fig_identification(None), r"\berr\b")
 case("figures.study.condition_panels", "df None", lambda: FG["study"].condition_panels(None, [("v_avg", "v", None)]), r"\bdf\b")
+case("figures.sensitivity.tornado", "design a str", lambda: M("figures.sensitivity").tornado("bad", pd.DataFrame()),
+     r"design and outputs must be DataFrames")
+case("figures.sensitivity.flip_map", "outputs of one row",
+     lambda: M("figures.sensitivity").flip_map(_design(), pd.DataFrame({"decision|velocity|x": [1.0]})),
+     r"design and outputs must be DataFrames with one row per point")
 
 # ---- the trial's blocks (split from hrc/trial/loop.py in da0f0c5)
 EV, SQ, SP, TK = M("trial.events"), M("trial.sequencer"), M("trial.speed"), M("trial.tracking")
@@ -1172,6 +1221,20 @@ cli_case("play", "--assembly-time", [*_PLAY, "--assembly-time", "nan"], r"--asse
 cli_case("play", "--time-scale", [*_PLAY, "--time-scale", "0"], r"--time-scale")
 cli_case("analyze", "--out", ["analyze", "/nonexistent/class", "--out", ""], r"--out")
 cli_case("analyze", "--alpha", ["analyze", str(Path(__file__).parent), "--alpha", "2"], r"--alpha")
+_SENS = ["sensitivity", "--out", "{out}"]
+cli_case("sensitivity", "--factors", [*_SENS, "--factors", "v_phys,warp_drive"], r"--factors 'v_phys,warp_drive' is invalid")
+cli_case("sensitivity", "--trajectories", [*_SENS, "--trajectories", "1"], r"--trajectories")
+cli_case("sensitivity", "--participants", [*_SENS, "--participants", "3"], r"--participants")
+cli_case("sensitivity", "--seed", [*_SENS, "--seed", "-1"], r"--seed")
+cli_case("sensitivity", "--scheduler", [*_SENS, "--scheduler", "not a url"], r"--scheduler")
+cli_case("sensitivity", "--workers", [*_SENS, "--workers", "0"], r"--workers")
+cli_case("sensitivity", "--max-time", [*_SENS, "--max-time", "nan"], r"--max-time")
+cli_case("sensitivity", "--answer-draws", [*_SENS, "--answer-draws", "1"], r"--answer-draws")
+cli_case("sensitivity", "--no-answer-sweep", [*_SENS, "--no-answer-sweep=yes"], r"--no-answer-sweep")
+cli_case("sensitivity", "--answers-only", [*_SENS, "--answers-only", "--no-answer-sweep"],
+         r"--answers-only is invalid with --no-answer-sweep")
+cli_case("sensitivity", "--save", [*_SENS, "--save", "/nonexistent/dir/s.json"], r"--save")
+cli_case("sensitivity", "--out", ["sensitivity", "--out", ""], r"--out")
 
 
 # --------------------------------------------------------------------------- the tests

@@ -206,7 +206,14 @@ def point_params(point: dict, base: Params = DEFAULT) -> Params:
     2 ** S_scale_factor, so it follows v_phys as the rule says)."""
     from hrc.nmpc.model import equal_effect_scale
 
-    v = {n: float(point.get(n, FACTORS[n].default)) for n in FACTORS}
+    if not isinstance(point, dict):
+        raise ValueError(f"point = {point!r:.80} is invalid: must be a dict of factor values, not {_checks.kind(point)}")
+    unknown = [k for k in point if k not in FACTORS]
+    if unknown:
+        raise ValueError(f"point is invalid: {', '.join(map(repr, unknown))} is not a factor (among "
+                         f"{', '.join(FACTORS)})")
+    base = _checks.params(base, "base")
+    v = {n: _checks.number(point.get(n, FACTORS[n].default), f"point[{n!r}]") for n in FACTORS}
     r = dataclasses.replace
     p = r(base, control=r(base.control, v_phys=v["v_phys"]),
           human=r(base.human, pace_cv=v["pace_cv"], learning_rate_mean=v["learning_rate"],
@@ -231,12 +238,18 @@ class PointTrial:
     common random numbers, only the trait means differ), then ``hrc.trial.run_trial``; the trial's
     CPU time is added to its measures as ``cpu_s`` (for the cost, never for an output).
 
-    (``hrc.study.run_study`` draws its population from the default ``HumanParams``; without this
-    a point's learning rate and intrusion rate would not reach its participants.)"""
+    (Written when ``hrc.study.run_study`` drew its population from the default ``HumanParams``; it
+    now draws from ``params.human``, so the redraw gives the participant it is handed, and is kept so
+    that the points' trials stay as they were run.)"""
 
     n: int
     seed: int
     max_time: float = 600.0
+
+    def __post_init__(self) -> None:
+        _checks.integer(self.n, "n", 1)
+        _checks.seed(self.seed)
+        _checks.positive(self.max_time, "max_time", "s")
 
     def __call__(self, participant, condition, **kw):
         from hrc.trial import run_trial
@@ -259,6 +272,11 @@ class PointTraining:
     n: int
     seed: int
     quantile: float = 0.25
+
+    def __post_init__(self) -> None:
+        _checks.integer(self.n, "n", 1)
+        _checks.seed(self.seed)
+        _checks.probability(self.quantile, "quantile")
 
     def __call__(self, participant, ss, params, trial_fn):
         from hrc import study, trust
@@ -412,6 +430,34 @@ def _check_design(design) -> pd.DataFrame:
     return design.reset_index(drop=True)
 
 
+def _check_points(design) -> pd.DataFrame:
+    """``design`` if it is a DataFrame of points whose columns are factors (the analysis's input)."""
+    design = _checks.table(design, "design", what="a DataFrame of points (hrc.study.sensitivity.morris_design)")
+    unknown = [c for c in design.columns if c not in FACTORS]
+    if unknown:
+        raise ValueError(f"design is invalid: its column(s) {', '.join(map(repr, unknown))} are not factors")
+    return design
+
+
+def _check_outputs(outputs, design: pd.DataFrame | None = None) -> pd.DataFrame:
+    """``outputs`` if it is a DataFrame (one row per point of ``design`` when given)."""
+    outputs = _checks.table(outputs, "outputs", what="a DataFrame of outputs, one row per point")
+    if design is not None and len(outputs) != len(design):
+        raise ValueError(f"outputs is invalid: it has {len(outputs)} rows for the design's {len(design)} points")
+    return outputs
+
+
+def _check_result(result, keys) -> dict:
+    """``result`` if it is a dict holding ``keys`` (what run_sensitivity returns)."""
+    if not isinstance(result, dict):
+        raise ValueError(f"result = {result!r:.80} is invalid: must be the dict run_sensitivity returns, "
+                         f"not {_checks.kind(result)}")
+    missing = [k for k in keys if k not in result]
+    if missing:
+        raise ValueError(f"result is invalid: must be the dict run_sensitivity returns (it lacks {', '.join(missing)})")
+    return result
+
+
 def _drive(jobs: list, executor, in_flight: int, progress: bool, stop: threading.Event) -> dict:
     """Every distinct trial point's (table, cpu) by index: here one after another, or ``in_flight`` at
     once from driver threads (each submitting its trials to ``executor``); gathered by index, never by
@@ -448,6 +494,7 @@ def _drive(jobs: list, executor, in_flight: int, progress: bool, stop: threading
 def steps(design: pd.DataFrame) -> list[tuple[int, int, str]]:
     """The Morris steps: (point before, point after, the factor that moved), consecutive points of a
     trajectory (k + 1 points each) that differ in exactly one factor."""
+    design = _check_points(design)
     k = design.shape[1]
     X = design.to_numpy(float)
     out = []
@@ -481,6 +528,7 @@ def morris_indices(design: pd.DataFrame, outputs: pd.DataFrame, levels: int = MO
     scaled to [0, 1]. An output that is constant has mu* = 0 for every factor."""
     from SALib.analyze import morris
 
+    design, outputs = _check_points(design), _check_outputs(outputs, design)
     prob = problem(list(design.columns))
     X = design.to_numpy(float)
     rows = []
@@ -499,6 +547,7 @@ def flips(design: pd.DataFrame, outputs: pd.DataFrame) -> pd.DataFrame:
     """Every Morris step that flips a decision against the paper: the decision, the factor that moved,
     its value before and after, the other factors at that point, and whether the decision agreed
     before and after (1 / 0)."""
+    design, outputs = _check_points(design), _check_outputs(outputs, design)
     rows = []
     dec = [c for c in outputs.columns if c.startswith("decision|")]
     for a, b, n in steps(design):
@@ -518,6 +567,7 @@ def holds_share(outputs: pd.DataFrame, paper: dict | None = None) -> pd.DataFram
     """Per decision: the share of the design's points at which it agrees with the paper (the Morris
     points lie on a grid spread over the whole box, so this is a coarse share of the box), and, for
     the questionnaire decisions, the mean agreement share over fresh answer draws."""
+    outputs = _check_outputs(outputs)
     rows = []
     for c in outputs.columns:
         if not c.startswith("decision|"):
@@ -533,6 +583,7 @@ def flip_table(result: dict) -> pd.DataFrame:
     """Per decision: the share of the box where it holds, and per factor how many of its Morris steps
     flip it (``k/m``), with where (the values of the step) in words; decisions that never flip say
     'robust to the chosen factors'."""
+    result = _check_result(result, ("design", "flips", "holds"))
     design, fl, holds = result["design"], result["flips"], result["holds"]
     per_factor = pd.Series([n for _, _, n in steps(design)]).value_counts()
     rows = []
@@ -581,6 +632,7 @@ def to_record(result: dict, sweep: pd.DataFrame | None = None, command: str = ""
     def frame(df):
         return json.loads(df.to_json(orient="records"))
 
+    result = _check_result(result, ("design", "outputs", "indices", "flips", "holds", "cost"))
     design = result["design"]
     rec = {"what": "hrc.study.sensitivity: Morris screening of the chosen parameters (issue 33)",
            "command": command, "provenance": _provenance(base),
@@ -622,11 +674,21 @@ def load_shipped(path: str | Path | None = None) -> dict:
     return rec
 
 
+def _check_cost(cost, keys) -> dict:
+    """``cost`` if it is a dict holding the numbers ``keys`` (a run's measured ``cost``)."""
+    if not isinstance(cost, dict) or any(k not in cost for k in keys):
+        raise ValueError(f"cost = {cost!r:.80} is invalid: must be a run's cost dict (with {', '.join(keys)})")
+    for k in keys:
+        _checks.nonnegative(cost[k], f"cost[{k!r}]")
+    return cost
+
+
 def cost_estimate(cost: dict, cores: int = 64) -> dict:
     """The wall time of the same design on ``cores`` cores, from its measured CPU seconds: CPU / cores,
     but never less than the longest point's share (a point's training blocks run before its trials;
     the estimate assumes the points fill the cores, i.e. at least cores / (5 n) points in flight)."""
     cores = _checks.count(cores, "cores", 1, 1_000_000, "1000000")
+    cost = _check_cost(cost, ("cpu_s", "trials"))
     cpu = float(cost["cpu_s"])
     per_trial = cpu / max(1, cost["trials"])
     return {"cores": cores, "cpu_hours": cpu / 3600, "cpu_s_per_trial": per_trial,
@@ -642,6 +704,7 @@ def full_design_estimate(cost: dict, trajectories: int = 10, n_participants: int
     trajectories = _checks.count(trajectories, "trajectories", 2, 200, "200")
     n_participants = _checks.count(n_participants, "n_participants", 4, 1000, "1000")
     cores = _checks.count(cores, "cores", 1, 1_000_000, "1000000")
+    cost = _check_cost(cost, ("cpu_s", "trial_points", "participants"))
     per_participant = float(cost["cpu_s"]) / max(1, cost["trial_points"] * cost["participants"])
     k_trials = sum(f.stage == "trials" for f in FACTORS.values())
     points = trajectories * (len(FACTORS) + 1)
@@ -673,6 +736,11 @@ def _cli(name: str):
 
 def add_parser(subparsers):
     """The ``sensitivity`` subcommand of ``python -m hrc``."""
+    import argparse
+
+    if not isinstance(subparsers, argparse._SubParsersAction):
+        raise ValueError(f"subparsers = {subparsers!r:.80} is invalid: must be what ArgumentParser.add_subparsers() "
+                         f"returns, not {_checks.kind(subparsers)}")
     HelpFormatter, _example, _int_at_least = _cli("HelpFormatter"), _cli("example"), _cli("int_at_least")
     _out_dir, _scheduler_address, _seconds = _cli("out_dir"), _cli("scheduler_address"), _cli("seconds")
 
@@ -734,12 +802,18 @@ def _parse_factors(text: str) -> list[str]:
 
 def cmd_sensitivity(args) -> int:
     """``hrc sensitivity``: run the design, write the record and its tables, print the flip table."""
+    import argparse
     import contextlib
     import shutil
     import sys
 
     from hrc.study import resume
 
+    need = ("factors", "trajectories", "participants", "seed", "scheduler", "workers", "max_time", "answer_draws",
+            "no_answer_sweep", "answers_only", "save", "out")
+    if not isinstance(args, argparse.Namespace) or not all(hasattr(args, k) for k in need):
+        raise ValueError(f"args = {args!r:.80} is invalid: must be the argparse.Namespace of `hrc sensitivity` "
+                         f"(with {', '.join(need)})")
     if args.answers_only:
         return _answers_only(args)
     names = _parse_factors(args.factors)
@@ -792,6 +866,12 @@ def answers_record(sweep: pd.DataFrame, command: str, cost: dict, base: Params =
     share_experience on the shipped 20-participant trials, no trial run."""
     from hrc.study import resume
 
+    sweep = _checks.table(sweep, "sweep", ("share_experience",), "a DataFrame of answer_sweep()")
+    if not isinstance(command, str):
+        raise ValueError(f"command = {command!r:.80} is invalid: must be the command line as a str")
+    if not isinstance(cost, dict):
+        raise ValueError(f"cost = {cost!r:.80} is invalid: must be a dict, not {_checks.kind(cost)}")
+
     return {"what": "hrc.study.sensitivity: the answer stage alone (share_experience on the shipped trials; "
                     "the trial stage's Morris screening is not in this record)",
             "command": command, "provenance": _provenance(base),
@@ -804,6 +884,8 @@ def _answers_only(args) -> int:
     """``hrc sensitivity --answers-only``: :func:`answer_sweep` on the shipped trials, written as the record."""
     import sys
 
+    if args.no_answer_sweep:
+        raise ValueError("--answers-only is invalid with --no-answer-sweep: the answer sweep is all it runs")
     if args.answer_draws > 100_000:
         raise ValueError(f"--answer-draws {args.answer_draws} is invalid: must be at most 100000")
     if args.save is not None and not args.save.parent.is_dir():
