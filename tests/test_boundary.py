@@ -1185,6 +1185,9 @@ cli_case("calibrate", "--params", ["calibrate", "--params", "/nonexistent/p.json
 cli_case("calibrate", "--mpc-solver", ["calibrate", "--mpc-solver", "ECOS"], r"--mpc-solver")
 cli_case("power", "--params", ["power", "--params", "/nonexistent/p.json", "--workers", "1", "--out", "{out}"], r"--params")
 cli_case("power", "--mpc-solver", ["power", "--mpc-solver", "GUROBI", "--out", "{out}"], r"--mpc-solver")
+cli_case("sensitivity", "--params", ["sensitivity", "--params", "/nonexistent/p.json", "--workers", "1", "--out", "{out}"],
+         r"--params")
+cli_case("sensitivity", "--mpc-solver", ["sensitivity", "--mpc-solver", "ECOS", "--out", "{out}"], r"--mpc-solver")
 cli_case("study", "--out", ["study", "--participants", 2, "--out", ""], r"--out")
 cli_case("study", "--participants", ["study", "--participants", "two", "--out", "{out}"], r"--participants")
 cli_case("study", "--seed", ["study", "--seed", "-1", "--out", "{out}"], r"--seed")

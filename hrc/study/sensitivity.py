@@ -719,8 +719,8 @@ def full_design_estimate(cost: dict, trajectories: int = 10, n_participants: int
 
 # --------------------------------------------------------------------------- the command line
 def _cli(name: str):
-    """A helper of the command line by its name: in ``hrc._cli`` (the CLI helper module) or still in
-    ``hrc.__main__`` (with or without the leading underscore), wherever issue 32 has put it."""
+    """A helper of the command line by its name: in ``hrc._cli`` (the shared helpers) or in ``hrc.__main__``
+    (the study/power ones), looked up at run time so that ``hrc.study`` imports no command-line module."""
     import importlib
 
     for mod in ("hrc._cli", "hrc.__main__"):
@@ -785,6 +785,8 @@ def add_parser(subparsers):
     s.add_argument("--out", type=_out_dir, required=True, metavar="DIR",
                    help="folder for sensitivity.json, flips.csv and morris.csv (created; hrc.figures.sensitivity "
                         "draws the record); finished trials are kept in DIR/trials, so a rerun with the same arguments resumes; required")
+    _cli("add_settings")(s, "the base parameters every point varies, as JSON (a params.json; checked on load) "
+                           "(default: the package's parameters, hrc.params.DEFAULT)")
     s.set_defaults(func=cmd_sensitivity)
     return s
 
@@ -825,7 +827,8 @@ def cmd_sensitivity(args) -> int:
         raise ValueError(f"--participants {args.participants} is invalid: must be at most 1000")
     if args.scheduler is not None and args.workers is not None:
         raise ValueError("--workers is invalid with --scheduler: the cluster's own workers run the trials")
-    _cli("check_max_time")(args.max_time, DEFAULT)
+    base = _cli("settings")(args)
+    _cli("check_max_time")(args.max_time, base)
     if args.save is not None and not args.save.parent.is_dir():
         raise ValueError(f"--save {args.save} is invalid: its folder does not exist")
     workers = _checks.workers(2 if args.workers is None else args.workers, "--workers")
@@ -833,13 +836,15 @@ def cmd_sensitivity(args) -> int:
     keep = Path(args.out) / _cli("KEPT_TRIALS")
     command = (f"python -m hrc sensitivity --factors {','.join(names)} --trajectories {args.trajectories} "
                f"--participants {args.participants} --seed {args.seed} --max-time {args.max_time:g} "
-               f"--answer-draws {args.answer_draws}" + (" --no-answer-sweep" if args.no_answer_sweep else ""))
+               f"--answer-draws {args.answer_draws}" + (" --no-answer-sweep" if args.no_answer_sweep else "")
+               + (f" --params {args.params}" if getattr(args, "params", None) else "")
+               + (f" --mpc-solver {args.mpc_solver}" if getattr(args, "mpc_solver", None) else ""))
     try:
         with contextlib.ExitStack() as stack:
             executor, where, threads = _cli("power_executor")(stack, args.scheduler, workers)
             in_flight = max(POINTS_IN_FLIGHT, -(-threads // (len(CONDITIONS) * args.participants)))
             try:
-                res = run_sensitivity(design, args.participants, args.seed, executor, max_time=args.max_time,
+                res = run_sensitivity(design, args.participants, args.seed, executor, base=base, max_time=args.max_time,
                                       keep=keep, in_flight=in_flight, progress=sys.stderr.isatty(),
                                       n_draws=args.answer_draws)
             except resume.ManifestMismatch as err:
