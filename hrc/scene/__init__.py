@@ -7,7 +7,7 @@ others (and no submodule waits for this file).
 Today's public names of the former flat ``hrc/scene.py`` (now ``scene/cell_scene.py``) stay importable
 from the package.
 """
-import importlib
+from .._lazy import attach
 
 _SUBMODULES = ('cell_scene', 'meshes', 'viewer')
 _EXPORTS = {
@@ -22,18 +22,4 @@ _EXPORTS = {
 """Public name -> the submodule that provides it."""
 __all__ = sorted(_EXPORTS)
 
-
-def __getattr__(name: str):
-    if name in _SUBMODULES:
-        return importlib.import_module(f"{__name__}.{name}")
-    try:
-        sub = _EXPORTS[name]
-    except KeyError:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None
-    value = getattr(importlib.import_module(f"{__name__}.{sub}"), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_EXPORTS) | set(_SUBMODULES))
+__getattr__, __dir__ = attach(__name__, _SUBMODULES, _EXPORTS)
