@@ -579,10 +579,23 @@ def holds_share(outputs: pd.DataFrame, paper: dict | None = None) -> pd.DataFram
     return pd.DataFrame(rows, columns=["measure", "decision", "holds_share", "mean_draw_share"])
 
 
+#: The flip table's words for a decision no Morris step flips, by whether it agrees at every point or at none.
+NEVER_FLIPS = {True: "never flips: agrees at every point", False: "never flips: agrees at no point"}
+
+
+def _never_flips(holds_share: float) -> str:
+    if not np.isfinite(holds_share):
+        return "undefined at every point"
+    if holds_share in (0.0, 1.0):
+        return NEVER_FLIPS[holds_share == 1.0]
+    return f"never flips: agrees at {holds_share:.0%} of the points (undefined at the others)"
+
+
 def flip_table(result: dict) -> pd.DataFrame:
     """Per decision: the share of the box where it holds, and per factor how many of its Morris steps
-    flip it (``k/m``), with where (the values of the step) in words; decisions that never flip say
-    'robust to the chosen factors'."""
+    flip it (``k/m``), with where (the values of the step) in words. A decision no step flips says
+    which of two things that is (:data:`NEVER_FLIPS`): it agrees with the paper at every point, or at none
+    (at a small n mostly a lack of power, not a verdict)."""
     result = _check_result(result, ("design", "flips", "holds"))
     design, fl, holds = result["design"], result["flips"], result["holds"]
     per_factor = pd.Series([n for _, _, n in steps(design)]).value_counts()
@@ -595,7 +608,7 @@ def flip_table(result: dict) -> pd.DataFrame:
                               for _, r in g.iterrows())
             parts.append(f"{n} {len(g)}/{int(per_factor.get(n, 0))}: {where}")
         rows.append({"measure": h.measure, "decision": h.decision, "holds_share": h.holds_share,
-                     "flipped by": " | ".join(parts) if parts else "robust to the chosen factors"})
+                     "flipped by": " | ".join(parts) if parts else _never_flips(h.holds_share)})
     return pd.DataFrame(rows)
 
 
