@@ -19,6 +19,7 @@ from __future__ import annotations
 import ast
 import builtins
 import os
+import re
 import subprocess
 import sys
 import time
@@ -77,11 +78,117 @@ def test_plain_and_gated_solutions_are_removed():
     assert booktools.solution_cells(nb) == [3, 7, 8, 9, 10]
     snb = booktools.student_notebook(nb)
     assert [c.source.split("\n")[0] for c in snb.cells] == [
-        "# 4. Demo", "## Exercises", ":::{exercise} Quick", ":::{exercise} Write it", "def double(x):",
-        "print(double)", "## Summary"]
+        "# 4. Demo", "## Exercises", ":::{exercise} Quick", booktools.ANSWER_PROMPT, ":::{exercise} Write it",
+        "def double(x):", "print(double)", "## Summary"]
     assert snb.metadata["hrc_edition"] == "student" and nb.metadata.get("hrc_edition") is None
-    assert [c["id"] for c in snb.cells] == [c["id"] for i, c in enumerate(nb.cells) if i not in (3, 7, 8, 9, 10)]
+    kept = [c["id"] for i, c in enumerate(nb.cells) if i not in (3, 7, 8, 9, 10)]
+    assert [c["id"] for c in snb.cells] == kept[:3] + [f"answer-{nb.cells[3].id}"] + kept[3:]
     nbformat.validate(nbformat.from_dict(snb))
+
+
+# --------------------------------------------------------------------------- a cell to answer in
+def _answers(nb) -> list[int]:
+    return [i for i, c in enumerate(nb["cells"]) if c["cell_type"] == "code" and c["source"] == booktools.ANSWER_PROMPT]
+
+
+def _exercises():
+    """Four exercises: gated solution with no stub (its solution has prose after the code), a stub
+    with a gated solution, the one-cell ``:::{solution}`` form, and a legacy admonition solution."""
+    nb = new_notebook(cells=[
+        new_markdown_cell("# 4. Answers"),
+        new_markdown_cell(":::{exercise} No stub\n:label: ex-04-nostub\nPlot the gain.\n:::"),
+        new_markdown_cell("```{solution-start} ex-04-nostub\n:class: dropdown\n```\nThe gain is plotted below."),
+        new_code_cell("gain_plot = plot_the_gain_for_every_speed()"),
+        new_markdown_cell("It falls as the speed rises, as the design expects it to."),
+        new_markdown_cell("```{solution-end}\n```"),
+        new_markdown_cell(":::{exercise} Stub\n:label: ex-04-stub\nWrite `half`.\n:::"),
+        new_code_cell("def half(x):\n    raise NotImplementedError"),
+        new_code_cell("check_half(half)"),
+        new_markdown_cell("```{solution-start} ex-04-stub\n:class: dropdown\n```"),
+        new_code_cell("def half(x):\n    return x / 2  # the reference half"),
+        new_markdown_cell("```{solution-end}\n```"),
+        new_markdown_cell(":::{exercise} Words\n:label: ex-04-words\nWhy does it stop?\n:::"),
+        new_markdown_cell(":::{solution} ex-04-words\n:class: dropdown\nBecause the human has left the shared bench.\n:::"),
+        new_markdown_cell("1. Why?\n\n:::{admonition} Solution\n:class: dropdown\nBecause the pump was never primed.\n:::"),
+        new_markdown_cell("## Summary"),
+    ])
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+    return nb
+
+
+def test_an_exercise_without_a_stub_gets_one_answer_cell_where_its_solution_was():
+    nb = _exercises()
+    snb = booktools.student_notebook(nb)
+    heads = [c.source.split("\n")[0] for c in snb.cells]
+    assert heads == ["# 4. Answers", ":::{exercise} No stub", booktools.ANSWER_PROMPT, ":::{exercise} Stub",
+                     "def half(x):", "check_half(half)", ":::{exercise} Words", booktools.ANSWER_PROMPT, "1. Why?",
+                     booktools.ANSWER_PROMPT, "## Summary"]
+    ids = [snb.cells[i].id for i in _answers(snb)]
+    assert ids == [f"answer-{nb.cells[2].id}", f"answer-{nb.cells[13].id}", f"answer-{nb.cells[14].id}"]
+    for i in _answers(snb):                                   # comment only: runs as nothing
+        cell = snb.cells[i]
+        assert cell.outputs == [] and cell.execution_count is None
+        assert all(line.startswith("#") for line in cell.source.splitlines())
+        compile(cell.source, "answer", "exec")
+    nbformat.validate(nbformat.from_dict(snb))
+    frags = booktools.solution_fragments(nb)
+    assert booktools.leaks(frags, booktools.notebook_text(snb)) == []
+    assert booktools.leaks(frags, booktools.ANSWER_PROMPT) == []
+    plain = booktools.plain_notebook(snb, "04_answers.ipynb")
+    assert _answers(plain) == _answers(snb)
+    assert [plain.cells[i - 1].source.split("\n")[0] for i in _answers(plain)[:2]] == [
+        "#### Exercise 4.1 — No stub", "#### Exercise 4.3 — Words"]
+
+
+def test_the_answer_cells_are_the_same_in_every_write(tmp_path):
+    """Deterministic ids: two writes give the same files, and make lab does not take its own
+    answer cells for a student's edit (the staleness check of cells_digest)."""
+    chapters = tmp_path / "chapters"
+    chapters.mkdir()
+    nbformat.write(_exercises(), chapters / "04_answers.ipynb")
+    assert booktools.student_notebook(_read(chapters / "04_answers.ipynb")) == booktools.student_notebook(
+        _read(chapters / "04_answers.ipynb"))
+    for plain in (True, False):
+        first = [p.read_bytes() for p in booktools.write_student_notebooks(tmp_path / "a", chapters, plain=plain)]
+        second = [p.read_bytes() for p in booktools.write_student_notebooks(tmp_path / "b", chapters, plain=plain)]
+        assert first == second and booktools.ANSWER_PROMPT.encode() in first[0]
+    out = booktools.lab_edition("student", tmp_path / "lab", chapters=chapters, quiet=True)
+    served = out / "04_answers.ipynb"
+    before = served.read_bytes()
+    nb = _read(served)
+    assert len(_answers(nb)) == 3
+    assert nb.metadata["hrc_lab"]["cells_sha256"] == booktools.cells_digest(nb)
+    t = served.stat().st_mtime - 3600
+    os.utime(served, (t, t))                                  # older than its chapter: looked at again
+    booktools.lab_edition("student", out, chapters=chapters, quiet=True)
+    assert served.read_bytes() == before and not (out / "04_answers.updated.ipynb").exists()
+
+
+def _is_solution_start(cell) -> bool:
+    """Independently of booktools: a markdown cell that opens a solution (gated or one cell)."""
+    return cell["cell_type"] == "markdown" and re.match(r"\s*(```+|:::+)\{solution(-start)?\}", cell["source"]) is not None
+
+
+@pytest.mark.parametrize("path", CHAPTERS, ids=[p.name for p in CHAPTERS])
+def test_every_stubless_exercise_of_a_chapter_gets_an_answer_cell(path):
+    """As many answer cells as exercises directly followed by their solution (no stub in between),
+    counted on the instructor notebook; each right after its exercise, in both forms."""
+    nb = _read(path)
+    cells = nb["cells"]
+    exercises = [i for i, c in enumerate(cells) if c["cell_type"] == "markdown" and "{exercise}" in c["source"]]
+    stubless = [i for i in exercises if i + 1 < len(cells) and _is_solution_start(cells[i + 1])]
+    stubbed = [i for i in exercises if i + 1 < len(cells) and cells[i + 1]["cell_type"] == "code"]
+    assert len(stubless) + len(stubbed) == len(exercises)
+    labels = [re.search(r":label:\s*(\S+)", cells[i]["source"]).group(1) for i in stubless]
+    for snb, exercise in ((_student(path), r"\{exercise\}"), (booktools.plain_notebook(_student(path), path.name),
+                                                                r"^#### Exercise \d+\.\d+ — ")):
+        answers = _answers(snb)
+        assert len(answers) == len(stubless), path.name
+        assert all(re.search(exercise, snb["cells"][i - 1]["source"], re.M) for i in answers), path.name
+        assert [snb["cells"][i]["id"] for i in answers] == [f"answer-{cells[i + 1]['id']}" for i in stubless]
+    snb = _student(path)
+    assert [m for i in _answers(snb) for m in re.findall(r":label:\s*(\S+)", snb["cells"][i - 1]["source"])] == labels
+    print(f"{path.name}: {len(stubless)} answer cells, {len(stubbed)} stubbed exercises")
 
 
 def test_fragments_are_the_solutions_own_text_and_code():
@@ -120,8 +227,6 @@ def test_malformed_solutions_are_refused(cells, match):
 
 # --------------------------------------------------------------------------- every chapter
 def _exercise_labels(nb):
-    import re
-
     return [m for c in nb["cells"] if c["cell_type"] == "markdown"
             for m in re.findall(r"\{exercise\}.*\n:label:\s*(\S+)", c["source"])]
 
@@ -305,8 +410,6 @@ def test_myst_is_rewritten_as_plain_jupyter_markdown():
 def test_every_student_notebook_is_plain_jupyter_markdown(path):
     """What JupyterLab, VS Code and nbviewer render with no extension: no directive, no (eq-...)
     label, every exercise a heading "Exercise N.k — title", every labelled paper equation tagged."""
-    import re
-
     nb = _read(path)
     snb = booktools.plain_notebook(_student(path), path.name)
     md = "\n".join(c["source"] for c in snb["cells"] if c["cell_type"] == "markdown")

@@ -18,6 +18,11 @@ the same cell), then any code and markdown cells, then a markdown cell holding o
 of a cell, an unclosed or nested block). Chapters not yet converted may still hold solutions as
 ``:::{admonition} Solution`` blocks inside markdown cells; the student edition cuts those out of
 the text too (:data:`LEGACY_SOLUTION`).
+
+**Where the student answers.** An exercise with a code stub keeps it (the student works there).
+An exercise whose solution followed it with no code cell in between would be left with none: the
+student edition puts one comment-only code cell (:data:`ANSWER_PROMPT`) where the solution was
+(:func:`student_notebook`).
 """
 from __future__ import annotations
 
@@ -276,6 +281,12 @@ def _source(cell) -> str:
     return "".join(cell["source"]) if isinstance(cell["source"], list) else cell["source"]
 
 
+def _solution_label(cell) -> str:
+    """The exercise label a solution cell names (``{solution-start} ex-04-qp`` -> ``ex-04-qp``), or ''."""
+    m = re.search(r"\{solution(?:-start)?\}[ \t]+(\S+)", _source(cell))
+    return m.group(1) if m else ""
+
+
 def _legacy_spans(text: str) -> list[tuple[int, int]]:
     return [(a, b) for info, a, b in _blocks(text) if LEGACY_SOLUTION.match(info)]
 
@@ -287,24 +298,66 @@ def _cut_lines(text: str, spans) -> str:
     return re.sub(r"\n{3,}", "\n\n", kept).strip("\n")
 
 
+ANSWER_PROMPT = "# Your answer: code, or notes as comments (the instructor edition has a worked one)"
+"""The source of the answer cell the student edition puts where a solution was removed from an
+exercise that has no code stub (:func:`student_notebook`). Only a comment: running it does nothing,
+and it shares no text with any solution (the leak checks never count it)."""
+
+
+def _answer_cell(nb, cell, fallback: str):
+    """The answer cell that replaces the removed solution ``cell``: a code cell holding only
+    :data:`ANSWER_PROMPT`, so that the student has a cell to work in instead of writing into the
+    prose. Its id is ``answer-`` and the removed cell's id (else ``fallback``, the solution's
+    label), never random: writing the edition twice gives the same file, and so the same
+    :func:`cells_digest` for :func:`lab_edition`'s staleness check. A notebook older than nbformat
+    4.5 has no cell ids, and the answer cell gets none either."""
+    from nbformat import from_dict
+
+    new = {"cell_type": "code", "execution_count": None, "metadata": {}, "outputs": [], "source": ANSWER_PROMPT}
+    if (nb.get("nbformat") or 0, nb.get("nbformat_minor") or 0) >= (4, 5):
+        new["id"] = re.sub(r"[^A-Za-z0-9_-]", "-", f"answer-{cell.get('id') or fallback}")[:64]
+    return from_dict(new)
+
+
 def student_notebook(nb, name: str = "notebook"):
     """A copy of ``nb`` without its solutions: every cell of :func:`solution_cells` removed, and
     legacy admonition solutions cut out of the markdown (a cell left empty is dropped). Outputs
-    are cleared; cell ids are kept."""
+    are cleared; cell ids are kept.
+
+    An exercise whose removed solution had no code cell between it and the exercise (no stub)
+    gets one answer cell (:func:`_answer_cell`) in the solution's place, as does a markdown cell
+    that legacy solutions were cut from; an exercise with a stub gets none."""
     drop = set(solution_cells(nb, name))      # checks nb
     out = copy.deepcopy(nb)
-    cells = []
-    for i, cell in enumerate(out["cells"]):
+    src = out["cells"]
+    cells, answered = [], set()
+    for i, cell in enumerate(src):
         if i in drop:
+            if i - 1 in drop:
+                continue                           # inside a solution, or a second one right after it
+            for j in range(i - 1, -1, -1):         # back to the exercise, over the cells the student keeps
+                if j in drop:
+                    continue
+                if src[j]["cell_type"] == "code":
+                    break                          # a stub (or other code) of the exercise's own
+                if src[j]["cell_type"] == "markdown" and "{exercise}" in _source(src[j]):
+                    if j not in answered:
+                        answered.add(j)
+                        cells.append(_answer_cell(out, cell, _solution_label(cell) or f"cell-{i}"))
+                    break
+            else:
+                cells.append(_answer_cell(out, cell, _solution_label(cell) or f"cell-{i}"))
             continue
         if cell["cell_type"] == "markdown":
             text = _source(cell)
             spans = _legacy_spans(text)
             if spans:
                 text = _cut_lines(text, spans)
-                if not text.strip():
-                    continue
-                cell["source"] = text
+                if text.strip():
+                    cell["source"] = text
+                    cells.append(cell)
+                cells.append(_answer_cell(out, cell, f"cell-{i}"))
+                continue
         if cell["cell_type"] == "code":
             cell["outputs"], cell["execution_count"] = [], None
         cells.append(cell)
