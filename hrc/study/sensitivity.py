@@ -53,14 +53,12 @@ from hrc.stats import ASSETS, SUBJECTIVE, load_paper, reproduction_table
 
 SENSITIVITY_PATH = ASSETS / "sensitivity.json"
 SHIPPED_COMMAND = ("nice -n 10 python -m hrc sensitivity --participants 4 --trajectories 2 "
-                   "--factors v_phys,share_experience --workers 2 --out out/sensitivity "
-                   "--save hrc/assets/sensitivity.json")
-"""The one command that writes the shipped result (see :func:`load_shipped` for what it holds): the
-one physical scale chosen against the paper (v_phys) and the response model's one chosen share
-(share_experience), 2 trajectories (6 points; at seed 0 both trajectories step v_phys between the
-grid levels 0.3 and 0.433, so 2 points have trials of their own), 4 participants per point: 8 training
-blocks and 32 closed-loop trials (about 7 CPU-minutes; its cost is in the record it writes). The full design (all of
-:data:`FACTORS`, more trajectories, 20 participants) is for a cluster: :func:`cost_estimate`."""
+                   "--factors all --workers 2 --out out/sensitivity --save hrc/assets/sensitivity.json")
+"""The one command that writes the shipped result (see :func:`load_shipped` for what it holds): every
+factor of :data:`FACTORS`, 2 trajectories (24 points; a step of share_experience reuses the trials of the
+point before), 4 participants per point (the fewest Mauchly's test allows): a screening that runs on two
+cores in well under an hour (its cost is in the record it writes). More trajectories and 20 participants
+is for a cluster: :func:`full_design_estimate`."""
 STAGES = ("trials", "answers")
 
 
@@ -87,15 +85,17 @@ class Factor:
 FACTORS: dict[str, Factor] = {f.name: f for f in (
     Factor("v_phys", 0.3, 0.5, 0.4, "trials", "ControlParams.v_phys (m/s behind v = 1)",
            "chosen range: 0.3 m/s is a cautious collaborative approach speed, 0.5 m/s the brisk end of what a "
-           "Baxter arm near a person is run at; the audit of issue 33 moved the C2 velocity mean 0.65 / 0.56 / "
-           "0.51 over 0.3 / 0.4 / 0.5. S_scale follows v_phys by its equal-effect rule (times S_scale_factor)"),
+           "Baxter arm near a person is run at; it is the one scale of the objective measures set against the "
+           "paper (C2's mean v_avg near 0.5). S_scale follows v_phys by its equal-effect rule (times "
+           "S_scale_factor)"),
     Factor("S_scale_factor", -1.0, 1.0, 0.0, "trials", "log2 of MPCParams.S_scale / its equal-effect value",
            "chosen range: a factor 2 either way around hrc.nmpc.equal_effect_scale's value (0.1835 at 0.4 m/s); "
            "the rule equalises the two terms of eq. (15) 'at typical values', and a typical deviation held for "
            "half or twice the horizon moves the balance by about that factor"),
     Factor("pace_cv", 0.12, 0.30, 0.25, "trials", "HumanParams.pace_cv (trial-to-trial pace spread)",
-           "chosen range: 0.12 (its value before commit de22b16) to 0.30 (a little above the 0.25 that commit "
-           "set without a source); it sets the error term of the time ANOVAs and the velocity sphericity test"),
+           "chosen range: 0.12 (an earlier chosen value of the package) to 0.30 (a little above the shipped 0.25, "
+           "itself chosen without a source); it sets the error term of the time ANOVAs and the velocity "
+           "sphericity test"),
     Factor("learning_rate", 0.75, 0.95, 0.85, "trials", "HumanParams.learning_rate_mean (Wright's progress ratio)",
            "chosen range: the centre of Dutton & Thomas' (1984) survey (0.7-0.9) shifted toward slower learning "
            "for a task a worker already half knows; 0.95 is nearly no practice effect"),
@@ -118,8 +118,7 @@ FACTORS: dict[str, Factor] = {f.name: f for f in (
            "chosen range: a third to twice the chosen one reach toward the robot per trial of idle time"),
     Factor("share_experience", 0.10, 0.50, 0.25, "answers", "response.SHARE_EXPERIENCE",
            "chosen range: the lived experience explains a tenth to a half of the paper's within-condition "
-           "variance (the audit of issue 33: the workload C2-C1 difference -6.9 / -11.2 / -15.4 TLX at 0.1 / 0.25 / "
-           "0.5)"),
+           "variance; the workload differences between conditions grow with it (the answer sweep draws them)"),
 )}
 """The chosen numbers the analysis varies, each over the range its ``why`` defends."""
 
