@@ -38,6 +38,19 @@ def test_design_is_a_morris_design_on_the_grid():
     assert d.equals(sens.morris_design(["v_phys", "pace_cv", "n_training"], trajectories=3, seed=1))
 
 
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_every_factor_design_stays_in_its_box(seed):
+    # SALib's scaling put mocap_noise's top level at 0.005000000000000001, outside [0.0005, 0.005]: the shipped
+    # command (all factors, 2 trajectories, seed 0) then refused its own design. Bounds are hit exactly.
+    d = sens.morris_design(None, trajectories=2, seed=seed)
+    assert d.equals(sens._check_design(d))
+    for n in d.columns:
+        f = sens.FACTORS[n]
+        assert d[n].min() >= f.lo and d[n].max() <= f.hi
+        grid = f.lo + (f.hi - f.lo) * np.arange(4) / 3
+        assert np.isclose(d[n].to_numpy(float)[:, None], grid[None, :], rtol=0, atol=1e-12 * (f.hi - f.lo)).any(axis=1).all()
+
+
 def test_morris_mu_star_of_a_linear_function_by_hand():
     # y = 10 v_phys - 5 pace_cv: on [0, 1]-scaled factors the elementary effect of v_phys is
     # 10 x (0.5 - 0.3) = 2 and of pace_cv -5 x (0.30 - 0.12) = -0.9 at every step, so mu = mu* = those, sigma = 0

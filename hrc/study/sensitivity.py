@@ -191,6 +191,8 @@ def morris_design(names=None, trajectories: int = 2, seed: int = 0, levels: int 
     X = morris.sample(prob, N=trajectories, num_levels=levels, seed=seed)
     d = pd.DataFrame(X, columns=prob["names"])
     for n in prob["names"]:
+        # SALib scales the unit grid to [lo, hi] in floating point: lo + 1 * (hi - lo) can land an ulp outside
+        d[n] = d[n].clip(FACTORS[n].lo, FACTORS[n].hi)
         if FACTORS[n].integer:
             if not np.allclose(d[n], np.round(d[n]), atol=1e-9):
                 raise ValueError(f"factor {n} is a whole number but {levels} levels on [{FACTORS[n].lo:g}, "
