@@ -104,10 +104,12 @@ def beside(df: pd.DataFrame, synthetic: pd.DataFrame | None = None, paper: dict 
 
 
 def figures(df: pd.DataFrame, paper: dict | None = None) -> dict:
-    """``{"fig12": Figure, "ratings": Figure}``. Fig. 12 is ``hrc.figures.study.fig12`` (the figure of
-    ``hrc study``) when the class filled all three paper questionnaires; otherwise the same panels for
-    the measures it has (velocity, assembly time and the questionnaires filled). ``ratings`` shows the
-    package's four ratings in the same style (the analysable ones; None when there is none)."""
+    """``{"fig12": Figure, "ratings": Figure}``. Fig. 12 has the panels of ``hrc.figures.study.fig12``
+    (the figure of ``hrc study``, in its order) for the paper's measures the class has (velocity,
+    assembly time and the questionnaires filled), its bars labelled "class" (the class's means, beside
+    the paper's hollow diamonds). ``ratings`` shows the package's four ratings in the same style (the
+    analysable ones; None when there is none). Each figure's legend goes where matplotlib finds the
+    least overlap with the bars of its first panel."""
     from .. import stats
     from ..figures import study as fstudy
 
@@ -115,17 +117,18 @@ def figures(df: pd.DataFrame, paper: dict | None = None) -> dict:
     paper = stats.load_paper() if paper is None else paper
     measures = class_measures(df)
     names = _paper_measures(measures)
-    if len(names) == len(stats.MEASURES):
-        fig = fstudy.fig12(df, paper=paper)
-    elif not names:
-        fig = None
-    else:
+    fig = None
+    if names:
         titles = dict(fstudy.PANELS)
-        fig = fstudy.condition_panels(df, [(stats.MEASURES[n], titles[n], n) for n in stats.MEASURES if n in names],
+        fig = fstudy.condition_panels(df, [(stats.MEASURES[n], titles[n], n) for n, _ in fstudy.PANELS if n in names],
                                       paper, label="class")
     rated = [(r.column, f"rating: {r.name} (1-7, package's own)", None) for r in RATINGS.values()
              if r.column in measures.values()]
-    return {"fig12": fig, "ratings": fstudy.condition_panels(df, rated, None, label="class") if rated else None}
+    ratings = fstudy.condition_panels(df, rated, None, label="class") if rated else None
+    for f in (fig, ratings):
+        if f is not None:
+            f.axes[0].legend(fontsize=8, loc="best")
+    return {"fig12": fig, "ratings": ratings}
 
 
 ANOVA_SHOWN = ("name", "n", "F", "df1_applied", "df2_applied", "p", "correction", "eta2p", "mauchly_p",
