@@ -1,5 +1,5 @@
-"""Figures of the sensitivity analysis (issue 33, chapter 10's "How much do our choices decide?"):
-a tornado of the elementary effects on the key outputs and a map of which factor flips which decision."""
+"""Figures of the sensitivity analysis (chapter 10's "How much do our choices decide?"): a tornado of
+the elementary effects on the key outputs and a map of which factor flips which decision."""
 from __future__ import annotations
 
 import matplotlib.pyplot as plt
@@ -23,7 +23,9 @@ def tornado(design: pd.DataFrame, outputs: pd.DataFrame, columns=None, ncols: in
     """One panel per output of ``columns`` (default ``hrc.sensitivity.key_outputs()``): per factor a bar
     from the smallest to the largest elementary effect over the trajectories (the output's change when
     the factor moves over its whole range, in the output's unit), a dot at their mean (Morris' mu);
-    factors sorted by mu* (largest on top). Returns the figure."""
+    factors sorted by mu* (largest on top). A factor whose effects are all equal has a bar of no width,
+    drawn as a tick. Every panel shows zero (a vertical line) and a margin around the data, so a panel
+    whose effects are all alike is not drawn on its frame. Returns the figure."""
     from hrc.study import sensitivity as sens
 
     _check(design, outputs)
@@ -38,25 +40,38 @@ def tornado(design: pd.DataFrame, outputs: pd.DataFrame, columns=None, ncols: in
         ee = sens.elementary_effects(design, outputs[col].to_numpy(float))
         order = sorted(ee, key=lambda n: np.mean(np.abs(ee[n])) if len(ee[n]) else 0.0)
         y = np.arange(len(order))
-        lo = [ee[n].min() if len(ee[n]) else 0.0 for n in order]
-        hi = [ee[n].max() if len(ee[n]) else 0.0 for n in order]
-        ax.barh(y, np.subtract(hi, lo), left=lo, color="#8fb3d9", edgecolor="k", height=0.6)
-        ax.plot([ee[n].mean() if len(ee[n]) else 0.0 for n in order], y, "k.", ms=6)
-        ax.axvline(0.0, color="k", lw=0.8)
+        lo = np.array([ee[n].min() if len(ee[n]) else 0.0 for n in order])
+        hi = np.array([ee[n].max() if len(ee[n]) else 0.0 for n in order])
+        mu = np.array([ee[n].mean() if len(ee[n]) else 0.0 for n in order])
+        ax.axvline(0.0, color="k", lw=0.8, zorder=1)
+        ax.barh(y, hi - lo, left=lo, color="#8fb3d9", edgecolor="k", height=0.6, zorder=2)
+        flat = np.isclose(hi, lo, rtol=1e-12, atol=0.0)
+        if flat.any():                                    # no width: all of the factor's effects are equal
+            ax.plot(lo[flat], y[flat], "|", color="#1f4e79", ms=11, mew=2, zorder=3)
+        ax.plot(mu, y, "k.", ms=6, zorder=4)
+        left, right = min(0.0, float(lo.min())), max(0.0, float(hi.max()))
+        span = right - left
+        if not np.isfinite(span) or span == 0.0:
+            span = max(abs(left), abs(right), 1.0)
+        ax.set_xlim(left - 0.1 * span, right + 0.1 * span)
+        ax.set_ylim(-0.7, len(order) - 0.3)
         ax.set_yticks(y, order, fontsize=8)
         ax.set_title(TITLES.get(col, col), fontsize=9)
         ax.tick_params(axis="x", labelsize=8)
+        ax.xaxis.set_major_locator(plt.MaxNLocator(5))
     for ax in axes.ravel()[len(columns):]:
         ax.set_visible(False)
-    fig.supxlabel("change over the factor's whole range (elementary effects: min to max, dot = mean)", fontsize=9)
+    fig.supxlabel("change over the factor's whole range (elementary effects: bar min to max, tick = all equal, "
+                  "dot = mean; line at 0)", fontsize=9)
     fig.tight_layout()
     return fig
 
 
 def flip_map(design: pd.DataFrame, outputs: pd.DataFrame, ax=None):
     """Decisions (rows) x factors (columns): the share of the factor's Morris steps that flip the
-    decision against the paper (0 white: never); the share of the design's points where the decision
-    holds is written at the right. Only decisions that flip at least once are drawn."""
+    decision against the paper (white: never; the colour bar gives the scale), with ``k/m`` (k of the
+    factor's m steps) written in every cell that flips; the share of the design's points where the
+    decision holds is in the decision's label. Only decisions that flip at least once are drawn."""
     from hrc.study import sensitivity as sens
 
     _check(design, outputs)
@@ -66,19 +81,29 @@ def flip_map(design: pd.DataFrame, outputs: pd.DataFrame, ax=None):
     dec = [(r.measure, r.decision) for r in holds.itertuples()
            if ((fl["measure"] == r.measure) & (fl["decision"] == r.decision)).any()]
     factors = list(design.columns)
-    M = np.zeros((max(1, len(dec)), len(factors)))
-    for i, (m, d) in enumerate(dec):
-        g = fl[(fl["measure"] == m) & (fl["decision"] == d)]["factor"].value_counts()
+    K = np.zeros((max(1, len(dec)), len(factors)), dtype=int)
+    m = np.array([max(1, int(steps.get(n, 0))) for n in factors])
+    for i, (meas, d) in enumerate(dec):
+        g = fl[(fl["measure"] == meas) & (fl["decision"] == d)]["factor"].value_counts()
         for j, n in enumerate(factors):
-            M[i, j] = g.get(n, 0) / max(1, int(steps.get(n, 0)))
+            K[i, j] = int(g.get(n, 0))
+    M = K / m
     if ax is None:
-        _, ax = plt.subplots(figsize=(1.0 + 0.7 * len(factors), 0.8 + 0.32 * max(1, len(dec))))
-    ax.imshow(M, cmap="Reds", vmin=0, vmax=1, aspect="auto")
+        _, ax = plt.subplots(figsize=(2.2 + 0.7 * len(factors), 0.9 + 0.32 * max(1, len(dec))))
+    im = ax.imshow(M, cmap="Reds", vmin=0, vmax=1, aspect="auto")
+    for i in range(len(dec)):
+        for j in range(len(factors)):
+            if K[i, j]:
+                ax.text(j, i, f"{K[i, j]}/{m[j]}", ha="center", va="center", fontsize=7,
+                        color="white" if M[i, j] > 0.6 else "black")
     ax.set_xticks(range(len(factors)), factors, rotation=40, ha="right", fontsize=8)
-    labels = [f"{m}: {d.replace(' significant', '')}" for m, d in dec] or ["no decision flips"]
+    share = {(meas, d): holds[(holds["measure"] == meas) & (holds["decision"] == d)]["holds_share"].iloc[0]
+             for meas, d in dec}
+    labels = [f"{meas}: {d.replace(' significant', '')} (holds at {share[meas, d]:.0%} of points)" for meas, d in dec] \
+        or ["no decision flips"]
     ax.set_yticks(range(len(labels)), labels, fontsize=8)
-    for i, (m, d) in enumerate(dec):
-        h = holds[(holds["measure"] == m) & (holds["decision"] == d)]["holds_share"].iloc[0]
-        ax.text(len(factors) - 0.4, i, f"holds {h:.0%}", va="center", fontsize=7)
-    ax.set_title("share of each factor's Morris steps that flip the decision", fontsize=9)
+    cb = ax.figure.colorbar(im, ax=ax, fraction=0.04, pad=0.03)
+    cb.set_label("share of the factor's steps that flip it", fontsize=8)
+    cb.ax.tick_params(labelsize=7)
+    ax.set_title("which factor's Morris steps flip which decision (k of the factor's m steps)", fontsize=9)
     return ax
