@@ -648,7 +648,7 @@ def to_record(result: dict, sweep: pd.DataFrame | None = None, command: str = ""
 
     result = _check_result(result, ("design", "outputs", "indices", "flips", "holds", "cost"))
     design = result["design"]
-    rec = {"what": "hrc.study.sensitivity: Morris screening of the chosen parameters (issue 33)",
+    rec = {"what": "hrc.study.sensitivity: Morris screening of the chosen parameters",
            "command": command, "provenance": _provenance(base),
            "factors": [{**dataclasses.asdict(FACTORS[n])} for n in design.columns],
            "left_out": LEFT_OUT, "trajectories": int(trajectories), "levels": MORRIS_LEVELS, "seed": int(seed),
