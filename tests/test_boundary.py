@@ -547,7 +547,8 @@ case("screen.live_screen", "log a dict", lambda: SC.live_screen({"t": [0]}), r"\
 # ---- hrc.book.exercises: the checkers, one module per chapter, and their shared core
 for _nn, _names in {"02": ("check_arc_length",), "03": ("check_damped_pinv", "check_clik_tick"),
                     "04": ("check_rollout", "check_qp"), "05": ("check_rls_update",), "06": ("check_trust_tick",),
-                    "07": ("check_trust_rollout",), "08": ("check_face",), "10": ("check_rm_anova",)}.items():
+                    "07": ("check_trust_rollout",), "08": ("check_face",), "10": ("check_rm_anova",),
+                    "12": ("check_position_counts", "check_row_roundtrip")}.items():
     for _name in _names:
         case(f"book.exercises.ch{_nn}.{_name}", "fn not callable",
              functools.partial(getattr(M(f"book.exercises.ch{_nn}"), _name), 42), r"fn = 42 is invalid")
@@ -875,11 +876,11 @@ case("play.player.hand_plane_z", "params a dict", lambda: PY.hand_plane_z({}), r
 case("play.player.robot_part_names", "params a dict", lambda: PY.robot_part_names({}), r"params")
 case("play.player.slack_summary", "slack_s a string", lambda: PY.slack_summary("abc"), r"slack_s")
 case("play.player.snapshot", "loop None", lambda: PY.snapshot(None), r"loop")
-PPR = M("play.probe")
-case("play.probe.measure", "condition C9", lambda: PPR.measure("C9"), r"condition = 'C9' is invalid: must be one of C1")
-case("play.probe.summary", "res lacks the latencies", lambda: PPR.summary({"condition": "C3", "fps_trial": 1.0}),
+PPR = M("book.probe")
+case("book.probe.measure", "condition C9", lambda: PPR.measure("C9"), r"condition = 'C9' is invalid: must be one of C1")
+case("book.probe.summary", "res lacks the latencies", lambda: PPR.summary({"condition": "C3", "fps_trial": 1.0}),
      r"res = .* is invalid: must be a dict that measure\(\) returned \(it lacks renders_per_s")
-case("play.probe.main", "argv a str", lambda: PPR.main("C3"), r"argv = 'C3' is invalid")
+case("book.probe.main", "argv a str", lambda: PPR.main("C3"), r"argv = 'C3' is invalid")
 case("study.power.n_trials", "n_rep = 0", lambda: M("study.power").n_trials([8], 0), r"n_rep")
 SNS = M("study.sensitivity")
 

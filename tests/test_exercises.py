@@ -14,6 +14,7 @@ from pathlib import Path
 
 import nbformat
 import numpy as np
+import pandas as pd
 import pinocchio as pin
 import pytest
 from scipy.interpolate import CubicSpline
@@ -118,7 +119,35 @@ def anova_ok(Y, df2=None, centre=True):
     return F, float(np.trace(S) ** 2 / ((k - 1) * np.trace(S @ S)))
 
 
+def counts_ok(orders, fill=True, transpose=False, reverse=False):
+    conds = ("C1", "C2", "C3", "C4")
+    a = np.zeros((4, 4)) if fill else np.full((4, 4), np.nan)
+    for order in orders.values():
+        for j, c in enumerate(order[::-1] if reverse else order):
+            a[conds.index(c), j] = np.nan_to_num(a[conds.index(c), j]) + 1
+    df = pd.DataFrame(a, index=list(conds), columns=[f"pos {j + 1}" for j in range(4)])
+    return df.T if transpose else df
+
+
+def roundtrip_ok(measures, folder, returns="table"):
+    from hrc.play import classroom
+
+    row = classroom.make_row(measures, player="ada", condition="C1", order=3, sequence="C2-C4-C1-C3", trial_seed=7,
+                             ratings={"effort": 2, "rushed": 5, "trust": 6, "ease": 3})
+    if returns == "dict":
+        return row
+    if returns == "unwritten":
+        return pd.DataFrame([row])
+    return classroom.read_rows(classroom.write_row(folder, row))
+
+
 # --------------------------------------------------------------------------- wrong answers
+def _one_trial():                          # the first case's measures, as if a notebook's `short.measures`
+    from hrc.book.exercises import ch12
+
+    return ch12._trial_measures()[0][1]
+
+
 def _chord_as_s(pois, s):                 # the spline evaluated at u = s: no reparametrisation
     pois = np.asarray(pois, float)
     u = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(pois, axis=0), axis=1))]
@@ -174,6 +203,18 @@ CASES = {
         (lambda Y: anova_ok(Y, df2=lambda n, k: n * (k - 1)), "20 participants x 4 conditions",  # wrong denominator
          "(n - 1)(k - 1)"),
         (lambda Y: anova_ok(Y, centre=False), "20 participants x 4 conditions", "double-centred")]),
+    "position_counts": (counts_ok, [
+        (lambda o: counts_ok(o, fill=False), "a class of two (some conditions never in some positions)", "fillna(0)"),
+        (lambda o: counts_ok(o, transpose=True), "a class of eight (the chapter's class: balanced)", "transpose"),
+        (lambda o: counts_ok(o, reverse=True), "a class of six (rows 1 and 2 of the square twice, rows 3 and 4 once)",
+         "C1 in position 1: expected 2, got 1")]),
+    "row_roundtrip": (roundtrip_ok, [
+        (lambda m, f: roundtrip_ok(m, f, returns="dict"),
+         "participant 0's C1 trial of the synthetic study (finished)", "the row of make_row"),
+        (lambda m, f: roundtrip_ok(m, f, returns="unwritten"),
+         "participant 0's C1 trial of the synthetic study (finished)", "nothing was written"),
+        (lambda m, f: roundtrip_ok(_one_trial(), f),          # a trial of the notebook, not the argument
+         "participant 1's C1 trial of the synthetic study (finished)", "own `measures` argument")]),
 }
 
 
@@ -330,3 +371,39 @@ def test_a_difference_below_the_printed_precision_is_given_its_size():
     lines = [ln.split(":", 1)[1].strip() for ln in msg.splitlines() if ln.strip().startswith(("expected", "got"))]
     assert len(lines) == 2 and lines[0] == lines[1], msg           # they do print alike
     assert "below the printed precision" in msg and re.search(r"differ by up to [1-9]\.?\d*e-10", msg), msg   # ~ 0.4 x 1e-9
+
+
+def test_the_position_counts_accept_an_unbalanced_class_and_show_the_table(capsys):
+    """Exercise 12.1: a class of six is unbalanced, and right counts of it pass; a wrong count names
+    the condition and the position and prints both tables."""
+    from hrc.book.exercises import ch12
+
+    res = exercises.check_position_counts(counts_ok)
+    assert res and "5 cases" in capsys.readouterr().out
+    with pytest.raises(WrongAnswer) as info:
+        exercises.check_position_counts(lambda o: counts_ok(o) + 1)
+    msg = str(info.value)
+    assert "C1 in position 1: expected 2, got 3" in msg and "add up to the 8 students" in msg
+    assert msg.count("pos 1 pos 2 pos 3 pos 4") == 2
+    assert ch12._counts({"a": ("C2", "C1", "C4", "C3")})[1, 0] == 1     # C2 first: row C2, position 1
+
+
+def test_the_row_roundtrip_names_the_first_measure_that_differs():
+    """Exercise 12.4: a row whose measure differs from the trial's (here the assembly time, rounded)
+    is named by its column; an order off its sequence is the library's refusal, quoted."""
+    from hrc.play import classroom
+
+    def rounded(measures, folder):
+        return roundtrip_ok({**measures, "assembly_time_s": round(measures["assembly_time_s"])}, folder)
+
+    with pytest.raises(WrongAnswer) as info:
+        exercises.check_row_roundtrip(rounded)
+    assert "column assembly_time_s: the trial's measures say" in str(info.value)
+
+    def wrong_order(measures, folder):
+        return classroom.read_rows(classroom.write_row(folder, classroom.make_row(
+            measures, player="ada", condition="C1", order=1, sequence="C2-C4-C1-C3", trial_seed=7,
+            ratings={"effort": 2, "rushed": 5, "trust": 6, "ease": 3})))
+
+    with pytest.raises(WrongAnswer, match=r"raised ValueError: order = 1 is invalid: position 1 of sequence"):
+        exercises.check_row_roundtrip(wrong_order)

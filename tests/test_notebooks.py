@@ -2,9 +2,9 @@
 
 Exercises follow sphinx-exercise's directives (``hrc.book.booktools`` describes the convention): every
 exercise is an ``{exercise}`` with a label, every solution a collapsed ``{solution}`` or a gated
-``{solution-start}`` ... ``{solution-end}`` block whose code is executed cells, and chapters 02-07
-have "write it yourself" exercises: a stub, a check call on it, and the reference solution that
-passes the same check.
+``{solution-start}`` ... ``{solution-end}`` block whose code is executed cells, and chapters 02-07,
+10 and 12 have "write it yourself" exercises: a stub, a check call on it, and the reference solution
+that passes the same check.
 """
 import ast
 import json
@@ -21,7 +21,7 @@ LEGACY: set[str] = set()
 """Chapters whose solutions are still ``:::{admonition} Solution`` dropdowns in markdown (being
 rewritten; drop a chapter from here once its exercises use the directives)."""
 CONVERTED = [p for p in CHAPTERS if p.name not in LEGACY]
-WRITE_IT_YOURSELF = ("02", "03", "04", "05", "06", "07", "10")
+WRITE_IT_YOURSELF = ("02", "03", "04", "05", "06", "07", "10", "12")
 
 
 def test_there_are_chapters():

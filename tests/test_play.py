@@ -494,7 +494,7 @@ def test_the_page_draws_frames_and_inputs_take_effect_during_a_trial(chromium):
     camera, range sensor, and the 4 finger links), the hand, the two parts the robot brings (one console:
     an I-drive and a switch row) and the one face plate. Every mouse move made from rest and both clicks
     (grasp at the bin, place at the spot) take effect."""
-    from hrc.play import probe
+    from hrc.book import probe
 
     res = probe.measure("C2", time_scale=2.0, max_s=240, chromium=chromium)
     assert res["finished"] and res["page_errors"] == []

@@ -119,7 +119,7 @@ def figures(df: pd.DataFrame, paper: dict | None = None) -> dict:
     names = _paper_measures(measures)
     fig = None
     if names:
-        titles = dict(fstudy.PANELS)
+        titles = {**dict(fstudy.PANELS), "velocity": VELOCITY_TITLE}
         fig = fstudy.condition_panels(df, [(stats.MEASURES[n], titles[n], n) for n, _ in fstudy.PANELS if n in names],
                                       paper, label="class")
     rated = [(r.column, f"rating: {r.name} (1-7, package's own)", None) for r in RATINGS.values()
@@ -131,6 +131,10 @@ def figures(df: pd.DataFrame, paper: dict | None = None) -> dict:
     return {"fig12": fig, "ratings": ratings}
 
 
+VELOCITY_TITLE = "robot average velocity v_avg\n(normalised, no unit: 1 = full speed)"
+"""The title of Fig. 12's velocity panel. v_avg has no unit: the control input v is normalised by its
+maximum, v_bar_R = 1 (Section IV-A, eq. (13)), the robot's highest speed."""
+
 ANOVA_SHOWN = ("name", "n", "F", "df1_applied", "df2_applied", "p", "correction", "eta2p", "mauchly_p",
                "gg_epsilon", "significant")
 
@@ -141,7 +145,8 @@ def analyze(df: pd.DataFrame, out_dir, alpha: float = 0.05) -> dict:
     correction where it applies and partial eta squared (``hrc.stats.anova_table``), Bonferroni paired
     t-tests (``hrc.stats.posthoc``); the class beside the paper (``hrc.stats.reproduction_table`` on the
     paper's measures the class has) and beside the synthetic study (:func:`beside`); Fig. 12 and the
-    ratings figure (:func:`figures`). Writes ``anova.csv``, ``posthoc.csv``, ``fig12.png``,
+    ratings figure (:func:`figures`). In ``"paper"`` (the reproduction table) the class's column is
+    called ``class``, as in ``"synthetic"``. Writes ``anova.csv``, ``posthoc.csv``, ``fig12.png``,
     ``ratings.png`` and ``report.md`` into ``out_dir`` (created; all files appear together or none) and
     returns the tables: ``{"table", "anova", "posthoc", "paper", "synthetic"}``."""
     import matplotlib.pyplot as plt
@@ -171,7 +176,7 @@ def analyze(df: pd.DataFrame, out_dir, alpha: float = 0.05) -> dict:
     paper = stats.load_paper()
     names = _paper_measures(measures)
     sub = {**paper, "measures": {n: paper["measures"][n] for n in names}}
-    repro = stats.reproduction_table(df, sub, alpha=alpha)
+    repro = stats.reproduction_table(df, sub, alpha=alpha).rename(columns={"package": "class"})
     synth = beside(df, paper=paper)
     report = _report(df, measures, skipped, anova, post, repro, synth, alpha)
     try:

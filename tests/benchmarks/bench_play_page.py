@@ -1,12 +1,12 @@
 """``hrc play``'s page during a trial (issue 29): frames per second, input latency, websocket traffic and the
 loop's late ticks, one short trial per condition played by a script in headless Chromium (software WebGL),
-measured by :func:`hrc.play.probe.measure` (``make bench``; the machine's load is in each row)."""
+measured by :func:`hrc.book.probe.measure` (``make bench``; the machine's load is in each row)."""
 from __future__ import annotations
 
 import pytest
 
 from hrc.book import browser
-from hrc.play import probe
+from hrc.book import probe
 
 
 @pytest.mark.skipif(not browser.available(), reason=f"{browser.CHROMIUM} missing (make chromium)")

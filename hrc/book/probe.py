@@ -17,7 +17,7 @@ second of trial of this Python process (the loop, the server, playwright's clien
 processes (per frame drawn too), which do not grow with the machine's load as wall times do. The numbers depend on
 the machine and its load (both are in the result); ``make bench`` reports them
 (``tests/benchmarks/bench_play_page.py``), the test suite asserts only that frames are drawn and that
-inputs take effect. ``python -m hrc.play.probe C3`` prints one measurement as JSON.
+inputs take effect. ``python -m hrc.book.probe C3`` prints one measurement as JSON.
 """
 from __future__ import annotations
 
@@ -85,7 +85,7 @@ def _free_port() -> int:
 
 
 def _start(tmp: Path, condition: str, n_p: int, assembly_time: float, time_scale: float):
-    from . import server
+    from ..play import server
 
     (tmp / "params.json").write_text(json.dumps({"task": {"N_p": n_p}}))
     ap = argparse.ArgumentParser()
@@ -254,7 +254,7 @@ def measure(condition: str = "C3", n_p: int = 1, assembly_time: float = 4.0, tim
     import numpy as np
     from playwright.sync_api import sync_playwright
 
-    from ..book import browser
+    from . import browser
 
     if not browser.available():
         raise FileNotFoundError(f"{browser.CHROMIUM} not found: apt-get install chromium (or `make chromium`)")
@@ -363,7 +363,7 @@ def main(argv=None) -> int:
     if argv is not None and (not isinstance(argv, (list, tuple)) or not all(isinstance(a, str) for a in argv)):
         raise ValueError(f"argv = {_checks.short(argv, 80)} is invalid: must be a list of strings (the options) or None")
 
-    ap = argparse.ArgumentParser(prog="python -m hrc.play.probe", description=__doc__.split("\n")[0])
+    ap = argparse.ArgumentParser(prog="python -m hrc.book.probe", description=__doc__.split("\n")[0])
     ap.add_argument("condition", choices=CONDITIONS)
     ap.add_argument("--max-s", type=float, default=180.0, help="wall seconds of play at most")
     ap.add_argument("--json", type=Path, default=None, help="also write the result here")
