@@ -103,6 +103,22 @@ def test_bad_logs_raise(log):
         scene.record_trial(bad)
 
 
+def test_a_faceless_log_read_back_from_csv_replays(log, tmp_path):
+    """A C1-C3 log has emotion '' in every row; written to CSV and read back, pandas gives NaN there.
+    The replay reads it as the faceless log it was (a page of the same size), and a bad value is named once."""
+    import pandas as pd
+
+    faceless = log.assign(emotion="")
+    faceless.to_csv(tmp_path / "log.csv", index=False)
+    back = pd.read_csv(tmp_path / "log.csv")
+    assert back["emotion"].isna().all()
+    a, b = tmp_path / "a.html", tmp_path / "b.html"
+    assert scene.export_trial_html(back, b) == scene.export_trial_html(faceless, a)   # a page's ids differ, not its size
+    bad = back.assign(emotion="angry")
+    with pytest.raises(ValueError, match=r"has values \['angry'\]: must be in"):
+        scene.record_trial(bad)
+
+
 def _shot(html_path, png):
     import PIL.Image
 

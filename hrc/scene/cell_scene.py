@@ -316,7 +316,7 @@ def _check_record(log, max_frames) -> None:
     check_log(log)
     bad = set(log["emotion"]) - set(EXPRESSIONS) - {""}
     if bad:
-        raise ValueError(f"log['emotion'] has values {sorted(bad)}: must be in {EXPRESSIONS} "
+        raise ValueError(f"log['emotion'] has values {sorted(map(str, bad))[:5]}: must be in {EXPRESSIONS} "
                          "('' in every row: a condition without faces, C1-C3)")
     if not (isinstance(max_frames, int) and max_frames >= 2):
         raise ValueError(f"max_frames = {max_frames!r} is invalid: must be an integer >= 2")
@@ -333,6 +333,8 @@ def record_trial(log, params: Params = DEFAULT, paths: dict | None = None, fps: 
     """
     from meshcat.animation import Animation
 
+    check_log(log)
+    log = log.assign(emotion=log["emotion"].fillna(""))   # a C1-C3 log read from CSV: its '' came back as NaN
     _check_record(log, max_frames)
     span = float(log["t"].iloc[-1] - log["t"].iloc[0])
     if span * fps > max_frames - 1:
