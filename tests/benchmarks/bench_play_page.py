@@ -5,8 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from hrc.book import browser
-from hrc.book import probe
+from hrc.book import browser, probe
 
 
 @pytest.mark.skipif(not browser.available(), reason=f"{browser.CHROMIUM} missing (make chromium)")
