@@ -14,7 +14,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ...conditions import CONDITIONS
 from .core import Case, Result, run_cases
+
+WHEEL = CONDITIONS[0]
+"""The condition of exercise 12.4's rows (C1, the wrist wheel): the trials it reads back are of it."""
 
 __all__ = ["check_position_counts", "check_row_roundtrip"]
 
@@ -22,8 +26,6 @@ __all__ = ["check_position_counts", "check_row_roundtrip"]
 # --------------------------------------------------------------------------- 12.1: position counts
 def _counts(orders) -> np.ndarray:
     """The reference: how often each condition (rows C1..C4) comes in each position (columns 1..4)."""
-    from ...conditions import CONDITIONS
-
     out = np.zeros((len(CONDITIONS), len(CONDITIONS)), dtype=int)
     for order in orders.values():
         for j, c in enumerate(order):
@@ -34,8 +36,6 @@ def _counts(orders) -> np.ndarray:
 def _as_counts(got):
     """The student's table as a 4 x 4 array in the order conditions x positions, or a sentence
     saying why it cannot be read so."""
-    from ...conditions import CONDITIONS
-
     if isinstance(got, pd.DataFrame):
         rows, cols = [str(i) for i in got.index], [str(c) for c in got.columns]
         if set(cols) & set(CONDITIONS) and not set(rows) & set(CONDITIONS):
@@ -60,8 +60,6 @@ def _as_counts(got):
 
 
 def _compare_counts(expected, got):
-    from ...conditions import CONDITIONS
-
     a, problem = _as_counts(got)
     if problem:
         return problem
@@ -85,8 +83,6 @@ def _compare_counts(expected, got):
 
 
 def _table(a) -> str:
-    from ...conditions import CONDITIONS
-
     head = "      " + " ".join(f"pos {j + 1}" for j in range(a.shape[1]))
     return "\n".join([head] + [f"  {c}  " + " ".join(f"{v:5g}" for v in row) for c, row in zip(CONDITIONS, a)])
 
@@ -112,7 +108,7 @@ def check_position_counts(fn) -> Result:
             ("a class of four (one Williams square)", classroom.class_orders(names(4)), ""),
             ("a class of two (some conditions never in some positions)", classroom.class_orders(names(2)), hint_zero),
             ("three players all in the order C1-C2-C3-C4 (not a Williams square)",
-             {p: ("C1", "C2", "C3", "C4") for p in names(3)}, hint_zero)):
+             {p: tuple(CONDITIONS) for p in names(3)}, hint_zero)):
         cases.append(Case(title, (orders,), _counts(orders), hint))
     return run_cases("Conditions per position (chapter 12)", "a count of the orders", fn, cases, _compare_counts)
 
@@ -127,7 +123,7 @@ def _trial_measures() -> tuple:
     from ...study import design
 
     shipped = design.load_default_study()
-    rows = shipped[shipped["condition"] == "C1"].sort_values("participant").head(4)
+    rows = shipped[shipped["condition"] == WHEEL].sort_values("participant").head(4)
     out = []
     for r in rows.itertuples(index=False):
         m = {c: getattr(r, c) for c in classroom.MEASURE_COLUMNS}
@@ -135,8 +131,8 @@ def _trial_measures() -> tuple:
         for c in classroom.COUNT_MEASURES:
             m[c] = int(m[c])
         out.append((f"participant {r.participant}'s C1 trial of the synthetic study (finished)",
-                    {"condition": "C1", **m}))
-    cut = trial.run_trial(human.population(20, seed=0)[1], "C1", seed=12, max_time=3.0)
+                    {"condition": WHEEL, **m}))
+    cut = trial.run_trial(human.population(20, seed=0)[1], WHEEL, seed=12, max_time=3.0)
     out.append(("a C1 trial cut at 3 s (unfinished)", dict(cut.measures)))
     return tuple(out)
 
@@ -160,10 +156,10 @@ def _compare_row(expected, got):
         return (f"the table read back lacks column(s) {', '.join(missing)}: return what classroom.read_rows reads, "
                 "not a selection of its columns")
     row = got.iloc[0]
-    if row["condition"] != "C1":
+    if row["condition"] != WHEEL:
         return f"the row is for condition {row['condition']}, expected C1 (the exercise's trials are C1 trials)"
     seq = str(row["sequence"]).split("-")
-    if "C1" in seq and int(row["order"]) != seq.index("C1") + 1:
+    if WHEEL in seq and int(row["order"]) != seq.index(WHEEL) + 1:
         return f"order is {row['order']}, but C1 is in position {seq.index('C1') + 1} of the sequence {row['sequence']}"
     for c in classroom.MEASURE_COLUMNS:
         want, have = measures[c], row[c]
