@@ -313,7 +313,7 @@ def decimate_log(log, fps: float):
 
 
 def _check_record(log, max_frames) -> None:
-    check_log(log)
+    """After :func:`check_log`: the emotions and ``max_frames``."""
     bad = set(log["emotion"]) - set(EXPRESSIONS) - {""}
     if bad:
         raise ValueError(f"log['emotion'] has values {sorted(map(str, bad))[:5]}: must be in {EXPRESSIONS} "
